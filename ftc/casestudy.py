@@ -41,6 +41,13 @@ __all__ = ['build_case', 'run_case', 'SIGNAL_SCALE']
 #: scale the observer designs and the disturbance law.
 SIGNAL_SCALE = np.array([100.0, 0.01, 1000.0, 0.01, 0.01])
 
+#: Output scales of the detection and isolation designs.  Their residuals
+#: are compared with a threshold in the sensors' own units (m/s, m), so V
+#: and h are left unscaled: scaled by SIGNAL_SCALE, a 3 m altitude error
+#: would look negligible to the LMI and the pitch disturbance alone would
+#: cross epsilon = 0.5.
+RESIDUAL_SCALE = np.array([1.0, 0.01, 1.0, 0.01, 0.01])
+
 
 def _timed(record, key, fn):
     start = time.perf_counter()
@@ -123,13 +130,15 @@ def build_case(sc, solver='clarabel', progress=None):
                               lipschitz_observer(
                                   model, decay=sc['diagnosis']['decay'],
                                   active=act,
-                                  state_scale=scale, output_scale=scale,
+                                  state_scale=scale,
+                                  output_scale=RESIDUAL_SCALE,
                                   solver=solver))
     say("eq. (51) (isolation bank)")
     start = time.perf_counter()
     bank = design.isolation_bank(model, faults=2,
                                  decay=sc['diagnosis']['decay'], active=act,
-                                 state_scale=scale, output_scale=scale,
+                                 state_scale=scale,
+                                 output_scale=RESIDUAL_SCALE,
                                  solver=solver)
     record['isolation_bank'] = dict(
         feasible=bool(bank.isolable), solve_time_s=time.perf_counter() -

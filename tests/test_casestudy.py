@@ -1,11 +1,11 @@
 """The paper's scenario end to end on the winged cone's IT2 T-S model.
 
-Checked here: every design of the method is solved and verified; the
-isolated pair is exactly V and h; the fault estimates are within 10 % of
+Checked here: every design of the method is solved and verified; no alarm
+before the first fault at 20 s and one within 1 s of it; the isolated pair
+is exactly V and h, decided after the onset; the fault estimates are within 10 % of
 the amplitudes; the adaptive disturbance estimate beats the PI observer by
 more than 2x; FTC tracking of V and h is more than 5x better than nominal
-control.  (Known gap, issue 5: one false alarm during the initial
-transient.)
+control.
 """
 
 import numpy as np
@@ -31,9 +31,16 @@ def test_every_design_of_the_method_is_verified(paper_run):
     assert results['isolation']['isolable']
 
 
+def test_alarm_within_a_second_of_the_first_fault(paper_run):
+    det = paper_run[0]['detection']
+    assert det['false_alarms'] == 0
+    assert 20.0 <= det['alarm_time'] <= 21.0
+
+
 def test_isolation_names_v_and_h(paper_run):
     results, _ = paper_run
     assert results['isolation']['sensors'] == ['V', 'h']
+    assert results['isolation']['decision_time'] > 20.0
 
 
 def test_fault_estimates_within_ten_percent(paper_run):
