@@ -307,7 +307,8 @@ class LMIProblem:
                                     rules[0] if len(rules) == 1 else None)
 
 
-def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False):
+def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False,
+                 max_rate=None):
     """The observer-gain problem shared by the observer designs.
 
     Find ``P >= I`` and gains ``Y_j`` such that, for every case
@@ -316,7 +317,11 @@ def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False):
         He(P A - Y_j C) + 2 decay P   (+ the Lipschitz block of P G) < 0,
 
     with ``||Y_j|| <= rho`` and rho minimised (plus pbar, with
-    ``P <= pbar I``, when `bound_P`, so that cond(P) stays small).  Eq. (32)
+    ``P <= pbar I``, when `bound_P`, so that cond(P) stays small).  With
+    `max_rate` r, also ``He(P A - Y_j C) + 2 r P >= 0``: every mode of each
+    frozen error system then has ``Re(lambda) >= -r`` (an LMI region,
+    Chilali and Gahinet 1996), which keeps poorly conditioned designs from
+    placing modes so fast that the simulation turns stiff.  Eq. (32)
     (``H = -P^-1 Y``), Theorem 3's first step and the PI observer are all
     this problem for their own matrices.
 
@@ -334,6 +339,8 @@ def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False):
         Name prefix of the gains (``Y`` gives ``Y0``, ``Y1``, ...).
     ngains : int
     bound_P : bool, optional
+    max_rate : float, optional
+        Largest admissible decay rate r of a mode (``> decay``).
 
     Returns
     -------
@@ -354,6 +361,10 @@ def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False):
     """
     k = cases[0][2].shape[0]
     p = cases[0][3].shape[0]
+    if max_rate is not None and not (np.isfinite(max_rate) and
+                                     max_rate > decay):
+        raise ValueError(f"'max_rate' must exceed the decay rate {decay:g}, "
+                         f"got {max_rate!r}")
     mu = np.asarray(mu, dtype=float)
     lip = bool(np.any(mu > 0))
     lp = LMIProblem(title)
@@ -378,6 +389,11 @@ def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False):
                                    m if lip else None, G.shape[1])
         lp.negative(f"He(P A - {gains} C) + 2 alpha P (Lipschitz block)",
                     cond, rule=label)
+        if max_rate is not None:
+            lp.positive(f"He(P A - {gains} C) + 2 r P >= 0 (modes no faster "
+                        f"than r)", lambda alg, x, j=j, A=A, C=C: alg.he(
+                            alg.mm(x['P'], A) - alg.mm(x[f"{gains}{j}"], C))
+                        + 2 * max_rate * x['P'], rule=label, strict=False)
     for j in range(ngains):
         lp.positive(f"||{gains}_j|| <= rho", lambda alg, x, j=j: alg.block([
             [alg.scale(x['rho'], np.eye(p)), x[f"{gains}{j}"].T],

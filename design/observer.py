@@ -144,8 +144,8 @@ gives a decay rate above 0.05; 'decay' = 0.1 is out of reach
 
 def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
                        active=1.0, state_scale=None, output_scale=None,
-                       projection=None, solver='clarabel', name=None,
-                       **options):
+                       projection=None, max_rate=None, solver='clarabel',
+                       name=None, **options):
     """Observer gains H_i of the paper's Theorem 2 (eq. 32).
 
     Parameters
@@ -168,6 +168,11 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
         Design on ``z = T xs`` (xs the scaled state; rows of T orthonormal,
         spanning the complement of an invariant unobservable subspace);
         used by the bank.
+    max_rate : float, optional
+        Bound r on the speed of every mode of the frozen error systems,
+        ``Re(lambda(A_i + H_i C_i)) >= -r``; without it a poorly
+        conditioned pair of (A, C) can get modes at -1e3 that make any
+        simulation stiff.
     solver : str, optional
     name : str, optional
         Name of the design in messages.
@@ -228,7 +233,7 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
     # -C: the helper writes He(P A - Y C); eq. (32) has + Y_i C_i.
     lp = observer_lmi(title, [(v.names[i], i, A[i], -C[i])
                               for i in range(v.nrules)], np.eye(k), alpha,
-                      mu, 'Y', v.nrules, bound_P=True)
+                      mu, 'Y', v.nrules, bound_P=True, max_rate=max_rate)
 
     def recover(x):
         # Gains of the solved coordinates, acting on the scaled residual.
@@ -349,7 +354,8 @@ def _common_unobservable(v, rows, sx, tol):
 
 def isolation_bank(model, faults=2, decay=0.1, lipschitz=None, active=1.0,
                    state_scale=None, output_scale=None, tol=1e-9,
-                   coupling_tol=1e-3, solver='clarabel', **options):
+                   coupling_tol=1e-3, max_rate=None, solver='clarabel',
+                   **options):
     """Design the whole bank of isolation observers of eq. (51).
 
     One observer per set of `faults` sensors assumed faulty: it ignores
@@ -362,7 +368,7 @@ def isolation_bank(model, faults=2, decay=0.1, lipschitz=None, active=1.0,
     model : IT2TSSystem or sequence of (A, B, C) local models
     faults : int, optional
         m, the number of simultaneous sensor faults (``1 <= m < p``).
-    decay, lipschitz, active, state_scale, output_scale, solver
+    decay, lipschitz, active, state_scale, output_scale, max_rate, solver
         As in `lipschitz_observer`.
     tol : float, optional
         Rank tolerance of the observability analysis.
@@ -431,7 +437,7 @@ def isolation_bank(model, faults=2, decay=0.1, lipschitz=None, active=1.0,
                 model, decay=decay, outputs=kept, lipschitz=lipschitz,
                 active=active, state_scale=sx, output_scale=output_scale,
                 projection=proj if proj is not None else None,
-                solver=solver, name=name, **options)
+                max_rate=max_rate, solver=solver, name=name, **options)
         except InfeasibleDesignError as exc:
             observers.append(IsolationObserver(
                 faulty, kept, 'not isolable', None, proj,

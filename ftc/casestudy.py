@@ -26,10 +26,10 @@ from .controllers import create_fuzzy_controller_iosystem
 from .detection import create_detection_iosystem
 from .estimation import (create_augmented_observer_iosystem,
                          create_pi_observer_iosystem)
-from .hypersonic import hfv_fuzzy_model
+from .hypersonic import create_hfv_iosystem, hfv_fuzzy_model
 from .isolation import create_isolation_iosystem
 from .metrics import alarm_time, false_alarms, isolation_decision, rmse
-from .plant import create_plant_iosystem
+from .plant import create_deviation_iosystem, create_plant_iosystem
 from .simulation import simulate
 from .sources import (SensorFault, create_disturbance_iosystem,
                       create_reference_iosystem, create_sensor_iosystem,
@@ -70,6 +70,33 @@ def _pair_matrix(pair, p=5):
     return F
 
 
+def _plant_model(sc, model, info, structure):
+    """The simulated plant, in the designs' deviation coordinates.
+
+    ``fuzzy``: the design model itself, or with parameter uncertainty the
+    T-S model of the perturbed winged cone linearised at the nominal
+    operating points (the trim error then sits in its affine terms);
+    ``nonlinear``: the winged cone about the nominal reference trim.
+    """
+    m, unc = sc['model'], sc['uncertainty']
+    ts = sc['structure']['switch_time']
+    if sc['plant'] == 'nonlinear':
+        pars = dict(unc, switch_time=ts)
+        if structure is None:
+            pars['Ss'] = 0.0
+        hfv = create_hfv_iosystem(m['aero'], m['thrust'], sensors=False,
+                                  params=pars)
+        return create_deviation_iosystem(hfv, info['x_ref'], info['u_ref'],
+                                         name='hfv_plant')
+    if not any(unc.values()):
+        return model
+    plant, _ = hfv_fuzzy_model(
+        reference=tuple(m['reference']), premise=m['premise'],
+        structure=structure, switch_time=ts, aero=m['aero'],
+        thrust=m['thrust'], params=unc, operating=info, name='hfv_plant')
+    return plant
+
+
 def build_case(sc, solver='clarabel', progress=None):
     """Model, designs and both loops of a scenario.
 
@@ -99,22 +126,13 @@ def build_case(sc, solver='clarabel', progress=None):
     structure = None if kind == 'none' else kind
     ts = sc['structure']['switch_time']
     m = sc['model']
-    if sc['plant'] != 'fuzzy':
-        raise ValueError("scenario: 'plant' = 'nonlinear' is not supported "
-                         "yet by the case-study runner")
     say("IT2 T-S model of the winged cone")
     model, info = hfv_fuzzy_model(
         reference=tuple(m['reference']), points=[tuple(p) for p in
                                                  m['points']],
         premise=m['premise'], structure=structure, switch_time=ts,
         aero=m['aero'], thrust=m['thrust'])
-    plant_model = model
-    if any(sc['uncertainty'].values()):
-        plant_model, _ = hfv_fuzzy_model(
-            reference=tuple(m['reference']),
-            points=[tuple(p) for p in m['points']], premise=m['premise'],
-            structure=structure, switch_time=ts, aero=m['aero'],
-            thrust=m['thrust'], params=sc['uncertainty'], name='hfv_plant')
+    plant_model = _plant_model(sc, model, info, structure)
     sensors = info['sensors']
     D = np.array(sc['disturbance']['D'])
     act = 1.0 if structure is not None else 0.0
@@ -130,6 +148,7 @@ def build_case(sc, solver='clarabel', progress=None):
                               lipschitz_observer(
                                   model, decay=sc['diagnosis']['decay'],
                                   active=act,
+                                  max_rate=sc['diagnosis']['max_rate'],
                                   state_scale=scale,
                                   output_scale=RESIDUAL_SCALE,
                                   solver=solver))
@@ -137,6 +156,7 @@ def build_case(sc, solver='clarabel', progress=None):
     start = time.perf_counter()
     bank = design.isolation_bank(model, faults=2,
                                  decay=sc['diagnosis']['decay'], active=act,
+                                 max_rate=sc['diagnosis']['max_rate'],
                                  state_scale=scale,
                                  output_scale=RESIDUAL_SCALE,
                                  solver=solver)
@@ -194,7 +214,8 @@ def build_case(sc, solver='clarabel', progress=None):
                 sensors, faults, noise_gain=np.array(sc['noise']['gain'])),
             disturbance=create_disturbance_iosystem(d),
             reference=create_reference_iosystem(
-                yd, [f"yd_{s}" for s in sensors]),
+                yd, [f"yd_{s}" for s in sensors], tau=sc['command']['tau'],
+                start=sc['initial']),
             detector=create_detection_iosystem(
                 model, res['detection'], design.threshold(
                     res['detection'], diag['epsilon'], diag['beta']),
@@ -212,7 +233,8 @@ def build_case(sc, solver='clarabel', progress=None):
             controller=create_fuzzy_controller_iosystem(
                 model, res['nominal'], ftc=tolerant, D=D))
         loops['ftc' if tolerant else 'nominal'] = create_ftc_loop(**blocks)
-    X0 = initial_state(loops['ftc'], np.array(sc['initial']), yd)
+    yd0 = loops['ftc'].blocks['reference'].output(0.0, [], [])
+    X0 = initial_state(loops['ftc'], np.array(sc['initial']), yd0)
     return SimpleNamespace(
         pi_available=k_est is not None and pis[k_est] is not None,
         model=model, info=info, designs=record, results=res, loops=loops,
@@ -249,7 +271,8 @@ def run_case(sc, solver='clarabel', progress=None):
         say(f"simulating the {kind} loop")
         loop = case.loops[kind]
         case.responses[kind] = simulate(loop, T, case.X0, U=W,
-                                        params=params, method='fused')
+                                        params=params, method='fused',
+                                        **sc['integration'])
     t_sim = time.perf_counter() - t1
     resp = case.responses['ftc']
     first = min((f['onset'] for f in sc['faults']), default=np.inf)

@@ -6,7 +6,8 @@ run
     The case study: ``python -m ftc run SCENARIO --out DIR`` builds the
     models, solves every LMI, simulates the loop under nominal control and
     under FTC, and writes ``results.json``, the figures (PNG) and
-    ``report.html`` to DIR.
+    ``report.html`` to DIR; ``--plant fuzzy|nonlinear`` overrides the
+    scenario's plant.
 check
     Read and check a scenario (a shipped name such as ``paper`` or a TOML
     path) and print what it simulates.
@@ -48,6 +49,9 @@ def _parser():
     run = sub.add_parser('run', help="run a case-study scenario")
     run.add_argument('scenario', help="shipped name (e.g. paper) or path")
     run.add_argument('--out', required=True, help="output directory")
+    run.add_argument('--plant', choices=('fuzzy', 'nonlinear'),
+                     help="override the scenario's plant: the IT2 T-S "
+                     "model (as the paper) or the nonlinear winged cone")
     chk = sub.add_parser('check', help="check a scenario file")
     chk.add_argument('scenario', help="shipped name (e.g. paper) or path")
     des = sub.add_parser('design', help="solve the paper's design set for "
@@ -142,6 +146,8 @@ def main(argv=None):
                 sc = load_scenario(args.scenario)
             except ScenarioError as exc:
                 raise UsageError(str(exc)) from exc
+            if args.plant:
+                sc['plant'] = args.plant
             start = time.perf_counter()
 
             def say(msg):

@@ -236,7 +236,7 @@ def hfv_fuzzy_model(reference=(3750.0, 33500.0),
                     points=((3750.0, 33500.0), (3850.0, 34500.0)),
                     premise='paper', structure='literal', switch_time=20.0,
                     aero='mach15', thrust='standard', params=None,
-                    name='hfv_ts'):
+                    operating=None, name='hfv_ts'):
     """IT2 T-S model of the winged cone in deviation coordinates.
 
     Each rule is the linearisation (`fuzzyt2.local_rule`) at the trim of
@@ -266,6 +266,12 @@ def hfv_fuzzy_model(reference=(3750.0, 33500.0),
     switch_time : float, optional
     aero, thrust, params
         As in `create_hfv_iosystem`.
+    operating : dict, optional
+        The ``info`` of another call (``x_ref``, ``u_ref``, ``points``):
+        linearise at those states and inputs instead of trimming this
+        model.  With perturbed `params` this gives the uncertain plant in
+        the nominal model's coordinates (its affine terms then carry the
+        trim error).
     name : str, optional
 
     Returns
@@ -293,9 +299,14 @@ def hfv_fuzzy_model(reference=(3750.0, 33500.0),
     import fuzzyt2
     pars = dict(params or {}, switch_time=switch_time)
     hfv = create_hfv_iosystem(aero, thrust, sensors=False, params=pars)
-    x_ref, u_ref = trim(*reference, aero=aero, thrust=thrust, params=pars)
-    trims = [trim(V, h, aero=aero, thrust=thrust, params=pars)
-             for V, h in points]
+    if operating is not None:
+        x_ref, u_ref = operating['x_ref'], operating['u_ref']
+        trims = list(operating['points'])
+    else:
+        x_ref, u_ref = trim(*reference, aero=aero, thrust=thrust,
+                            params=pars)
+        trims = [trim(V, h, aero=aero, thrust=thrust, params=pars)
+                 for V, h in points]
     if len(trims) != 2:
         raise ValueError("'points' must hold two operating points")
     if premise == 'paper':

@@ -11,7 +11,68 @@ import numpy as np
 
 import fuzzyt2
 
-__all__ = ['create_plant_iosystem']
+__all__ = ['create_plant_iosystem', 'create_deviation_iosystem']
+
+
+def create_deviation_iosystem(sys, x_ref, u_ref, name=None):
+    """A system in deviation coordinates about an operating point.
+
+    States, inputs and outputs become ``x - x_ref``, ``u - u_ref`` and
+    ``y - y(x_ref, u_ref)``, the coordinates of a T-S model built by
+    `fuzzyt2.local_rule` with ``reference=(x_ref, u_ref)``, so a nonlinear
+    plant can replace that model in a loop designed for it.
+
+    Parameters
+    ----------
+    sys : control.NonlinearIOSystem
+        Continuous-time system in absolute coordinates.
+    x_ref, u_ref : array_like
+        The operating point (for example a trim).
+    name : str, optional
+        Default: the system's name with ``_dev`` appended.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Same signal names and parameters as `sys`; attribute ``reference``
+        holds ``(x_ref, u_ref, y_ref)``.
+
+    Examples
+    --------
+    >>> x0, u0 = ftc.trim(3750.0, 33500.0)
+    >>> dev = ftc.create_deviation_iosystem(ftc.create_hfv_iosystem(), x0, u0)
+    >>> bool(np.allclose(dev.dynamics(0.0, np.zeros(5), np.zeros(2)), 0,
+    ...                  atol=1e-8)), dev.output(0.0, np.zeros(5), [0, 0])
+    (True, array([0., 0., 0., 0., 0.]))
+    """
+    if not isinstance(sys, ct.NonlinearIOSystem) or not sys.isctime():
+        raise TypeError("'sys' must be a continuous-time "
+                        "control.NonlinearIOSystem")
+    xr = np.asarray(x_ref, dtype=float).reshape(-1)
+    ur = np.asarray(u_ref, dtype=float).reshape(-1)
+    for arg, val, size in (('x_ref', xr, sys.nstates),
+                           ('u_ref', ur, sys.ninputs)):
+        if val.size != size or not np.all(np.isfinite(val)):
+            raise ValueError(f"'{arg}' must be {size} finite numbers, got "
+                             f"{val.size}")
+    yr = np.asarray(sys.outfcn(0.0, xr, ur, sys.params), dtype=float)
+
+    def upd(t, x, u, params):
+        return np.asarray(sys.updfcn(t, x + xr, u + ur, params), dtype=float)
+
+    def out(t, x, u, params):
+        return np.asarray(sys.outfcn(t, x + xr, u + ur, params),
+                          dtype=float) - yr
+
+    dev = ct.nlsys(upd, out, inputs=list(sys.input_labels),
+                   states=list(sys.state_labels),
+                   outputs=list(sys.output_labels),
+                   name=name or f"{sys.name}_dev", params=dict(sys.params))
+    dev.reference = (xr, ur, yr)
+    for attr in ('event_times', '_feedthrough'):
+        if hasattr(sys, attr):
+            setattr(dev, attr, getattr(sys, attr))
+    return dev
 
 
 def create_plant_iosystem(sys, D=None, sensors=None, disturbances=('d',),
@@ -84,8 +145,13 @@ def create_plant_iosystem(sys, D=None, sensors=None, disturbances=('d',),
     plant.D = Dm
     plant.sensor_names = sensors
     plant.event_times = list(getattr(sys, 'event_times', []) or [])
-    # Outputs depend on u only through a feedthrough D_i.
-    has_d = not isinstance(sys, fuzzyt2.IT2TSSystem) or any(
-        np.any(r.D) for r in sys.rules)
-    plant._feedthrough = set(sys.input_labels) if has_d else set()
+    # Outputs depend on u only through a feedthrough D_i; a system that
+    # declares its own feedthrough inputs is trusted, any other is assumed
+    # to depend on all of them.
+    if hasattr(sys, '_feedthrough'):
+        plant._feedthrough = set(sys._feedthrough)
+    else:
+        has_d = not isinstance(sys, fuzzyt2.IT2TSSystem) or any(
+            np.any(r.D) for r in sys.rules)
+        plant._feedthrough = set(sys.input_labels) if has_d else set()
     return plant

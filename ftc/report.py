@@ -123,6 +123,11 @@ def _design_rows(case):
     return rows
 
 
+def _number(value, spec='.4g'):
+    """Template filter: a number, or 'n/a' for a figure not measured."""
+    return 'n/a' if value is None else format(value, spec)
+
+
 def write_outputs(results, case, out):
     """Write results.json, the PNG figures and report.html to `out`.
 
@@ -156,6 +161,7 @@ def write_outputs(results, case, out):
     env = jinja2.Environment(
         loader=jinja2.PackageLoader('ftc', 'templates'),
         autoescape=jinja2.select_autoescape(['html']))
+    env.filters['num'] = _number
     html = env.get_template('report.html').render(
         results=results, scenario=case.scenario, designs=_design_rows(case),
         images=images, eigs=eigs,

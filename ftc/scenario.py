@@ -5,7 +5,9 @@ simulates; ``nonlinear``: the winged-cone model), the final time and
 output step, the seed, the fuzzy model's construction, initial and desired
 states (deviations from the reference trim), sensor faults, the input
 disturbance, the output noise, the variable-structure switch, parameter
-uncertainties and the residual evaluation.  The package ships ``paper``
+uncertainties, the residual evaluation, an optional command filter
+(``command.tau``: 0 gives the paper's step commands) and the integrator's
+tolerances (``integration.rtol``, ``integration.atol``).  The package ships ``paper``
 (section 4 of the paper); `load_scenario` takes a shipped name or a path.
 
 Every key is checked against the schema below: an unknown key, a wrong
@@ -82,7 +84,7 @@ def _known(table, key, allowed):
 
 _TOP = ('name', 'description', 'plant', 'final_time', 'output_step', 'seed',
         'model', 'initial', 'desired', 'faults', 'disturbance', 'noise',
-        'structure', 'uncertainty', 'diagnosis')
+        'structure', 'uncertainty', 'diagnosis', 'command', 'integration')
 _FAULT = ('sensor', 'kind', 'onset', 'magnitude', 'omega', 'phase', 'tau',
           'period', 'duty', 'end')
 _UNCERTAIN = ('dm', 'dIyy', 'dS', 'dSs', 'dce', 'dcq', 'drho')
@@ -145,6 +147,22 @@ def parse_scenario(data, source='scenario'):
         _known(table, part, SENSORS)
         out[part] = [_number(table.get(s, 0.0), f"{part}.{s}")
                      for s in SENSORS]
+
+    integ = _table(data.get('integration', {}), 'integration')
+    _known(integ, 'integration', ('rtol', 'atol'))
+    # RK45 tolerances: 1e-4 / 1e-6 gives the figures of merit of the paper
+    # scenario to 5 digits of the 1e-6 / 1e-8 run, with a third of the
+    # right-hand-side evaluations.
+    out['integration'] = dict(
+        rtol=_number(integ.get('rtol', 1e-4), 'integration.rtol',
+                     positive=True),
+        atol=_number(integ.get('atol', 1e-6), 'integration.atol',
+                     positive=True))
+
+    cmd = _table(data.get('command', {}), 'command')
+    _known(cmd, 'command', ('tau',))
+    out['command'] = dict(tau=_number(cmd.get('tau', 0.0), 'command.tau',
+                                      0.0))
 
     faults = data.get('faults', [])
     if not isinstance(faults, list):
@@ -210,7 +228,7 @@ def parse_scenario(data, source='scenario'):
 
     diag = _table(data.get('diagnosis', {}), 'diagnosis')
     _known(diag, 'diagnosis', ('evaluation', 'tau', 'epsilon', 'beta',
-                               'hold', 'decay'))
+                               'hold', 'decay', 'max_rate'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
                            'diagnosis.evaluation', ('raw', 'lowpass', 'rms')),
@@ -221,7 +239,12 @@ def parse_scenario(data, source='scenario'):
         hold=_number(diag.get('hold', 1.0), 'diagnosis.hold',
                      positive=True),
         decay=_number(diag.get('decay', 0.05), 'diagnosis.decay',
-                      positive=True))
+                      positive=True),
+        max_rate=_number(diag.get('max_rate', 10.0), 'diagnosis.max_rate',
+                         positive=True))
+    if out['diagnosis']['max_rate'] <= out['diagnosis']['decay']:
+        raise ScenarioError("scenario: 'diagnosis.max_rate' must exceed "
+                            "'diagnosis.decay'")
     return out
 
 

@@ -252,8 +252,8 @@ def create_disturbance_iosystem(fn, outputs=('d',), name='disturbance'):
                     inputs=0, outputs=outputs, name=name)
 
 
-def create_reference_iosystem(values, outputs, steps=None,
-                              name='reference'):
+def create_reference_iosystem(values, outputs, steps=None, tau=0.0,
+                              start=None, name='reference'):
     """Static block of references: constants with optional steps.
 
     Parameters
@@ -263,12 +263,24 @@ def create_reference_iosystem(values, outputs, steps=None,
     outputs : list of str
     steps : list of (time, array_like), optional
         New values from the given times on.
+    tau : float, optional
+        Time constant of a command filter: with ``tau > 0`` each change
+        (from `start` at t = 0, then at each step) is followed as the
+        critically damped response ``1 - (1 + s) exp(-s)``, ``s = (t -
+        t_k) / tau``, which starts with zero rate.  It is written in closed
+        form, so the block stays static.
+    start : array_like, optional
+        Value the filtered command starts from (default `values`).
 
     Examples
     --------
     >>> ref = ftc.create_reference_iosystem([0.0], ['yd'], [(1.0, [2.0])])
     >>> float(ref.output(0.5, [], [])[0]), float(ref.output(1.5, [], [])[0])
     (0.0, 2.0)
+    >>> slow = ftc.create_reference_iosystem([1.0], ['yd'], tau=2.0,
+    ...                                      start=[0.0])
+    >>> [round(float(slow.output(t, [], [])[0]), 4) for t in (0, 2, 20)]
+    [0.0, 0.2642, 0.9995]
     """
     base = np.asarray(values, dtype=float).reshape(-1)
     outputs = list(outputs)
@@ -280,11 +292,29 @@ def create_reference_iosystem(values, outputs, steps=None,
         if v.size != base.size or t < 0:
             raise ValueError("'steps' must be (time >= 0, values) pairs")
 
+    tau = float(tau)
+    if not (np.isfinite(tau) and tau >= 0):
+        raise ValueError(f"'tau' must be a number >= 0, got {tau}")
+    first = base if start is None else np.asarray(start, float).reshape(-1)
+    if first.shape != base.shape or not np.all(np.isfinite(first)):
+        raise ValueError("'start' must be finite, one per output")
+
     def out(t, x, u, params):
-        val = base
+        if not tau:
+            val = base
+            for ts, v in table:
+                if t >= ts:
+                    val = v
+            return val
+        # Filtered: each change adds its own smooth transition.
+        s = t / tau
+        val = first + (base - first) * (1.0 - (1.0 + s) * np.exp(-s))
+        prev = base
         for ts, v in table:
             if t >= ts:
-                val = v
+                s = (t - ts) / tau
+                val = val + (v - prev) * (1.0 - (1.0 + s) * np.exp(-s))
+            prev = v
         return val
 
     sys = ct.nlsys(None, out, inputs=0, outputs=outputs, name=name)

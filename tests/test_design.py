@@ -171,6 +171,24 @@ def test_lipschitz_observer_error_decays_at_the_requested_rate():
         2 * alpha / res.info['cond_P'])
 
 
+def test_max_rate_keeps_every_mode_in_the_strip():
+    sys = paper_two_rule_system(structure='paper')
+    free = design.lipschitz_observer(sys, decay=0.3, lipschitz=0.1)
+    res = design.lipschitz_observer(sys, decay=0.3, lipschitz=0.1,
+                                    max_rate=1.0)
+    v = design.vertices(sys, active=1.0)
+    fastest = []
+    for A, C, H, Hf in zip(v.A, v.C, res.gains['H'], free.gains['H']):
+        lam = np.linalg.eigvals(A + H @ C).real
+        assert -1.0 - 1e-6 <= lam.min() and lam.max() < -0.3 + 1e-6
+        fastest.append(np.linalg.eigvals(A + Hf @ C).real.min())
+    assert min(fastest) < -1.0          # the bound is active here
+    assert any('modes no faster than r' in c.condition and c.ok
+               for c in res.checks)
+    with pytest.raises(ValueError, match="'max_rate' must exceed"):
+        design.lipschitz_observer(sys, decay=0.3, max_rate=0.2)
+
+
 def test_scaling_does_not_change_the_verdict_and_returns_original_units():
     sys = paper_two_rule_system()
     res = design.lipschitz_observer(

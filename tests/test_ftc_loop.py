@@ -216,3 +216,19 @@ def test_bank_update_matches_its_equations_after_a_primed_memo(example):
                                       for i in range(model.nrules))
         want[m] += gain @ E[m]
     np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_filtered_reference_is_smooth_and_reaches_each_value():
+    ref = ftc.create_reference_iosystem([10.0], ['yd'], steps=[(5.0, [4.0])],
+                                        tau=0.5, start=[0.0])
+    t = np.linspace(0, 12, 1201)
+    y = np.array([ref.output(tk, [], [])[0] for tk in t])
+    assert y[0] == 0.0
+    # Zero initial rate: after 0.01 s a first-order filter would be at
+    # 0.198, the critically damped shape is at 10 (1 - 1.02 e^-0.02).
+    assert y[1] == pytest.approx(10 * (1 - 1.02 * np.exp(-0.02)))
+    assert y[t.searchsorted(4.99)] == pytest.approx(10.0, abs=1e-2)
+    assert y[-1] == pytest.approx(4.0, abs=1e-3)
+    assert np.max(np.abs(np.diff(y))) < 0.1      # no jump at 5 s
+    with pytest.raises(ValueError, match="'tau' must be"):
+        ftc.create_reference_iosystem([1.0], ['yd'], tau=-1.0)

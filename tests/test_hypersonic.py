@@ -234,3 +234,30 @@ def test_reduced_estimator_recovers_v_and_h_faults_under_nominal_control():
     for name, cmd in (('y_V', 100.0), ('y_h', 1000.0)):
         assert ftc.rmse(resp_ftc, name, cmd, after=40.0) < \
             ftc.rmse(resp, name, cmd, after=40.0) / 5
+
+
+def test_deviation_plant_is_the_winged_cone_about_the_trim():
+    x0, u0 = ftc.trim(3750.0, 33500.0)
+    hfv = ftc.create_hfv_iosystem()
+    dev = ftc.create_deviation_iosystem(hfv, x0, u0)
+    dx, du = np.array([5.0, 1e-3, 20.0, 2e-3, 1e-3]), np.array([1e-3, 0.01])
+    assert np.allclose(dev.dynamics(25.0, dx, du, dev.params),
+                       hfv.dynamics(25.0, x0 + dx, u0 + du, hfv.params))
+    assert np.allclose(dev.output(0.0, dx, du), dx)
+    assert dev.event_times == hfv.event_times == [20.0]
+    with pytest.raises(ValueError, match="'u_ref' must be 2 finite"):
+        ftc.create_deviation_iosystem(hfv, x0, [0.0, np.nan])
+
+
+def test_uncertain_fuzzy_plant_keeps_the_nominal_coordinates():
+    model, info = ftc.hfv_fuzzy_model(structure='derived')
+    pert, _ = ftc.hfv_fuzzy_model(structure='derived',
+                                  params={'dm': 0.1, 'dS': -0.1},
+                                  operating=info)
+    # At the nominal trim the perturbed vehicle is no longer in
+    # equilibrium: its affine terms carry the trim error.
+    hfv = ftc.create_hfv_iosystem(params={'dm': 0.1, 'dS': -0.1})
+    f = hfv.dynamics(0.0, info['x_ref'], info['u_ref'])
+    assert np.allclose(pert.rules[0].a, f, rtol=1e-6, atol=1e-9)
+    assert abs(f[1]) > 1e-5          # lift no longer balances weight
+    assert np.allclose(model.rules[0].a, 0, atol=1e-9)

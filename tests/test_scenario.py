@@ -46,6 +46,10 @@ def write(tmp_path, text):
     ("seed = 1.5\n", "'seed' must be a nonnegative integer"),
     ("final_time = 1.0\noutput_step = 2.0\n", "'output_step' must be smaller"),
     ("final_time = = 3\n", "is not valid TOML"),
+    ("[command]\ntau = -1.0\n", "'command.tau' must be >= 0"),
+    ("[integration]\nrtol = 0\n", "'integration.rtol' must be positive"),
+    ("[diagnosis]\ndecay = 0.5\nmax_rate = 0.4\n",
+     "'diagnosis.max_rate' must exceed"),
 ])
 def test_malformed_scenarios_name_the_key(tmp_path, text, message):
     path = write(tmp_path, text)
