@@ -223,7 +223,8 @@ def build_case(sc, solver='clarabel', progress=None):
             isolation=create_isolation_iosystem(
                 model, bank, diag['epsilon'], diag['beta'],
                 evaluation=diag['evaluation'], tau=diag['tau'],
-                hold=diag['hold'], premise='measurement'),
+                hold=diag['hold'], premise='measurement',
+                enable='det_latch'),
             estimator=create_augmented_observer_iosystem(
                 model, est, select='iso_decision', sensors=sensors,
                 premise='measurement'),

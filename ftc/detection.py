@@ -73,13 +73,15 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
         estimation error does not excite a grade mismatch.
     prefix : str, optional
         Prefix of the output names: ``<prefix>_r``, ``<prefix>_reval``,
-        ``<prefix>_J``, ``<prefix>_alarm``.
+        ``<prefix>_J``, ``<prefix>_alarm``, ``<prefix>_latch`` (1 from the
+        first alarm on), then the state estimate ``<prefix>_xhat_<state>``.
     name : str, optional
 
     Returns
     -------
     control.NonlinearIOSystem
-        States ``<prefix>_xhat_<state>`` (and the evaluation filter);
+        States ``<prefix>_xhat_<state>``, the evaluation filter (if any)
+        and ``<prefix>_alarmed`` (time spent in alarm);
         inputs: the model's inputs, then the measurements.
 
     Examples
@@ -87,8 +89,8 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
     >>> model = fuzzyt2.examples.paper_two_rule_system()
     >>> obs = design.lipschitz_observer(model, decay=0.2, active=0.0)
     >>> det = ftc.create_detection_iosystem(model, obs, 0.5)
-    >>> det.output_labels
-    ['det_r', 'det_reval', 'det_J', 'det_alarm']
+    >>> det.output_labels[:5], det.output_labels[-1]
+    (['det_r', 'det_reval', 'det_J', 'det_alarm', 'det_latch'], 'det_xhat_q')
     """
     _check_model(model)
     if not isinstance(observer, _design.DesignResult) or 'H' not in \
@@ -130,28 +132,35 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
     def residual(t, x, u, params):
         return memo(t, x, u)
 
+    def alarm(t, x, r):
+        rev = float(ev.value(x[n:n + nev], np.array([r]))[0])
+        Jt = float(J(t))
+        return rev, Jt, rev > Jt
+
     def upd(t, x, u, params):
         h, e = residual(t, x, u, params)
         dx = model._dynamics(t, x[:n], u[:nu], params, h=h) + \
             (h @ Hflat).reshape(n, p) @ e
-        if nev:
-            dx = np.concatenate([dx, ev.derivative(x[n:],
-                                                   np.array([np.linalg.norm(e)]))])
-        return dx
+        r = np.linalg.norm(e)
+        parts = [dx, ev.derivative(x[n:n + nev], np.array([r]))]
+        # Time spent in alarm: zero until the first alarm, then latched.
+        parts.append([1.0 if alarm(t, x, r)[2] else 0.0])
+        return np.concatenate(parts)
 
     def out(t, x, u, params):
         _, e = residual(t, x, u, params)
         r = np.linalg.norm(e)
-        rev = float(ev.value(x[n:], np.array([r]))[0])
-        Jt = float(J(t))
-        return np.array([r, rev, Jt, 1.0 if rev > Jt else 0.0])
+        rev, Jt, on = alarm(t, x, r)
+        return np.concatenate([[r, rev, Jt, 1.0 if on else 0.0,
+                                1.0 if x[-1] > 0 else 0.0], x[:n]])
 
     states = [f"{prefix}_xhat_{s}" for s in model.state_labels] + \
-        ([f"{prefix}_filter"] if nev else [])
+        ([f"{prefix}_filter"] if nev else []) + [f"{prefix}_alarmed"]
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas,
                    states=states,
                    outputs=[f"{prefix}_{k}" for k in ('r', 'reval', 'J',
-                                                       'alarm')],
+                                                       'alarm', 'latch')] +
+                   [f"{prefix}_xhat_{s}" for s in model.state_labels],
                    name=name, params=dict(model.params))
     blk.evaluation = ev
     blk.threshold = J
@@ -162,5 +171,5 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
     blk.state_count = n
     # Started at the plant's state, as in the paper (r(0) = 0).
     blk.initial = lambda x0: np.concatenate([np.asarray(x0, float),
-                                             np.zeros(nev)])
+                                             np.zeros(nev + 1)])
     return blk

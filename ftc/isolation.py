@@ -18,7 +18,7 @@ none is and -2 when several are (not isolable).
 A time-varying fault lets other observers match briefly (near its zero
 crossings), so the instantaneous index flickers.  The decision is
 therefore latched through evidence states, ``de_m/dt = 1`` while observer
-m alone matches: ``<prefix>_decision`` is the observer with the most
+m alone matches (and, with an ``enable`` input, while detection alarms): ``<prefix>_decision`` is the observer with the most
 evidence once it has reached `hold` seconds (-1 before).  It is what fixes
 F for estimation and compensation, as in the paper once isolation is done.
 """
@@ -37,7 +37,7 @@ __all__ = ['create_isolation_iosystem']
 def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
                               epsilon_reduced=None, evaluation='rms',
                               tau=1.0, hold=1.0, measurements=None,
-                              premise='estimate', prefix='iso',
+                              premise='estimate', enable=None, prefix='iso',
                               name='isolation'):
     """Isolation bank block: residuals, thresholds and the decision.
 
@@ -59,6 +59,11 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
     premise : {'estimate', 'measurement'}, optional
         As in `create_detection_iosystem`; with measurements, the premise
         sensors must be among those every observer trusts (healthy).
+    enable : str, optional
+        Name of an extra input (for example the detector's ``det_latch``)
+        that gates the evidence: it accumulates only while that input is
+        above 0.5, so the bank decides after a detected fault, not on a
+        model-error transient of its own before any alarm.
     prefix : str, optional
         Outputs: ``<prefix>_r[m]``, ``<prefix>_rr[m]``, ``<prefix>_J[m]``,
         ``<prefix>_Jr[m]``, ``<prefix>_match[m]``, ``<prefix>_index``,
@@ -167,9 +172,10 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
         return Z, X, h, E, decide(t, x, E)
 
     memo = residual_memo(_errors, model, nu)
+    ny = nu + p                 # an `enable` input comes after these
 
     def errors(t, x, u, params):
-        return memo(t, x, u)
+        return memo(t, x, u[:ny])
 
     def decide(t, x, E):
         raw = np.concatenate([np.linalg.norm(E, axis=1),
@@ -207,7 +213,7 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
             dZ = dZ + h[:, i:i + 1] * np.matmul(Pi, gv[:, :, None])[:, :, 0]
         raw, _, _, _, _, _, index = decided
         evidence = np.zeros(M)
-        if index >= 0:
+        if index >= 0 and (enable is None or u[ny] > 0.5):
             evidence[index] = 1.0
         parts = [dZ.reshape(-1)]
         if nev:
@@ -229,7 +235,10 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
     states = [f"{prefix}_z{m}[{j}]" for m in range(M) for j in range(n)]
     states += [f"{prefix}_filter[{j}]" for j in range(nev)]
     states += [f"{prefix}_evidence[{m}]" for m in range(M)]
-    blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas,
+    if enable is not None and not isinstance(enable, str):
+        raise TypeError(f"'enable' must be a signal name, got {enable!r}")
+    gate = [enable] if enable is not None else []
+    blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas + gate,
                    states=states, outputs=labels, name=name,
                    params=dict(model.params))
     has_d = any(np.any(rule.D) for rule in model.rules)

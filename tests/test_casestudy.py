@@ -1,11 +1,13 @@
-"""The paper's scenario end to end on the winged cone's IT2 T-S model.
+"""The case study end to end: the paper's scenario on the winged cone's
+IT2 T-S model, the same on the nonlinear winged cone, and a fault-free run
+with +-10 % parameter uncertainty.
 
-Checked here: every design of the method is solved and verified; no alarm
-before the first fault at 20 s and one within 1 s of it; the isolated pair
-is exactly V and h, decided after the onset; the fault estimates are within 10 % of
-the amplitudes; the adaptive disturbance estimate beats the PI observer by
-more than 2x; FTC tracking of V and h is more than 5x better than nominal
-control.
+Checked on ``paper``: every design of the method is solved and verified;
+no alarm before the first fault at 20 s and one within 1 s of it; the
+isolated pair is exactly V and h, decided after the onset; the fault
+estimates are within 10 % of the amplitudes; the adaptive disturbance
+estimate beats the PI observer by more than 2x; FTC tracking of V and h is
+more than 5x better than nominal control.
 """
 
 import numpy as np
@@ -71,12 +73,15 @@ def test_results_have_the_required_keys(paper_run):
     assert np.isfinite(results['timing']['simulation_s'])
 
 
-def test_nonlinear_plant_is_refused_with_a_message():
+def test_plant_override_builds_the_winged_cone_in_deviations():
     sc = ftc.load_scenario('paper')
     sc['plant'] = 'nonlinear'
-    with pytest.raises(ValueError, match="'plant' = 'nonlinear' is not "
-                                         "supported yet"):
-        ftc.build_case(sc)
+    case = ftc.build_case(sc)
+    plant = case.loops['ftc'].blocks['plant']
+    assert plant.model.name == 'hfv_plant'
+    # The start trim is an equilibrium of the deviation plant.
+    dx = plant.dynamics(0.0, np.zeros(5), np.zeros(3))
+    assert np.max(np.abs(dx)) < 1e-8
 
 
 def test_outputs_are_written_and_the_report_escapes(paper_run, tmp_path):
@@ -113,6 +118,8 @@ def test_report_renders_in_headless_chromium(paper_run, tmp_path):
     shot = tmp_path / 'shot.png'
     subprocess.run([browser, '--headless', '--no-sandbox', '--disable-gpu',
                     '--disable-background-networking', '--no-first-run',
+                    '--disable-component-update', '--disable-sync',
+                    '--disable-quic',
                     f'--user-data-dir={tmp_path / "profile"}',
                     f'--screenshot={shot}', '--window-size=1200,2000',
                     paths['report'].as_uri()], check=True, timeout=120,
@@ -126,3 +133,40 @@ def test_run_command_errors_are_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'neither a shipped scenario' in err[0]
     assert main(['run', 'paper']) == 2          # --out is required
+
+
+@pytest.fixture(scope='module')
+def nonlinear_run():
+    return ftc.run_case(ftc.load_scenario('nonlinear'))[0]
+
+
+def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(
+        nonlinear_run):
+    res = nonlinear_run
+    assert res['plant'] == 'nonlinear'
+    assert res['detection']['false_alarms'] == 0
+    assert 20.0 <= res['detection']['alarm_time'] <= 20.5
+    assert res['isolation']['sensors'] == ['V', 'h']
+    assert 20.0 < res['isolation']['decision_time'] <= 22.0
+    est = res['estimation']
+    assert est['fault_rmse']['h'] < 0.1 * 100.0
+    assert est['disturbance_rmse'] < 0.5 * est['disturbance_rmse_pi']
+    # Known gap (see the report): the V and h faults are estimated by dead
+    # reckoning of the V-h mode, which the other sensors cannot see, so the
+    # model's error on the climb biases the V estimate.
+    assert est['fault_rmse']['V'] < 30.0
+    tr = res['tracking']
+    assert tr['ftc']['V_rmse'] < tr['nominal']['V_rmse']
+
+
+def test_uncertain_fault_free_run_raises_no_alarm():
+    sc = ftc.load_scenario('uncertain')
+    assert not sc['faults'] and all(abs(v) == 0.1 for v in
+                                    sc['uncertainty'].values())
+    res, case = ftc.run_case(sc)
+    assert res['detection'] == {'alarm_time': None, 'false_alarms': 0}
+    assert res['isolation']['sensors'] is None
+    # The threshold keeps a margin over the largest evaluated residual.
+    reval = case.responses['ftc'].outputs[
+        list(case.responses['ftc'].output_labels).index('det_reval')]
+    assert reval.max() < 0.9 * sc['diagnosis']['epsilon']

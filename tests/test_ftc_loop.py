@@ -232,3 +232,34 @@ def test_filtered_reference_is_smooth_and_reaches_each_value():
     assert np.max(np.abs(np.diff(y))) < 0.1      # no jump at 5 s
     with pytest.raises(ValueError, match="'tau' must be"):
         ftc.create_reference_iosystem([1.0], ['yd'], tau=-1.0)
+
+
+def test_isolation_evidence_waits_for_the_enable_input():
+    ex = four_sensor_example()
+    model, bank = ex.model, ex.designs['bank']
+    iso = ftc.create_isolation_iosystem(model, bank, epsilon=0.3,
+                                        evaluation='raw', enable='det_latch')
+    assert iso.input_labels[-1] == 'det_latch'
+    x0 = np.array([0.2, -0.1, 0.3, 0.0])
+    # Sensors x1 and x3 off by 2: only the observer ignoring them matches.
+    y = x0 + np.array([2.0, 0.0, 2.0, 0.0])
+    X = iso.initial(x0)
+    k = iso.faulty_sets.index((0, 2))
+    for gate, expect in ((0.0, 0.0), (1.0, 1.0)):
+        u = np.concatenate([[0.0, 0.0], y, [gate]])
+        evidence = iso.updfcn(0.0, X, u, iso.params)[-len(iso.faulty_sets):]
+        assert evidence[k] == expect
+        assert evidence.sum() == expect
+
+
+def test_detector_latches_its_first_alarm():
+    ex = four_sensor_example()
+    det = ex.detector
+    labels = det.output_labels
+    assert labels[3:5] == ['det_alarm', 'det_latch']
+    assert labels[5:] == [f"det_xhat_{s}" for s in STATES]
+    x = det.initial(np.zeros(4))
+    assert det.outfcn(0.0, x, np.zeros(6), det.params)[4] == 0.0
+    x[-1] = 0.5                       # half a second in alarm so far
+    out = det.outfcn(0.0, x, np.zeros(6), det.params)
+    assert out[3] == 0.0 and out[4] == 1.0
