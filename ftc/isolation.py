@@ -18,8 +18,9 @@ none is and -2 when several are (not isolable).
 A time-varying fault lets other observers match briefly (near its zero
 crossings), so the instantaneous index flickers.  The decision is
 therefore latched through evidence states, ``de_m/dt = 1`` while observer
-m alone matches (and, with an ``enable`` input, while detection alarms): ``<prefix>_decision`` is the observer with the most
-evidence once it has reached `hold` seconds (-1 before).  It is what fixes
+m alone matches (and, with an ``enable`` input, once detection has
+alarmed): ``<prefix>_decision`` is the observer with the most evidence
+once it has reached `hold` seconds (-1 before).  It is what fixes
 F for estimation and compensation, as in the paper once isolation is done.
 """
 
