@@ -84,6 +84,7 @@ def handwritten(b):
     faults, d, yd = b['faults'], b['d'], b['yd']
     n = 5
     Hd = np.stack(b['det'].gains['H'])
+    thr = design.threshold(b['det'], epsilon=0.05)
     tau_ev = 0.5
     # Bank, padded as in the block.
     obs = [o for o in b['bank'] if o.isolable]
@@ -107,9 +108,10 @@ def handwritten(b):
     Bp = np.stack([np.linalg.pinv(x) for x in B])
     GP = nom.info['Gamma1'] @ nom.variables['P_c']
     tau = 0.05
-    sl = dict(x=slice(0, 5), det=slice(5, 11), iso=slice(11, 11 + M * n),
-              isof=slice(11 + M * n, 11 + M * n + 2 * M),
-              isoe=slice(11 + M * n + 2 * M, 11 + M * n + 3 * M))
+    # Detection: estimate, RMS filter, time in alarm.
+    sl = dict(x=slice(0, 5), det=slice(5, 12), iso=slice(12, 12 + M * n),
+              isof=slice(12 + M * n, 12 + M * n + 2 * M),
+              isoe=slice(12 + M * n + 2 * M, 12 + M * n + 3 * M))
     e0 = sl['isoe'].stop
     sl.update(est=slice(e0, e0 + Nau + 1 + 5 + 1),
               ctrl=slice(e0 + Nau + 7, e0 + Nau + 7 + 10))
@@ -156,6 +158,8 @@ def handwritten(b):
             np.einsum('r,rij,j->i', hd, B, u) + \
             np.einsum('r,rij,j->i', hd, Hd, ed)
         dz[sl['det']][5] = (ed @ ed - z[sl['det']][5]) / tau_ev
+        dz[sl['det']][6] = 1.0 if np.sqrt(max(z[sl['det']][5], 0.0)) > \
+            thr(t) else 0.0
         # Bank.
         Z = z[sl['iso']].reshape(M, n)
         X = np.einsum('mab,mb->ma', R, Z)

@@ -87,12 +87,14 @@ class LastCall:
         self.value = None
 
     def __call__(self, t, *arrays):
-        key = self.key
-        if key is not None and key[0] == t and all(
-                np.array_equal(a, b) for a, b in zip(key[1:], arrays)):
+        # Raw bytes compare exactly (as array_equal does for finite
+        # values) at a fraction of the cost on small arrays.
+        key = (t,) + tuple(np.ascontiguousarray(a, dtype=float).tobytes()
+                           for a in arrays)
+        if key == self.key:
             return self.value
         self.value = self.fn(t, *arrays)
-        self.key = (t,) + tuple(np.array(a, copy=True) for a in arrays)
+        self.key = key
         return self.value
 
 
@@ -119,8 +121,15 @@ def residual_memo(fn, model, ncontrol):
     memo = LastCall(fn)
     key_all = any(np.any(rule.D) for rule in model.rules)
 
+    if key_all:
+        return memo
+
     def call(t, x, u):
-        if key_all:
-            return memo(t, x, u)
-        return memo(t, x, np.concatenate([np.zeros(ncontrol), u[ncontrol:]]))
+        key = (t, x.tobytes(), u[ncontrol:].tobytes())
+        if key == memo.key:
+            return memo.value
+        memo.value = fn(t, x, np.concatenate([np.zeros(ncontrol),
+                                              u[ncontrol:]]))
+        memo.key = key
+        return memo.value
     return call

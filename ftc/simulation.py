@@ -69,6 +69,17 @@ class FusedLoop:
             yi += sys.noutputs
         self.nu_total, self.ny_total = ui, yi
         self.order = self._order(subs)
+        # Where every input is one output with weight 1 (the usual case),
+        # a gather gives bitwise what the product C @ y gives (the other
+        # terms are exact zeros), at a fraction of the cost; index ny
+        # points at an appended zero for inputs fed by no output.
+        nz = self.C != 0
+        self.gather = None
+        if np.all(nz.sum(axis=1) <= 1) and np.all(self.C[nz] == 1.0):
+            src = np.full(ui, yi)
+            rows, cols = np.nonzero(nz)
+            src[rows] = cols
+            self.gather = [src[sl] for sl in self.us]
 
     def _depends(self, k, sys):
         """Blocks whose outputs feed the inputs block k's output uses."""
@@ -104,9 +115,16 @@ class FusedLoop:
         if self.order is None:
             ulist, ylist = self.loop._compute_static_io(t, x, u)
             return ylist[:self.ny_total], ulist
-        y = np.zeros(self.ny_total)
         subs = self.loop.syslist
         Iu = self.I @ u
+        if self.gather is not None:
+            ye = np.zeros(self.ny_total + 1)
+            for k in self.order:
+                uk = ye[self.gather[k]] + Iu[self.us[k]]
+                ye[self.ys[k]] = subs[k]._out(t, x[self.xs[k]], uk)
+            y = ye[:-1]
+            return y, self.C @ y + Iu
+        y = np.zeros(self.ny_total)
         for k in self.order:
             # The whole product, as python-control forms it, so that both
             # paths see bitwise the same inputs (and take the same steps).

@@ -11,6 +11,8 @@ bound that is violated.
 
 import itertools
 
+import math
+
 import numpy as np
 
 from ._check import finite_scalar
@@ -183,6 +185,14 @@ grade away from the mean because 'lower_width' (0.44) > 'upper_width' \
     def _grades(self, z):
         return (self.lower_height * _gaussian(z, self.mean, self.sigma_lower),
                 _gaussian(z, self.mean, self.sigma_upper))
+
+    def _scalar_grades(self, z):
+        # Same formula on a Python float: numpy's per-call overhead
+        # dominates for one point (the simulation's hot path).
+        d = z - self.mean
+        return (self.lower_height * math.exp(-0.5 * (d / self.sigma_lower)
+                                             ** 2),
+                math.exp(-0.5 * (d / self.sigma_upper) ** 2))
 
 
 class GaussianUncertainMean(IT2Set):

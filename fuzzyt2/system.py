@@ -190,6 +190,7 @@ class IT2TSSystem(ct.NonlinearIOSystem):
         if not any(callable(v) for v in items):
             const = np.array(items, dtype=float)
             self._const_weights = const
+            self._const_weights_list = [float(c) for c in const]
             return lambda x: const
         self._const_weights = None
 
@@ -263,48 +264,74 @@ class IT2TSSystem(ct.NonlinearIOSystem):
             cache[key] = hit
         return hit
 
+    @staticmethod
+    def _scalar_set_grades(fset, var, z, cache):
+        """`_set_grades` for one point, on Python floats where the set
+        has a scalar formula."""
+        key = (var if isinstance(var, int) else id(var), id(fset))
+        hit = cache.get(key)
+        if hit is None:
+            if isinstance(fset, Complement):
+                lo, up = IT2TSSystem._scalar_set_grades(fset.base, var, z,
+                                                        cache)
+                hit = (1.0 - up, 1.0 - lo)
+            elif hasattr(fset, '_scalar_grades'):
+                hit = fset._scalar_grades(float(z))
+            else:
+                lo, up = fset._grades(np.asarray(z, dtype=float))
+                hit = (float(lo), float(up))
+            cache[key] = hit
+        return hit
+
     def _fast_grades(self, x):
         """Grades at one state (1-D x), without argument checks."""
-        lows = np.empty(len(self._premise))
-        ups = np.empty(len(self._premise))
+        lows, ups = [], []
         cache = {}
-        for k, premise in enumerate(self._premise):
+        for premise in self._premise:
             lo = up = 1.0
             for var, fset in premise:
                 z = x[var] if isinstance(var, int) else var(x)
-                a, b = self._set_grades(fset, var, z, cache)
+                a, b = self._scalar_set_grades(fset, var, z, cache)
                 lo *= a
                 up *= b
-            lows[k], ups[k] = lo, up
+            lows.append(lo)
+            ups.append(up)
         if self.reduction == 'bmm':
-            return sum(bmm_grades(lows, ups, self.bmm_weight))
-        v = 0.5 if self.reduction == 'nie-tan' else self._const_weights
-        if v is None:
+            return sum(bmm_grades(np.array(lows), np.array(ups),
+                                  self.bmm_weight))
+        if self.reduction == 'nie-tan':
+            v = [0.5] * len(lows)
+        elif self._const_weights is not None:
+            v = self._const_weights_list
+        else:
             return sum(self.normalized(x))
-        lo = v * lows
-        up = (1.0 - v) * ups
-        total = lo.sum() + up.sum()
+        h = [vk * lo + (1.0 - vk) * up for vk, lo, up in zip(v, lows, ups)]
+        total = sum(h)
         if not total > 0:
             return sum(self.normalized(x))      # raises: no rule fires
-        return (lo + up) / total
+        return np.array(h) / total
 
     def _batch_grades(self, X):
         """Grades at the rows of a 2-D X, without argument checks."""
-        N, r = X.shape[0], len(self._premise)
-        lows, ups = np.ones((N, r)), np.ones((N, r))
+        if X.shape[0] == 1:
+            return self._fast_grades(X[0])[None, :]
+        v = [0.5] * len(self._premise) if self.reduction == 'nie-tan' \
+            else self._const_weights_list
         cache = {}
-        for k, premise in enumerate(self._premise):
+        H = np.empty((X.shape[0], len(self._premise)))
+        for k, (vk, premise) in enumerate(zip(v, self._premise)):
+            lo = up = 1.0
             for var, fset in premise:
                 z = X[:, var] if isinstance(var, int) else var(X)
                 a, b = self._set_grades(fset, var, z, cache)
-                lows[:, k] *= a
-                ups[:, k] *= b
-        v = 0.5 if self.reduction == 'nie-tan' else self._const_weights
-        lo = v * lows
-        total = (lo + (1.0 - v) * ups).sum(axis=1, keepdims=True)
-        if not np.all(total > 0):
+                lo = lo * a
+                up = up * b
+            # Weighted type reduction, eq. (9): v lo + (1 - v) up.
+            H[:, k] = vk * lo + (1.0 - vk) * up
+        total = H.sum(axis=1, keepdims=True)
+        if not total.min() > 0:
             return sum(self.normalized(X))      # raises: no rule fires
-        return (lo + (1.0 - v) * ups) / total
+        return H / total
 
     def normalized(self, x):
         """Lower and upper normalised grades ``phi_low``, ``phi_up``.

@@ -179,3 +179,16 @@ def test_uncertain_parameter_set_bounds_the_family():
         grade = bell(Z, width)
         assert np.all(fset.lower(Z) <= grade + 1e-15)
         assert np.all(grade <= fset.upper(Z) + 1e-15)
+
+
+@given(mean=st.floats(-5, 5), s1=st.floats(0.05, 3), s2=st.floats(0.05, 3),
+       height=st.floats(0.1, 1), z=st.floats(-20, 20))
+def test_scalar_gaussian_path_matches_the_vectorised_one(mean, s1, s2,
+                                                        height, z):
+    lo_s, up_s = sorted((s1, s2))
+    fset = fuzzyt2.GaussianUncertainStd(mean, lo_s, up_s,
+                                        lower_height=height)
+    a, b = fset._scalar_grades(z)
+    lo, up = fset(np.array([z]))
+    assert a == pytest.approx(float(lo[0]), rel=1e-12, abs=1e-300)
+    assert b == pytest.approx(float(up[0]), rel=1e-12, abs=1e-300)
