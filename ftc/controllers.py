@@ -146,21 +146,29 @@ def create_fuzzy_controller_iosystem(model, nominal, ftc=False, P=None,
         _, _, e, de, _ = parts(t, x, u, params)
         return np.concatenate([G @ (e + de), de])
 
+    # Blended once per call: since the grades sum to one, sum_i h_i
+    # [K_i e + B_i^+ (nu + A_i yd + ...)] = K(h) e + B^+(h) (nu + ...) +
+    # (B^+ A)(h) yd, with the per-rule products B_i^+ A_i precomputed.
+    Kf = np.asarray(K, float).reshape(r, -1)
+
+    def blends(s):
+        Bp = pinv[s] if s in pinv else np.stack(
+            [np.linalg.pinv(B[i] + s * B_s) for i in range(r)])
+        return Bp.reshape(r, -1), np.matmul(Bp, A).reshape(r, -1)
+    cached = {s: blends(s) for s in pinv}
+
     def out(t, x, u, params):
         yc, yd, e, de, dhat = parts(t, x, u, params)
         h = model.grades(yc)
         s = activation(t, u, params)
-        Bp = pinv[s] if s in pinv else np.stack(
-            [np.linalg.pinv(B[i] + s * B_s) for i in range(r)])
-        nu = x[:n]
-        ff = nu + (np.einsum('rij,j->ri', A, yd) + s * (A_s @ yd))
-        gain = K
+        Bpf, BpAf = cached[s] if s in cached else blends(s)
+        ff = x[:n] + s * (A_s @ yd)
+        gain = (h @ Kf).reshape(m, n)
         if ftc:
             ff = ff + Dm @ dhat
-            gain = K + Gamma3 @ np.diag(dhat) @ Gamma4      # eq. (92)
-        terms = np.einsum('rmn,n->rm', gain, e) + \
-            np.einsum('rmn,rn->rm', Bp, ff)
-        return -h @ terms
+            gain = gain + (Gamma3 * dhat) @ Gamma4          # eq. (92)
+        return -(gain @ e + (h @ Bpf).reshape(m, n) @ ff +
+                 (h @ BpAf).reshape(m, n) @ yd)
 
     states = [f"{prefix}_nu[{j}]" for j in range(n)] + \
         [f"{prefix}_w[{j}]" for j in range(n)]

@@ -166,12 +166,17 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
         Z = x[:M * n].reshape(M, n)
         X = np.matmul(R, Z[:, :, None])[:, :, 0]
         h = model.grades(np.broadcast_to(u[nu:], (M, p)) if measured else X)
-        w = np.concatenate([Z, np.broadcast_to(
-            np.concatenate([u[:nu], [1.0]]), (M, nu + 1))], axis=1)
-        Qb = np.matmul(h[:, None, :], Qf).reshape(M, p, W)
-        E = np.matmul(Qb, w[:, :, None])[:, :, 0] - u[nu:]
+        if Cc is not None:
+            # One output map y = C x for every rule: no blending.
+            E = X @ Cc.T - u[nu:]
+        else:
+            w = np.concatenate([Z, np.broadcast_to(
+                np.concatenate([u[:nu], [1.0]]), (M, nu + 1))], axis=1)
+            Qb = np.matmul(h[:, None, :], Qf).reshape(M, p, W)
+            E = np.matmul(Qb, w[:, :, None])[:, :, 0] - u[nu:]
         return Z, X, h, E, decide(t, x, E)
 
+    Cc = model._C_common
     memo = residual_memo(_errors, model, nu)
     ny = nu + p                 # an `enable` input comes after these
 

@@ -125,6 +125,13 @@ class IT2TSSystem(ct.NonlinearIOSystem):
         self._Mflat = self._M.reshape(len(self.rules), -1)
         self._Nflat = self._N.reshape(len(self.rules), -1)
         self._Mshape, self._Nshape = self._M.shape[1:], self._N.shape[1:]
+        # The usual case: one output map for every rule (often y = C x),
+        # which needs no grades at all.
+        same = all(np.array_equal(Ni, self._N[0]) for Ni in self._N)
+        self._C_common = None
+        self._N_common = self._N[0] if same else None
+        if same and not np.any(self._N[0][:, self.rules[0].C.shape[1]:]):
+            self._C_common = self.rules[0].C
         self._g = [(i, r.g) for i, r in enumerate(self.rules)
                    if r.g is not None]
         self._nu = m
@@ -401,6 +408,10 @@ class IT2TSSystem(ct.NonlinearIOSystem):
         return dx
 
     def _output(self, t, x, u, params, h=None):
+        if self._C_common is not None:
+            return self._C_common @ x
+        if self._N_common is not None:
+            return self._N_common @ np.concatenate([x, u[:self._nu], [1.0]])
         h = self._fast_grades(x) if h is None else h
         z = np.concatenate([x, u[:self._nu], [1.0]])
         return (h @ self._Nflat).reshape(self._Nshape) @ z
