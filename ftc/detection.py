@@ -8,6 +8,8 @@ compared with the threshold ``J(t)`` (eq. 46); the alarm output is 1 where
 the evaluated residual exceeds it.
 """
 
+import math
+
 import control as ct
 import numpy as np
 
@@ -141,7 +143,7 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
         h, e = residual(t, x, u, params)
         dx = model._dynamics(t, x[:n], u[:nu], params, h=h) + \
             (h @ Hflat).reshape(n, p) @ e
-        r = np.linalg.norm(e)
+        r = math.sqrt(e @ e)
         parts = [dx, ev.derivative(x[n:n + nev], np.array([r]))]
         # Time spent in alarm: zero until the first alarm, then latched.
         parts.append([1.0 if alarm(t, x, r)[2] else 0.0])
@@ -149,7 +151,7 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
 
     def out(t, x, u, params):
         _, e = residual(t, x, u, params)
-        r = np.linalg.norm(e)
+        r = math.sqrt(e @ e)
         rev, Jt, on = alarm(t, x, r)
         return np.concatenate([[r, rev, Jt, 1.0 if on else 0.0,
                                 1.0 if x[-1] > 0 else 0.0], x[:n]])

@@ -184,8 +184,9 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
         return memo(t, x, u[:ny])
 
     def decide(t, x, E):
-        raw = np.concatenate([np.linalg.norm(E, axis=1),
-                              np.linalg.norm(E * kept, axis=1)])
+        E2 = E * E
+        raw = np.sqrt(np.concatenate([E2.sum(axis=1),
+                                      (E2 * kept).sum(axis=1)]))
         val = ev.value(x[M * n:base], raw)
         rr, rrr = val[:M], val[M:]
         Jall = threshold_values(t)

@@ -14,10 +14,11 @@ signals stop changing; outputs at the requested times are then computed
 with the same single pass.  Both give the same trajectories.
 """
 
-import numpy as np
-from scipy.integrate import solve_ivp
+import bisect
 
 import control as ct
+import numpy as np
+from scipy.integrate import solve_ivp
 
 from .sources import event_times
 
@@ -214,10 +215,13 @@ def simulate(loop, T, X0, U=None, params=None, method='interconnect',
     loop._update_params(params)
     kwargs = dict(rtol=rtol, atol=atol, max_step=max_step)
 
+    Tlist, last = T.tolist(), len(T) - 1
+
     def u_at(t):
-        # python-control's interpolation formula, for identical inputs.
-        idx = np.clip(np.searchsorted(T, t, side='left'), 1, len(T) - 1)
-        frac = (t - T[idx - 1]) / (T[idx] - T[idx - 1])
+        # python-control's interpolation formula, for identical inputs
+        # (bisect_left is searchsorted(side='left') on a Python list).
+        idx = min(max(bisect.bisect_left(Tlist, t), 1), last)
+        frac = (t - Tlist[idx - 1]) / (Tlist[idx] - Tlist[idx - 1])
         return U[:, idx - 1] * (1.0 - frac) + U[:, idx] * frac
 
     states = np.zeros((loop.nstates, T.size))
