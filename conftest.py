@@ -1,10 +1,15 @@
 """Doctest namespace shared by the three packages: ``np``, ``ct`` and the
-packages themselves, as the docstring examples use them."""
+packages themselves, as the docstring examples use them; hypothesis runs
+derandomised, so the suite draws the same examples on every run."""
 
 import matplotlib
 import pytest
+from hypothesis import settings
 
 matplotlib.use('Agg')
+settings.register_profile('deterministic', derandomize=True, deadline=None,
+                          database=None)
+settings.load_profile('deterministic')
 
 
 @pytest.fixture(autouse=True)

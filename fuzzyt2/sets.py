@@ -245,7 +245,8 @@ class GaussianUncertainMean(IT2Set):
 def _trapezoid(z, a, b, c, d, height):
     """Trapezoid with feet a, d and shoulders b, c; a, b may be -inf and
     c, d may be +inf (open shoulders)."""
-    with np.errstate(invalid='ignore', divide='ignore'):
+    # A subnormal width overflows the quotient: the clip below handles it.
+    with np.errstate(invalid='ignore', divide='ignore', over='ignore'):
         rise = np.where(z >= b, 1.0, (z - a) / (b - a))
         fall = np.where(z <= c, 1.0, (d - z) / (d - c))
     grade = np.clip(np.minimum(rise, fall), 0.0, 1.0)
