@@ -9,8 +9,9 @@ model.  It is simulated for 60 s with 6001 output points three ways:
   `control.input_output_response` on the `control.interconnect` loop;
 * ``fused``: `ftc.simulate(..., method='fused')`, the same blocks;
 * ``hand-written``: `scipy.integrate.solve_ivp` on one right-hand side
-  written directly from the design matrices, outputs computed afterwards
-  in numpy over all time points at once.
+  written directly from the design matrices, its main outputs
+  (measurements, residuals, fault estimates) computed afterwards in numpy
+  over all time points at once.
 
 All three split at the same events and use RK45 with the same tolerances;
 the script checks that they agree, then prints medians and the ratios of
@@ -194,11 +195,13 @@ def handwritten(b):
         dz[sl['est']][Nau + 6] = (ddh - z[sl['est']][Nau + 6]) / tau
         dz[sl['ctrl']] = np.concatenate([GP @ (e + de), de])
         return dz
+    rhs.parts = (sl, R, kept, V, Cau)
     return rhs, sl
 
 
 def run_handwritten(b, T, W, events, kw):
     rhs, sl = handwritten(b)
+    rhs_parts = rhs.parts
     states = np.zeros((b['X0'].size, T.size))
     x = b['X0'].copy()
     cuts = [T[0]] + [e for e in events if T[0] < e < T[-1]] + [T[-1]]
@@ -216,8 +219,29 @@ def run_handwritten(b, T, W, events, kw):
         pick = np.isin(grid, T[inside])
         states[:, inside] = sol.y[:, pick]
         x = sol.y[:, -1]
-    # Outputs in bulk: the measured V and the fault estimate, all times.
-    return states
+    return states, bulk_outputs(b, rhs_parts, T, W, states)
+
+
+def bulk_outputs(b, parts, T, W, states):
+    """The loop's main outputs at all times at once: measurements,
+    detection residual, bank residuals, fault estimates."""
+    sl, R, kept, V, Cau = parts
+    n = 5
+    X = states[sl['x']]
+    ym = X + b['Fw'][:, None] * W[None, :]
+    for s, f in b['faults'].items():
+        ym[SENSORS.index(s)] += [f.value(t, 0.0) for t in T]
+    r_det = np.linalg.norm(states[sl['det']][:n] - ym, axis=0)
+    M = R.shape[0]
+    Z = states[sl['iso']].reshape(M, n, -1)
+    E = np.einsum('mab,mbt->mat', R, Z) - ym[None]
+    r_bank = np.linalg.norm(E, axis=1)
+    rr_bank = np.linalg.norm(E * kept[:, :, None], axis=1)
+    Nau = V.shape[0]
+    xau = states[sl['est']][:Nau] + V @ ym
+    xfw = Cau[:, n:] @ xau[n:]
+    return dict(ym=ym, r_det=r_det, r_bank=r_bank, rr_bank=rr_bank,
+                xfw=xfw)
 
 
 def timed(fn, repeat):
@@ -242,8 +266,8 @@ def main(argv=None):
     kw = dict(rtol=1e-6, atol=1e-8)
     print(f"closed loop: {loop.nstates} states, {len(loop.syslist)} blocks, "
           f"{T.size} output points over {T[-1]:g} s, events {events}")
-    t_hand, xs_hand = timed(lambda: run_handwritten(b, T, W[0], events, kw),
-                            args.repeat)
+    t_hand, (xs_hand, _) = timed(
+        lambda: run_handwritten(b, T, W[0], events, kw), args.repeat)
     t_fused, r_fused = timed(lambda: ftc.simulate(
         loop, T, b['X0'], U=W, method='fused', **kw), args.repeat)
     t_ic, r_ic = timed(lambda: ftc.simulate(
