@@ -171,12 +171,15 @@ def build_case(sc, solver='clarabel', progress=None):
         F = _pair_matrix(obs.faulty)
         tag = "&".join(sensors[k] for k in obs.faulty)
         est.append(_timed(record, f"theorem3[{tag}]", lambda F=F: design.
-                          augmented_observer(model, D, F=F, decay=0.01,
+                          augmented_observer(model, D, F=F,
+                                             decay=sc['diagnosis'][
+                                                 'estimator_decay'],
                                              active=acts,
                                              output_scale=scale,
                                              solver=solver)))
         pis.append(_timed(record, f"pi_observer[{tag}]", lambda F=F: design.
-                          pi_observer(model, D, F=F, decay=0.01,
+                          pi_observer(model, D, F=F,
+                                      decay=sc['diagnosis']['estimator_decay'],
                                       active=acts, solver=solver)))
     faulty = [f['sensor'] for f in sc['faults']]
     key_pair = tuple(sorted(sensors.index(s) for s in faulty))

@@ -228,7 +228,8 @@ def parse_scenario(data, source='scenario'):
 
     diag = _table(data.get('diagnosis', {}), 'diagnosis')
     _known(diag, 'diagnosis', ('evaluation', 'tau', 'epsilon', 'beta',
-                               'hold', 'decay', 'max_rate'))
+                               'hold', 'decay', 'max_rate',
+                               'estimator_decay'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
                            'diagnosis.evaluation', ('raw', 'lowpass', 'rms')),
@@ -241,7 +242,9 @@ def parse_scenario(data, source='scenario'):
         decay=_number(diag.get('decay', 0.05), 'diagnosis.decay',
                       positive=True),
         max_rate=_number(diag.get('max_rate', 10.0), 'diagnosis.max_rate',
-                         positive=True))
+                         positive=True),
+        estimator_decay=_number(diag.get('estimator_decay', 0.01),
+                                'diagnosis.estimator_decay', positive=True))
     if out['diagnosis']['max_rate'] <= out['diagnosis']['decay']:
         raise ScenarioError("scenario: 'diagnosis.max_rate' must exceed "
                             "'diagnosis.decay'")

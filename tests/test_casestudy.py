@@ -156,7 +156,8 @@ def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(
     # model's error on the climb biases the V estimate.
     assert est['fault_rmse']['V'] < 30.0
     tr = res['tracking']
-    assert tr['ftc']['V_rmse'] < tr['nominal']['V_rmse']
+    assert tr['ftc']['V_rmse'] * 1.5 < tr['nominal']['V_rmse']
+    assert tr['ftc']['h_rmse'] * 4 < tr['nominal']['h_rmse']
 
 
 def test_uncertain_fault_free_run_raises_no_alarm():
