@@ -29,7 +29,10 @@ hypersonic
     The winged-cone hypersonic vehicle (SI), its trim and its IT2 T-S
     model.
 scenario
-    Case-study scenario files (TOML) with a checked schema; ``paper``.
+    Case-study scenario files (TOML) with a checked schema; ``paper``,
+    ``nonlinear``, ``uncertain``.
+casestudy, report
+    The case study from a scenario, and its results, figures and report.
 examples
     A 4-sensor loop that can be checked by hand.
 cli

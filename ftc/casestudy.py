@@ -1,7 +1,9 @@
 """The hypersonic-vehicle case study of the paper's section 4, from a scenario.
 
 `build_case` turns a checked scenario (`ftc.load_scenario`) into the IT2
-T-S model of the winged cone, solves every design of the method (Theorem 1,
+T-S model of the winged cone and the simulated plant (that model, the same
+model of a perturbed vehicle, or the nonlinear winged cone), solves every
+design of the method (Theorem 1,
 the detection observer, the isolation bank, the adaptive augmented and PI
 observers for each isolable pair, the FTC conditions) and assembles the
 nominal and the fault-tolerant loops.  `run_case` simulates both and
@@ -12,6 +14,10 @@ Designs that fail are recorded (feasible False, with the error), never
 replaced by unverified gains; a pair without an estimator gives no fault
 estimate when it is isolated.  States, inputs and outputs are deviations
 from the trim at the scenario's reference point.
+
+The bank decides only once detection has alarmed (its evidence is gated
+on the detector's latch): with a plant the model does not match, the
+bank's residuals can exceed their thresholds on the model error alone.
 """
 
 import time

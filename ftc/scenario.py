@@ -5,10 +5,13 @@ simulates; ``nonlinear``: the winged-cone model), the final time and
 output step, the seed, the fuzzy model's construction, initial and desired
 states (deviations from the reference trim), sensor faults, the input
 disturbance, the output noise, the variable-structure switch, parameter
-uncertainties, the residual evaluation, an optional command filter
-(``command.tau``: 0 gives the paper's step commands) and the integrator's
-tolerances (``integration.rtol``, ``integration.atol``).  The package ships ``paper``
-(section 4 of the paper); `load_scenario` takes a shipped name or a path.
+uncertainties, the residual evaluation (with the observers' decay rates),
+an optional command filter (``command.tau``: 0 gives the paper's step
+commands) and the integrator's tolerances (``integration.rtol``,
+``integration.atol``).  The package ships ``paper`` (section 4 of the
+paper), ``nonlinear`` (the same on the nonlinear winged cone) and
+``uncertain`` (fault-free, +-10 % parameter uncertainty);
+`load_scenario` takes a shipped name or a path.
 
 Every key is checked against the schema below: an unknown key, a wrong
 type, a fault on an unknown sensor or a negative time raises
