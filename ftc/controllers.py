@@ -170,6 +170,36 @@ def create_fuzzy_controller_iosystem(model, nominal, ftc=False, P=None,
         return -(gain @ e + (h @ Bpf).reshape(m, n) @ ff +
                  (h @ BpAf).reshape(m, n) @ yd)
 
+    def bulk(T, X, U, params):
+        # The outputs at all times at once (the fused path's bulk pass).
+        yf, yd = U[:p], U[p:2 * p]
+        if ftc:
+            yc, dhat = yf - U[2 * p:3 * p], U[3 * p:3 * p + q]
+        else:
+            yc, dhat = yf, None
+        e = (yc - yd).T                                   # (T, n)
+        h = model.grades(yc.T)                            # (T, r)
+        s_t = np.array([activation(t, U[:, j], params)
+                        for j, t in enumerate(T)])
+        res = np.zeros((len(T), m))
+        for s in np.unique(s_t):
+            cols = s_t == s
+            Bpf, BpAf = cached[s] if s in cached else blends(s)
+            hc = h[cols]
+            ff = X[:n, cols].T + s * (yd[:, cols].T @ A_s.T)
+            gain = (hc @ Kf).reshape(-1, m, n)
+            if ftc:
+                ff = ff + dhat[:, cols].T @ Dm.T
+                gain = gain + np.einsum('mq,tq,qn->tmn', Gamma3,
+                                        dhat[:, cols].T, Gamma4)
+            res[cols] = -(np.einsum('tmn,tn->tm', gain, e[cols]) +
+                          np.einsum('tmn,tn->tm',
+                                    (hc @ Bpf).reshape(-1, m, n), ff) +
+                          np.einsum('tmn,tn->tm',
+                                    (hc @ BpAf).reshape(-1, m, n),
+                                    yd[:, cols].T))
+        return res.T
+
     states = [f"{prefix}_nu[{j}]" for j in range(n)] + \
         [f"{prefix}_w[{j}]" for j in range(n)]
     blk = ct.nlsys(upd, out, inputs=inputs, states=states,
@@ -183,4 +213,5 @@ def create_fuzzy_controller_iosystem(model, nominal, ftc=False, P=None,
             w0 = np.asarray(x0, float) - np.asarray(yd, float)
         return np.concatenate([np.zeros(n), w0])
     blk.initial = initial
+    blk.bulk_output = bulk
     return blk

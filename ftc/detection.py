@@ -156,6 +156,20 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
         return np.concatenate([[r, rev, Jt, 1.0 if on else 0.0,
                                 1.0 if x[-1] > 0 else 0.0], x[:n]])
 
+    Cc = model._C_common
+
+    def bulk(T, X, U, params):
+        # The outputs at all times at once (the fused path's bulk pass).
+        if Cc is None:
+            return np.stack([out(t, X[:, j], U[:, j], params)
+                             for j, t in enumerate(T)], axis=1)
+        e = Cc @ X[:n] - U[nu:nu + p]
+        r = np.sqrt((e * e).sum(axis=0))
+        rev = ev.value(X[n:n + nev], r[None, :])[0]
+        Jt = np.array([float(J(t)) for t in T])
+        return np.vstack([r, rev, Jt, (rev > Jt).astype(float),
+                          (X[-1] > 0).astype(float), X[:n]])
+
     states = [f"{prefix}_xhat_{s}" for s in model.state_labels] + \
         ([f"{prefix}_filter"] if nev else []) + [f"{prefix}_alarmed"]
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas,
@@ -164,6 +178,7 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
                                                        'alarm', 'latch')] +
                    [f"{prefix}_xhat_{s}" for s in model.state_labels],
                    name=name, params=dict(model.params))
+    blk.bulk_output = bulk
     blk.evaluation = ev
     blk.threshold = J
     # Inputs the outputs depend on (the fused simulation orders blocks).

@@ -192,6 +192,26 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
         xfw = Fau[k] @ xau[k, n:]
         return np.concatenate([xau[k, :n], xfw, dhat[k]])
 
+    def bulk(T, Xs, Us, params):
+        # The outputs at all times at once (the fused path's bulk pass).
+        y = Us[nu:nu + p]
+        Xr = Xs.reshape(K, per, -1)
+        xau = Xr[:, :N] + np.einsum('kap,pt->kat', V, y)
+        dhat = Xr[:, N:N + q]
+        if select is None:
+            ks = np.zeros(y.shape[1], dtype=int)
+        else:
+            m_ = np.rint(Us[nu + p]).astype(int)
+            ok = (m_ >= 0) & (m_ < slot.size)
+            ks = np.where(ok, slot[np.clip(m_, 0, slot.size - 1)], -1)
+        res = np.zeros((n + p + q, y.shape[1]))
+        for k in np.unique(ks[ks >= 0]):
+            cols = ks == k
+            res[:n, cols] = xau[k, :n][:, cols]
+            res[n:n + p, cols] = Fau[k] @ xau[k, n:][:, cols]
+            res[n + p:, cols] = dhat[k][:, cols]
+        return res
+
     def initial(x0, y0=None):
         """xhat_au(0) = [x0; 0]: xi(0) = [x0; 0] - V y(0)."""
         x0 = np.asarray(x0, dtype=float)
@@ -215,6 +235,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
                    sel_inputs, states=states, outputs=outputs, name=name,
                    params=dict(model.params))
     blk.initial = initial
+    blk.bulk_output = bulk
     blk._feedthrough = set(meas) | set(sel_inputs)
     blk.designs = designs
     blk.faulty_sets = faulty_sets

@@ -235,6 +235,35 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
         return np.concatenate([rr, rrr, J, Jr, match.astype(float),
                                [float(index), decision]])
 
+    def bulk(T, Xs, Us, params):
+        # The outputs at all times at once (the fused path's bulk pass).
+        T = np.asarray(T, dtype=float)
+        if Cc is None:
+            return np.stack([out(t, Xs[:, j], Us[:, j], params)
+                             for j, t in enumerate(T)], axis=1)
+        Z = Xs[:M * n].reshape(M, n, -1)
+        E = np.einsum('ij,mjt->mit', Cc, np.einsum('mab,mbt->mat', R, Z)) \
+            - Us[None, nu:nu + p]
+        E2 = E * E
+        raw = np.sqrt(np.concatenate([E2.sum(axis=1),
+                                      (E2 * kept[:, :, None]).sum(axis=1)]))
+        val = ev.value(Xs[M * n:base], raw)
+        rr, rrr = val[:M], val[M:]
+        Jall = np.broadcast_to(th_eps[:, None], (2 * M, T.size)) \
+            if not th_amp.any() else th_amp[:, None] * np.exp(
+                -th_lam[:, None] * T[None, :] / 2.0) + th_eps[:, None]
+        J, Jr = Jall[:M], Jall[M:]
+        match = (rrr <= Jr) & (rr > J)
+        count = match.sum(axis=0)
+        index = np.where(count == 1, np.argmax(match, axis=0),
+                         np.where(count == 0, -1, -2))
+        votes = Xs[base:]
+        decision = np.where(votes.max(axis=0) >= hold,
+                            np.argmax(votes, axis=0), -1)
+        return np.vstack([rr, rrr, J, Jr, match.astype(float),
+                          index[None].astype(float),
+                          decision[None].astype(float)])
+
     labels = []
     for key in ('r', 'rr', 'J', 'Jr', 'match'):
         labels += [f"{prefix}_{key}[{m}]" for m in range(M)]
@@ -251,6 +280,7 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
     has_d = any(np.any(rule.D) for rule in model.rules)
     blk._feedthrough = set(meas) | (set(model.input_labels) if has_d
                                     else set())
+    blk.bulk_output = bulk
     blk.observers = observers
     blk.faulty_sets = [o.faulty for o in observers]
     blk.projections = Pi

@@ -148,6 +148,34 @@ class FusedLoop:
         y, ulist = self.signals(t, x, u)
         return self.O @ np.concatenate([y, ulist])
 
+    def bulk_outputs(self, T, X, U):
+        """Loop outputs at all times T at once (states X, inputs U with one
+        column per time).
+
+        Blocks with a ``bulk_output(T, X, U, params)`` method evaluate all
+        times in one call; the others are called time by time.  The
+        results equal `outputs` at each time up to rounding.
+        """
+        if self.order is None:
+            return np.stack([self.outputs(t, X[:, j], U[:, j])
+                             for j, t in enumerate(T)], axis=1)
+        nT = len(T)
+        Y = np.zeros((self.ny_total, nT))
+        IU = self.I @ U
+        subs = self.loop.syslist
+        for k in self.order:
+            blk = subs[k]
+            Uk = (self.C[self.us[k]] @ Y) + IU[self.us[k]]
+            Xk = X[self.xs[k]]
+            bulk = getattr(blk, 'bulk_output', None)
+            if bulk is not None:
+                Y[self.ys[k]] = bulk(T, Xk, Uk, blk._current_params)
+            else:
+                Y[self.ys[k]] = np.stack(
+                    [blk._out(t, Xk[:, j], Uk[:, j]) for j, t in
+                     enumerate(T)], axis=1).reshape(blk.noutputs, nT)
+        return self.O @ np.vstack([Y, self.C @ Y + IU])
+
 
 def loop_events(loop, t_final):
     """Event times of all blocks of a loop within [0, t_final]."""
@@ -246,8 +274,9 @@ def simulate(loop, T, X0, U=None, params=None, method='interconnect',
             if not sol.success:
                 raise RuntimeError(f"integration failed: {sol.message}")
             seg_x = sol.y
-            seg_y = np.stack([fused.outputs(t, seg_x[:, j], u_at(t))
-                              for j, t in enumerate(grid)], axis=1)
+            Useg = np.stack([u_at(t) for t in grid], axis=1) if nin else \
+                np.zeros((0, grid.size))
+            seg_y = fused.bulk_outputs(grid, seg_x, Useg)
         pick = np.isin(grid, T[inside])
         states[:, inside] = seg_x[:, pick]
         outputs[:, inside] = seg_y[:, pick]

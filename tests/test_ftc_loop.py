@@ -263,3 +263,19 @@ def test_detector_latches_its_first_alarm():
     x[-1] = 0.5                       # half a second in alarm so far
     out = det.outfcn(0.0, x, np.zeros(6), det.params)
     assert out[3] == 0.0 and out[4] == 1.0
+
+
+def test_bulk_outputs_equal_the_pointwise_ones(ftc_run, noise):
+    ex, resp = ftc_run
+    fused = ftc.FusedLoop(ex.loop)
+    X = np.asarray(resp.states)
+    pick = np.arange(0, T.size, 7)
+    bulk = fused.bulk_outputs(T[pick], X[:, pick], noise[:, pick])
+    point = np.stack([fused.outputs(T[j], X[:, j], noise[:, j])
+                      for j in pick], axis=1)
+    scale = np.maximum(np.abs(point).max(axis=1, keepdims=True), 1e-9)
+    assert np.max(np.abs(bulk - point) / scale) < 1e-12
+    # Every heavy block brings its own bulk pass.
+    for role in ('plant', 'detector', 'isolation', 'estimator',
+                 'controller'):
+        assert hasattr(ex.loop.blocks[role], 'bulk_output'), role
