@@ -25,6 +25,13 @@ from .sources import event_times
 __all__ = ['simulate', 'FusedLoop', 'loop_events']
 
 
+def _direct(sys, fn):
+    """Whether the fused path may call a block's own update or output
+    function: plain nonlinear systems only (subclasses such as StateSpace
+    have their own evaluation)."""
+    return type(sys) is ct.NonlinearIOSystem and getattr(sys, fn) is not None
+
+
 class FusedLoop:
     """Single-pass evaluation of an `control.InterconnectedSystem`.
 
@@ -81,6 +88,13 @@ class FusedLoop:
             rows, cols = np.nonzero(nz)
             src[rows] = cols
             self.gather = [src[sl] for sl in self.us]
+            self._out_plan = [
+                (subs[k], _direct(subs[k], 'outfcn'), self.xs[k],
+                 self.us[k], self.ys[k], self.gather[k])
+                for k in (self.order or [])]
+        self._rhs_plan = [(sys, _direct(sys, 'updfcn'), self.xs[k],
+                           self.us[k])
+                          for k, sys in enumerate(subs) if sys.nstates]
 
     def _depends(self, k, sys):
         """Blocks whose outputs feed the inputs block k's output uses."""
@@ -120,9 +134,12 @@ class FusedLoop:
         Iu = self.I @ u
         if self.gather is not None:
             ye = np.zeros(self.ny_total + 1)
-            for k in self.order:
-                uk = ye[self.gather[k]] + Iu[self.us[k]]
-                ye[self.ys[k]] = subs[k]._out(t, x[self.xs[k]], uk)
+            for sys, direct, xs, us, ys, src in self._out_plan:
+                uk = ye[src] + Iu[us]
+                # The user function itself: python-control's _out adds
+                # only asarray/reshape, which the slice assignment does.
+                ye[ys] = sys.outfcn(t, x[xs], uk, sys._current_params) \
+                    if direct else sys._out(t, x[xs], uk)
             y = ye[:-1]
             return y, self.C @ y + Iu
         y = np.zeros(self.ny_total)
@@ -137,10 +154,9 @@ class FusedLoop:
         """State derivative of the loop."""
         _, ulist = self.signals(t, x, u)
         dx = np.empty_like(x)
-        for k, sys in enumerate(self.loop.syslist):
-            if sys.nstates:
-                dx[self.xs[k]] = sys._rhs(t, x[self.xs[k]],
-                                          ulist[self.us[k]])
+        for sys, direct, xs, us in self._rhs_plan:
+            dx[xs] = sys.updfcn(t, x[xs], ulist[us], sys._current_params) \
+                if direct else sys._rhs(t, x[xs], ulist[us])
         return dx
 
     def outputs(self, t, x, u):

@@ -20,7 +20,7 @@ import numpy as np
 
 from .reduction import bmm_grades, km_bounds, weighted_grades
 from .rules import Rule
-from .sets import Complement
+from .sets import Complement, IT2Set
 from .structure import VariableStructure
 
 __all__ = ['IT2TSSystem', 'it2ts', 'BlendedModel']
@@ -271,34 +271,48 @@ class IT2TSSystem(ct.NonlinearIOSystem):
             cache[key] = hit
         return hit
 
-    @staticmethod
-    def _scalar_set_grades(fset, var, z, cache):
-        """`_set_grades` for one point, on Python floats where the set
-        has a scalar formula."""
-        key = (var if isinstance(var, int) else id(var), id(fset))
-        hit = cache.get(key)
-        if hit is None:
-            if isinstance(fset, Complement):
-                lo, up = IT2TSSystem._scalar_set_grades(fset.base, var, z,
-                                                        cache)
-                hit = (1.0 - up, 1.0 - lo)
-            elif hasattr(fset, '_scalar_grades'):
-                hit = fset._scalar_grades(float(z))
-            else:
-                lo, up = fset._grades(np.asarray(z, dtype=float))
-                hit = (float(lo), float(up))
-            cache[key] = hit
-        return hit
+    def _grade_plan(self):
+        """The premises compiled once for `_fast_grades`: each distinct
+        (variable, set) pair is one step (a complement refers to its base
+        set's step), and each rule lists the steps it multiplies."""
+        steps, index = [], {}
+
+        def step(var, fset):
+            key = (var if isinstance(var, int) else id(var), id(fset))
+            if key not in index:
+                if isinstance(fset, Complement):
+                    base = step(var, fset.base)
+                    steps.append((None, None, base))
+                else:
+                    fn = getattr(fset, '_scalar_grades', None)
+                    steps.append((var, fn if fn is not None else fset, None))
+                index[key] = len(steps) - 1
+            return index[key]
+        rules = [[step(var, fset) for var, fset in premise]
+                 for premise in self._premise]
+        self._plan = (steps, rules)
+        return self._plan
 
     def _fast_grades(self, x):
         """Grades at one state (1-D x), without argument checks."""
+        steps, rules = getattr(self, '_plan', None) or self._grade_plan()
+        vals = []
+        for var, fn, base in steps:
+            if base is not None:
+                lo, up = vals[base]
+                vals.append((1.0 - up, 1.0 - lo))
+                continue
+            z = x[var] if isinstance(var, int) else var(x)
+            if isinstance(fn, IT2Set):
+                lo, up = fn._grades(np.asarray(z, dtype=float))
+                vals.append((float(lo), float(up)))
+            else:
+                vals.append(fn(float(z)))
         lows, ups = [], []
-        cache = {}
-        for premise in self._premise:
+        for idx in rules:
             lo = up = 1.0
-            for var, fset in premise:
-                z = x[var] if isinstance(var, int) else var(x)
-                a, b = self._scalar_set_grades(fset, var, z, cache)
+            for j in idx:
+                a, b = vals[j]
                 lo *= a
                 up *= b
             lows.append(lo)
