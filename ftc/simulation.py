@@ -171,6 +171,18 @@ class FusedLoop:
         Blocks with a ``bulk_output(T, X, U, params)`` method evaluate all
         times in one call; the others are called time by time.  The
         results equal `outputs` at each time up to rounding.
+
+        Examples
+        --------
+        >>> P = ct.nlsys(lambda t, x, u, p: -x + u, None, inputs='u',
+        ...              outputs='y', states=1, name='P')
+        >>> K = ct.nlsys(None, lambda t, x, u, p: [np.sin(t)], inputs=0,
+        ...              outputs='u', name='K')
+        >>> fused = ftc.FusedLoop(ct.interconnect([P, K], inplist=[],
+        ...                                        outlist='y'))
+        >>> T, X = np.array([0.0, 1.0]), np.array([[1.0, 2.0]])
+        >>> fused.bulk_outputs(T, X, np.zeros((0, 2)))
+        array([[1., 2.]])
         """
         if self.order is None:
             return np.stack([self.outputs(t, X[:, j], U[:, j])
