@@ -159,10 +159,14 @@ def main(argv=None):
                 raise UsageError(str(exc)) from exc
             say("writing results.json, figures and report.html")
             paths = write_outputs(results, case, args.out)
-            iso = results['isolation']
-            print(f"{sc['name']}: alarm at {results['detection']['alarm_time']}"
-                  f" s, isolated {iso['sensors']} at {iso['decision_time']} "
-                  f"s; report in {paths['report']}")
+            iso, alarm = results['isolation'], \
+                results['detection']['alarm_time']
+            said = f"alarm at {alarm:g} s" if alarm is not None else \
+                "no alarm"
+            said += (f", isolated {iso['sensors']} at "
+                     f"{iso['decision_time']:g} s" if iso['sensors']
+                     else ", nothing isolated")
+            print(f"{sc['name']}: {said}; report in {paths['report']}")
             return 0
         if args.command == 'check':
             try:
