@@ -285,6 +285,11 @@ def main(argv=None):
         print(f"{name:>14} {val:9.2f}")
     print(f"ratios: interconnect/fused {t_ic / t_fused:.1f}x [>= 5]; "
           f"fused/hand-written {t_fused / t_hand:.2f} [<= 1.5]")
+    # The blocks' own code is shared by both loop paths, so the first goal
+    # can only be met if interconnect/hand-written is above 5 x the second
+    # ratio; print it so a run shows whether the two goals are compatible.
+    print(f"context: interconnect/hand-written {t_ic / t_hand:.1f}x; the "
+          f"first goal needs fused/hand-written <= {t_ic / t_hand / 5:.2f}")
     return 0
 
 
