@@ -145,19 +145,19 @@ def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(
     res = nonlinear_run
     assert res['plant'] == 'nonlinear'
     assert res['detection']['false_alarms'] == 0
-    assert 20.0 <= res['detection']['alarm_time'] <= 20.5
+    assert 20.0 <= res['detection']['alarm_time'] <= 20.1
     assert res['isolation']['sensors'] == ['V', 'h']
     assert 20.0 < res['isolation']['decision_time'] <= 22.0
     est = res['estimation']
     assert est['fault_rmse']['h'] < 0.1 * 100.0
     assert est['disturbance_rmse'] < 0.5 * est['disturbance_rmse_pi']
-    # Known gap (see the report): the V and h faults are estimated by dead
-    # reckoning of the V-h mode, which the other sensors cannot see, so the
-    # model's error on the climb biases the V estimate.
-    assert est['fault_rmse']['V'] < 30.0
+    # Known gap: the V and h faults are estimated by dead reckoning on the
+    # T-S model (the other sensors barely see V and h), so the model's
+    # error on the climb biases the V estimate: 15 % of the bias, not 10 %.
+    assert est['fault_rmse']['V'] < 0.2 * 30.0
     tr = res['tracking']
-    assert tr['ftc']['V_rmse'] * 1.5 < tr['nominal']['V_rmse']
-    assert tr['ftc']['h_rmse'] * 4 < tr['nominal']['h_rmse']
+    for s in ('V', 'h'):
+        assert tr['ftc'][f"{s}_rmse"] * 5 < tr['nominal'][f"{s}_rmse"]
 
 
 def test_uncertain_fault_free_run_raises_no_alarm():
