@@ -166,7 +166,9 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
         e = Cc @ X[:n] - U[nu:nu + p]
         r = np.sqrt((e * e).sum(axis=0))
         rev = ev.value(X[n:n + nev], r[None, :])[0]
-        Jt = np.array([float(J(t)) for t in T])
+        # A Threshold takes arrays; a constant one returns its value.
+        Jt = np.broadcast_to(np.asarray(J(np.asarray(T, float)), float),
+                             np.shape(T))
         return np.vstack([r, rev, Jt, (rev > Jt).astype(float),
                           (X[-1] > 0).astype(float), X[:n]])
 

@@ -87,6 +87,8 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
     (80, 10, 'iso_decision')
     """
     _check_model(model)
+    if enable is not None and not isinstance(enable, str):
+        raise TypeError(f"'enable' must be a signal name, got {enable!r}")
     if not isinstance(bank, _design.IsolationBank):
         raise TypeError("'bank' must be a design.IsolationBank")
     observers = [o for o in bank if o.isolable]
@@ -158,9 +160,25 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
     th_eps = np.array([t_.epsilon for t_ in th])
 
     def threshold_values(t):
+        # Rows J_m then J^r_m; a column per time when t is an array.
+        if np.ndim(t):
+            t = np.asarray(t, dtype=float)[None, :]
+            return th_amp[:, None] * np.exp(-th_lam[:, None] * t / 2.0) + \
+                th_eps[:, None]
         if not th_amp.any():
             return th_eps
         return th_amp * np.exp(-th_lam * t / 2.0) + th_eps
+
+    def verdict(val, Jall):
+        # Eq. (56) per column: observer m matches when its reduced
+        # residual stays under J^r_m and its full one exceeds J_m; the
+        # index is the only match, -1 for none, -2 for several.
+        rr, rrr, J, Jr = val[:M], val[M:], Jall[:M], Jall[M:]
+        match = (rrr <= Jr) & (rr > J)
+        count = match.sum(axis=0)
+        index = np.where(count == 1, np.argmax(match, axis=0),
+                         np.where(count == 0, -1, -2))
+        return rr, rrr, J, Jr, match, index
 
     def _errors(t, x, u):
         Z = x[:M * n].reshape(M, n)
@@ -187,15 +205,9 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
         E2 = E * E
         raw = np.sqrt(np.concatenate([E2.sum(axis=1),
                                       (E2 * kept).sum(axis=1)]))
-        val = ev.value(x[M * n:base], raw)
-        rr, rrr = val[:M], val[M:]
-        Jall = threshold_values(t)
-        J, Jr = Jall[:M], Jall[M:]
-        match = (rrr <= Jr) & (rr > J)
-        hits = np.flatnonzero(match)
-        index = int(hits[0]) if hits.size == 1 else (
-            -1 if hits.size == 0 else -2)
-        return raw, rr, rrr, J, Jr, match, index
+        rr, rrr, J, Jr, match, index = verdict(
+            ev.value(x[M * n:base], raw), threshold_values(t))
+        return raw, rr, rrr, J, Jr, match, int(index)
 
     def upd(t, x, u, params):
         Z, X, h, E, decided = errors(t, x, u, params)
@@ -237,7 +249,6 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
 
     def bulk(T, Xs, Us, params):
         # The outputs at all times at once (the fused path's bulk pass).
-        T = np.asarray(T, dtype=float)
         if Cc is None:
             return np.stack([out(t, Xs[:, j], Us[:, j], params)
                              for j, t in enumerate(T)], axis=1)
@@ -247,16 +258,8 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
         E2 = E * E
         raw = np.sqrt(np.concatenate([E2.sum(axis=1),
                                       (E2 * kept[:, :, None]).sum(axis=1)]))
-        val = ev.value(Xs[M * n:base], raw)
-        rr, rrr = val[:M], val[M:]
-        Jall = np.broadcast_to(th_eps[:, None], (2 * M, T.size)) \
-            if not th_amp.any() else th_amp[:, None] * np.exp(
-                -th_lam[:, None] * T[None, :] / 2.0) + th_eps[:, None]
-        J, Jr = Jall[:M], Jall[M:]
-        match = (rrr <= Jr) & (rr > J)
-        count = match.sum(axis=0)
-        index = np.where(count == 1, np.argmax(match, axis=0),
-                         np.where(count == 0, -1, -2))
+        rr, rrr, J, Jr, match, index = verdict(
+            ev.value(Xs[M * n:base], raw), threshold_values(T))
         votes = Xs[base:]
         decision = np.where(votes.max(axis=0) >= hold,
                             np.argmax(votes, axis=0), -1)
@@ -271,8 +274,6 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
     states = [f"{prefix}_z{m}[{j}]" for m in range(M) for j in range(n)]
     states += [f"{prefix}_filter[{j}]" for j in range(nev)]
     states += [f"{prefix}_evidence[{m}]" for m in range(M)]
-    if enable is not None and not isinstance(enable, str):
-        raise TypeError(f"'enable' must be a signal name, got {enable!r}")
     gate = [enable] if enable is not None else []
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas + gate,
                    states=states, outputs=labels, name=name,
