@@ -20,7 +20,7 @@ import numpy as np
 
 from .reduction import bmm_grades, km_bounds, weighted_grades
 from .rules import Rule
-from .sets import Complement, IT2Set
+from .sets import Complement
 from .structure import VariableStructure
 
 __all__ = ['IT2TSSystem', 'it2ts', 'BlendedModel']
@@ -116,6 +116,7 @@ class IT2TSSystem(ct.NonlinearIOSystem):
 
         self._premise = [self._resolve_premise(rule, state_names)
                          for rule in self.rules]
+        self._plan = self._grade_plan()
         # Stacked [A_i | B_i | a_i] and [C_i | D_i | c_i]: one product per
         # evaluation instead of one per rule.
         self._M = np.stack([np.hstack([r.A, r.B, r.a[:, None]])
@@ -256,60 +257,52 @@ class IT2TSSystem(ct.NonlinearIOSystem):
             ups.append(w_up)
         return np.stack(lows, axis=-1), np.stack(ups, axis=-1)
 
-    @staticmethod
-    def _set_grades(fset, var, z, cache):
-        """Grades of one set, each (variable, set) evaluated once per call;
-        a complement reuses its base set's grades."""
-        key = (var if isinstance(var, int) else id(var), id(fset))
-        hit = cache.get(key)
-        if hit is None:
-            if isinstance(fset, Complement):
-                lo, up = IT2TSSystem._set_grades(fset.base, var, z, cache)
-                hit = (1.0 - up, 1.0 - lo)
-            else:
-                hit = fset._grades(np.asarray(z, dtype=float))
-            cache[key] = hit
-        return hit
-
     def _grade_plan(self):
-        """The premises compiled once for `_fast_grades`: each distinct
-        (variable, set) pair is one step (a complement refers to its base
-        set's step), and each rule lists the steps it multiplies."""
+        """The premises compiled once for the fast grade paths: each
+        distinct (variable, set) pair is one step ``(var, set, scalar,
+        base)``, a complement pointing at its base set's step, and each
+        rule lists the steps whose grades it multiplies."""
         steps, index = [], {}
 
         def step(var, fset):
             key = (var if isinstance(var, int) else id(var), id(fset))
             if key not in index:
                 if isinstance(fset, Complement):
-                    base = step(var, fset.base)
-                    steps.append((None, None, base))
+                    steps.append((None, None, None, step(var, fset.base)))
                 else:
-                    fn = getattr(fset, '_scalar_grades', None)
-                    steps.append((var, fn if fn is not None else fset, None))
+                    steps.append((var, fset, getattr(fset, '_scalar_grades',
+                                                     None), None))
                 index[key] = len(steps) - 1
             return index[key]
         rules = [[step(var, fset) for var, fset in premise]
                  for premise in self._premise]
-        self._plan = (steps, rules)
-        return self._plan
+        return steps, rules
 
-    def _fast_grades(self, x):
-        """Grades at one state (1-D x), without argument checks."""
-        steps, rules = getattr(self, '_plan', None) or self._grade_plan()
+    def _plan_values(self, x, scalar):
+        """(lower, upper) of every step of the plan at x: one state
+        (`scalar`, on Python floats where a set allows) or rows of X."""
         vals = []
-        for var, fn, base in steps:
+        for var, fset, fn, base in self._plan[0]:
             if base is not None:
                 lo, up = vals[base]
                 vals.append((1.0 - up, 1.0 - lo))
                 continue
-            z = x[var] if isinstance(var, int) else var(x)
-            if isinstance(fn, IT2Set):
-                lo, up = fn._grades(np.asarray(z, dtype=float))
+            z = (x[var] if scalar else x[:, var]) if isinstance(var, int) \
+                else var(x)
+            if scalar and fn is not None:
+                vals.append(fn(float(z)))
+            elif scalar:
+                lo, up = fset._grades(np.asarray(z, dtype=float))
                 vals.append((float(lo), float(up)))
             else:
-                vals.append(fn(float(z)))
+                vals.append(fset._grades(np.asarray(z, dtype=float)))
+        return vals
+
+    def _fast_grades(self, x):
+        """Grades at one state (1-D x), without argument checks."""
+        vals = self._plan_values(x, scalar=True)
         lows, ups = [], []
-        for idx in rules:
+        for idx in self._plan[1]:
             lo = up = 1.0
             for j in idx:
                 a, b = vals[j]
@@ -338,13 +331,12 @@ class IT2TSSystem(ct.NonlinearIOSystem):
             return self._fast_grades(X[0])[None, :]
         v = [0.5] * len(self._premise) if self.reduction == 'nie-tan' \
             else self._const_weights_list
-        cache = {}
+        vals = self._plan_values(X, scalar=False)
         H = np.empty((X.shape[0], len(self._premise)))
-        for k, (vk, premise) in enumerate(zip(v, self._premise)):
+        for k, (vk, idx) in enumerate(zip(v, self._plan[1])):
             lo = up = 1.0
-            for var, fset in premise:
-                z = X[:, var] if isinstance(var, int) else var(X)
-                a, b = self._set_grades(fset, var, z, cache)
+            for j in idx:
+                a, b = vals[j]
                 lo = lo * a
                 up = up * b
             # Weighted type reduction, eq. (9): v lo + (1 - v) up.
