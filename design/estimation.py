@@ -205,10 +205,88 @@ def _reduction(pairs, coupling_tol, tol=1e-9):
     return To, Tu, modes
 
 
+def _adaptation_step(title, label, M, Ms, To, U, UD, Cau, Syi, mu, lip, acts,
+                     rhos, names, gamma_bound, n, solver, options):
+    """Step 2 of Theorem 3: eq. (70) with the e_au gains M fixed.
+
+    Solves for ``(P1, L = P2 Gamma_2, kappa, tau)`` with ``P2 = I``, at
+    every rule, activation and rho vertex; returns the solved result and
+    the condition as a function ``xi(alg, x, i, s, rho)``.
+    """
+    N, No = Cau.shape[1], To.shape[0]
+    p, q = Cau.shape[0], UD.shape[1]
+    lp2 = LMIProblem(title)
+    lp2.symmetric('P1', No)
+    lp2.scalar('tau')
+    lp2.matrix('L', (q, p))
+    lp2.positive('P1 > 0', lambda alg, x: x['P1'])
+    lp2.positive('tau > 0', lambda alg, x: alg.scale(x['tau'], np.eye(1)))
+    if lip:
+        lp2.scalar('kappa')
+        lp2.positive('kappa > 0', lambda alg, x: alg.scale(x['kappa'],
+                                                           np.eye(1)))
+    lp2.positive('||Gamma_2|| <= bound', lambda alg, x: alg.block([
+        [gamma_bound * np.eye(p), x['L'].T],
+        [x['L'], gamma_bound * np.eye(q)]]), strict=False)
+
+    def xi(alg, x, i, s, rho):
+        # On [e_o; e_d]: e_y = C_au T_o' e_o and C_au M T_u = 0.
+        Mt = M[i] + s * Ms
+        f = 1.0 + rho
+        LC = alg.mm(x['L'], Syi @ Cau)
+        top_l = alg.mm(x['P1'], To @ Mt @ To.T)
+        top_r = alg.mm(x['P1'], To @ UD)
+        bot_l = -f * alg.mm(LC, (np.eye(N) + Mt) @ To.T)
+        bot_r = -f * alg.mm(LC, UD)
+        PA = alg.block([[top_l, top_r], [bot_l, bot_r]])
+        PB = alg.block([[alg.mm(x['P1'], To @ U)], [-f * alg.mm(LC, U)]])
+        # S = diag(0, S2) with S2 = tau I, and the condition asks for a
+        # margin tau: sigma >= tau and eta_2 = d1^2 / tau improve together.
+        Sblk = alg.block([[np.zeros((No, No)), np.zeros((No, q))],
+                          [np.zeros((q, No)), alg.scale(x['tau'],
+                                                        np.eye(q))]])
+        top = alg.he(PA) + Sblk + alg.scale(x['tau'], np.eye(No + q))
+        return lipschitz_block(alg, x, top, PB, mu[i] if lip else None, n)
+
+    for i in range(len(M)):
+        for s in acts:
+            for rho in rhos:
+                lp2.negative(label, lambda alg, x, i=i, s=s, rho=rho:
+                             xi(alg, x, i, s, rho),
+                             rule=f"{names[i]}@{s:g},rho={rho:g}")
+    lp2.maximize(lambda alg, x: x['tau'])
+    return lp2.solve(solver=solver, **options), xi
+
+
+def _sigma(xi, x, nrules, acts, rhos, names):
+    """``lambda_min(-Xi)`` per rule and vertex (Xi without its tau I)."""
+    sigma = {}
+    for i in range(nrules):
+        for s in acts:
+            for rho in rhos:
+                mat = xi(NUMPY_ALGEBRA, x, i, s, rho)
+                eig = np.linalg.eigvalsh(0.5 * (mat + mat.T))
+                sigma[f"{names[i]}@{s:g},rho={rho:g}"] = float(
+                    -eig[-1] + x['tau'])
+    return sigma
+
+
+def _tagged(checks, tag):
+    for chk in checks:
+        chk.condition = f"{tag}: {chk.condition}"
+    return checks
+
+
+def _zero_fault_rows(n, N):
+    """``P_f = [0 I]``: the pseudo-measurement ``fbar = 0`` of standby."""
+    return np.hstack([np.zeros((N - n, n)), np.eye(N - n)])
+
+
 def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
                        active=None, rate_range=(0.0, 0.0), gamma_bound=10.0,
                        d1=0.0, reduce=True, coupling_tol=1e-3,
-                       output_scale=None, solver='clarabel', **options):
+                       output_scale=None, standby=False, solver='clarabel',
+                       **options):
     """Gains of the adaptive augmented observer (Theorem 3, eq. 70).
 
     Parameters
@@ -251,6 +329,13 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
         on ``S_y^-1 e_y`` (``Gamma_2 = L S_y^-1``), so `gamma_bound` bounds
         a gain on comparable signals (for the winged cone, m/s and m next
         to rad and rad/s).
+    standby : bool, optional
+        Also design the gains used before the alarm
+        (``gains['standby']``): with the same U, V and state layout, every
+        sensor corrects the estimate and the candidate faults enter as the
+        pseudo-measurement ``fbar = 0``, so the pair's weakly observable
+        states are not dead-reckoned from t = 0.  Both steps are solved and
+        checked again for these gains (checks tagged ``standby:``).
     solver : str, optional
     **options
         Passed to `LMIProblem.solve`.
@@ -259,7 +344,8 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
     -------
     DesignResult
         ``gains``: ``M``, ``M_s``, ``N``, ``N_s``, ``R`` (per rule),
-        ``Gamma2``, ``U``, ``V``, ``C_au``; ``variables``: ``P1``, ``P2``,
+        ``Gamma2``, ``U``, ``V``, ``C_au`` (and ``standby``: ``M``, ``N``,
+        ``R``, ``Gamma2``); ``variables``: ``P1``, ``P2``,
         ``S2 = tau I`` (and ``kappa``) of step 2; ``info``: ``sigma``
         (``lambda_min(-Xi)`` per rule and vertex), ``eta2``, ``bound``
         (eq. 89), ``steps``.  Step 2 maximises tau in ``Xi <= -tau I`` with
@@ -301,7 +387,6 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
         To, Tu, modes = _reduction(pairs, coupling_tol)
     else:
         To, Tu, modes = np.eye(N), np.zeros((N, 0)), []
-    No = To.shape[0]
     check_decay([(lab, To @ A @ To.T, C @ To.T) for lab, A, C in pairs],
                 alpha, "Theorem 3 (augmented observer)")
 
@@ -321,60 +406,13 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
     Ms = UAs
 
     # Step 2: the full condition with M fixed, over rho and activations.
-    lp2 = LMIProblem("Theorem 3, eq. (70) consistent form (step 2)")
-    lp2.symmetric('P1', No)
-    lp2.scalar('tau')
-    lp2.matrix('L', (q, p))
-    lp2.positive('P1 > 0', lambda alg, x: x['P1'])
-    lp2.positive('tau > 0', lambda alg, x: alg.scale(x['tau'], np.eye(1)))
-    if lip:
-        lp2.scalar('kappa')
-        lp2.positive('kappa > 0', lambda alg, x: alg.scale(x['kappa'],
-                                                           np.eye(1)))
-    lp2.positive('||Gamma_2|| <= bound', lambda alg, x: alg.block([
-        [gamma_bound * np.eye(p), x['L'].T],
-        [x['L'], gamma_bound * np.eye(q)]]), strict=False)
     rhos = sorted({rho_lo, rho_hi})
-
-    def xi(alg, x, i, s, rho):
-        # On [e_o; e_d]: e_y = C_au T_o' e_o and C_au M T_u = 0.
-        Mt = M[i] + s * Ms
-        f = 1.0 + rho
-        LC = alg.mm(x['L'], Syi @ Cau)
-        top_l = alg.mm(x['P1'], To @ Mt @ To.T)
-        top_r = alg.mm(x['P1'], To @ UD)
-        bot_l = -f * alg.mm(LC, (np.eye(N) + Mt) @ To.T)
-        bot_r = -f * alg.mm(LC, UD)
-        PA = alg.block([[top_l, top_r], [bot_l, bot_r]])
-        PB = alg.block([[alg.mm(x['P1'], To @ U)], [-f * alg.mm(LC, U)]])
-        # S = diag(0, S2) with S2 = tau I, and the condition asks for a
-        # margin tau: sigma >= tau and eta_2 = d1^2 / tau improve together.
-        Sblk = alg.block([[np.zeros((No, No)), np.zeros((No, q))],
-                          [np.zeros((q, No)), alg.scale(x['tau'],
-                                                        np.eye(q))]])
-        top = alg.he(PA) + Sblk + alg.scale(x['tau'], np.eye(No + q))
-        return lipschitz_block(alg, x, top, PB, mu[i] if lip else None, n)
-
-    for i in range(r):
-        for s in acts:
-            for rho in rhos:
-                lp2.negative('eq. (70)/(84), consistent form',
-                             lambda alg, x, i=i, s=s, rho=rho:
-                             xi(alg, x, i, s, rho),
-                             rule=f"{base.names[i]}@{s:g},rho={rho:g}")
-    lp2.maximize(lambda alg, x: x['tau'])
-    res = lp2.solve(solver=solver, **options)
-
+    res, xi = _adaptation_step(
+        "Theorem 3, eq. (70) consistent form (step 2)",
+        'eq. (70)/(84), consistent form', M, Ms, To, U, UD, Cau, Syi, mu,
+        lip, acts, rhos, base.names, gamma_bound, n, solver, options)
     Gamma2 = res.variables['L'] @ Syi
-    sigma = {}
-    for i in range(r):
-        for s in acts:
-            for rho in rhos:
-                mat = xi(NUMPY_ALGEBRA, res.variables, i, s, rho)
-                eig = np.linalg.eigvalsh(0.5 * (mat + mat.T))
-                # Xi itself, without the margin term tau I.
-                sigma[f"{base.names[i]}@{s:g},rho={rho:g}"] = float(
-                    -eig[-1] + res.variables['tau'])
+    sigma = _sigma(xi, res.variables, r, acts, rhos, base.names)
     tau = res.variables['tau']
     S2 = tau * np.eye(q)
     eta2 = float(d1 ** 2 / tau)
@@ -389,13 +427,43 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
                     bound=max(eta2 / s for s in sigma.values()),
                     activations=acts, rate_range=(rho_lo, rho_hi),
                     steps=[step1.to_dict()])
-    res.checks = step1.checks + res.checks
+    checks = step1.checks + res.checks
+    if standby:
+        # Until the alarm every sensor corrects the estimate: the candidate
+        # faults enter as the pseudo-measurement fbar = 0 (rows P_f).  U, V
+        # and the state layout are the pair's, so xi, dhat and the filters
+        # carry over when the block switches to the pair's gains.
+        Cf = np.vstack([Cau, _zero_fault_rows(n, N)])
+        cases = [(f"{nm}@{s:g}", i, UA[i] + s * UAs, Cf)
+                 for i, nm in enumerate(base.names) for s in acts]
+        check_decay([(lab, A, C) for lab, _, A, C in cases], alpha,
+                    "Theorem 3 standby (all sensors)")
+        sb1 = observer_lmi(
+            "Theorem 3 standby, step 1 (all sensors, fbar = 0)", cases, U,
+            alpha, [mu[i] for i in range(r) for _ in acts], 'Z',
+            r).solve(solver=solver, **options)
+        Pi = np.linalg.inv(sb1.variables['P'])
+        R0 = [Pi @ sb1.variables[f"Z{i}"] for i in range(r)]
+        M0 = [UA[i] - R0[i] @ Cf for i in range(r)]
+        sb2, xi0 = _adaptation_step(
+            "Theorem 3 standby, eq. (70) (step 2)",
+            'eq. (70)/(84), consistent form', M0, Ms, np.eye(N), U, UD, Cau,
+            Syi, mu, lip, acts, rhos, base.names, gamma_bound, n, solver,
+            options)
+        res.gains['standby'] = dict(
+            M=M0, N=[R0[i][:, :p] + M0[i] @ V for i in range(r)], R=R0,
+            Gamma2=sb2.variables['L'] @ Syi)
+        res.info['standby'] = dict(
+            sigma=_sigma(xi0, sb2.variables, r, acts, rhos, base.names),
+            steps=[sb1.to_dict(), sb2.to_dict()])
+        checks += _tagged(sb1.checks + sb2.checks, 'standby')
+    res.checks = checks
     return res.require_ok()
 
 
 def pi_observer(model, D, F=None, decay=0.1, lipschitz=None, active=None,
                 reduce=True, coupling_tol=1e-3, output_scale=None,
-                solver='clarabel', **options):
+                standby=False, solver='clarabel', **options):
     """Baseline PI observer: the augmented observer with a constant-d model.
 
     The disturbance estimate integrates the output error,
@@ -403,6 +471,11 @@ def pi_observer(model, D, F=None, decay=0.1, lipschitz=None, active=None,
     those of an observer of the pair ``([[U A_au,i, U D], [0, 0]],
     [C_au, 0])``: with ``Y_i = P Lbar_i``, ``He(P Abar_i - Y_i Cbar) + 2
     alpha P + kappa mu_i^2 I`` with the Lipschitz block, as in eq. (32).
+
+    With `standby`, as in `augmented_observer`, it also designs the gains
+    used before the alarm (``gains['standby']``: ``M``, ``N``, ``R``,
+    ``GammaI`` on the outputs and ``GammaF`` on the pseudo-measurement
+    ``fbar = 0``).
 
     Returns
     -------
@@ -466,4 +539,53 @@ def pi_observer(model, D, F=None, decay=0.1, lipschitz=None, active=None,
                      N_s=Ms @ V, GammaI=GammaI, U=U, V=V, C_au=Cau, D=D)
     res.info.update(projection=To,
                     unobservable_dimension=int(Cbar.shape[1] - To.shape[0]))
+    if standby:
+        res.checks += _pi_standby(res, pairs, Abar, Ubar, Cbar, Syi, UA, V,
+                                  mu, acts, base.names, n, alpha,
+                                  coupling_tol, solver, options)
     return res.require_ok()
+
+
+def _pi_standby(res, pairs, Abar, Ubar, Cbar, Syi, UA, V, mu, acts, names, n,
+                alpha, coupling_tol, solver, options):
+    """Standby gains of the PI observer (all sensors, ``fbar = 0``).
+
+    The pseudo-measurement rows are scaled like the sensors they perturb,
+    so the gain bound weighs them as the outputs.  Returns the checks.
+    """
+    p, N = Syi.shape[0], UA[0].shape[0]
+    r = len(UA)
+    Cau = Cbar[:, :N]
+    Pf = _zero_fault_rows(n, N)
+    Cf = np.vstack([Cbar, np.hstack([Pf, np.zeros((N - n, Cbar.shape[1] -
+                                                       N))])])
+    Sfi = la.block_diag(Syi, np.diag(np.linalg.norm(Syi @ Cau[:, n:],
+                                                    axis=0)))
+    pairs0 = [(lab, A, Cf) for lab, A, _ in pairs]
+    To = _reduction(pairs0, coupling_tol)[0]
+    check_decay([(lab, To @ A @ To.T, C @ To.T) for lab, A, C in pairs0],
+                alpha, "PI observer standby (all sensors)")
+    sb = observer_lmi(
+        "PI observer standby (all sensors, fbar = 0)",
+        [(lab, i // len(acts), To @ A @ To.T, Sfi @ Cf @ To.T)
+         for i, (lab, A, _) in enumerate(pairs0)], To @ Ubar, alpha,
+        [mu[i] for i in range(r) for _ in acts], 'Y', r).solve(
+            solver=solver, **options)
+    Pi = np.linalg.inv(sb.variables['P'])
+    Lbar = [To.T @ Pi @ sb.variables[f"Y{i}"] @ Sfi for i in range(r)]
+    R0 = [lb[:N] for lb in Lbar]
+    M0 = [UA[i] - R0[i] @ Cf[:, :N] for i in range(r)]
+    checks = sb.checks
+    for lab, A, _ in pairs0:
+        i = [f"{nm}@{s:g}" for nm in names for s in acts].index(lab) // \
+            len(acts)
+        worst = float(np.max(np.linalg.eigvals(To @ (A - Lbar[i] @ Cf) @
+                                               To.T).real))
+        checks.append(Check("PI error dynamics Hurwitz", lab, worst, True,
+                            worst < 0))
+    res.gains['standby'] = dict(
+        M=M0, N=[R0[i][:, :p] + M0[i] @ V for i in range(r)], R=R0,
+        GammaI=[lb[N:, :p] for lb in Lbar],
+        GammaF=[lb[N:, p:] for lb in Lbar])
+    res.info['standby'] = dict(steps=[sb.to_dict()])
+    return _tagged(checks, 'standby')

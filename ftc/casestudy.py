@@ -172,6 +172,7 @@ def build_case(sc, solver='clarabel', progress=None):
                           default=None),
         observers={o.name: o.method for o in bank})
     say("Theorem 3 and PI observers for each isolable pair")
+    standby = sc['diagnosis']['standby']
     est, pis = [], []
     for obs in bank.observers:
         F = _pair_matrix(obs.faulty)
@@ -182,11 +183,13 @@ def build_case(sc, solver='clarabel', progress=None):
                                                  'estimator_decay'],
                                              active=acts,
                                              output_scale=scale,
+                                             standby=standby,
                                              solver=solver)))
         pis.append(_timed(record, f"pi_observer[{tag}]", lambda F=F: design.
                           pi_observer(model, D, F=F,
                                       decay=sc['diagnosis']['estimator_decay'],
-                                      active=acts, solver=solver)))
+                                      active=acts, standby=standby,
+                                      solver=solver)))
     faulty = [f['sensor'] for f in sc['faults']]
     key_pair = tuple(sorted(sensors.index(s) for s in faulty))
     k_est = next((k for k, o in enumerate(bank.observers)
@@ -215,6 +218,7 @@ def build_case(sc, solver='clarabel', progress=None):
         return dist['amplitude'] * np.sin(dist['omega'] * t + dist['phase'])
     diag = sc['diagnosis']
     yd = np.array(sc['desired'])
+    gate = 'det_latch' if standby else None
     loops = {}
     for tolerant in (False, True):
         blocks = dict(
@@ -236,10 +240,10 @@ def build_case(sc, solver='clarabel', progress=None):
                 enable='det_latch'),
             estimator=create_augmented_observer_iosystem(
                 model, est, select='iso_decision', sensors=sensors,
-                premise='measurement'),
+                premise='measurement', standby=gate),
             pi_observer=create_pi_observer_iosystem(
                 model, pis, select='iso_decision', sensors=sensors,
-                premise='measurement'),
+                premise='measurement', standby=gate),
             controller=create_fuzzy_controller_iosystem(
                 model, res['nominal'], ftc=tolerant, D=D))
         loops['ftc' if tolerant else 'nominal'] = create_ftc_loop(**blocks)

@@ -18,7 +18,10 @@ clipped to the design's range.
 One block can hold several designs, one per candidate faulty sensor set;
 all of them run in parallel (the paper's "parallel fault estimation") and
 the outputs follow the isolation decision: the design of the isolated set
-once ``<iso>_index`` names one, zero fault estimates before.  The outputs
+once ``<iso>_index`` names one, zero fault estimates before.  With a
+``standby`` gate (the detector's latched alarm) each design runs gains
+that use every sensor until the alarm and its own gains after it, so the
+states its faulty sensors measure are dead-reckoned only from the alarm.  The outputs
 are the state estimate, the per-sensor output perturbation ``x_fw``
 (``F_au fbar``; the fault estimate of each sensor) and ``dhat``.
 
@@ -64,8 +67,10 @@ def _designs(designs, model, law):
 
 
 def _build(model, designs, law, tau, theta, measurements, select, prefix,
-           name, sensors, premise='estimate'):
+           name, sensors, premise='estimate', standby=None):
     _check_model(model)
+    if standby is not None and not isinstance(standby, str):
+        raise TypeError(f"'standby' must be a signal name, got {standby!r}")
     measured = _premise_source(model, premise)
     designs, slot = _designs(designs, model, law)
     if not (np.isfinite(tau) and tau > 0):
@@ -76,20 +81,15 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     g0 = designs[0].gains
     N = g0['M'][0].shape[0]
     q = g0['D'].shape[1]
-    Mi = np.stack([np.stack(d.gains['M']) for d in designs])      # K,r,N,N
     Ms = np.stack([d.gains['M_s'] for d in designs])              # K,N,N
-    Ni = np.stack([np.stack(d.gains['N']) for d in designs])      # K,r,N,p
     Ns = np.stack([d.gains['N_s'] for d in designs])              # K,N,p
     U = np.stack([d.gains['U'] for d in designs])                 # K,N,n
     V = np.stack([d.gains['V'] for d in designs])                 # K,N,p
     Cau = np.stack([d.gains['C_au'] for d in designs])            # K,p,N
     UD = np.einsum('kan,nq->kaq', U, g0['D'])
     if law == 'pd':
-        G = np.stack([np.broadcast_to(d.gains['Gamma2'], (r, q, p))
-                      for d in designs])                          # K,r,q,p
         rho_lo, rho_hi = designs[0].info.get('rate_range', (0.0, 0.0))
     else:
-        G = np.stack([np.stack(d.gains['GammaI']) for d in designs])
         rho_lo = rho_hi = 0.0
     Fau = Cau[:, :, n:]                                           # K,p,k
     structure = model.structure
@@ -105,36 +105,61 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     # For fixed grades the update is linear in X = [xi; dhat; w; ddhat_f]
     # and in [y; u; 1]: per design k and rule i, one matrix on each.  With
     # ey = C_au xi + (C_au V - I) y, dw = (ey - w) / tau and, for the PD law,
-    # ddhat = -G_i ((1 + 1/tau) ey - w / tau) (PI: -G_i ey).
+    # ddhat = -G_i ((1 + 1/tau) ey - w / tau) (PI: -G_i ey, and in standby
+    # also -G_f fbar_hat with fbar_hat = P_f (xi + V y)).
     ex = N + q + p + q
-    AA = np.zeros((K, r, ex, ex))
-    BB = np.zeros((K, r, ex, p + nu + 1))
     iN, iq, ip, iq2 = (slice(0, N), slice(N, N + q),
                        slice(N + q, N + q + p), slice(N + q + p, ex))
-    for k in range(K):
-        CV = Cau[k] @ V[k] - np.eye(p)
-        for i in range(r):
-            Gi = G[k, i]
-            AA[k, i, iN, iN] = Mi[k, i]
-            AA[k, i, iN, iq] = UD[k]
-            BB[k, i, iN, :p] = Ni[k, i]
-            BB[k, i, iN, p:] = U[k] @ Mab[i]
-            AA[k, i, ip, iN] = Cau[k] / tau
-            AA[k, i, ip, ip] = -np.eye(p) / tau
-            BB[k, i, ip, :p] = CV / tau
-            if law == 'pd':
-                AA[k, i, iq, iN] = -(1 + 1 / tau) * Gi @ Cau[k]
-                AA[k, i, iq, ip] = Gi / tau
-                BB[k, i, iq, :p] = -(1 + 1 / tau) * Gi @ CV
-            else:
-                AA[k, i, iq, iN] = -Gi @ Cau[k]
-                BB[k, i, iq, :p] = -Gi @ CV
-            # ddhat_f follows ddhat with time constant tau.
-            AA[k, i, iq2] = AA[k, i, iq] / tau
-            AA[k, i, iq2, iq2] -= np.eye(q) / tau
-            BB[k, i, iq2] = BB[k, i, iq] / tau
-    AA_f = AA.reshape(K, r, ex * ex)
-    BB_f = BB.reshape(K, r, ex * (p + nu + 1))
+    Pf = np.hstack([np.zeros((N - n, n)), np.eye(N - n)])
+
+    def matrices(gains):
+        AA = np.zeros((K, r, ex, ex))
+        BB = np.zeros((K, r, ex, p + nu + 1))
+        for k in range(K):
+            CV = Cau[k] @ V[k] - np.eye(p)
+            for i in range(r):
+                Gi = gains[k]['G'][i]
+                AA[k, i, iN, iN] = gains[k]['M'][i]
+                AA[k, i, iN, iq] = UD[k]
+                BB[k, i, iN, :p] = gains[k]['N'][i]
+                BB[k, i, iN, p:] = U[k] @ Mab[i]
+                AA[k, i, ip, iN] = Cau[k] / tau
+                AA[k, i, ip, ip] = -np.eye(p) / tau
+                BB[k, i, ip, :p] = CV / tau
+                if law == 'pd':
+                    AA[k, i, iq, iN] = -(1 + 1 / tau) * Gi @ Cau[k]
+                    AA[k, i, iq, ip] = Gi / tau
+                    BB[k, i, iq, :p] = -(1 + 1 / tau) * Gi @ CV
+                else:
+                    AA[k, i, iq, iN] = -Gi @ Cau[k]
+                    BB[k, i, iq, :p] = -Gi @ CV
+                    if 'Gf' in gains[k]:
+                        Gf = gains[k]['Gf'][i]
+                        AA[k, i, iq, iN] -= Gf @ Pf
+                        BB[k, i, iq, :p] -= Gf @ Pf @ V[k]
+                # ddhat_f follows ddhat with time constant tau.
+                AA[k, i, iq2] = AA[k, i, iq] / tau
+                AA[k, i, iq2, iq2] -= np.eye(q) / tau
+                BB[k, i, iq2] = BB[k, i, iq] / tau
+        return AA.reshape(K, r, ex * ex), BB.reshape(K, r, ex * (p + nu + 1))
+
+    gname = 'Gamma2' if law == 'pd' else 'GammaI'
+
+    def per_rule(g):
+        g = np.asarray(g)
+        return np.broadcast_to(g, (r,) + g.shape) if g.ndim == 2 else g
+    AA_f, BB_f = matrices([dict(M=d.gains['M'], N=d.gains['N'],
+                                G=per_rule(d.gains[gname]))
+                           for d in designs])
+    if standby is not None:
+        for k, d in enumerate(designs):
+            if 'standby' not in d.gains:
+                raise ValueError(f"'designs'[{k}] has no standby gains "
+                                 f"(design it with standby=True)")
+        sb = [d.gains['standby'] for d in designs]
+        AA_0, BB_0 = matrices([dict(
+            M=g['M'], N=g['N'], G=per_rule(g[gname]),
+            **({'Gf': g['GammaF']} if 'GammaF' in g else {})) for g in sb])
     AS = np.zeros((K, ex, ex))
     BS = np.zeros((K, ex, p + nu + 1))
     AS[:, iN, iN] = Ms
@@ -159,8 +184,12 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
         h = model.grades(np.broadcast_to(y, (K, p)) if measured
                          else xhat)                               # K,r
         ext = np.concatenate([y, u[:nu], [1.0]])
-        A_ = np.matmul(h[:, None, :], AA_f).reshape(K, ex, ex)
-        B_ = np.matmul(h[:, None, :], BB_f).reshape(K, ex, p + nu + 1)
+        # Standby gains (all sensors) until the gate input rises.
+        live = standby is None or u[nu + p + len(sel_inputs)] > 0.5
+        A_ = np.matmul(h[:, None, :], AA_f if live else AA_0).reshape(
+            K, ex, ex)
+        B_ = np.matmul(h[:, None, :], BB_f if live else BB_0).reshape(
+            K, ex, p + nu + 1)
         s = model._activation(t, u, params) if structure is not None \
             else 0.0
         if s:
@@ -231,8 +260,9 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     states = [f"{prefix}{k}_{part}[{j}]" for k in range(K)
               for part, size in (('xi', N), ('dhat', q), ('w', p),
                                  ('ddf', q)) for j in range(size)]
+    gate = [standby] if standby is not None else []
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas +
-                   sel_inputs, states=states, outputs=outputs, name=name,
+                   sel_inputs + gate, states=states, outputs=outputs, name=name,
                    params=dict(model.params))
     blk.initial = initial
     blk.bulk_output = bulk
@@ -246,7 +276,8 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
 def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
                                        measurements=None, select=None,
                                        sensors=None, premise='estimate',
-                                       prefix='est', name='estimator'):
+                                       standby=None, prefix='est',
+                                       name='estimator'):
     """Adaptive augmented observer block (Theorem 3, eqs. 61, 69, 90).
 
     Parameters
@@ -270,6 +301,13 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
         Sensor names of the ``<prefix>_xfw_<sensor>`` outputs.
     premise : {'estimate', 'measurement'}, optional
         As in `create_detection_iosystem`.
+    standby : str, optional
+        Name of a gate input (the detector's ``'det_latch'``): while it is
+        below 0.5 every design runs its standby gains (all sensors, see
+        `design.augmented_observer`), from then on its own.  The state
+        carries over, so the estimates of the faulty sensors' states are
+        dead-reckoned from the alarm on, not from t = 0.  Without it the
+        designs run as designed from the start (the paper).
     prefix, name : str, optional
 
     Returns
@@ -289,17 +327,18 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
     (11, 14)
     """
     return _build(model, designs, 'pd', float(tau), float(theta),
-                  measurements, select, prefix, name, sensors, premise)
+                  measurements, select, prefix, name, sensors, premise,
+                  standby)
 
 
 def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,
                                 select=None, sensors=None,
-                                premise='estimate', prefix='pi',
-                                name='pi_observer'):
+                                premise='estimate', standby=None,
+                                prefix='pi', name='pi_observer'):
     """PI observer block (constant-disturbance baseline, `design.pi_observer`).
 
-    Same signals as `create_augmented_observer_iosystem`, with
-    ``ddhat = -Gamma_I e_y``.
+    Same signals and options as `create_augmented_observer_iosystem`, with
+    ``ddhat = -Gamma_I e_y`` (in standby also ``- Gamma_F fbar_hat``).
 
     Examples
     --------
@@ -311,4 +350,4 @@ def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,
     'pi_dhat'
     """
     return _build(model, designs, 'pi', float(tau), 0.0, measurements,
-                  select, prefix, name, sensors, premise)
+                  select, prefix, name, sensors, premise, standby)

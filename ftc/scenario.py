@@ -62,6 +62,13 @@ def _string(value, key, choices=None):
     return value
 
 
+def _flag(value, key):
+    if not isinstance(value, bool):
+        raise ScenarioError(f"scenario: '{key}' must be true or false, got "
+                            f"{type(value).__name__}")
+    return value
+
+
 def _vector(value, key, size=None):
     if not isinstance(value, list):
         raise ScenarioError(f"scenario: '{key}' must be a list of numbers")
@@ -232,7 +239,7 @@ def parse_scenario(data, source='scenario'):
     diag = _table(data.get('diagnosis', {}), 'diagnosis')
     _known(diag, 'diagnosis', ('evaluation', 'tau', 'epsilon', 'beta',
                                'hold', 'decay', 'max_rate',
-                               'estimator_decay'))
+                               'estimator_decay', 'standby'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
                            'diagnosis.evaluation', ('raw', 'lowpass', 'rms')),
@@ -247,7 +254,8 @@ def parse_scenario(data, source='scenario'):
         max_rate=_number(diag.get('max_rate', 10.0), 'diagnosis.max_rate',
                          positive=True),
         estimator_decay=_number(diag.get('estimator_decay', 0.01),
-                                'diagnosis.estimator_decay', positive=True))
+                                'diagnosis.estimator_decay', positive=True),
+        standby=_flag(diag.get('standby', False), 'diagnosis.standby'))
     if out['diagnosis']['max_rate'] <= out['diagnosis']['decay']:
         raise ScenarioError("scenario: 'diagnosis.max_rate' must exceed "
                             "'diagnosis.decay'")

@@ -411,3 +411,36 @@ def test_result_serialises_for_reports():
     assert d['feasible'] and d['margin'] < 0 and d['solve_time_s'] >= 0
     assert {c['condition'] for c in d['checks']} >= {'G_ii < 0'}
     assert 'PDC (basic conditions)' in res.summary()
+
+
+@pytest.mark.parametrize('maker', [design.augmented_observer,
+                                   design.pi_observer])
+def test_standby_gains_use_every_sensor_and_keep_the_state_layout(maker):
+    sys = paper_two_rule_system()
+    D = np.array([0, 0, 0, 0, np.pi / 60])
+    F = np.zeros((5, 2))
+    F[0, 0] = F[2, 1] = 1
+    plain = maker(sys, D, F=F, decay=0.02, lipschitz=0.01)
+    res = maker(sys, D, F=F, decay=0.02, lipschitz=0.01, standby=True)
+    g, sb = res.gains, res.gains['standby']
+    # Same U, V (the state carries over at the switch), pair gains as
+    # without standby, and every standby condition verified and tagged.
+    np.testing.assert_allclose(g['V'], plain.gains['V'])
+    for a, b in zip(g['M'], plain.gains['M']):
+        np.testing.assert_allclose(a, b, atol=1e-6)
+    tagged = [c for c in res.checks if c.condition.startswith('standby: ')]
+    assert tagged and all(c.ok for c in tagged)
+    N, p = g['C_au'].shape[1], 5
+    Pf = np.hstack([np.zeros((2, 5)), np.eye(2)])
+    Cf = np.vstack([g['C_au'], Pf])
+    UA = [g['U'] @ np.hstack([r.A, np.zeros((5, 2))]) for r in sys.rules]
+    for i, (M0, N0, R0) in enumerate(zip(sb['M'], sb['N'], sb['R'])):
+        # M0 = U A_au - R0 [C_au; P_f], N0 = R0[:, :p] + M0 V: eq. (65)
+        # with the pseudo-measurement fbar = 0 added to the outputs.
+        np.testing.assert_allclose(M0, UA[i] - R0 @ Cf, atol=1e-9)
+        np.testing.assert_allclose(N0, R0[:, :p] + M0 @ g['V'], atol=1e-9)
+        if maker is design.augmented_observer:
+            # No unobservable mode is left: the augmented error decays at
+            # the design rate (the pair's own M keeps the altitude mode).
+            assert np.max(np.linalg.eigvals(M0).real) < -0.02 + 1e-6
+    assert R0.shape == (N, p + 2)

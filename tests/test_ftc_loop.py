@@ -6,6 +6,7 @@ import pytest
 
 import design
 import ftc
+import fuzzyt2
 from ftc.examples import four_sensor_example
 
 T = np.linspace(0.0, 40.0, 401)
@@ -279,3 +280,37 @@ def test_bulk_outputs_equal_the_pointwise_ones(ftc_run, noise):
     for role in ('plant', 'detector', 'isolation', 'estimator',
                  'controller'):
         assert hasattr(ex.loop.blocks[role], 'bulk_output'), role
+
+
+def test_estimator_runs_its_standby_gains_until_the_gate_rises():
+    model = fuzzyt2.examples.paper_two_rule_system()
+    D = [0, 0, 0, 0, np.pi / 60]
+    F = np.zeros((5, 2))
+    F[0, 0] = F[2, 1] = 1
+    res = design.augmented_observer(model, D, F=F, decay=0.02,
+                                    lipschitz=0.01, standby=True)
+    gated = ftc.create_augmented_observer_iosystem(model, res,
+                                                   standby='det_latch')
+    plain = ftc.create_augmented_observer_iosystem(model, res)
+    # A design whose own gains are the standby ones: what gate 0 must run.
+    swapped = design.DesignResult(res.design, dict(res.gains), {}, 'ok',
+                                  'none', 0.0, info=dict(res.info))
+    swapped.gains.update(M=res.gains['standby']['M'],
+                         N=res.gains['standby']['N'],
+                         Gamma2=res.gains['standby']['Gamma2'])
+    standby = ftc.create_augmented_observer_iosystem(model, swapped)
+    assert gated.input_labels[-1] == 'det_latch'
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=gated.nstates)
+    u = rng.normal(size=plain.ninputs)
+    for gate, ref in ((1.0, plain), (0.0, standby)):
+        np.testing.assert_allclose(
+            gated.updfcn(25.0, x, np.append(u, gate), gated.params),
+            ref.updfcn(25.0, x, u, ref.params), rtol=1e-12, atol=1e-12)
+    bare = design.augmented_observer(model, D, F=F, decay=0.02,
+                                     lipschitz=0.01)
+    with pytest.raises(ValueError, match="no standby gains"):
+        ftc.create_augmented_observer_iosystem(model, bare, standby='g')
+    with pytest.raises(TypeError, match="'standby' must be a signal name"):
+        ftc.create_pi_observer_iosystem(model, design.pi_observer(
+            model, D, F=F, decay=0.02, lipschitz=0.01), standby=1)
