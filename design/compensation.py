@@ -111,11 +111,15 @@ def ftc_conditions(model, nominal, estimator, Gamma3=None, Gamma4=None,
     # A reduced estimator (Theorem 3 on the observable part) leaves the
     # unobservable directions at rest: (99) and (104) hold on e_o = T_o e.
     To = estimator.info.get('projection')
+    Sel = np.eye(n, N)                 # the state part of e_au
     if To is not None and To.shape[0] < N:
         Mt = [To @ m_ @ To.T for m_ in Mt]
         U = To @ U
         Xi = Xi @ To.T
+        Sel = Sel @ To.T
         N = To.shape[0]
+    # g_i = E_i phi(G_i x): it enters through U E_i and reads G_i Sel e.
+    terms = [v.lipschitz_terms(i, U, Sel) for i in range(r)]
 
     # (99): P_f2, kappa_f2.
     lip = bool(np.any(mu > 0))
@@ -128,8 +132,9 @@ def ftc_conditions(model, nominal, estimator, Gamma3=None, Gamma4=None,
                                                           np.eye(1)))
     for i in range(r):
         lp.negative('eq. (99)', lambda alg, x, i=i: lipschitz_block(
-            alg, x, alg.he(alg.mm(x['P'], Mt[i])), alg.mm(x['P'], U),
-            mu[i] if lip else None, n), rule=v.names[i])
+            alg, x, alg.he(alg.mm(x['P'], Mt[i])), alg.mm(
+                x['P'], terms[i][0]), mu[i] if lip else None,
+            terms[i][0].shape[1], terms[i][1]), rule=v.names[i])
     est = lp.solve(solver=solver, **options)
     P2 = est.variables['P']
     kap = est.variables.get('kappa', 0.0)
@@ -137,8 +142,9 @@ def ftc_conditions(model, nominal, estimator, Gamma3=None, Gamma4=None,
     for i in range(r):
         body = Mt[i].T @ P2 + P2 @ Mt[i]
         if lip:
-            body = body + kap * mu[i] ** 2 * np.eye(N) + \
-                P2 @ U @ U.T @ P2 / kap
+            UE, arg = terms[i]
+            body = body + kap * mu[i] ** 2 * arg.T @ arg + \
+                P2 @ UE @ UE.T @ P2 / kap
         delta.append(float(-np.linalg.eigvalsh(0.5 * (body + body.T))[-1]))
 
     # (102): P_f1 and the largest varsigma, at dhat = -d0 and +d0.
@@ -173,7 +179,9 @@ def ftc_conditions(model, nominal, estimator, Gamma3=None, Gamma4=None,
         worst = min(float(-np.linalg.eigvalsh(
             closed[i, dh].T @ P1 + P1 @ closed[i, dh])[-1]) for dh in dhats)
         varsigma.append(worst)
-    h = max(4 * (mu[i] * np.linalg.norm(P1 @ Xi @ U, 2) +
+    # ||U g~|| <= ||U E_i|| mu_i ||G_i Sel|| ||e||.
+    h = max(4 * (mu[i] * np.linalg.norm(P1 @ Xi @ terms[i][0], 2) *
+                 np.linalg.norm(terms[i][1], 2) +
                  np.linalg.norm(P1 @ Xi @ Mt[i], 2)) ** 2 /
             (varsigma[i] * delta[i]) for i in range(r))
     checks = est.checks + trk.checks + [

@@ -206,12 +206,13 @@ def _reduction(pairs, coupling_tol, tol=1e-9):
 
 
 def _adaptation_step(title, label, M, Ms, To, U, UD, Cau, Syi, mu, lip, acts,
-                     rhos, names, gamma_bound, n, solver, options):
+                     rhos, names, gamma_bound, terms, solver, options):
     """Step 2 of Theorem 3: eq. (70) with the e_au gains M fixed.
 
     Solves for ``(P1, L = P2 Gamma_2, kappa, tau)`` with ``P2 = I``, at
     every rule, activation and rho vertex; returns the solved result and
-    the condition as a function ``xi(alg, x, i, s, rho)``.
+    the condition as a function ``xi(alg, x, i, s, rho)``.  ``terms[i] =
+    (E_i, G_i [I 0] T_o')``: rule i's nonlinear term in these coordinates.
     """
     N, No = Cau.shape[1], To.shape[0]
     p, q = Cau.shape[0], UD.shape[1]
@@ -239,14 +240,18 @@ def _adaptation_step(title, label, M, Ms, To, U, UD, Cau, Syi, mu, lip, acts,
         bot_l = -f * alg.mm(LC, (np.eye(N) + Mt) @ To.T)
         bot_r = -f * alg.mm(LC, UD)
         PA = alg.block([[top_l, top_r], [bot_l, bot_r]])
-        PB = alg.block([[alg.mm(x['P1'], To @ U)], [-f * alg.mm(LC, U)]])
+        E, Gx = terms[i]
+        PB = alg.block([[alg.mm(x['P1'], To @ U @ E)],
+                        [-f * alg.mm(LC, U @ E)]])
         # S = diag(0, S2) with S2 = tau I, and the condition asks for a
         # margin tau: sigma >= tau and eta_2 = d1^2 / tau improve together.
         Sblk = alg.block([[np.zeros((No, No)), np.zeros((No, q))],
                           [np.zeros((q, No)), alg.scale(x['tau'],
                                                         np.eye(q))]])
         top = alg.he(PA) + Sblk + alg.scale(x['tau'], np.eye(No + q))
-        return lipschitz_block(alg, x, top, PB, mu[i] if lip else None, n)
+        arg = np.hstack([Gx, np.zeros((Gx.shape[0], q))])
+        return lipschitz_block(alg, x, top, PB, mu[i] if lip else None,
+                               E.shape[1], arg)
 
     for i in range(len(M)):
         for s in acts:
@@ -393,11 +398,15 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
     # Step 1: R_i with Z_i = P1 R_i, robust over the activations, on the
     # observable part (T_o = I when the augmented pair is observable).
     lip = bool(np.any(mu > 0))
+    # g_i enters through U and reads the state part x = [I 0] T_o' e_o.
+    Sel = np.hstack([np.eye(n), np.zeros((n, N - n))])
     lp1 = observer_lmi(
         "Theorem 3 step 1 (e_au dynamics, Z_i = P_1 R_i)",
         [(f"{nm}@{s:g}", i, To @ (UA[i] + s * UAs) @ To.T, Cau @ To.T)
          for i, nm in enumerate(base.names) for s in acts], To @ U, alpha,
-        [mu[i] for i in range(r) for _ in acts], 'Z', r)
+        [mu[i] for i in range(r) for _ in acts], 'Z', r,
+        maps=[base.lipschitz_terms(i, To @ U, Sel @ To.T) for i in range(r)
+              for _ in acts])
     step1 = lp1.solve(solver=solver, **options)
     P1i = np.linalg.inv(step1.variables['P'])
     # No gain into the unobservable subspace: R = T_o' R~.
@@ -410,7 +419,9 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
     res, xi = _adaptation_step(
         "Theorem 3, eq. (70) consistent form (step 2)",
         'eq. (70)/(84), consistent form', M, Ms, To, U, UD, Cau, Syi, mu,
-        lip, acts, rhos, base.names, gamma_bound, n, solver, options)
+        lip, acts, rhos, base.names, gamma_bound,
+        [base.lipschitz_terms(i, np.eye(n), Sel @ To.T) for i in range(r)],
+        solver, options)
     Gamma2 = res.variables['L'] @ Syi
     sigma = _sigma(xi, res.variables, r, acts, rhos, base.names)
     tau = res.variables['tau']
@@ -440,16 +451,18 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
                     "Theorem 3 standby (all sensors)")
         sb1 = observer_lmi(
             "Theorem 3 standby, step 1 (all sensors, fbar = 0)", cases, U,
-            alpha, [mu[i] for i in range(r) for _ in acts], 'Z',
-            r).solve(solver=solver, **options)
+            alpha, [mu[i] for i in range(r) for _ in acts], 'Z', r,
+            maps=[base.lipschitz_terms(i, U, Sel) for i in range(r)
+                  for _ in acts]).solve(solver=solver, **options)
         Pi = np.linalg.inv(sb1.variables['P'])
         R0 = [Pi @ sb1.variables[f"Z{i}"] for i in range(r)]
         M0 = [UA[i] - R0[i] @ Cf for i in range(r)]
         sb2, xi0 = _adaptation_step(
             "Theorem 3 standby, eq. (70) (step 2)",
             'eq. (70)/(84), consistent form', M0, Ms, np.eye(N), U, UD, Cau,
-            Syi, mu, lip, acts, rhos, base.names, gamma_bound, n, solver,
-            options)
+            Syi, mu, lip, acts, rhos, base.names, gamma_bound,
+            [base.lipschitz_terms(i, np.eye(n), Sel) for i in range(r)],
+            solver, options)
         res.gains['standby'] = dict(
             M=M0, N=[R0[i][:, :p] + M0[i] @ V for i in range(r)], R=R0,
             Gamma2=sb2.variables['L'] @ Syi)
@@ -515,12 +528,15 @@ def pi_observer(model, D, F=None, decay=0.1, lipschitz=None, active=None,
         Cbar.shape[1])
     check_decay([(lab, To @ A @ To.T, C @ To.T) for lab, A, C in pairs],
                 alpha, "PI observer")
+    Sel = np.hstack([np.eye(n), np.zeros((n, N + q - n))])
     lp = observer_lmi(
         "PI observer (constant-disturbance baseline)",
         [(f"{nm}@{s:g}", i, To @ (Abar[i] + s * Abar_s) @ To.T,
           Cbar_s @ To.T)
          for i, nm in enumerate(base.names) for s in acts], To @ Ubar, alpha,
-        [mu[i] for i in range(r) for _ in acts], 'Y', r)
+        [mu[i] for i in range(r) for _ in acts], 'Y', r,
+        maps=[base.lipschitz_terms(i, To @ Ubar, Sel @ To.T)
+              for i in range(r) for _ in acts])
     res = lp.solve(solver=solver, **options)
     Pi = np.linalg.inv(res.variables['P'])
     Lbar = [To.T @ Pi @ res.variables[f"Y{i}"] @ Syi for i in range(r)]
@@ -540,21 +556,20 @@ def pi_observer(model, D, F=None, decay=0.1, lipschitz=None, active=None,
     res.info.update(projection=To,
                     unobservable_dimension=int(Cbar.shape[1] - To.shape[0]))
     if standby:
-        res.checks += _pi_standby(res, pairs, Abar, Ubar, Cbar, Syi, UA, V,
-                                  mu, acts, base.names, n, alpha,
-                                  coupling_tol, solver, options)
+        res.checks += _pi_standby(res, pairs, Ubar, Cbar, Syi, UA, V, base,
+                                  acts, alpha, coupling_tol, solver, options)
     return res.require_ok()
 
 
-def _pi_standby(res, pairs, Abar, Ubar, Cbar, Syi, UA, V, mu, acts, names, n,
-                alpha, coupling_tol, solver, options):
+def _pi_standby(res, pairs, Ubar, Cbar, Syi, UA, V, base, acts, alpha,
+                coupling_tol, solver, options):
     """Standby gains of the PI observer (all sensors, ``fbar = 0``).
 
     The pseudo-measurement rows are scaled like the sensors they perturb,
     so the gain bound weighs them as the outputs.  Returns the checks.
     """
     p, N = Syi.shape[0], UA[0].shape[0]
-    r = len(UA)
+    r, n, mu, names = len(UA), base.nstates, base.lipschitz, base.names
     Cau = Cbar[:, :N]
     Pf = _zero_fault_rows(n, N)
     Cf = np.vstack([Cbar, np.hstack([Pf, np.zeros((N - n, Cbar.shape[1] -
@@ -569,7 +584,9 @@ def _pi_standby(res, pairs, Abar, Ubar, Cbar, Syi, UA, V, mu, acts, names, n,
         "PI observer standby (all sensors, fbar = 0)",
         [(lab, i // len(acts), To @ A @ To.T, Sfi @ Cf @ To.T)
          for i, (lab, A, _) in enumerate(pairs0)], To @ Ubar, alpha,
-        [mu[i] for i in range(r) for _ in acts], 'Y', r).solve(
+        [mu[i] for i in range(r) for _ in acts], 'Y', r,
+        maps=[base.lipschitz_terms(i, To @ Ubar, np.eye(
+            n, Cbar.shape[1]) @ To.T) for i in range(r) for _ in acts]).solve(
             solver=solver, **options)
     Pi = np.linalg.inv(sb.variables['P'])
     Lbar = [To.T @ Pi @ sb.variables[f"Y{i}"] @ Sfi for i in range(r)]

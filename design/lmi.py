@@ -28,15 +28,16 @@ class _Condition:
             name, rule, build, strict
 
 
-def lipschitz_block(alg, x, top, PG, mu, size):
-    """Schur form of ``top + kappa mu^2 I + PG PG' / kappa``.
+def lipschitz_block(alg, x, top, PG, mu, size, arg=None):
+    """Schur form of ``top + kappa mu^2 W + PG PG' / kappa``.
 
-    ``[[top + kappa mu^2 I, PG], [PG', -kappa I]]`` bounds the cross term
-    ``2 e' PG g~`` of a Lipschitz nonlinearity ``||g~|| <= mu ||e||``
-    (Lemma 1 of the paper); ``size`` is the dimension of g~.  With
-    ``mu = None`` (no nonlinear terms) the condition is just `top`, and no
-    ``kappa`` is declared: a block that nothing needs would only let the
-    solver push kappa to infinity.
+    ``[[top + kappa mu^2 W, PG], [PG', -kappa I]]`` bounds the cross term
+    ``2 e' PG phi~`` of a Lipschitz nonlinearity ``||phi~|| <= mu ||arg
+    e||`` (Lemma 1 of the paper, ``W = arg' arg``; ``W = I`` without
+    `arg`); ``size`` is the dimension of phi~.  With ``mu = None`` (no
+    nonlinear terms) the condition is just `top`, and no ``kappa`` is
+    declared: a block that nothing needs would only let the solver push
+    kappa to infinity.
 
     Examples
     --------
@@ -45,12 +46,21 @@ def lipschitz_block(alg, x, top, PG, mu, size):
     ...                              np.eye(2), 0.5, 2)
     >>> blk.shape, float(blk[0, 0]), float(blk[2, 2])
     ((4, 4), -0.5, -2.0)
+
+    A term that reads only the second coordinate weighs only it:
+
+    >>> blk = design.lipschitz_block(alg, {'kappa': 2.0}, -np.eye(2),
+    ...                              np.ones((2, 1)), 0.5, 1,
+    ...                              arg=np.array([[0.0, 1.0]]))
+    >>> float(blk[0, 0]), float(blk[1, 1])
+    (-1.0, -0.5)
     """
     if mu is None:
         return top
     n = top.shape[0]
+    W = np.eye(n) if arg is None else arg.T @ arg
     return alg.block([
-        [top + alg.scale(x['kappa'], mu ** 2 * np.eye(n)), PG],
+        [top + alg.scale(x['kappa'], mu ** 2 * W), PG],
         [PG.T, alg.scale(-1.0 * x['kappa'], np.eye(size))]])
 
 
@@ -308,7 +318,7 @@ class LMIProblem:
 
 
 def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False,
-                 max_rate=None):
+                 max_rate=None, maps=None):
     """The observer-gain problem shared by the observer designs.
 
     Find ``P >= I`` and gains ``Y_j`` such that, for every case
@@ -341,6 +351,11 @@ def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False,
     bound_P : bool, optional
     max_rate : float, optional
         Largest admissible decay rate r of a mode (``> decay``).
+    maps : sequence of (ndarray, ndarray), optional
+        Per case, the Lipschitz structure ``(G E, arg)`` in the problem's
+        coordinates (`Vertices.lipschitz_terms`): the block is then
+        ``P G E`` with ``kappa mu^2 arg' arg``; without it ``P G`` with
+        ``kappa mu^2 I``.
 
     Returns
     -------
@@ -381,12 +396,13 @@ def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False,
         lp.scalar('kappa')
         lp.positive('kappa > 0', lambda alg, x: alg.scale(x['kappa'],
                                                           np.eye(1)))
-    for (label, j, A, C), m in zip(cases, mu):
-        def cond(alg, x, j=j, A=A, C=C, m=m):
+    maps = [(G, None)] * len(cases) if maps is None else list(maps)
+    for (label, j, A, C), m, (Gin, arg) in zip(cases, mu, maps):
+        def cond(alg, x, j=j, A=A, C=C, m=m, Gin=Gin, arg=arg):
             top = alg.he(alg.mm(x['P'], A) - alg.mm(x[f"{gains}{j}"], C)) \
                 + 2 * decay * x['P']
-            return lipschitz_block(alg, x, top, alg.mm(x['P'], G),
-                                   m if lip else None, G.shape[1])
+            return lipschitz_block(alg, x, top, alg.mm(x['P'], Gin),
+                                   m if lip else None, Gin.shape[1], arg)
         lp.negative(f"He(P A - {gains} C) + 2 alpha P (Lipschitz block)",
                     cond, rule=label)
         if max_rate is not None:

@@ -33,6 +33,9 @@ class Vertices:
         unknown).
     affine : bool
         Whether any rule has a nonzero affine term.
+    maps : list of (ndarray, ndarray)
+        Per rule, ``(E, G)`` of its nonlinear term ``g = E phi(G x)``
+        (identities when the rule declares none); see `lipschitz_terms`.
     """
     A: list
     B: list
@@ -41,6 +44,23 @@ class Vertices:
     lipschitz: np.ndarray
     affine: bool = False
     output_labels: list = field(default_factory=list)
+    maps: list = field(default_factory=list)
+
+    def lipschitz_terms(self, i, into, arg):
+        """``(into E_i, G_i arg)``: rule i's Lipschitz structure in the
+        coordinates of a condition.
+
+        `into` maps the model's state equations into the condition's (for
+        example ``T_o U`` or ``S_x^-1``); `arg` maps the condition's
+        vector to the state error that g reads (``S_x`` or ``[I 0]
+        T_o'``).  With them the block of `lipschitz_block` is
+        ``kappa mu^2 (G arg)'(G arg)`` next to ``P into E``.
+        """
+        E, G = self.maps[i] if self.maps else (None, None)
+        n = self.nstates
+        E = np.eye(n) if E is None else E
+        G = np.eye(n) if G is None else G
+        return np.asarray(into) @ E, G @ np.asarray(arg)
 
     @property
     def nrules(self):
@@ -100,6 +120,7 @@ def vertices(model, active=0.0, lipschitz=None):
             A.append(a), B.append(b), C.append(rule.C)
         names = [r.name for r in model.rules]
         mus = model.lipschitz.copy()
+        maps = [r.lipschitz_map or (None, None) for r in model.rules]
         affine = any(np.any(r.a) for r in model.rules)
         labels = list(model.output_labels)
     else:
@@ -128,6 +149,7 @@ def vertices(model, active=0.0, lipschitz=None):
             C.append(None if c is None else _finite(c, f"rule {k + 1}: 'C'"))
             names.append(f"R{k + 1}")
         mus = np.zeros(len(A))
+        maps = [(None, None)] * len(A)
         affine = False
         labels = []
     n = A[0].shape[0]
@@ -148,4 +170,4 @@ def vertices(model, active=0.0, lipschitz=None):
                               (len(A),)).copy()
         if np.any(mus < 0) or not np.all(np.isfinite(mus)):
             raise ValueError("'lipschitz' must be finite and nonnegative")
-    return Vertices(A, B, C, names, mus, affine, labels)
+    return Vertices(A, B, C, names, mus, affine, labels, maps)

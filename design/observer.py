@@ -226,14 +226,19 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
     Syi = np.diag(1 / sy)
     A = [T @ Sxi @ a @ Sx @ T.T for a in v.A]
     C = [Syi @ c[rows] @ Sx @ T.T for c in v.C]
-    mu = v.lipschitz * (sx.max() / sx.min())
+    mu = v.lipschitz
+    # The nonlinear terms in the solved coordinates: they enter through
+    # T Sx^-1 and read x = Sx T' z, so scaling loses nothing (a plain
+    # ||g~|| <= mu ||e|| would cost the factor max(s_x) / min(s_x)).
+    maps = [v.lipschitz_terms(i, T @ Sxi, Sx @ T.T) for i in range(v.nrules)]
 
     title = name or "Theorem 2, eq. (32) (Lipschitz observer)"
     check_decay(list(zip(v.names, A, C)), alpha, title)
     # -C: the helper writes He(P A - Y C); eq. (32) has + Y_i C_i.
     lp = observer_lmi(title, [(v.names[i], i, A[i], -C[i])
                               for i in range(v.nrules)], np.eye(k), alpha,
-                      mu, 'Y', v.nrules, bound_P=True, max_rate=max_rate)
+                      mu, 'Y', v.nrules, bound_P=True, max_rate=max_rate,
+                      maps=maps)
 
     def recover(x):
         # Gains of the solved coordinates, acting on the scaled residual.

@@ -99,7 +99,8 @@ def _plant_model(sc, model, info, structure):
     plant, _ = hfv_fuzzy_model(
         reference=tuple(m['reference']), premise=m['premise'],
         structure=structure, switch_time=ts, aero=m['aero'],
-        thrust=m['thrust'], params=unc, operating=info, name='hfv_plant')
+        thrust=m['thrust'], params=unc, operating=info,
+        curvature=m['curvature'] or None, name='hfv_plant')
     return plant
 
 
@@ -133,11 +134,17 @@ def build_case(sc, solver='clarabel', progress=None):
     ts = sc['structure']['switch_time']
     m = sc['model']
     say("IT2 T-S model of the winged cone")
-    model, info = hfv_fuzzy_model(
-        reference=tuple(m['reference']), points=[tuple(p) for p in
-                                                 m['points']],
-        premise=m['premise'], structure=structure, switch_time=ts,
-        aero=m['aero'], thrust=m['thrust'])
+    spec = dict(reference=tuple(m['reference']),
+                points=[tuple(p) for p in m['points']], premise=m['premise'],
+                structure=structure, switch_time=ts, aero=m['aero'],
+                thrust=m['thrust'])
+    model, info = hfv_fuzzy_model(curvature=m['curvature'] or None, **spec)
+    # The residual generators run on the plain T-S model.  With the
+    # curvature terms, Theorem 2's Lipschitz block triples ||H|| and the
+    # +-10 % plant's alpha error (0.05 rad) then drives the h residual to
+    # 7.6 m: false alarms.  The estimators need the accuracy, the
+    # detector the robustness.
+    plain = model if not m['curvature'] else hfv_fuzzy_model(**spec)[0]
     plant_model = _plant_model(sc, model, info, structure)
     sensors = info['sensors']
     D = np.array(sc['disturbance']['D'])
@@ -152,7 +159,7 @@ def build_case(sc, solver='clarabel', progress=None):
     say("Theorem 2 (detection observer)")
     res['detection'] = _timed(record, 'theorem2', lambda: design.
                               lipschitz_observer(
-                                  model, decay=sc['diagnosis']['decay'],
+                                  plain, decay=sc['diagnosis']['decay'],
                                   active=act,
                                   max_rate=sc['diagnosis']['max_rate'],
                                   state_scale=scale,
@@ -160,7 +167,7 @@ def build_case(sc, solver='clarabel', progress=None):
                                   solver=solver))
     say("eq. (51) (isolation bank)")
     start = time.perf_counter()
-    bank = design.isolation_bank(model, faults=2,
+    bank = design.isolation_bank(plain, faults=2,
                                  decay=sc['diagnosis']['decay'], active=act,
                                  max_rate=sc['diagnosis']['max_rate'],
                                  state_scale=scale,
@@ -230,11 +237,11 @@ def build_case(sc, solver='clarabel', progress=None):
                 yd, [f"yd_{s}" for s in sensors], tau=sc['command']['tau'],
                 start=sc['initial']),
             detector=create_detection_iosystem(
-                model, res['detection'], design.threshold(
+                plain, res['detection'], design.threshold(
                     res['detection'], diag['epsilon'], diag['beta']),
                 diag['evaluation'], diag['tau'], premise='measurement'),
             isolation=create_isolation_iosystem(
-                model, bank, diag['epsilon'], diag['beta'],
+                plain, bank, diag['epsilon'], diag['beta'],
                 evaluation=diag['evaluation'], tau=diag['tau'],
                 hold=diag['hold'], premise='measurement',
                 enable='det_latch'),

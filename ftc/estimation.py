@@ -21,8 +21,8 @@ the outputs follow the isolation decision: the design of the isolated set
 once ``<iso>_index`` names one, zero fault estimates before.  With a
 ``standby`` gate (the detector's latched alarm) each design runs gains
 that use every sensor until the alarm and its own gains after it, so the
-states its faulty sensors measure are dead-reckoned only from the alarm.  The outputs
-are the state estimate, the per-sensor output perturbation ``x_fw``
+states its faulty sensors measure are dead-reckoned only from the alarm.
+The outputs are the state estimate, the per-sensor output perturbation ``x_fw``
 (``F_au fbar``; the fault estimate of each sensor) and ``dhat``.
 
 `create_pi_observer_iosystem` is the baseline with ``ddhat = -Gamma_I e_y``.

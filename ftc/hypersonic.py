@@ -232,11 +232,41 @@ def trim(V, h, aero='mach15', thrust='standard', params=None,
     return np.array([V, 0.0, h, alpha, 0.0]), np.array([de, dT])
 
 
+def _curvature_term(hfv, x_k, u_k, x_ref, span, switched):
+    """g, its Lipschitz constant and structure: the alpha-curvature of
+    dV/dt at the trim (x_k, u_k), in deviation coordinates."""
+    span = float(span)
+    if not (np.isfinite(span) and span > 0):
+        raise ValueError(f"'curvature' must be a positive angle (rad), got "
+                         f"{span!r}")
+    p = hfv.params
+    step = 1e-3
+
+    def dv(da):
+        x = np.array(x_k, dtype=float)
+        x[3] += da
+        return hfv.updfcn(-np.inf, x, u_k, p)[0]
+    k2 = (dv(step) - 2 * dv(0.0) + dv(-step)) / step ** 2
+    S = p['S'] * (1 + p['dS'])
+    ratio = (S + p['Ss'] * (1 + p['dSs'])) / S if switched else 1.0
+    a_k, t_on = x_k[3] - x_ref[3], p['switch_time']
+
+    def g(x, t):
+        x = np.asarray(x, dtype=float)
+        out = np.zeros_like(x)
+        da = np.clip(x[..., 3] - a_k, -span, span)
+        out[..., 0] = 0.5 * k2 * da ** 2 * (ratio if t >= t_on else 1.0)
+        return out
+    E, G = np.eye(5)[:, [0]], np.eye(5)[[3]]
+    return dict(g=g, lipschitz=abs(k2) * span * ratio,
+                lipschitz_map=(E, G))
+
+
 def hfv_fuzzy_model(reference=(3750.0, 33500.0),
                     points=((3750.0, 33500.0), (3850.0, 34500.0)),
                     premise='paper', structure='literal', switch_time=20.0,
                     aero='mach15', thrust='standard', params=None,
-                    operating=None, name='hfv_ts'):
+                    operating=None, curvature=None, name='hfv_ts'):
     """IT2 T-S model of the winged cone in deviation coordinates.
 
     Each rule is the linearisation (`fuzzyt2.local_rule`) at the trim of
@@ -272,6 +302,16 @@ def hfv_fuzzy_model(reference=(3750.0, 33500.0),
         model.  With perturbed `params` this gives the uncertain plant in
         the nominal model's coordinates (its affine terms then carry the
         trim error).
+    curvature : float, optional
+        Give each rule the nonlinear term g_i of the paper's eq. (6) for
+        the error that matters most on a climb: the curvature of dV/dt in
+        alpha that linearisation drops (mostly the drag's ``0.645
+        alpha^2``), ``g_i = e_V k_i sat(alpha - alpha_i)^2 / 2`` with
+        ``k_i`` the second derivative at the rule's trim, and
+        ``|alpha - alpha_i|`` saturated at `curvature` (rad), which makes
+        it Lipschitz with ``mu_i = |k_i| curvature`` (times the area ratio
+        once the structure is deployed) and the structure
+        ``lipschitz_map = (e_V, e_alpha')``.  None: no g_i (the paper).
     name : str, optional
 
     Returns
@@ -319,9 +359,13 @@ def hfv_fuzzy_model(reference=(3750.0, 33500.0),
             name='near start')
         far = fuzzyt2.Complement(near, name='near command')
         var = 'V'
+    terms = [{} for _ in trims] if curvature is None else [
+        _curvature_term(hfv, x_k, u_k, x_ref, curvature, structure is not None)
+        for x_k, u_k in trims]
     rules = [fuzzyt2.local_rule(hfv, x_k, u_k, {var: fset}, name=f"R{k + 1}",
-                                reference=(x_ref, u_ref))
-             for k, ((x_k, u_k), fset) in enumerate(zip(trims, (near, far)))]
+                                reference=(x_ref, u_ref), **term)
+             for k, ((x_k, u_k), fset, term) in enumerate(
+                 zip(trims, (near, far), terms))]
     if structure == 'literal':
         vs = fuzzyt2.examples.paper_structure(switch_time)
     elif structure == 'derived':

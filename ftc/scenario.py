@@ -135,7 +135,7 @@ def parse_scenario(data, source='scenario'):
 
     model = _table(data.get('model', {}), 'model')
     _known(model, 'model', ('reference', 'points', 'premise', 'aero',
-                            'thrust'))
+                            'thrust', 'curvature'))
     points = model.get('points', [[3750.0, 33500.0], [3850.0, 34500.0]])
     if not isinstance(points, list) or len(points) != 2:
         raise ScenarioError("scenario: 'model.points' must list two "
@@ -150,7 +150,9 @@ def parse_scenario(data, source='scenario'):
         aero=_string(model.get('aero', 'mach15'), 'model.aero',
                      ('mach15', 'mach')),
         thrust=_string(model.get('thrust', 'standard'), 'model.thrust',
-                       ('standard', 'alternate')))
+                       ('standard', 'alternate')),
+        curvature=_number(model.get('curvature', 0.0), 'model.curvature',
+                          0.0))
 
     for part in ('initial', 'desired'):
         table = _table(data.get(part, {}), part)

@@ -160,7 +160,7 @@ def linearize(sys, x0, u0=None, t=0.0, params=None, reference=None,
 
 
 def local_rule(sys, x0, u0, premise, name=None, t=0.0, params=None,
-               reference=None, g=None, lipschitz=None):
+               reference=None, g=None, lipschitz=None, lipschitz_map=None):
     """A `Rule` whose local model is the linearisation of `sys` at a point.
 
     Parameters
@@ -171,8 +171,8 @@ def local_rule(sys, x0, u0, premise, name=None, t=0.0, params=None,
         Premise of the rule (in the coordinates of the model: deviation
         coordinates when `reference` is given).
     name : str, optional
-    g, lipschitz : optional
-        Nonlinear term and its Lipschitz constant, as in `Rule`.
+    g, lipschitz, lipschitz_map : optional
+        Nonlinear term, its Lipschitz constant and structure, as in `Rule`.
 
     Returns
     -------
@@ -190,7 +190,7 @@ def local_rule(sys, x0, u0, premise, name=None, t=0.0, params=None,
     """
     lm = linearize(sys, x0, u0, t=t, params=params, reference=reference)
     return Rule(premise, lm.A, lm.B, lm.C, lm.D, a=lm.a, c=lm.c, g=g,
-                lipschitz=lipschitz, name=name)
+                lipschitz=lipschitz, lipschitz_map=lipschitz_map, name=name)
 
 
 def sector_model(A_of, B_of, C, nonlinearities, D=None, **kwargs):

@@ -42,6 +42,13 @@ class Rule:
     lipschitz : float, optional
         Lipschitz constant mu of `g` in x (eq. 11 of the paper); used by
         observer designs.  Zero when `g` is None, required otherwise.
+    lipschitz_map : (E, G), optional
+        Structure of `g`: ``g(x, t) = E phi(G x, t)`` with
+        ``||phi(a) - phi(b)|| <= mu ||a - b||``, E of shape (n, k_out) and
+        G of shape (k_in, n).  A term that enters one equation and reads
+        one state is then bounded in any units, where the plain
+        ``||g(x) - g(y)|| <= mu ||x - y||`` (E = G = I, the default) mixes
+        m/s with rad.  The designs use it in their S-procedure block.
     name : str, optional
         Rule name used in messages, state-space names and reports.
 
@@ -55,7 +62,7 @@ class Rule:
     """
 
     def __init__(self, premise, A, B, C, D=None, a=None, c=None, g=None,
-                 lipschitz=None, name=None):
+                 lipschitz=None, lipschitz_map=None, name=None):
         self.name = 'rule' if name is None else str(name)
         owner = f"rule '{self.name}'"
         self.premise = self._premise(premise, owner)
@@ -85,6 +92,23 @@ class Rule:
         else:
             self.lipschitz = finite_scalar(
                 lipschitz, 'lipschitz', owner, nonnegative=True)
+        self.lipschitz_map = self._map(lipschitz_map, n, g, owner)
+
+    @staticmethod
+    def _map(spec, n, g, owner):
+        if spec is None:
+            return None
+        if g is None:
+            raise ValueError(f"{owner}: 'lipschitz_map' describes 'g', "
+                             f"which is not given")
+        try:
+            E, G = spec
+        except (TypeError, ValueError) as exc:
+            raise TypeError(f"{owner}: 'lipschitz_map' must be a pair "
+                            f"(E, G)") from exc
+        E = finite_matrix(E, 'lipschitz_map E', owner, shape=(n, None))
+        G = finite_matrix(G, 'lipschitz_map G', owner, shape=(None, n))
+        return E, G
 
     @staticmethod
     def _premise(premise, owner):

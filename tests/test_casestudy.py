@@ -2,6 +2,8 @@
 IT2 T-S model, the same on the nonlinear winged cone, and a fault-free run
 with +-10 % parameter uncertainty.
 
+The same checks hold on ``nonlinear``, with the alarm within 0.1 s.
+
 Checked on ``paper``: every design of the method is solved and verified;
 no alarm before the first fault at 20 s and one within 1 s of it; the
 isolated pair is exactly V and h, decided after the onset; the fault
@@ -149,12 +151,11 @@ def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(
     assert res['isolation']['sensors'] == ['V', 'h']
     assert 20.0 < res['isolation']['decision_time'] <= 22.0
     est = res['estimation']
+    # V and h are dead-reckoned on the T-S model (the other sensors barely
+    # see them); its curvature terms keep the climb's model error small.
+    assert est['fault_rmse']['V'] < 0.1 * 30.0
     assert est['fault_rmse']['h'] < 0.1 * 100.0
     assert est['disturbance_rmse'] < 0.5 * est['disturbance_rmse_pi']
-    # Known gap: the V and h faults are estimated by dead reckoning on the
-    # T-S model (the other sensors barely see V and h), so the model's
-    # error on the climb biases the V estimate: 15 % of the bias, not 10 %.
-    assert est['fault_rmse']['V'] < 0.2 * 30.0
     tr = res['tracking']
     for s in ('V', 'h'):
         assert tr['ftc'][f"{s}_rmse"] * 5 < tr['nominal'][f"{s}_rmse"]

@@ -444,3 +444,60 @@ def test_standby_gains_use_every_sensor_and_keep_the_state_layout(maker):
             # the design rate (the pair's own M keeps the altitude mode).
             assert np.max(np.linalg.eigvals(M0).real) < -0.02 + 1e-6
     assert R0.shape == (N, p + 2)
+
+
+def _without_maps(model):
+    rules = [fuzzyt2.Rule(r.premise, r.A, r.B, r.C, r.D, a=r.a, c=r.c,
+                          g=r.g, lipschitz=r.lipschitz, name=r.name)
+             for r in model.rules]
+    return fuzzyt2.it2ts(rules, structure=model.structure,
+                         states=list(model.state_labels),
+                         inputs=list(model.input_labels),
+                         outputs=list(model.output_labels))
+
+
+def test_structured_lipschitz_bound_survives_state_scaling():
+    # The winged cone's curvature term: mu ~ 30 (m/s^2 per rad) on
+    # (e_V, e_alpha').  Structured, it costs little in any units; as a
+    # plain ||g~|| <= mu ||e|| it would couple every state at gain 30.
+    model, _ = ftc.hfv_fuzzy_model(structure='derived', premise='speed',
+                                   curvature=0.1)
+    scale = ftc.casestudy.SIGNAL_SCALE
+    kw = dict(decay=0.2, active=1.0, max_rate=10.0, state_scale=scale,
+              output_scale=ftc.casestudy.RESIDUAL_SCALE)
+    res = design.lipschitz_observer(model, **kw)
+    assert all(c.ok for c in res.checks)
+    with pytest.raises(InfeasibleDesignError, match="Lipschitz block"):
+        design.lipschitz_observer(_without_maps(model), **kw)
+
+    # Sampled S-procedure: for any e and any phi~ with |phi~| <= mu
+    # |G e|, dV/dt = 2 e' P (A + H C) e + 2 e' P E phi~ < 0 in the solved
+    # coordinates xs = S^-1 x (an independent check of the block's math).
+    P, S = res.variables['P'], np.diag(scale)
+    rng = np.random.default_rng(3)
+    for i, rule in enumerate(model.rules):
+        E, G = rule.lipschitz_map
+        As = np.linalg.inv(S) @ (rule.A + model.structure.A_s) @ S
+        Cs = np.diag(1 / ftc.casestudy.RESIDUAL_SCALE) @ rule.C @ S
+        Acl = As + res.gains['H_solved'][i] @ Cs
+        for _ in range(200):
+            e = rng.normal(size=5)
+            phi = rule.lipschitz * abs(G @ S @ e)[0] * rng.uniform(-1, 1)
+            dV = 2 * e @ P @ Acl @ e + 2 * e @ P @ (np.linalg.inv(S) @ E
+                                                    )[:, 0] * phi
+            assert dV < 0
+
+
+def test_a_lipschitz_map_must_fit_the_rule():
+    A, B, C = -np.eye(2), np.ones((2, 1)), np.eye(2)
+    g = lambda x, t: np.zeros_like(x)          # noqa: E731
+    with pytest.raises(ValueError, match="'lipschitz_map' describes 'g'"):
+        fuzzyt2.Rule({}, A, B, C, lipschitz_map=(np.eye(2), np.eye(2)))
+    with pytest.raises(TypeError, match="must be a pair"):
+        fuzzyt2.Rule({}, A, B, C, g=g, lipschitz=1.0, lipschitz_map=np.eye(3))
+    with pytest.raises(ValueError, match="lipschitz_map E"):
+        fuzzyt2.Rule({}, A, B, C, g=g, lipschitz=1.0,
+                     lipschitz_map=(np.ones((3, 1)), np.eye(2)))
+    with pytest.raises(ValueError, match="lipschitz_map G"):
+        fuzzyt2.Rule({}, A, B, C, g=g, lipschitz=1.0,
+                     lipschitz_map=(np.ones((2, 1)), [[1.0, np.nan]]))

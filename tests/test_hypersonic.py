@@ -3,6 +3,8 @@ structure of its linearisation, parameters and bad input."""
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import design
 import fuzzyt2
@@ -261,3 +263,47 @@ def test_uncertain_fuzzy_plant_keeps_the_nominal_coordinates():
     assert np.allclose(pert.rules[0].a, f, rtol=1e-6, atol=1e-9)
     assert abs(f[1]) > 1e-5          # lift no longer balances weight
     assert np.allclose(model.rules[0].a, 0, atol=1e-9)
+
+
+@pytest.fixture(scope='module')
+def curved():
+    return ftc.hfv_fuzzy_model(structure='derived', premise='speed',
+                               curvature=0.1)
+
+
+def test_curvature_term_removes_the_second_order_error_in_dv(curved):
+    model, info = curved
+    plain, _ = ftc.hfv_fuzzy_model(structure='derived', premise='speed')
+    hfv = ftc.create_hfv_iosystem(sensors=False)
+    x_ref, u_ref = info['x_ref'], info['u_ref']
+    for da in (-0.04, 0.02, 0.05):
+        x = np.zeros(5)
+        x[3] = da
+        truth = hfv.dynamics(0.0, x_ref + x, u_ref)[0]
+        err_plain = plain.dynamics(0.0, x, np.zeros(2))[0] - truth
+        err = model.dynamics(0.0, x, np.zeros(2))[0] - truth
+        # The plain model misses ~k/2 da^2 (0.3 m/s^2 at 0.047 rad); the
+        # curvature term leaves the blend's third-order remainder.
+        assert abs(err_plain) > 0.1 * da ** 2 / 0.047 ** 2 * 0.3
+        assert abs(err) < 0.15 * abs(err_plain)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-0.3, 0.3), min_size=2, max_size=2),
+       st.floats(0.0, 40.0))
+def test_curvature_term_honours_its_declared_lipschitz_map(curved, alphas, t):
+    model, _ = curved
+    for rule in model.rules:
+        E, G = rule.lipschitz_map
+        a, b = np.zeros(5), np.zeros(5)
+        a[3], b[3] = alphas
+        a[0], b[1] = 50.0, -0.01          # states g does not read
+        diff = rule.g(a, t) - rule.g(b, t)
+        assert np.allclose(diff, E @ (E.T @ diff))   # enters dV/dt only
+        assert np.linalg.norm(diff) <= rule.lipschitz * np.linalg.norm(
+            G @ (a - b)) * (1 + 1e-9) + 1e-12
+
+
+def test_curvature_must_be_a_positive_angle():
+    with pytest.raises(ValueError, match="'curvature' must be a positive"):
+        ftc.hfv_fuzzy_model(curvature=-0.1)

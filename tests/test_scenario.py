@@ -50,6 +50,7 @@ def write(tmp_path, text):
     ("[integration]\nrtol = 0\n", "'integration.rtol' must be positive"),
     ("[diagnosis]\ndecay = 0.5\nmax_rate = 0.4\n",
      "'diagnosis.max_rate' must exceed"),
+    ("[model]\ncurvature = -0.1\n", "'model.curvature' must be >= 0"),
     ("[diagnosis]\nstandby = 1\n", "'diagnosis.standby' must be true or false"),
 ])
 def test_malformed_scenarios_name_the_key(tmp_path, text, message):
