@@ -168,8 +168,9 @@ def write_outputs(results, case, out):
         gains=[dict(rule=r.name, K=np.array2string(K, precision=4))
                for r, K in zip(model.rules, nominal.gains['K'])]
         if nominal is not None else [],
-        points=[dict(V=x[0], h=x[2], alpha=x[3], de=u[0], dT=u[1])
-                for x, u in case.info['points']],
+        points=[dict(V=x[0], h=x[2], alpha=x[3], de=u[0], dT=u[1],
+                     mu=rule.lipschitz)
+                for (x, u), rule in zip(case.info['points'], model.rules)],
         observers=[dict(name=o.name, method=o.method, reason=o.reason)
                    for o in case.bank],
         scenario_json=json.dumps(case.scenario, indent=2,

@@ -139,12 +139,12 @@ def test_run_command_errors_are_one_line(tmp_path, capsys):
 
 @pytest.fixture(scope='module')
 def nonlinear_run():
-    return ftc.run_case(ftc.load_scenario('nonlinear'))[0]
+    return ftc.run_case(ftc.load_scenario('nonlinear'))
 
 
 def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(
         nonlinear_run):
-    res = nonlinear_run
+    res = nonlinear_run[0]
     assert res['plant'] == 'nonlinear'
     assert res['detection']['false_alarms'] == 0
     assert 20.0 <= res['detection']['alarm_time'] <= 20.1
@@ -159,6 +159,18 @@ def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(
     tr = res['tracking']
     for s in ('V', 'h'):
         assert tr['ftc'][f"{s}_rmse"] * 5 < tr['nominal'][f"{s}_rmse"]
+
+
+def test_nonlinear_report_names_the_plant_and_the_g_terms(nonlinear_run,
+                                                          tmp_path):
+    results, case = nonlinear_run
+    page = ftc.write_outputs(results, case, tmp_path)['report'].read_text()
+    assert 'the nonlinear winged cone' in page
+    mus = [r.lipschitz for r in case.model.rules]
+    assert all(25 < mu < 35 for mu in mus)
+    for mu in mus:
+        assert f"<td>{mu:.3g}</td>" in page
+    assert 'curvature of\ndV/dt in alpha' in page
 
 
 def test_uncertain_fault_free_run_raises_no_alarm():
