@@ -19,9 +19,16 @@ the ratios the goals are stated in:
 * ours within 1.5x of Clarabel's own solve time from 10 states up;
 * ours under 1 GiB peak memory on (20, 4, 16).
 
+Then the paper's full design set (`ftc.build_case` on the ``paper``
+scenario: Theorem 1, Theorem 2, the isolation bank, Theorem 3 and the PI
+observer for every pair, the FTC conditions) with Clarabel and with
+CVXOPT, each in its own subprocess; the cvxpy baseline has no counterpart
+there (the conditions exist only as this project's PICOS models).
+
 Usage::
 
     python benchmarks/lmi.py [--repeat 3] [--limit 300] [--sizes 5,2,2 ...]
+                             [--no-design-set]
 """
 
 import argparse
@@ -106,9 +113,25 @@ def run_one(method, n, m, r, seed):
                           peak_mib=peak)))
 
 
+def run_design_set(method):
+    """Child process: the paper's design set once, as a JSON line."""
+    import ftc
+    solver = 'clarabel' if method == 'ours' else 'cvxopt'
+    _solve(method, make_model(3, 1, 2, 99))
+    sc = ftc.load_scenario('paper')
+    start = time.perf_counter()
+    case = ftc.build_case(sc, solver=solver)
+    wall = time.perf_counter() - start
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    ok = sum(bool(d['feasible']) for d in case.designs.values())
+    print(json.dumps(dict(status=f"{ok} of {len(case.designs)} feasible",
+                          wall=wall, inner=None, peak_mib=peak)))
+
+
 def measure(method, size, seed, limit):
     cmd = [sys.executable, __file__, '--one', method,
-           *(str(s) for s in size), str(seed)]
+           *(str(s) for s in size), str(seed)] if size is not None else \
+        [sys.executable, __file__, '--design-set', method]
     try:
         out = subprocess.run(cmd, capture_output=True, text=True,
                              timeout=limit, check=True)
@@ -138,8 +161,14 @@ def main(argv=None):
                         help="time limit of one solve, seconds")
     parser.add_argument('--sizes', nargs='*', default=None,
                         help="sizes as n,m,r (default: the four of the goals)")
+    parser.add_argument('--no-design-set', action='store_true',
+                        help="skip the paper's design set")
     parser.add_argument('--one', nargs=5, help=argparse.SUPPRESS)
+    parser.add_argument('--design-set', help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.design_set:
+        run_design_set(args.design_set)
+        return 0
     if args.one:
         method, *rest = args.one
         run_one(method, *(int(x) for x in rest))
@@ -183,6 +212,28 @@ def main(argv=None):
         if peak is not None:
             parts.append(f"peak {peak:.0f} MiB")
         print(f"{str(size):>12}: " + "; ".join(parts))
+    if args.no_design_set:
+        return 0
+    print("\nthe paper's design set (ftc.build_case on 'paper'), medians of "
+          f"{args.repeat} runs")
+    sets = {}
+    for method in ('ours', 'picos+cvxopt'):
+        rows = [measure(method, None, 0, args.limit)
+                for _ in range(args.repeat)]
+        sets[method] = rows
+        peak = _median(rows, 'peak_mib')
+        print(f"{'design set':>12} {method:>15} {_fmt(_median(rows, 'wall'))}"
+              f" {'':>8} {'-' if peak is None else f'{peak:9.0f}'}  "
+              f"{rows[0]['status']}", flush=True)
+    ours = _median(sets['ours'], 'wall')
+    cvxopt = _median(sets['picos+cvxopt'], 'wall')
+    if ours is not None and cvxopt is not None:
+        same = sets['ours'][0]['status'] == sets['picos+cvxopt'][0]['status']
+        print(f"{'design set':>12}: cvxopt/ours {cvxopt / ours:5.1f}x [>= 2]"
+              f"; verdicts {'agree' if same else 'DIFFER'}")
+    elif ours is not None:
+        print(f"{'design set':>12}: cvxopt: {sets['picos+cvxopt'][0]['status']}"
+              f" (ours {ours:.2f} s)")
     return 0
 
 

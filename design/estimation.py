@@ -340,7 +340,13 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
         sensor corrects the estimate and the candidate faults enter as the
         pseudo-measurement ``fbar = 0``, so the pair's weakly observable
         states are not dead-reckoned from t = 0.  Both steps are solved and
-        checked again for these gains (checks tagged ``standby:``).
+        checked again for these gains (checks tagged ``standby:``).  The
+        price: between a fault's onset and the switch the faulty sensors
+        still correct the estimate, and what that puts into a mode the
+        pair's own sensors cannot see stays there.  On the winged cone
+        (``nonlinear`` scenario, 30 ms from onset to alarm) the V fault
+        estimate's RMSE is 3.4 instead of 4.5 m/s at decay 0.1, but 15.7
+        instead of 1.8 m/s at decay 0.5 with the curvature terms.
     solver : str, optional
     **options
         Passed to `LMIProblem.solve`.
