@@ -175,10 +175,14 @@ def main(argv=None):
                 raise UsageError(str(exc)) from exc
             faults = ", ".join(f"{f['kind']} on {f['sensor']} from "
                                f"{f['onset']:g} s" for f in sc['faults'])
+            m = sc['model']
+            terms = (f", g_i: alpha-curvature saturated at "
+                     f"{m['curvature']:g} rad" if m['curvature'] else "")
             print(f"{sc['name']}: {sc['plant']} plant, {sc['final_time']:g} "
                   f"s, faults: {faults or 'none'}; structure "
                   f"{sc['structure']['kind']} from "
-                  f"{sc['structure']['switch_time']:g} s")
+                  f"{sc['structure']['switch_time']:g} s; T-S model premise "
+                  f"{m['premise']}{terms}")
             return 0
         if args.command == 'design':
             if not 1 <= args.faults < 5:

@@ -72,6 +72,8 @@ def test_command_line_reports_one_line_and_exit_code_2(tmp_path, capsys):
     assert len(err) == 1 and "'faults[0].sensor' 'alt'" in err[0]
     assert main(['check', 'paper']) == 0
     assert 'bias on V from 20 s' in capsys.readouterr().out
+    assert main(['check', 'nonlinear']) == 0
+    assert 'alpha-curvature saturated at 0.1 rad' in capsys.readouterr().out
     assert main(['frobnicate']) == 2
 
 
