@@ -150,8 +150,89 @@ def _inverse_scale(output_scale, p):
     return np.diag(1.0 / sy)
 
 
-def _setup(model, D, F, decay, lipschitz, active):
-    """Checked arguments and the augmented matrices both designs share."""
+class _Scaling:
+    """Coordinates a design is solved in, and the way back.
+
+    With state scales s_x (and output scales s_y) the design runs on
+    ``x = S_x xs``, ``y = S_y ys`` and ``fbar = S_f fs`` (s_f: the size of
+    each perturbation direction in scaled outputs, so F_s has unit
+    columns), i.e. ``x_au = T z`` with ``T = diag(S_x, S_f)``.  Without
+    state scales everything is the identity and the outputs are scaled
+    inside the laws only (the original behaviour).
+    """
+
+    def __init__(self, n, p, F, state_scale, output_scale):
+        self.scaled = state_scale is not None
+        F = np.eye(p) if F is None else np.atleast_2d(np.asarray(F, float))
+        k = F.shape[1]
+        if not self.scaled:
+            self.Sx = self.Sxi = np.eye(n)
+            self.Sy = self.Syi = np.eye(p)
+            self.Sfi = np.eye(k)
+            self.law_Syi = _inverse_scale(output_scale, p)
+        else:
+            sx = np.asarray(state_scale, dtype=float).reshape(-1)
+            if sx.size != n or not np.all(np.isfinite(sx)) or np.any(
+                    sx <= 0):
+                raise ValueError(f"'state_scale' must be {n} positive "
+                                 f"numbers")
+            self.Sx, self.Sxi = np.diag(sx), np.diag(1.0 / sx)
+            self.Syi = _inverse_scale(output_scale, p)
+            self.Sy = np.diag(1.0 / np.diag(self.Syi))
+            size = np.linalg.norm(self.Syi @ F, axis=0)
+            if np.any(size == 0) or not np.all(np.isfinite(size)):
+                raise ValueError("'F' has a zero column")
+            self.Sfi = np.diag(size)
+            self.law_Syi = np.eye(p)    # the outputs are scaled already
+        # F_s = S_y^-1 F S_f: unit columns in the scaled outputs.
+        self.F = self.Syi @ F @ np.diag(1.0 / np.diag(self.Sfi))
+        self.T = la.block_diag(self.Sx, np.diag(1.0 / np.diag(self.Sfi)))
+        self.Ti = la.block_diag(self.Sxi, self.Sfi)
+
+    def physical(self, g):
+        """Gains of the scaled design in the model's units (in place)."""
+        if not self.scaled:
+            return g
+        T, Ti, Syi = self.T, self.Ti, self.Syi
+        per = lambda key, f: [f(m) for m in g[key]]      # noqa: E731
+        g['M'] = per('M', lambda m: T @ m @ Ti)
+        g['M_s'] = T @ g['M_s'] @ Ti
+        g['R'] = per('R', lambda m: T @ m @ Syi)
+        g['N'] = per('N', lambda m: T @ m @ Syi)
+        g['N_s'] = T @ g['N_s'] @ Syi
+        g['U'] = T @ g['U'] @ self.Sxi
+        g['V'] = T @ g['V'] @ Syi
+        g['C_au'] = self.Sy @ g['C_au'] @ Ti
+        if 'Gamma2' in g:
+            g['Gamma2'] = g['Gamma2'] @ Syi
+        if 'GammaI' in g:
+            g['GammaI'] = per('GammaI', lambda m: m @ Syi)
+        sb = g.get('standby')
+        if sb is not None:
+            both = la.block_diag(Syi, self.Sfi)
+            sb['M'] = [T @ m @ Ti for m in sb['M']]
+            sb['N'] = [T @ m @ Syi for m in sb['N']]
+            sb['R'] = [T @ m @ both for m in sb['R']]
+            if 'Gamma2' in sb:
+                sb['Gamma2'] = sb['Gamma2'] @ Syi
+            if 'GammaI' in sb:
+                sb['GammaI'] = [m @ Syi for m in sb['GammaI']]
+                sb['GammaF'] = [m @ self.Sfi for m in sb['GammaF']]
+        return g
+
+    def projection(self, Tu, extra=0):
+        """Observable-part projection in the model's units."""
+        if not self.scaled or Tu.shape[1] == 0:
+            return None
+        T = la.block_diag(self.T, np.eye(extra))
+        Tu = la.orth(T @ Tu)
+        return la.null_space(Tu.T).T
+
+
+def _setup(model, D, F, decay, lipschitz, active, state_scale=None,
+           output_scale=None):
+    """Checked arguments and the augmented matrices both designs share,
+    in the coordinates of the design (`_Scaling`)."""
     alpha = float(decay)
     if not np.isfinite(alpha) or alpha <= 0:
         raise ValueError(f"'decay' must be positive, got {decay!r}")
@@ -160,13 +241,21 @@ def _setup(model, D, F, decay, lipschitz, active):
     C = _common_C(base)
     n = base.nstates
     D = _disturbance(D, n)
-    U, V, Cau = augmented_matrices(C, F)
+    if F is not None:
+        F = np.atleast_2d(np.asarray(F, dtype=float))
+        if F.shape[0] != C.shape[0] or not np.all(np.isfinite(F)):
+            raise ValueError(f"'F' must be finite with {C.shape[0]} rows, "
+                             f"got shape {F.shape}")
+    scl = _Scaling(n, C.shape[0], F, state_scale, output_scale)
+    Cs = scl.Syi @ C @ scl.Sx if scl.scaled else C
+    U, V, Cau = augmented_matrices(Cs, scl.F if scl.scaled else F)
     k = Cau.shape[1] - n
     structure = getattr(model, 'structure', None)
     A_s = structure.A_s if structure is not None else np.zeros((n, n))
-    UA = [U @ np.hstack([a, np.zeros((n, k))]) for a in base.A]
-    UAs = U @ np.hstack([A_s, np.zeros((n, k))])
-    return alpha, acts, base, D, U, V, Cau, UA, UAs
+    sim = (lambda a: scl.Sxi @ a @ scl.Sx)
+    UA = [U @ np.hstack([sim(a), np.zeros((n, k))]) for a in base.A]
+    UAs = U @ np.hstack([sim(A_s), np.zeros((n, k))])
+    return alpha, acts, base, scl.Sxi @ D, U, V, Cau, UA, UAs, scl
 
 
 def _reduction(pairs, coupling_tol, tol=1e-9):
@@ -290,8 +379,8 @@ def _zero_fault_rows(n, N):
 def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
                        active=None, rate_range=(0.0, 0.0), gamma_bound=10.0,
                        d1=0.0, reduce=True, coupling_tol=1e-3,
-                       output_scale=None, standby=False, solver='clarabel',
-                       **options):
+                       output_scale=None, state_scale=None, standby=False,
+                       solver='clarabel', **options):
     """Gains of the adaptive augmented observer (Theorem 3, eq. 70).
 
     Parameters
@@ -334,6 +423,15 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
         on ``S_y^-1 e_y`` (``Gamma_2 = L S_y^-1``), so `gamma_bound` bounds
         a gain on comparable signals (for the winged cone, m/s and m next
         to rad and rad/s).
+    state_scale : array_like, optional
+        Typical sizes s_x of the states: the whole design is then solved
+        on ``x = S_x xs``, ``y = S_y ys`` and unit-size perturbation
+        directions, and the gains are returned in the model's units.
+        Rank and detectability verdicts then do not depend on the units:
+        unscaled, a state measured in metres next to one in radians can
+        make an observable mode look unobservable to the PBH test.
+        ``variables``, ``sigma`` and the margins are in the solved
+        coordinates.
     standby : bool, optional
         Also design the gains used before the alarm
         (``gains['standby']``): with the same U, V and state layout, every
@@ -378,8 +476,8 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
     >>> all(c.ok for c in res.checks)
     True
     """
-    alpha, acts, base, D, U, V, Cau, UA, UAs = _setup(
-        model, D, F, decay, lipschitz, active)
+    alpha, acts, base, D, U, V, Cau, UA, UAs, scl = _setup(
+        model, D, F, decay, lipschitz, active, state_scale, output_scale)
     n, p, r = base.nstates, base.noutputs, base.nrules
     q = D.shape[1]
     N = Cau.shape[1]
@@ -391,7 +489,7 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
         raise ValueError(f"'gamma_bound' must be positive, got {gamma_bound}")
     mu = base.lipschitz
     UD = U @ D
-    Syi = _inverse_scale(output_scale, p)
+    Syi = scl.law_Syi
     pairs = [(f"{nm}@{s:g}", UA[i] + s * UAs, Cau)
              for i, nm in enumerate(base.names) for s in acts]
     if reduce:
@@ -404,14 +502,15 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
     # Step 1: R_i with Z_i = P1 R_i, robust over the activations, on the
     # observable part (T_o = I when the augmented pair is observable).
     lip = bool(np.any(mu > 0))
-    # g_i enters through U and reads the state part x = [I 0] T_o' e_o.
-    Sel = np.hstack([np.eye(n), np.zeros((n, N - n))])
+    # g_i enters through U S_x^-1 and reads x = S_x [I 0] T_o' e_o.
+    Sel = scl.Sx @ np.hstack([np.eye(n), np.zeros((n, N - n))])
+    Ug = U @ scl.Sxi
     lp1 = observer_lmi(
         "Theorem 3 step 1 (e_au dynamics, Z_i = P_1 R_i)",
         [(f"{nm}@{s:g}", i, To @ (UA[i] + s * UAs) @ To.T, Cau @ To.T)
          for i, nm in enumerate(base.names) for s in acts], To @ U, alpha,
         [mu[i] for i in range(r) for _ in acts], 'Z', r,
-        maps=[base.lipschitz_terms(i, To @ U, Sel @ To.T) for i in range(r)
+        maps=[base.lipschitz_terms(i, To @ Ug, Sel @ To.T) for i in range(r)
               for _ in acts])
     step1 = lp1.solve(solver=solver, **options)
     P1i = np.linalg.inv(step1.variables['P'])
@@ -426,7 +525,7 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
         "Theorem 3, eq. (70) consistent form (step 2)",
         'eq. (70)/(84), consistent form', M, Ms, To, U, UD, Cau, Syi, mu,
         lip, acts, rhos, base.names, gamma_bound,
-        [base.lipschitz_terms(i, np.eye(n), Sel @ To.T) for i in range(r)],
+        [base.lipschitz_terms(i, scl.Sxi, Sel @ To.T) for i in range(r)],
         solver, options)
     Gamma2 = res.variables['L'] @ Syi
     sigma = _sigma(xi, res.variables, r, acts, rhos, base.names)
@@ -458,7 +557,7 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
         sb1 = observer_lmi(
             "Theorem 3 standby, step 1 (all sensors, fbar = 0)", cases, U,
             alpha, [mu[i] for i in range(r) for _ in acts], 'Z', r,
-            maps=[base.lipschitz_terms(i, U, Sel) for i in range(r)
+            maps=[base.lipschitz_terms(i, Ug, Sel) for i in range(r)
                   for _ in acts]).solve(solver=solver, **options)
         Pi = np.linalg.inv(sb1.variables['P'])
         R0 = [Pi @ sb1.variables[f"Z{i}"] for i in range(r)]
@@ -467,7 +566,7 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
             "Theorem 3 standby, eq. (70) (step 2)",
             'eq. (70)/(84), consistent form', M0, Ms, np.eye(N), U, UD, Cau,
             Syi, mu, lip, acts, rhos, base.names, gamma_bound,
-            [base.lipschitz_terms(i, np.eye(n), Sel) for i in range(r)],
+            [base.lipschitz_terms(i, scl.Sxi, Sel) for i in range(r)],
             solver, options)
         res.gains['standby'] = dict(
             M=M0, N=[R0[i][:, :p] + M0[i] @ V for i in range(r)], R=R0,
@@ -477,12 +576,17 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
             steps=[sb1.to_dict(), sb2.to_dict()])
         checks += _tagged(sb1.checks + sb2.checks, 'standby')
     res.checks = checks
+    scl.physical(res.gains)
+    res.gains['D'] = scl.Sx @ D
+    if scl.projection(Tu) is not None:
+        res.info['projection'] = scl.projection(Tu)
     return res.require_ok()
 
 
 def pi_observer(model, D, F=None, decay=0.1, lipschitz=None, active=None,
                 reduce=True, coupling_tol=1e-3, output_scale=None,
-                standby=False, solver='clarabel', **options):
+                state_scale=None, standby=False, solver='clarabel',
+                **options):
     """Baseline PI observer: the augmented observer with a constant-d model.
 
     The disturbance estimate integrates the output error,
@@ -512,11 +616,12 @@ def pi_observer(model, D, F=None, decay=0.1, lipschitz=None, active=None,
     [(1, 5), (1, 5)]
 
     Like `augmented_observer`, it is designed on the observable part when
-    the augmented pair has marginal unobservable modes (``reduce``), and
-    `output_scale` makes its gains act on comparable residuals.
+    the augmented pair has marginal unobservable modes (``reduce``),
+    `output_scale` makes its gains act on comparable residuals and
+    `state_scale` solves it in scaled coordinates.
     """
-    alpha, acts, base, D, U, V, Cau, UA, UAs = _setup(
-        model, D, F, decay, lipschitz, active)
+    alpha, acts, base, D, U, V, Cau, UA, UAs, scl = _setup(
+        model, D, F, decay, lipschitz, active, state_scale, output_scale)
     n, p, r = base.nstates, base.noutputs, base.nrules
     q = D.shape[1]
     N = Cau.shape[1]
@@ -525,23 +630,23 @@ def pi_observer(model, D, F=None, decay=0.1, lipschitz=None, active=None,
     Cbar = np.hstack([Cau, np.zeros((p, q))])
     Ubar = np.vstack([U, np.zeros((q, n))])
     mu = base.lipschitz
-    Syi = _inverse_scale(output_scale, p)
+    Syi = scl.law_Syi
     Cbar_s = Syi @ Cbar            # gains act on comparable residuals
     pairs = [(f"{nm}@{s:g}", Abar[i] + s * Abar_s, Cbar)
              for i, nm in enumerate(base.names) for s in acts]
     # As for Theorem 3: marginal unobservable modes are left at rest.
-    To = _reduction(pairs, coupling_tol)[0] if reduce else np.eye(
-        Cbar.shape[1])
+    To, Tu, _ = _reduction(pairs, coupling_tol) if reduce else (
+        np.eye(Cbar.shape[1]), np.zeros((Cbar.shape[1], 0)), [])
     check_decay([(lab, To @ A @ To.T, C @ To.T) for lab, A, C in pairs],
                 alpha, "PI observer")
-    Sel = np.hstack([np.eye(n), np.zeros((n, N + q - n))])
+    Sel = scl.Sx @ np.hstack([np.eye(n), np.zeros((n, N + q - n))])
     lp = observer_lmi(
         "PI observer (constant-disturbance baseline)",
         [(f"{nm}@{s:g}", i, To @ (Abar[i] + s * Abar_s) @ To.T,
           Cbar_s @ To.T)
          for i, nm in enumerate(base.names) for s in acts], To @ Ubar, alpha,
         [mu[i] for i in range(r) for _ in acts], 'Y', r,
-        maps=[base.lipschitz_terms(i, To @ Ubar, Sel @ To.T)
+        maps=[base.lipschitz_terms(i, To @ Ubar @ scl.Sxi, Sel @ To.T)
               for i in range(r) for _ in acts])
     res = lp.solve(solver=solver, **options)
     Pi = np.linalg.inv(res.variables['P'])
@@ -563,12 +668,17 @@ def pi_observer(model, D, F=None, decay=0.1, lipschitz=None, active=None,
                     unobservable_dimension=int(Cbar.shape[1] - To.shape[0]))
     if standby:
         res.checks += _pi_standby(res, pairs, Ubar, Cbar, Syi, UA, V, base,
-                                  acts, alpha, coupling_tol, solver, options)
+                                  acts, alpha, coupling_tol, scl, solver,
+                                  options)
+    scl.physical(res.gains)
+    res.gains['D'] = scl.Sx @ D
+    if scl.projection(Tu, q) is not None:
+        res.info['projection'] = scl.projection(Tu, q)
     return res.require_ok()
 
 
 def _pi_standby(res, pairs, Ubar, Cbar, Syi, UA, V, base, acts, alpha,
-                coupling_tol, solver, options):
+                coupling_tol, scl, solver, options):
     """Standby gains of the PI observer (all sensors, ``fbar = 0``).
 
     The pseudo-measurement rows are scaled like the sensors they perturb,
@@ -591,7 +701,7 @@ def _pi_standby(res, pairs, Ubar, Cbar, Syi, UA, V, base, acts, alpha,
         [(lab, i // len(acts), To @ A @ To.T, Sfi @ Cf @ To.T)
          for i, (lab, A, _) in enumerate(pairs0)], To @ Ubar, alpha,
         [mu[i] for i in range(r) for _ in acts], 'Y', r,
-        maps=[base.lipschitz_terms(i, To @ Ubar, np.eye(
+        maps=[base.lipschitz_terms(i, To @ Ubar @ scl.Sxi, scl.Sx @ np.eye(
             n, Cbar.shape[1]) @ To.T) for i in range(r) for _ in acts]).solve(
             solver=solver, **options)
     Pi = np.linalg.inv(sb.variables['P'])

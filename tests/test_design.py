@@ -501,3 +501,52 @@ def test_a_lipschitz_map_must_fit_the_rule():
     with pytest.raises(ValueError, match="lipschitz_map G"):
         fuzzyt2.Rule({}, A, B, C, g=g, lipschitz=1.0,
                      lipschitz_map=(np.ones((2, 1)), [[1.0, np.nan]]))
+
+
+@pytest.mark.parametrize('maker', [design.augmented_observer,
+                                   design.pi_observer])
+def test_scaled_design_returns_consistent_gains_in_model_units(maker):
+    sys = paper_two_rule_system()
+    D = np.array([0, 0, 0, 0, np.pi / 60])
+    F = np.zeros((5, 2))
+    F[0, 0] = F[2, 1] = 1
+    scale = [100.0, 0.01, 1000.0, 0.01, 0.01]
+    res = maker(sys, D, F=F, decay=0.02, lipschitz=0.01, state_scale=scale,
+                output_scale=scale, standby=True)
+    g = res.gains
+    U, V, Cau = g['U'], g['V'], g['C_au']
+    E = np.hstack([np.eye(5), np.zeros((5, 2))])
+    np.testing.assert_allclose(Cau, np.hstack([sys.rules[0].C, F]),
+                               atol=1e-12)
+    np.testing.assert_allclose(U @ E + V @ Cau, np.eye(7), atol=1e-9)
+    np.testing.assert_allclose(g['D'], D.reshape(-1, 1))
+    for rule, M, R, Nm in zip(sys.rules, g['M'], g['R'], g['N']):
+        UA = U @ np.hstack([rule.A, np.zeros((5, 2))])
+        # eq. (65) holds in the model's units, whatever the solved units.
+        np.testing.assert_allclose(M, UA - R @ Cau, atol=1e-9)
+        np.testing.assert_allclose(Nm, R + M @ V, atol=1e-9)
+    Cf = np.vstack([Cau, np.hstack([np.zeros((2, 5)), np.eye(2)])])
+    for rule, M0, R0 in zip(sys.rules, g['standby']['M'], g['standby']['R']):
+        UA = U @ np.hstack([rule.A, np.zeros((5, 2))])
+        np.testing.assert_allclose(M0, UA - R0 @ Cf, atol=1e-9)
+
+
+def test_scaled_design_verdicts_do_not_depend_on_units():
+    # Faults on V and gamma leave h, alpha and q: every mode is observable
+    # (scaled, the PBH margin at 0 is 1e-2 of the largest singular value),
+    # but in m/s, m and rad the margin falls under the relative tolerance.
+    model, _ = ftc.hfv_fuzzy_model(structure='derived', premise='speed')
+    scale = ftc.casestudy.SIGNAL_SCALE
+    D = [0, 0, 0, 0, np.pi / 60]
+    F = np.zeros((5, 2))
+    F[0, 0] = F[1, 1] = 1
+    kw = dict(F=F, decay=0.1, active=[0.0, 1.0], output_scale=scale)
+    with pytest.raises(ValueError, match="not detectable"):
+        design.augmented_observer(model, D, **kw)
+    res = design.augmented_observer(model, D, state_scale=scale, **kw)
+    assert res.info['unobservable']['dimension'] == 0
+    assert all(np.max(np.linalg.eigvals(m).real) < -0.1 + 1e-6
+               for m in res.gains['M'])
+    with pytest.raises(ValueError, match="'state_scale' must be 5 positive"):
+        design.augmented_observer(model, D, state_scale=[1.0, -1.0, 1, 1, 1],
+                                  **kw)
