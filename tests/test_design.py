@@ -413,13 +413,17 @@ def test_result_serialises_for_reports():
     assert 'PDC (basic conditions)' in res.summary()
 
 
+def _paper_vh():
+    """The paper's two-rule model, its D and the V, h fault directions."""
+    F = np.zeros((5, 2))
+    F[0, 0] = F[2, 1] = 1
+    return paper_two_rule_system(), np.array([0, 0, 0, 0, np.pi / 60]), F
+
+
 @pytest.mark.parametrize('maker', [design.augmented_observer,
                                    design.pi_observer])
 def test_standby_gains_use_every_sensor_and_keep_the_state_layout(maker):
-    sys = paper_two_rule_system()
-    D = np.array([0, 0, 0, 0, np.pi / 60])
-    F = np.zeros((5, 2))
-    F[0, 0] = F[2, 1] = 1
+    sys, D, F = _paper_vh()
     plain = maker(sys, D, F=F, decay=0.02, lipschitz=0.01)
     res = maker(sys, D, F=F, decay=0.02, lipschitz=0.01, standby=True)
     g, sb = res.gains, res.gains['standby']
@@ -506,10 +510,7 @@ def test_a_lipschitz_map_must_fit_the_rule():
 @pytest.mark.parametrize('maker', [design.augmented_observer,
                                    design.pi_observer])
 def test_scaled_design_returns_consistent_gains_in_model_units(maker):
-    sys = paper_two_rule_system()
-    D = np.array([0, 0, 0, 0, np.pi / 60])
-    F = np.zeros((5, 2))
-    F[0, 0] = F[2, 1] = 1
+    sys, D, F = _paper_vh()
     scale = [100.0, 0.01, 1000.0, 0.01, 0.01]
     res = maker(sys, D, F=F, decay=0.02, lipschitz=0.01, state_scale=scale,
                 output_scale=scale, standby=True)
