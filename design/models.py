@@ -55,6 +55,23 @@ class Vertices:
         vector to the state error that g reads (``S_x`` or ``[I 0]
         T_o'``).  With them the block of `lipschitz_block` is
         ``kappa mu^2 (G arg)'(G arg)`` next to ``P into E``.
+
+        Examples
+        --------
+        A term that enters the first equation and reads the second state,
+        in states scaled by (100, 0.01): both factors shrink, where a plain
+        bound would grow by max(s) / min(s) = 1e4.
+
+        >>> g = lambda x, t: np.stack([np.sin(x[..., 1]),
+        ...                            0 * x[..., 1]], axis=-1)
+        >>> rule = fuzzyt2.Rule({}, -np.eye(2), np.ones((2, 1)), np.eye(2),
+        ...                     g=g, lipschitz=1.0, lipschitz_map=(
+        ...                         [[1.0], [0.0]], [[0.0, 1.0]]))
+        >>> v = design.vertices(fuzzyt2.it2ts([rule]))
+        >>> s = np.array([100.0, 0.01])
+        >>> E, G = v.lipschitz_terms(0, np.diag(1 / s), np.diag(s))
+        >>> E.ravel().tolist(), G.ravel().tolist()
+        ([0.01, 0.0], [0.0, 0.01])
         """
         E, G = self.maps[i] if self.maps else (None, None)
         n = self.nstates
