@@ -329,6 +329,12 @@ def hfv_fuzzy_model(reference=(3750.0, 33500.0),
     >>> bool(np.allclose(model.dynamics(0.0, np.zeros(5), np.zeros(2)) -
     ...      model.grades(np.zeros(5))[1] * model.rules[1].a, 0, atol=1e-9))
     True
+
+    With the curvature terms each rule declares its mu_i on (e_V, e_alpha'):
+
+    >>> model, _ = ftc.hfv_fuzzy_model(curvature=0.1)
+    >>> [round(r.lipschitz, 1) for r in model.rules]
+    [30.9, 28.4]
     """
     if premise not in ('paper', 'speed'):
         raise ValueError(f"'premise' must be 'paper' or 'speed', got "
