@@ -144,7 +144,8 @@ def build_case(sc, solver='clarabel', progress=None):
     # +-10 % plant's alpha error (0.05 rad) then drives the h residual to
     # 7.6 m: false alarms.  The estimators need the accuracy, the
     # detector the robustness.
-    plain = model if not m['curvature'] else hfv_fuzzy_model(**spec)[0]
+    plain = model if not m['curvature'] else hfv_fuzzy_model(
+        operating=info, **spec)[0]
     plant_model = _plant_model(sc, model, info, structure)
     sensors = info['sensors']
     D = np.array(sc['disturbance']['D'])

@@ -154,7 +154,8 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     if standby is not None:
         for k, d in enumerate(designs):
             if 'standby' not in d.gains:
-                raise ValueError(f"'designs'[{k}] has no standby gains "
+                at = int(np.flatnonzero(slot == k)[0])   # the caller's index
+                raise ValueError(f"'designs'[{at}] has no standby gains "
                                  f"(design it with standby=True)")
         sb = [d.gains['standby'] for d in designs]
         AA_0, BB_0 = matrices([dict(
