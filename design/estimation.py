@@ -94,10 +94,7 @@ def augmented_matrices(C, F=None):
     """
     C = np.atleast_2d(np.asarray(C, dtype=float))
     p, n = C.shape
-    F = np.eye(p) if F is None else np.atleast_2d(np.asarray(F, dtype=float))
-    if F.shape[0] != p or not np.all(np.isfinite(F)):
-        raise ValueError(f"'F' must be finite with {p} rows, got shape "
-                         f"{F.shape}")
+    F = _directions(F, p)
     k = F.shape[1]
     Cau = np.hstack([C, F])
     W = np.vstack([np.hstack([np.eye(n), np.zeros((n, k))]), Cau])
@@ -107,6 +104,15 @@ def augmented_matrices(C, F=None):
                          "the state): [E; C_au] is rank deficient")
     Wp = np.linalg.solve(W.T @ W, W.T)
     return Wp[:, :n], Wp[:, n:], Cau
+
+
+def _directions(F, p):
+    """F as a checked (p, k) array (the identity when None)."""
+    F = np.eye(p) if F is None else np.atleast_2d(np.asarray(F, dtype=float))
+    if F.shape[0] != p or not np.all(np.isfinite(F)):
+        raise ValueError(f"'F' must be finite with {p} rows, got shape "
+                         f"{F.shape}")
+    return F
 
 
 def _activations(model, active):
@@ -163,7 +169,6 @@ class _Scaling:
 
     def __init__(self, n, p, F, state_scale, output_scale):
         self.scaled = state_scale is not None
-        F = np.eye(p) if F is None else np.atleast_2d(np.asarray(F, float))
         k = F.shape[1]
         if not self.scaled:
             self.Sx = self.Sxi = np.eye(n)
@@ -220,10 +225,11 @@ class _Scaling:
                 sb['GammaF'] = [m @ self.Sfi for m in sb['GammaF']]
         return g
 
-    def projection(self, Tu, extra=0):
-        """Observable-part projection in the model's units."""
+    def projection(self, Tu, extra=0, default=None):
+        """Observable-part projection in the model's units (`default`,
+        the solved one, where the two coincide)."""
         if not self.scaled or Tu.shape[1] == 0:
-            return None
+            return default
         T = la.block_diag(self.T, np.eye(extra))
         Tu = la.orth(T @ Tu)
         return la.null_space(Tu.T).T
@@ -241,11 +247,7 @@ def _setup(model, D, F, decay, lipschitz, active, state_scale=None,
     C = _common_C(base)
     n = base.nstates
     D = _disturbance(D, n)
-    if F is not None:
-        F = np.atleast_2d(np.asarray(F, dtype=float))
-        if F.shape[0] != C.shape[0] or not np.all(np.isfinite(F)):
-            raise ValueError(f"'F' must be finite with {C.shape[0]} rows, "
-                             f"got shape {F.shape}")
+    F = _directions(F, C.shape[0])
     scl = _Scaling(n, C.shape[0], F, state_scale, output_scale)
     Cs = scl.Syi @ C @ scl.Sx if scl.scaled else C
     U, V, Cau = augmented_matrices(Cs, scl.F if scl.scaled else F)
@@ -578,8 +580,7 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
     res.checks = checks
     scl.physical(res.gains)
     res.gains['D'] = scl.Sx @ D
-    if scl.projection(Tu) is not None:
-        res.info['projection'] = scl.projection(Tu)
+    res.info['projection'] = scl.projection(Tu, default=To)
     return res.require_ok()
 
 
@@ -672,8 +673,7 @@ def pi_observer(model, D, F=None, decay=0.1, lipschitz=None, active=None,
                                   options)
     scl.physical(res.gains)
     res.gains['D'] = scl.Sx @ D
-    if scl.projection(Tu, q) is not None:
-        res.info['projection'] = scl.projection(Tu, q)
+    res.info['projection'] = scl.projection(Tu, q, default=To)
     return res.require_ok()
 
 
@@ -685,7 +685,7 @@ def _pi_standby(res, pairs, Ubar, Cbar, Syi, UA, V, base, acts, alpha,
     so the gain bound weighs them as the outputs.  Returns the checks.
     """
     p, N = Syi.shape[0], UA[0].shape[0]
-    r, n, mu, names = len(UA), base.nstates, base.lipschitz, base.names
+    r, n, mu = len(UA), base.nstates, base.lipschitz
     Cau = Cbar[:, :N]
     Pf = _zero_fault_rows(n, N)
     Cf = np.vstack([Cbar, np.hstack([Pf, np.zeros((N - n, Cbar.shape[1] -
@@ -709,9 +709,8 @@ def _pi_standby(res, pairs, Ubar, Cbar, Syi, UA, V, base, acts, alpha,
     R0 = [lb[:N] for lb in Lbar]
     M0 = [UA[i] - R0[i] @ Cf[:, :N] for i in range(r)]
     checks = sb.checks
-    for lab, A, _ in pairs0:
-        i = [f"{nm}@{s:g}" for nm in names for s in acts].index(lab) // \
-            len(acts)
+    for c, (lab, A, _) in enumerate(pairs0):
+        i = c // len(acts)            # pairs run over rules, then activations
         worst = float(np.max(np.linalg.eigvals(To @ (A - Lbar[i] @ Cf) @
                                                To.T).real))
         checks.append(Check("PI error dynamics Hurwitz", lab, worst, True,
