@@ -1,5 +1,5 @@
-"""Doctest namespace shared by the three packages: ``np``, ``ct`` and the
-packages themselves, as the docstring examples use them; hypothesis runs
+"""Doctest namespace shared by the three packages: ``np``, ``ct``, the
+packages themselves and the case study ``hfv``, as the docstring examples use them; hypothesis runs
 derandomised, so the suite draws the same examples on every run."""
 
 import matplotlib
@@ -20,5 +20,6 @@ def _doctest_names(doctest_namespace):
     import design
     import ftc
     import fuzzyt2
+    from ftc import hfv
     doctest_namespace.update(np=np, ct=ct, fuzzyt2=fuzzyt2, design=design,
-                             ftc=ftc)
+                             ftc=ftc, hfv=hfv)

@@ -19,7 +19,7 @@ the ratios the goals are stated in:
 * ours within 1.5x of Clarabel's own solve time from 10 states up;
 * ours under 1 GiB peak memory on (20, 4, 16).
 
-Then the paper's full design set (`ftc.build_case` on the ``paper``
+Then the paper's full design set (`hfv.build_case` on the ``paper``
 scenario: Theorem 1, Theorem 2, the isolation bank, Theorem 3 and the PI
 observer for every pair, the FTC conditions) with Clarabel and with
 CVXOPT, each in its own subprocess; the cvxpy baseline has no counterpart
@@ -115,12 +115,12 @@ def run_one(method, n, m, r, seed):
 
 def run_design_set(method):
     """Child process: the paper's design set once, as a JSON line."""
-    import ftc
+    from ftc import hfv
     solver = 'clarabel' if method == 'ours' else 'cvxopt'
     _solve(method, make_model(3, 1, 2, 99))
-    sc = ftc.load_scenario('paper')
+    sc = hfv.load_scenario('paper')
     start = time.perf_counter()
-    case = ftc.build_case(sc, solver=solver)
+    case = hfv.build_case(sc, solver=solver)
     wall = time.perf_counter() - start
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     ok = sum(bool(d['feasible']) for d in case.designs.values())
@@ -214,7 +214,7 @@ def main(argv=None):
         print(f"{str(size):>12}: " + "; ".join(parts))
     if args.no_design_set:
         return 0
-    print("\nthe paper's design set (ftc.build_case on 'paper'), medians of "
+    print("\nthe paper's design set (hfv.build_case on 'paper'), medians of "
           f"{args.repeat} runs")
     sets = {}
     for method in ('ours', 'picos+cvxopt'):

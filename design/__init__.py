@@ -28,3 +28,4 @@ from .estimation import *    # noqa: F401,F403
 from .compensation import *  # noqa: F401,F403
 from .thresholds import *    # noqa: F401,F403
 from .mfd import *           # noqa: F401,F403
+from .method import *        # noqa: F401,F403

@@ -62,7 +62,7 @@ from .models import vertices
 import scipy.linalg as la
 
 from .observer import check_decay, observability
-from .result import Check
+from .result import Check, StructuralInfeasibilityError
 
 __all__ = ['augmented_observer', 'pi_observer', 'augmented_matrices']
 
@@ -278,7 +278,8 @@ def _reduction(pairs, coupling_tol, tol=1e-9):
     unstable = [m_ for m_ in modes if np.real(m_) > tol * max(1.0, abs(m_))]
     if unstable:
         # An unstable unobservable error grows from rounding alone.
-        raise ValueError(
+        raise StructuralInfeasibilityError(
+            "Theorem 3 (augmented observer)",
             f"Theorem 3 (augmented observer): unobservable modes "
             f"{np.round(unstable, 6).tolist()} are unstable; no observer, "
             f"full or reduced, can estimate this fault set")
@@ -288,11 +289,13 @@ def _reduction(pairs, coupling_tol, tol=1e-9):
         coupling = np.linalg.norm(To @ A @ Tu) / max(np.linalg.norm(A),
                                                      1e-300)
         if coupling > coupling_tol:
-            raise ValueError(
+            raise StructuralInfeasibilityError(
+                "Theorem 3 (augmented observer)",
                 f"Theorem 3 (augmented observer): rule {label} has "
                 f"unobservable modes {np.round(modes, 6).tolist()} whose "
                 f"subspace is not common to the rules (coupling "
-                f"{coupling:.1e}); the observer cannot be reduced")
+                f"{coupling:.1e}); the observer cannot be reduced", label,
+                coupling)
     return To, Tu, modes
 
 

@@ -34,7 +34,7 @@ import scipy.linalg as la
 
 from .lmi import observer_lmi
 from .models import vertices
-from .result import Check, InfeasibleDesignError
+from .result import Check, InfeasibleDesignError, StructuralInfeasibilityError
 
 __all__ = ['observability', 'lipschitz_observer', 'isolation_bank',
            'IsolationBank', 'IsolationObserver', 'check_decay']
@@ -114,7 +114,7 @@ def check_decay(pairs, decay, design, tol=1e-9):
 
     Raises
     ------
-    ValueError
+    StructuralInfeasibilityError
         Naming the rule, the mode and the largest admissible decay rate.
 
     Examples
@@ -123,23 +123,25 @@ def check_decay(pairs, decay, design, tol=1e-9):
     >>> design.check_decay([('R1', A, [[1.0, 0.0]])], 0.1, 'demo')
     Traceback (most recent call last):
     ...
-    ValueError: demo: rule R1 has the unobservable mode -0.05, so no gain \
-gives a decay rate above 0.05; 'decay' = 0.1 is out of reach
+    design.result.StructuralInfeasibilityError: demo: rule R1 has the \
+unobservable mode -0.05, so no gain gives a decay rate above 0.05; 'decay' \
+= 0.1 is out of reach
     """
     for label, A, C in pairs:
         info = observability(A, C, tol)
         for lam in info['modes']:
             limit = -float(np.real(lam))
             if limit <= 0:
-                raise ValueError(
-                    f"{design}: rule {label} has the unobservable mode "
-                    f"{complex(lam).real:.6g} (not detectable); no observer "
-                    f"gain stabilises the error")
+                raise StructuralInfeasibilityError(
+                    design, f"{design}: rule {label} has the unobservable "
+                    f"mode {complex(lam).real:.6g} (not detectable); no "
+                    f"observer gain stabilises the error", label, limit)
             if decay >= limit:
-                raise ValueError(
-                    f"{design}: rule {label} has the unobservable mode "
-                    f"{complex(lam).real:.6g}, so no gain gives a decay rate "
-                    f"above {limit:.6g}; 'decay' = {decay:g} is out of reach")
+                raise StructuralInfeasibilityError(
+                    design, f"{design}: rule {label} has the unobservable "
+                    f"mode {complex(lam).real:.6g}, so no gain gives a decay "
+                    f"rate above {limit:.6g}; 'decay' = {decay:g} is out of "
+                    f"reach", label, limit)
 
 
 def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,

@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ['DesignResult', 'Check', 'InfeasibleDesignError']
+__all__ = ['DesignResult', 'Check', 'InfeasibleDesignError',
+           'StructuralInfeasibilityError']
 
 
 class InfeasibleDesignError(ValueError):
@@ -49,6 +50,26 @@ class InfeasibleDesignError(ValueError):
         if detail:
             msg += f"; {detail}"
         super().__init__(msg)
+
+
+class StructuralInfeasibilityError(InfeasibleDesignError):
+    """No gain can meet the design's conditions, known before any solve.
+
+    A structural verdict (an unobservable mode that is not stable enough
+    for the requested decay, unobservable subspaces that the rules do not
+    share) rather than a solver failure; ``status`` is ``'structural'``.
+
+    Examples
+    --------
+    >>> err = design.StructuralInfeasibilityError('demo', "no gain", 'R1')
+    >>> err.status, str(err), isinstance(err, design.InfeasibleDesignError)
+    ('structural', 'no gain', True)
+    """
+
+    def __init__(self, design, message, rule=None, margin=None):
+        self.design, self.status = design, 'structural'
+        self.condition, self.rule, self.margin = None, rule, margin
+        ValueError.__init__(self, message)
 
 
 @dataclass

@@ -25,18 +25,12 @@ assembly, simulation
     the fused single-pass path), split at events.
 metrics
     Detection, isolation, estimation and tracking figures.
-hypersonic
-    The winged-cone hypersonic vehicle (SI), its trim and its IT2 T-S
-    model.
-scenario
-    Case-study scenario files (TOML) with a checked schema; ``paper``,
-    ``nonlinear``, ``uncertain``.
-casestudy, report
-    The case study from a scenario, and its results, figures and report.
 examples
     A 4-sensor loop that can be checked by hand.
-cli
-    ``python -m ftc``.
+hfv
+    The paper's case study (the winged-cone hypersonic vehicle, scenario
+    files, report, command line); a subpackage that the modules above
+    never import.
 """
 
 from .sources import *        # noqa: F401,F403
@@ -49,8 +43,4 @@ from .controllers import *    # noqa: F401,F403
 from .assembly import *       # noqa: F401,F403
 from .simulation import *     # noqa: F401,F403
 from .metrics import *        # noqa: F401,F403
-from .hypersonic import *     # noqa: F401,F403
-from .scenario import *       # noqa: F401,F403
-from .casestudy import *      # noqa: F401,F403
-from .report import *         # noqa: F401,F403
 from . import examples        # noqa: F401

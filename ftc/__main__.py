@@ -1,7 +1,7 @@
-"""``python -m ftc``: see `ftc.cli`."""
+"""``python -m ftc``: the case study's command line (see `ftc.hfv.cli`)."""
 
 import sys
 
-from .cli import main
+from .hfv.cli import main
 
 sys.exit(main())

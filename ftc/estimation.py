@@ -28,6 +28,8 @@ The outputs are the state estimate, the per-sensor output perturbation ``x_fw``
 `create_pi_observer_iosystem` is the baseline with ``ddhat = -Gamma_I e_y``.
 """
 
+from collections.abc import Mapping
+
 import control as ct
 import numpy as np
 
@@ -35,35 +37,88 @@ import design as _design
 
 from .detection import _check_model, _measurements, _premise_source
 
-__all__ = ['create_augmented_observer_iosystem', 'create_pi_observer_iosystem']
+__all__ = ['create_augmented_observer_iosystem', 'create_pi_observer_iosystem',
+           'set_mask', 'mask_set']
+
+
+def set_mask(faulty):
+    """The integer code of a faulty output set: bit k for output k.
+
+    The isolation block's ``<prefix>_set`` output carries it (0: nothing
+    decided) and the estimation blocks decode it to pick the design of
+    that set.
+
+    Examples
+    --------
+    >>> ftc.set_mask((0, 2)), ftc.mask_set(5)
+    (5, (0, 2))
+    """
+    return int(sum(1 << int(k) for k in set(faulty)))
+
+
+def mask_set(mask):
+    """The faulty output set (sorted tuple) of an integer code."""
+    mask = int(mask)
+    return tuple(k for k in range(max(mask, 0).bit_length())
+                 if mask >> k & 1)
 
 
 def _designs(designs, model, law):
+    """Designs keyed by faulty set; the slot of each set's code."""
     if isinstance(designs, _design.DesignResult):
-        designs = [designs]
-    slots = list(designs)
-    designs = [d for d in slots if d is not None]
-    if not designs:
+        designs = {tuple(designs.info.get('faulty', ())): designs}
+    if not isinstance(designs, Mapping):
+        raise TypeError("'designs' must be a DesignResult or a mapping from "
+                        "faulty sets (tuples of output indices) to designs "
+                        "(design.method_designs(...).estimators)")
+    keyed = {}
+    for key, res in designs.items():
+        key = tuple(sorted(int(k) for k in key))
+        if res is not None:
+            keyed[key] = res
+    if not keyed:
         raise ValueError("'designs' has no design")
     need = 'Gamma2' if law == 'pd' else 'GammaI'
-    for k, res in enumerate(designs):
+    for key, res in keyed.items():
         if not isinstance(res, _design.DesignResult) or need not in \
                 res.gains:
-            raise TypeError(f"'designs'[{k}] must be a "
+            raise TypeError(f"'designs'[{key}] must be a "
                             f"{'augmented_observer' if law == 'pd' else 'pi_observer'}"
                             f" result")
         if len(res.gains['M']) != model.nrules:
-            raise ValueError(f"'designs'[{k}] has {len(res.gains['M'])} "
+            raise ValueError(f"'designs'[{key}] has {len(res.gains['M'])} "
                              f"rules, 'model' has {model.nrules}")
-    shapes = {res.gains['M'][0].shape for res in designs}
-    if len(shapes) != 1:
-        raise ValueError("all designs must have the same augmented size")
-    # Position of each candidate in the stacked designs (-1: none).
-    slot, k = [], 0
-    for d in slots:
-        slot.append(k if d is not None else -1)
-        k += d is not None
-    return designs, np.array(slot)
+        if res.gains['C_au'].shape[0] != model.noutputs:
+            raise ValueError(f"'designs'[{key}] is for "
+                             f"{res.gains['C_au'].shape[0]} outputs, "
+                             f"'model' has {model.noutputs}")
+    return list(keyed.values()), {set_mask(k): j for j, k in
+                                  enumerate(keyed)}, list(keyed)
+
+
+def _padded(gains, N, n):
+    """A design's gains with the augmented dimension padded to N."""
+    def pad(a, rows, cols):
+        a = np.asarray(a, dtype=float)
+        out = np.zeros((N if rows else a.shape[0],
+                        (N if cols == 'N' else N - n) if cols else
+                        a.shape[1]))
+        out[:a.shape[0], :a.shape[1]] = a
+        return out
+    spec = dict(M=(True, 'N'), M_s=(True, 'N'), N=(True, None),
+                N_s=(True, None), U=(True, None), V=(True, None),
+                C_au=(False, 'N'), GammaF=(False, 'f'))
+    out = {}
+    for key, val in gains.items():
+        if key == 'standby':
+            out[key] = _padded(val, N, n)
+        elif key in spec:
+            rows, cols = spec[key]
+            out[key] = [pad(a, rows, cols) for a in val] if isinstance(
+                val, list) else pad(val, rows, cols)
+        else:
+            out[key] = val
+    return out
 
 
 def _build(model, designs, law, tau, theta, measurements, select, prefix,
@@ -72,20 +127,24 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     if standby is not None and not isinstance(standby, str):
         raise TypeError(f"'standby' must be a signal name, got {standby!r}")
     measured = _premise_source(model, premise)
-    designs, slot = _designs(designs, model, law)
+    designs, slots, faulty_sets = _designs(designs, model, law)
     if not (np.isfinite(tau) and tau > 0):
         raise ValueError(f"'tau' must be positive, got {tau}")
     n, p, r, nu = model.nstates, model.noutputs, model.nrules, \
         model.ninputs
     K = len(designs)
-    g0 = designs[0].gains
-    N = g0['M'][0].shape[0]
+    # Sets of different sizes have augmented states of different sizes:
+    # each design is padded to the largest with zero rows and columns, so
+    # its extra states stay at zero and read nothing.
+    N = max(d.gains['M'][0].shape[0] for d in designs)
+    gains = [_padded(d.gains, N, n) for d in designs]
+    g0 = gains[0]
     q = g0['D'].shape[1]
-    Ms = np.stack([d.gains['M_s'] for d in designs])              # K,N,N
-    Ns = np.stack([d.gains['N_s'] for d in designs])              # K,N,p
-    U = np.stack([d.gains['U'] for d in designs])                 # K,N,n
-    V = np.stack([d.gains['V'] for d in designs])                 # K,N,p
-    Cau = np.stack([d.gains['C_au'] for d in designs])            # K,p,N
+    Ms = np.stack([g['M_s'] for g in gains])                      # K,N,N
+    Ns = np.stack([g['N_s'] for g in gains])                      # K,N,p
+    U = np.stack([g['U'] for g in gains])                         # K,N,n
+    V = np.stack([g['V'] for g in gains])                         # K,N,p
+    Cau = np.stack([g['C_au'] for g in gains])                    # K,p,N
     UD = np.einsum('kan,nq->kaq', U, g0['D'])
     if law == 'pd':
         rho_lo, rho_hi = designs[0].info.get('rate_range', (0.0, 0.0))
@@ -99,8 +158,11 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     sensors = list(sensors) if sensors is not None else [
         m[3:] if m.startswith('ym_') else m for m in meas]
     per = N + q + p + q          # xi, dhat, w (derivative filter), dhat'_f
+    # Design of each set code (-1: the decided set has no design).
+    slot = np.full(1 << p, -1)
+    for mask, k in slots.items():
+        slot[mask] = k
     sel_inputs = [] if select is None else [select]
-    faulty_sets = [tuple(d.info.get('faulty', ())) for d in designs]
 
     # For fixed grades the update is linear in X = [xi; dhat; w; ddhat_f]
     # and in [y; u; 1]: per design k and rule i, one matrix on each.  With
@@ -148,16 +210,14 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     def per_rule(g):
         g = np.asarray(g)
         return np.broadcast_to(g, (r,) + g.shape) if g.ndim == 2 else g
-    AA_f, BB_f = matrices([dict(M=d.gains['M'], N=d.gains['N'],
-                                G=per_rule(d.gains[gname]))
-                           for d in designs])
+    AA_f, BB_f = matrices([dict(M=g['M'], N=g['N'], G=per_rule(g[gname]))
+                           for g in gains])
     if standby is not None:
-        for k, d in enumerate(designs):
-            if 'standby' not in d.gains:
-                at = int(np.flatnonzero(slot == k)[0])   # the caller's index
-                raise ValueError(f"'designs'[{at}] has no standby gains "
+        for key, g in zip(faulty_sets, gains):
+            if 'standby' not in g:
+                raise ValueError(f"'designs'[{key}] has no standby gains "
                                  f"(design it with standby=True)")
-        sb = [d.gains['standby'] for d in designs]
+        sb = [g['standby'] for g in gains]
         AA_0, BB_0 = matrices([dict(
             M=g['M'], N=g['N'], G=per_rule(g[gname]),
             **({'Gf': g['GammaF']} if 'GammaF' in g else {})) for g in sb])
@@ -284,11 +344,12 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
     Parameters
     ----------
     model : IT2TSSystem
-    designs : DesignResult or list of DesignResult or None
-        `design.augmented_observer` results (same augmented size), one per
-        candidate faulty set, in the order of the isolation block's
-        observers when `select` is given; None where a set has no design
-        (its isolation then gives no estimates).
+    designs : DesignResult or mapping
+        `design.augmented_observer` results keyed by their faulty set (a
+        tuple of output indices, as `design.method_designs` returns them);
+        a set whose value is None, or that is missing, has no design and
+        its decision gives no estimates.  A single result is keyed by its
+        ``info['faulty']``.
     tau : float, optional
         Time constant of the filtered derivatives (s).
     theta : float, optional
@@ -296,8 +357,10 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
         ``rho = theta * ddhat``, clipped to the design's ``rate_range``.
     measurements : list of str, optional
     select : str, optional
-        Name of the isolation decision input (``'iso_index'``); without it
-        the first design is always used.
+        Name of the input that carries the decided set's code
+        (`set_mask`; the isolation block's ``'iso_set'``): the outputs are
+        those of that set's design, zero while no decided set has one.
+        Without it the first design is always used.
     sensors : list of str, optional
         Sensor names of the ``<prefix>_xfw_<sensor>`` outputs.
     premise : {'estimate', 'measurement'}, optional
@@ -315,7 +378,9 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
     -------
     control.NonlinearIOSystem
         Outputs ``<prefix>_xhat_<state>``, ``<prefix>_xfw_<sensor>``,
-        ``<prefix>_dhat``; method ``initial(x0)`` for the initial state.
+        ``<prefix>_dhat``; method ``initial(x0)`` for the initial state;
+        attribute ``faulty_sets``, the sets of the stacked designs in the
+        order of the state blocks ``<prefix><k>_...``.
 
     Examples
     --------

@@ -55,13 +55,6 @@ def four_sensor_model():
                          outputs=[f"y_{s}" for s in STATES], name='model')
 
 
-def _pair_matrix(pair, p=4):
-    F = np.zeros((p, len(pair)))
-    for col, k in enumerate(pair):
-        F[k, col] = 1.0
-    return F
-
-
 def four_sensor_example(ftc=True, noise_std=0.01, epsilon=0.3,
                         evaluation='rms', tau=0.5, solver='clarabel'):
     """Designs, blocks and the assembled loop of the example.
@@ -81,7 +74,7 @@ def four_sensor_example(ftc=True, noise_std=0.01, epsilon=0.3,
     Returns
     -------
     types.SimpleNamespace
-        ``model``, ``designs`` (dict), the blocks, ``loop``, ``X0``,
+        ``model``, ``designs`` (the `design.MethodDesign`), the blocks, ``loop``, ``X0``,
         ``faults``, ``D``, ``disturbance`` (the function d(t)), ``yd``.
 
     Examples
@@ -97,20 +90,13 @@ def four_sensor_example(ftc=True, noise_std=0.01, epsilon=0.3,
     def d(t):
         return 0.2 * np.sin(0.5 * t)
 
-    nom = design.nominal_controller(model, active=0.0, solver=solver)
-    det_design = design.lipschitz_observer(model, decay=0.3, active=0.0,
-                                           solver=solver)
-    bank = design.isolation_bank(model, faults=2, decay=0.3, active=0.0,
-                                 solver=solver)
-    est_designs, pi_designs = [], []
-    for obs in bank.observers:
-        F = _pair_matrix(obs.faulty)
-        for store, make in ((est_designs, design.augmented_observer),
-                            (pi_designs, design.pi_observer)):
-            try:
-                store.append(make(model, D, F=F, decay=0.2, solver=solver))
-            except (design.InfeasibleDesignError, ValueError):
-                store.append(None)
+    md = design.method_designs(
+        model, D, faults=2, nominal_options=dict(active=0.0),
+        detection_options=dict(decay=0.3, active=0.0),
+        bank_options=dict(decay=0.3, active=0.0),
+        estimator_options=dict(decay=0.2), pi_options=dict(decay=0.2),
+        ftc_options=dict(active=0.0), labels=STATES, solver=solver)
+    nom, det_design, bank = md.nominal, md.detection, md.bank
     faults = {'x1': SensorFault('bias', 10.0, 1.0),
               'x3': SensorFault('sinusoid', 15.0, 0.5, omega=1.0)}
     plant = create_plant_iosystem(model, D=D, sensors=STATES)
@@ -123,18 +109,17 @@ def four_sensor_example(ftc=True, noise_std=0.01, epsilon=0.3,
         evaluation=evaluation, tau=tau)
     iso = create_isolation_iosystem(model, bank, epsilon=epsilon,
                                     evaluation=evaluation, tau=tau)
-    est = create_augmented_observer_iosystem(model, est_designs,
-                                             select='iso_decision')
-    pio = create_pi_observer_iosystem(model, pi_designs,
-                                      select='iso_decision')
+    est = create_augmented_observer_iosystem(model, md.estimators,
+                                             select='iso_set')
+    pio = create_pi_observer_iosystem(model, md.pi_observers,
+                                      select='iso_set')
     ctrl = create_fuzzy_controller_iosystem(model, nom, ftc=ftc, D=D)
     loop = create_ftc_loop(plant, sensors, ctrl, disturbance=dist,
                            reference=ref, detector=det, isolation=iso,
                            estimator=est, pi_observer=pio)
     return SimpleNamespace(
         model=model, loop=loop, X0=initial_state(loop, np.zeros(4), yd),
-        designs=dict(nominal=nom, detection=det_design, bank=bank,
-                     estimation=est_designs, pi=pi_designs),
+        designs=md,
         plant=plant, sensors=sensors, disturbance_block=dist, reference=ref,
         detector=det, isolation=iso, estimator=est, pi_observer=pio,
         controller=ctrl, faults=faults, D=D, disturbance=d, yd=yd,

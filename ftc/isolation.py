@@ -30,6 +30,7 @@ import numpy as np
 import design as _design
 
 from .detection import _check_model, _measurements, _premise_source
+from .estimation import set_mask
 from .residuals import Evaluation, residual_memo
 
 __all__ = ['create_isolation_iosystem']
@@ -68,7 +69,9 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
     prefix : str, optional
         Outputs: ``<prefix>_r[m]``, ``<prefix>_rr[m]``, ``<prefix>_J[m]``,
         ``<prefix>_Jr[m]``, ``<prefix>_match[m]``, ``<prefix>_index``,
-        ``<prefix>_decision``.
+        ``<prefix>_decision`` and ``<prefix>_set``, the decided set's
+        code (`ftc.set_mask`, 0 before a decision), which the estimation
+        blocks read.
     name : str, optional
 
     Returns
@@ -84,7 +87,7 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
     ...                              lipschitz=0.01, active=0.0)
     >>> iso = ftc.create_isolation_iosystem(model, bank, epsilon=0.5)
     >>> iso.nstates, len(iso.faulty_sets), iso.output_labels[-1]
-    (80, 10, 'iso_decision')
+    (80, 10, 'iso_set')
     """
     _check_model(model)
     if enable is not None and not isinstance(enable, str):
@@ -243,9 +246,10 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
     def out(t, x, u, params):
         _, rr, rrr, J, Jr, match, index = errors(t, x, u, params)[4]
         votes = x[base:]
-        decision = float(np.argmax(votes)) if votes.max() >= hold else -1.0
+        decided = int(np.argmax(votes)) if votes.max() >= hold else -1
         return np.concatenate([rr, rrr, J, Jr, match.astype(float),
-                               [float(index), decision]])
+                               [float(index), float(decided),
+                                masks[decided] if decided >= 0 else 0.0]])
 
     def bulk(T, Xs, Us, params):
         # The outputs at all times at once (the fused path's bulk pass).
@@ -265,12 +269,14 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
                             np.argmax(votes, axis=0), -1)
         return np.vstack([rr, rrr, J, Jr, match.astype(float),
                           index[None].astype(float),
-                          decision[None].astype(float)])
+                          decision[None].astype(float),
+                          np.where(decision >= 0, masks[decision], 0.0)[None]])
 
     labels = []
     for key in ('r', 'rr', 'J', 'Jr', 'match'):
         labels += [f"{prefix}_{key}[{m}]" for m in range(M)]
-    labels += [f"{prefix}_index", f"{prefix}_decision"]
+    labels += [f"{prefix}_index", f"{prefix}_decision", f"{prefix}_set"]
+    masks = np.array([float(set_mask(o.faulty)) for o in observers])
     states = [f"{prefix}_z{m}[{j}]" for m in range(M) for j in range(n)]
     states += [f"{prefix}_filter[{j}]" for j in range(nev)]
     states += [f"{prefix}_evidence[{m}]" for m in range(M)]

@@ -39,8 +39,9 @@ def create_deviation_iosystem(sys, x_ref, u_ref, name=None):
 
     Examples
     --------
-    >>> x0, u0 = ftc.trim(3750.0, 33500.0)
-    >>> dev = ftc.create_deviation_iosystem(ftc.create_hfv_iosystem(), x0, u0)
+    >>> from ftc import hfv
+    >>> x0, u0 = hfv.trim(3750.0, 33500.0)
+    >>> dev = ftc.create_deviation_iosystem(hfv.create_hfv_iosystem(), x0, u0)
     >>> bool(np.allclose(dev.dynamics(0.0, np.zeros(5), np.zeros(2)), 0,
     ...                  atol=1e-8)), dev.output(0.0, np.zeros(5), [0, 0])
     (True, array([0., 0., 0., 0., 0.]))

@@ -16,18 +16,19 @@ import numpy as np
 import pytest
 
 import ftc
+from ftc import hfv
 
 
 @pytest.fixture(scope='module')
 def paper_run():
-    return ftc.run_case(ftc.load_scenario('paper'))
+    return hfv.run_case(hfv.load_scenario('paper'))
 
 
 def test_every_design_of_the_method_is_verified(paper_run):
     results, case = paper_run
     d = results['design']
     for key in ('theorem1', 'theorem2', 'isolation_bank', 'theorem3[V&h]',
-                'ftc'):
+                'ftc[V&h]'):
         assert d[key]['feasible'], key
         assert d[key]['solve_time_s'] >= 0
     assert d['isolation_bank']['observers']['not y_V&y_h'] == \
@@ -76,9 +77,9 @@ def test_results_have_the_required_keys(paper_run):
 
 
 def test_plant_override_builds_the_winged_cone_in_deviations():
-    sc = ftc.load_scenario('paper')
+    sc = hfv.load_scenario('paper')
     sc['plant'] = 'nonlinear'
-    case = ftc.build_case(sc)
+    case = hfv.build_case(sc)
     plant = case.loops['ftc'].blocks['plant']
     assert plant.model.name == 'hfv_plant'
     # The start trim is an equilibrium of the deviation plant.
@@ -95,7 +96,7 @@ def test_outputs_are_written_and_the_report_escapes(paper_run, tmp_path):
     case = copy.copy(case)
     case.scenario = dict(case.scenario,
                          description='<script>alert("x")</script> & co')
-    paths = ftc.write_outputs(results, case, tmp_path)
+    paths = hfv.write_outputs(results, case, tmp_path)
     for name in ('fig3_detection', 'fig4_isolation', 'fig5_faults',
                  'fig6_disturbance', 'fig7_tracking'):
         assert paths[name].read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
@@ -116,7 +117,7 @@ def test_report_renders_in_headless_chromium(paper_run, tmp_path):
     if browser is None:
         pytest.skip("Chromium is not installed")
     results, case = paper_run
-    paths = ftc.write_outputs(results, case, tmp_path)
+    paths = hfv.write_outputs(results, case, tmp_path)
     shot = tmp_path / 'shot.png'
     subprocess.run([browser, '--headless', '--no-sandbox', '--disable-gpu',
                     '--disable-background-networking', '--no-first-run',
@@ -130,7 +131,7 @@ def test_report_renders_in_headless_chromium(paper_run, tmp_path):
 
 
 def test_run_command_errors_are_one_line(tmp_path, capsys):
-    from ftc.cli import main
+    from ftc.hfv.cli import main
     assert main(['run', 'no-such-case', '--out', str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'neither a shipped scenario' in err[0]
@@ -139,7 +140,7 @@ def test_run_command_errors_are_one_line(tmp_path, capsys):
 
 @pytest.fixture(scope='module')
 def nonlinear_run():
-    return ftc.run_case(ftc.load_scenario('nonlinear'))
+    return hfv.run_case(hfv.load_scenario('nonlinear'))
 
 
 def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(
@@ -164,7 +165,7 @@ def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(
 def test_nonlinear_report_names_the_plant_and_the_g_terms(nonlinear_run,
                                                           tmp_path):
     results, case = nonlinear_run
-    page = ftc.write_outputs(results, case, tmp_path)['report'].read_text()
+    page = hfv.write_outputs(results, case, tmp_path)['report'].read_text()
     assert 'the nonlinear winged cone' in page
     mus = [r.lipschitz for r in case.model.rules]
     assert all(25 < mu < 35 for mu in mus)
@@ -174,10 +175,10 @@ def test_nonlinear_report_names_the_plant_and_the_g_terms(nonlinear_run,
 
 
 def test_uncertain_fault_free_run_raises_no_alarm():
-    sc = ftc.load_scenario('uncertain')
+    sc = hfv.load_scenario('uncertain')
     assert not sc['faults'] and all(abs(v) == 0.1 for v in
                                     sc['uncertainty'].values())
-    res, case = ftc.run_case(sc)
+    res, case = hfv.run_case(sc)
     assert res['detection'] == {'alarm_time': None, 'false_alarms': 0}
     assert res['isolation']['sensors'] is None
     # The threshold keeps a margin over the largest evaluated residual.

@@ -7,6 +7,7 @@ import pytest
 
 import design
 import ftc
+from ftc import hfv
 import fuzzyt2
 from design import InfeasibleDesignError
 from fuzzyt2.examples import paper_two_rule_system
@@ -290,7 +291,7 @@ def test_unstable_unobservable_modes_are_refused():
 
 
 def test_winged_cone_v_h_faults_get_a_reduced_estimator():
-    model, _ = ftc.hfv_fuzzy_model(structure='derived')
+    model, _ = hfv.hfv_fuzzy_model(structure='derived')
     F = np.zeros((5, 2))
     F[0, 0] = F[2, 1] = 1
     res = design.augmented_observer(model, [0, 0, 0, 0, np.pi / 60], F=F,
@@ -464,11 +465,11 @@ def test_structured_lipschitz_bound_survives_state_scaling():
     # The winged cone's curvature term: mu ~ 30 (m/s^2 per rad) on
     # (e_V, e_alpha').  Structured, it costs little in any units; as a
     # plain ||g~|| <= mu ||e|| it would couple every state at gain 30.
-    model, _ = ftc.hfv_fuzzy_model(structure='derived', premise='speed',
+    model, _ = hfv.hfv_fuzzy_model(structure='derived', premise='speed',
                                    curvature=0.1)
-    scale = ftc.casestudy.SIGNAL_SCALE
+    scale = hfv.casestudy.SIGNAL_SCALE
     kw = dict(decay=0.2, active=1.0, max_rate=10.0, state_scale=scale,
-              output_scale=ftc.casestudy.RESIDUAL_SCALE)
+              output_scale=hfv.casestudy.RESIDUAL_SCALE)
     res = design.lipschitz_observer(model, **kw)
     assert all(c.ok for c in res.checks)
     with pytest.raises(InfeasibleDesignError, match="Lipschitz block"):
@@ -482,7 +483,7 @@ def test_structured_lipschitz_bound_survives_state_scaling():
     for i, rule in enumerate(model.rules):
         E, G = rule.lipschitz_map
         As = np.linalg.inv(S) @ (rule.A + model.structure.A_s) @ S
-        Cs = np.diag(1 / ftc.casestudy.RESIDUAL_SCALE) @ rule.C @ S
+        Cs = np.diag(1 / hfv.casestudy.RESIDUAL_SCALE) @ rule.C @ S
         Acl = As + res.gains['H_solved'][i] @ Cs
         for _ in range(200):
             e = rng.normal(size=5)
@@ -536,8 +537,8 @@ def test_scaled_design_verdicts_do_not_depend_on_units():
     # Faults on V and gamma leave h, alpha and q: every mode is observable
     # (scaled, the PBH margin at 0 is 1e-2 of the largest singular value),
     # but in m/s, m and rad the margin falls under the relative tolerance.
-    model, _ = ftc.hfv_fuzzy_model(structure='derived', premise='speed')
-    scale = ftc.casestudy.SIGNAL_SCALE
+    model, _ = hfv.hfv_fuzzy_model(structure='derived', premise='speed')
+    scale = hfv.casestudy.SIGNAL_SCALE
     D = [0, 0, 0, 0, np.pi / 60]
     F = np.zeros((5, 2))
     F[0, 0] = F[1, 1] = 1

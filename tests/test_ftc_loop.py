@@ -124,9 +124,9 @@ def example():
 def test_thresholds_must_be_positive(example):
     with pytest.raises(ValueError, match="'threshold' must be positive"):
         ftc.create_detection_iosystem(example.model,
-                                      example.designs['detection'], 0.0)
+                                      example.designs.detection, 0.0)
     with pytest.raises(ValueError, match="'epsilon' must be positive"):
-        ftc.create_isolation_iosystem(example.model, example.designs['bank'],
+        ftc.create_isolation_iosystem(example.model, example.designs.bank,
                                       epsilon=-1.0)
 
 
@@ -143,7 +143,7 @@ def test_a_failed_or_foreign_design_is_rejected(example):
         ftc.create_detection_iosystem(example.model, {'H': []}, 0.5)
     with pytest.raises(TypeError, match="must be a nominal_controller"):
         ftc.create_fuzzy_controller_iosystem(example.model,
-                                             example.designs['detection'])
+                                             example.designs.detection)
 
 
 def test_m_not_below_p_is_rejected(example):
@@ -237,7 +237,7 @@ def test_filtered_reference_is_smooth_and_reaches_each_value():
 
 def test_isolation_evidence_waits_for_the_enable_input():
     ex = four_sensor_example()
-    model, bank = ex.model, ex.designs['bank']
+    model, bank = ex.model, ex.designs.bank
     iso = ftc.create_isolation_iosystem(model, bank, epsilon=0.3,
                                         evaluation='raw', enable='det_latch')
     assert iso.input_labels[-1] == 'det_latch'

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 import design
 import fuzzyt2
 import ftc
+from ftc import hfv
 
 
 @pytest.mark.parametrize("V, h, aero, alpha, dT, de, tol", [
@@ -19,26 +20,26 @@ import ftc
     (3750.0, 33500.0, 'mach', 0.0522, 0.225, 0.0016, 2e-4),
 ])
 def test_trim_reproduces_the_reference_values(V, h, aero, alpha, dT, de, tol):
-    x0, u0 = ftc.trim(V, h, aero=aero)
+    x0, u0 = hfv.trim(V, h, aero=aero)
     assert x0[3] == pytest.approx(alpha, abs=tol)
     assert u0[1] == pytest.approx(dT, abs=5 * tol)
     assert u0[0] == pytest.approx(de, abs=tol)
-    f = ftc.create_hfv_iosystem(aero).dynamics(0.0, x0, u0)
+    f = hfv.create_hfv_iosystem(aero).dynamics(0.0, x0, u0)
     np.testing.assert_allclose(f, 0.0, atol=1e-9)
 
 
 def test_trim_of_table1_alpha_zero_is_not_an_equilibrium():
     # errata item 20: Table 1's alpha = 0 is not a trim at 3750 m/s.
-    hfv = ftc.create_hfv_iosystem()
-    x0, u0 = ftc.trim(3750.0, 33500.0)
+    vehicle = hfv.create_hfv_iosystem()
+    x0, u0 = hfv.trim(3750.0, 33500.0)
     x_table = np.array([3750.0, 0.0, 33500.0, 0.0, 0.0])
-    assert abs(hfv.dynamics(0.0, x_table, u0)[1]) > 1e-3
+    assert abs(vehicle.dynamics(0.0, x_table, u0)[1]) > 1e-3
 
 
 def test_linearisation_has_the_unobservable_v_h_mode():
-    hfv = ftc.create_hfv_iosystem(sensors=False)
-    x0, u0 = ftc.trim(3750.0, 33500.0)
-    lm = fuzzyt2.linearize(hfv, x0, u0)
+    vehicle = hfv.create_hfv_iosystem(sensors=False)
+    x0, u0 = hfv.trim(3750.0, 33500.0)
+    lm = fuzzyt2.linearize(vehicle, x0, u0)
     eig, vec = np.linalg.eig(lm.A)
     k = int(np.argmin(np.abs(eig)))
     assert abs(eig[k]) < 1e-6
@@ -50,22 +51,22 @@ def test_linearisation_has_the_unobservable_v_h_mode():
 
 
 def test_variable_structure_area_switches_on():
-    hfv = ftc.create_hfv_iosystem()
-    x0, u0 = ftc.trim(3750.0, 33500.0)
-    before = hfv.dynamics(19.9, x0, u0)
-    after = hfv.dynamics(20.0, x0, u0)
+    vehicle = hfv.create_hfv_iosystem()
+    x0, u0 = hfv.trim(3750.0, 33500.0)
+    before = vehicle.dynamics(19.9, x0, u0)
+    after = vehicle.dynamics(20.0, x0, u0)
     assert np.allclose(before, 0.0, atol=1e-9)
     assert not np.allclose(after, 0.0, atol=1e-6)
     # Trim with the area deployed is another equilibrium.
-    xs, us = ftc.trim(3750.0, 33500.0, structure=True)
+    xs, us = hfv.trim(3750.0, 33500.0, structure=True)
     assert us[1] != pytest.approx(u0[1], abs=1e-6)
 
 
 def test_uncertainties_are_parameters():
-    x0, u0 = ftc.trim(3750.0, 33500.0)
-    heavy = ftc.create_hfv_iosystem(params={'dm': 0.1})
+    x0, u0 = hfv.trim(3750.0, 33500.0)
+    heavy = hfv.create_hfv_iosystem(params={'dm': 0.1})
     f = heavy.dynamics(0.0, x0, u0)
-    nominal = ftc.create_hfv_iosystem()
+    nominal = hfv.create_hfv_iosystem()
     # Heavier: same forces, less acceleration; gravity term unchanged.
     assert f[1] < 0 < nominal.dynamics(0.0, x0, u0)[1] + 1e-12
     g = nominal.dynamics(0.0, x0, u0, params={'drho': 0.06})
@@ -76,33 +77,33 @@ def test_uncertainties_are_parameters():
 
 
 def test_engine_dynamics_hold_the_trim_throttle():
-    hfv = ftc.create_hfv_iosystem(engine=True)
-    x0, u0 = ftc.trim(3750.0, 33500.0)
+    vehicle = hfv.create_hfv_iosystem(engine=True)
+    x0, u0 = hfv.trim(3750.0, 33500.0)
     x = np.concatenate([x0, [u0[1], 0.0]])
-    np.testing.assert_allclose(hfv.dynamics(0.0, x, u0), 0.0, atol=1e-9)
-    assert hfv.nstates == 7
+    np.testing.assert_allclose(vehicle.dynamics(0.0, x, u0), 0.0, atol=1e-9)
+    assert vehicle.nstates == 7
 
 
 def test_thrust_branches_agree_below_full_throttle():
-    a = ftc.hfv_coefficients(3750.0, 33500.0, 0.05, 0, 0, 0.5)
-    b = ftc.hfv_coefficients(3750.0, 33500.0, 0.05, 0, 0, 0.5,
+    a = hfv.hfv_coefficients(3750.0, 33500.0, 0.05, 0, 0, 0.5)
+    b = hfv.hfv_coefficients(3750.0, 33500.0, 0.05, 0, 0, 0.5,
                              thrust='alternate')
     assert a == b
-    c = ftc.hfv_coefficients(3750.0, 33500.0, 0.05, 0, 0, 2.0)
-    d = ftc.hfv_coefficients(3750.0, 33500.0, 0.05, 0, 0, 2.0,
+    c = hfv.hfv_coefficients(3750.0, 33500.0, 0.05, 0, 0, 2.0)
+    d = hfv.hfv_coefficients(3750.0, 33500.0, 0.05, 0, 0, 2.0,
                              thrust='alternate')
     assert c[2] == pytest.approx(0.0224 + 0.00672)
     assert d[2] == pytest.approx(0.0448 + 0.00336)
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda: ftc.create_hfv_iosystem(aero='mach20'), "'aero' must be one of"),
-    (lambda: ftc.create_hfv_iosystem(thrust='other'),
+    (lambda: hfv.create_hfv_iosystem(aero='mach20'), "'aero' must be one of"),
+    (lambda: hfv.create_hfv_iosystem(thrust='other'),
      "'thrust' must be one of"),
-    (lambda: ftc.create_hfv_iosystem(params={'mass_kg': 1.0}),
+    (lambda: hfv.create_hfv_iosystem(params={'mass_kg': 1.0}),
      r"unknown HFV parameters \['mass_kg'\]"),
-    (lambda: ftc.trim(-10.0, 33500.0), "trim needs V > 0"),
-    (lambda: ftc.trim(3750.0, 33500.0, params={'S': 1e-3}),
+    (lambda: hfv.trim(-10.0, 33500.0), "trim needs V > 0"),
+    (lambda: hfv.trim(3750.0, 33500.0, params={'S': 1e-3}),
      "no trim found at V = 3750.0"),
 ])
 def test_bad_input(call, message):
@@ -113,14 +114,14 @@ def test_bad_input(call, message):
 @pytest.mark.parametrize("premise, tol", [('paper', 0.4), ('speed', 0.25)])
 def test_fuzzy_model_approximates_the_nonlinear_one_near_the_start(premise,
                                                                    tol):
-    model, info = ftc.hfv_fuzzy_model(premise=premise, structure=None)
-    hfv = ftc.create_hfv_iosystem(sensors=False)
+    model, info = hfv.hfv_fuzzy_model(premise=premise, structure=None)
+    vehicle = hfv.create_hfv_iosystem(sensors=False)
     x_ref, u_ref = info['x_ref'], info['u_ref']
     rng = np.random.default_rng(4)
     scale = np.array([20.0, 0.002, 100.0, 0.002, 0.001])
     rate = 0.1 * np.abs(model.rules[0].A) @ scale      # typical rates
     for dx in rng.uniform(-1, 1, (10, 5)) * scale:
-        f_true = hfv.dynamics(0.0, x_ref + dx, u_ref)
+        f_true = vehicle.dynamics(0.0, x_ref + dx, u_ref)
         f_ts = model.dynamics(0.0, dx, np.zeros(2))
         # Two linearisations blend; with the paper's premise the command's
         # model already has 79 % of the weight at the start.
@@ -128,23 +129,23 @@ def test_fuzzy_model_approximates_the_nonlinear_one_near_the_start(premise,
 
 
 def test_each_rule_is_exact_at_its_operating_point():
-    model, info = ftc.hfv_fuzzy_model(structure=None)
-    hfv = ftc.create_hfv_iosystem(sensors=False)
+    model, info = hfv.hfv_fuzzy_model(structure=None)
+    vehicle = hfv.create_hfv_iosystem(sensors=False)
     x_ref, u_ref = info['x_ref'], info['u_ref']
     for rule, (x_k, u_k) in zip(model.rules, info['points']):
         dx, du = x_k - x_ref, u_k - u_ref
         np.testing.assert_allclose(rule.A @ dx + rule.B @ du + rule.a,
-                                   hfv.dynamics(0.0, x_k, u_k), atol=1e-9)
+                                   vehicle.dynamics(0.0, x_k, u_k), atol=1e-9)
 
 
 def test_literal_and_derived_structures():
-    lit, _ = ftc.hfv_fuzzy_model(structure='literal')
+    lit, _ = hfv.hfv_fuzzy_model(structure='literal')
     np.testing.assert_allclose(lit.structure.A_s, np.eye(5))
-    der, info = ftc.hfv_fuzzy_model(structure='derived')
-    hfv = ftc.create_hfv_iosystem(sensors=False)
+    der, info = hfv.hfv_fuzzy_model(structure='derived')
+    vehicle = hfv.create_hfv_iosystem(sensors=False)
     x_ref, u_ref = info['x_ref'], info['u_ref']
     # The derived terms reproduce the effect of S_s at the reference.
-    jump = hfv.dynamics(20.0, x_ref, u_ref) - hfv.dynamics(0.0, x_ref, u_ref)
+    jump = vehicle.dynamics(20.0, x_ref, u_ref) - vehicle.dynamics(0.0, x_ref, u_ref)
     np.testing.assert_allclose(der.structure.a_s, jump, atol=1e-12)
     # S_s = 0.1 S scales the aerodynamic entries by 10 % (drag slope dV/da,
     # pitch stiffness dq/da); the kinematic ones (dh = V sin gamma) stay.
@@ -157,15 +158,15 @@ def test_literal_and_derived_structures():
 
 def test_fuzzy_model_bad_input():
     with pytest.raises(ValueError, match="'premise' must be 'paper' or"):
-        ftc.hfv_fuzzy_model(premise='alpha')
+        hfv.hfv_fuzzy_model(premise='alpha')
     with pytest.raises(ValueError, match="'structure' must be 'literal'"):
-        ftc.hfv_fuzzy_model(structure='guess')
+        hfv.hfv_fuzzy_model(structure='guess')
 
 
 def test_every_pair_of_the_winged_cone_is_isolable():
     # errata item 23: without V and h the V-h mode is unobservable, so that
     # observer is built on the observable part; the nine others are full.
-    model, _ = ftc.hfv_fuzzy_model(structure='derived')
+    model, _ = hfv.hfv_fuzzy_model(structure='derived')
     scale = np.array([100.0, 0.01, 1000.0, 0.01, 0.01])
     bank = design.isolation_bank(model, faults=2, decay=0.05, active=0.0,
                                  state_scale=scale, output_scale=scale)
@@ -177,11 +178,11 @@ def test_every_pair_of_the_winged_cone_is_isolable():
 
 def test_literal_structure_makes_theorem1_infeasible_on_the_winged_cone():
     # A_s = I shifts every eigenvalue by +1: no common P_c for both rules.
-    model, _ = ftc.hfv_fuzzy_model(structure='literal')
+    model, _ = hfv.hfv_fuzzy_model(structure='literal')
     with pytest.raises(design.InfeasibleDesignError,
                        match="no common solution"):
         design.nominal_controller(model, active=1.0)
-    derived, _ = ftc.hfv_fuzzy_model(structure='derived')
+    derived, _ = hfv.hfv_fuzzy_model(structure='derived')
     assert design.nominal_controller(derived, active=1.0).margin < 0
 
 
@@ -189,7 +190,7 @@ def test_reduced_estimator_recovers_v_and_h_faults_under_nominal_control():
     """The paper's faults on the winged cone's T-S model (derived structure):
     the V-h pair is estimated by the reduced augmented observer, and the
     nominal loop is biased as in the paper's Fig. 7 (V near 3820 m/s)."""
-    model, info = ftc.hfv_fuzzy_model(structure='derived')
+    model, info = hfv.hfv_fuzzy_model(structure='derived')
     S = info['sensors']
     D = np.array([0, 0, 0, 0, np.pi / 60])
     F = np.zeros((5, 2))
@@ -239,27 +240,28 @@ def test_reduced_estimator_recovers_v_and_h_faults_under_nominal_control():
 
 
 def test_deviation_plant_is_the_winged_cone_about_the_trim():
-    x0, u0 = ftc.trim(3750.0, 33500.0)
-    hfv = ftc.create_hfv_iosystem()
-    dev = ftc.create_deviation_iosystem(hfv, x0, u0)
+    x0, u0 = hfv.trim(3750.0, 33500.0)
+    vehicle = hfv.create_hfv_iosystem()
+    dev = ftc.create_deviation_iosystem(vehicle, x0, u0)
     dx, du = np.array([5.0, 1e-3, 20.0, 2e-3, 1e-3]), np.array([1e-3, 0.01])
     assert np.allclose(dev.dynamics(25.0, dx, du, dev.params),
-                       hfv.dynamics(25.0, x0 + dx, u0 + du, hfv.params))
+                       vehicle.dynamics(25.0, x0 + dx, u0 + du,
+                                        vehicle.params))
     assert np.allclose(dev.output(0.0, dx, du), dx)
-    assert dev.event_times == hfv.event_times == [20.0]
+    assert dev.event_times == vehicle.event_times == [20.0]
     with pytest.raises(ValueError, match="'u_ref' must be 2 finite"):
-        ftc.create_deviation_iosystem(hfv, x0, [0.0, np.nan])
+        ftc.create_deviation_iosystem(vehicle, x0, [0.0, np.nan])
 
 
 def test_uncertain_fuzzy_plant_keeps_the_nominal_coordinates():
-    model, info = ftc.hfv_fuzzy_model(structure='derived')
-    pert, _ = ftc.hfv_fuzzy_model(structure='derived',
+    model, info = hfv.hfv_fuzzy_model(structure='derived')
+    pert, _ = hfv.hfv_fuzzy_model(structure='derived',
                                   params={'dm': 0.1, 'dS': -0.1},
                                   operating=info)
     # At the nominal trim the perturbed vehicle is no longer in
     # equilibrium: its affine terms carry the trim error.
-    hfv = ftc.create_hfv_iosystem(params={'dm': 0.1, 'dS': -0.1})
-    f = hfv.dynamics(0.0, info['x_ref'], info['u_ref'])
+    vehicle = hfv.create_hfv_iosystem(params={'dm': 0.1, 'dS': -0.1})
+    f = vehicle.dynamics(0.0, info['x_ref'], info['u_ref'])
     assert np.allclose(pert.rules[0].a, f, rtol=1e-6, atol=1e-9)
     assert abs(f[1]) > 1e-5          # lift no longer balances weight
     assert np.allclose(model.rules[0].a, 0, atol=1e-9)
@@ -267,19 +269,19 @@ def test_uncertain_fuzzy_plant_keeps_the_nominal_coordinates():
 
 @pytest.fixture(scope='module')
 def curved():
-    return ftc.hfv_fuzzy_model(structure='derived', premise='speed',
+    return hfv.hfv_fuzzy_model(structure='derived', premise='speed',
                                curvature=0.1)
 
 
 def test_curvature_term_removes_the_second_order_error_in_dv(curved):
     model, info = curved
-    plain, _ = ftc.hfv_fuzzy_model(structure='derived', premise='speed')
-    hfv = ftc.create_hfv_iosystem(sensors=False)
+    plain, _ = hfv.hfv_fuzzy_model(structure='derived', premise='speed')
+    vehicle = hfv.create_hfv_iosystem(sensors=False)
     x_ref, u_ref = info['x_ref'], info['u_ref']
     for da in (-0.04, 0.02, 0.05):
         x = np.zeros(5)
         x[3] = da
-        truth = hfv.dynamics(0.0, x_ref + x, u_ref)[0]
+        truth = vehicle.dynamics(0.0, x_ref + x, u_ref)[0]
         err_plain = plain.dynamics(0.0, x, np.zeros(2))[0] - truth
         err = model.dynamics(0.0, x, np.zeros(2))[0] - truth
         # The plain model misses ~k/2 da^2 (0.3 m/s^2 at 0.047 rad); the
@@ -306,4 +308,4 @@ def test_curvature_term_honours_its_declared_lipschitz_map(curved, alphas, t):
 
 def test_curvature_must_be_a_positive_angle():
     with pytest.raises(ValueError, match="'curvature' must be a positive"):
-        ftc.hfv_fuzzy_model(curvature=-0.1)
+        hfv.hfv_fuzzy_model(curvature=-0.1)

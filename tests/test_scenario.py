@@ -7,12 +7,13 @@ import sys
 import pytest
 
 import ftc
-from ftc.cli import main
-from ftc.scenario import ScenarioError
+from ftc import hfv
+from ftc.hfv.cli import main
+from ftc.hfv.scenario import ScenarioError
 
 
 def test_paper_scenario_states_section_4():
-    sc = ftc.load_scenario('paper')
+    sc = hfv.load_scenario('paper')
     assert sc['plant'] == 'fuzzy'
     faults = {f['sensor']: f for f in sc['faults']}
     assert faults['V']['kind'] == 'bias' and faults['V']['magnitude'] == 30
@@ -56,12 +57,12 @@ def write(tmp_path, text):
 def test_malformed_scenarios_name_the_key(tmp_path, text, message):
     path = write(tmp_path, text)
     with pytest.raises(ScenarioError, match=message):
-        ftc.load_scenario(path)
+        hfv.load_scenario(path)
 
 
 def test_unknown_name_or_missing_file():
     with pytest.raises(ScenarioError, match="neither a shipped scenario"):
-        ftc.load_scenario('no-such-case')
+        hfv.load_scenario('no-such-case')
 
 
 def test_command_line_reports_one_line_and_exit_code_2(tmp_path, capsys):

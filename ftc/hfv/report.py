@@ -34,7 +34,7 @@ def make_figures(case):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    from .metrics import signal
+    from ..metrics import signal
 
     resp, nom = case.responses['ftc'], case.responses['nominal']
     t = np.asarray(resp.time)
@@ -151,7 +151,7 @@ def write_outputs(results, case, out):
         images[name] = base64.b64encode(data).decode('ascii')
         plt.close(fig)
     model = case.model
-    nominal = case.results['nominal']
+    nominal = case.method.nominal
     eigs = []
     if nominal is not None:
         for rule, K in zip(model.rules, nominal.gains['K']):
@@ -159,7 +159,7 @@ def write_outputs(results, case, out):
             eigs.append(dict(rule=rule.name, eig=", ".join(
                 f"{z.real:.3g}{z.imag:+.3g}j" for z in lam)))
     env = jinja2.Environment(
-        loader=jinja2.PackageLoader('ftc', 'templates'),
+        loader=jinja2.PackageLoader('ftc.hfv', 'templates'),
         autoescape=jinja2.select_autoescape(['html']))
     env.filters['num'] = _number
     html = env.get_template('report.html').render(

@@ -64,21 +64,6 @@ def _parser():
     return parser
 
 
-def _timed(label, fn, record):
-    from design import InfeasibleDesignError
-    start = time.perf_counter()
-    try:
-        res = fn()
-    except (InfeasibleDesignError, ValueError) as exc:
-        record[label] = dict(feasible=False, margin=None,
-                             solve_time_s=time.perf_counter() - start,
-                             error=str(exc))
-        return None
-    record[label] = dict(feasible=True, margin=float(res.margin),
-                         solve_time_s=float(res.solve_time))
-    return res
-
-
 def run_design(out, solver='clarabel', faults=2, progress=print):
     """Solve the design set of the teaching model; return the record."""
     import design
@@ -86,44 +71,28 @@ def run_design(out, solver='clarabel', faults=2, progress=print):
 
     sys_ = fuzzyt2.examples.paper_two_rule_system()
     D = np.array([0, 0, 0, 0, np.pi / 60])
-    F = np.zeros((5, 2))
-    F[0, 0] = F[2, 1] = 1.0
-    record, lines = {}, []
-    progress("nominal controller (Theorem 1)")
-    nom = _timed('theorem1', lambda: design.nominal_controller(
-        sys_, active=0.0, g1=0.05, solver=solver), record)
-    progress("detection observer (Theorem 2)")
-    det = _timed('theorem2', lambda: design.lipschitz_observer(
-        sys_, decay=0.02, lipschitz=0.01, active=0.0, solver=solver), record)
-    progress(f"isolation bank (eq. 51, {faults} faults)")
-    start = time.perf_counter()
-    bank = design.isolation_bank(sys_, faults=faults, decay=0.02,
-                                 lipschitz=0.01, active=0.0, solver=solver)
-    record['isolation_bank'] = dict(
-        feasible=bool(bank.isolable), solve_time_s=time.perf_counter() -
-        start, observers={o.name: o.method for o in bank},
-        margin=max((o.result.margin for o in bank if o.isolable),
-                   default=None))
-    progress("augmented observer (Theorem 3) and PI baseline")
-    est = _timed('theorem3', lambda: design.augmented_observer(
-        sys_, D, F=F, decay=0.02, lipschitz=0.01, rate_range=(0.0, 1.0),
-        solver=solver), record)
-    _timed('pi_observer', lambda: design.pi_observer(
-        sys_, D, F=F, decay=0.02, lipschitz=0.01, solver=solver), record)
-    if nom is not None and est is not None:
-        progress("FTC conditions (eqs. 99, 102, 104)")
-        ftc_res = _timed('ftc', lambda: design.ftc_conditions(
-            sys_, nom, est, lipschitz=0.01, active=0.0, solver=solver),
-            record)
-        if ftc_res is not None:
-            record['ftc']['h'] = ftc_res.info['h']
-    for res in (nom, det, est):
-        if res is not None:
-            lines.append(res.summary())
-    lines.append(bank.summary())
-    if det is not None:
-        J = design.threshold(det, epsilon=0.5)
-        record['theorem2']['lambda'] = det.info['lambda']
+    mu = 0.01
+    # Estimators and FTC for the paper's pair (V, h) only: the teaching
+    # model is small, and the full set is the case study's business.
+    md = design.method_designs(
+        sys_, D, faults=faults, sets=[(0, 2)],
+        nominal_options=dict(active=0.0, g1=0.05),
+        detection_options=dict(decay=0.02, lipschitz=mu, active=0.0),
+        bank_options=dict(decay=0.02, lipschitz=mu, active=0.0),
+        estimator_options=dict(decay=0.02, lipschitz=mu,
+                               rate_range=(0.0, 1.0)),
+        pi_options=dict(decay=0.02, lipschitz=mu),
+        ftc_options=dict(lipschitz=mu, active=0.0),
+        labels=['V', 'gamma', 'h', 'alpha', 'q'], solver=solver,
+        progress=progress)
+    record = md.record
+    lines = [res.summary() for res in (md.nominal, md.detection,
+                                       md.estimators[(0, 2)])
+             if res is not None]
+    lines.append(md.bank.summary())
+    if md.detection is not None:
+        J = design.threshold(md.detection, epsilon=0.5)
+        record['theorem2']['lambda'] = md.detection.info['lambda']
         record['theorem2']['threshold_J'] = float(J(0.0))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -136,6 +105,8 @@ def run_design(out, solver='clarabel', faults=2, progress=print):
 
 def main(argv=None):
     """Entry point; returns the process exit code."""
+    from design import InfeasibleDesignError
+
     from .scenario import ScenarioError, load_scenario
     try:
         args = _parser().parse_args(argv)
@@ -155,7 +126,7 @@ def main(argv=None):
                       file=sys.stderr, flush=True)
             try:
                 results, case = run_case(sc, progress=say)
-            except ValueError as exc:
+            except InfeasibleDesignError as exc:
                 raise UsageError(str(exc)) from exc
             say("writing results.json, figures and report.html")
             paths = write_outputs(results, case, args.out)

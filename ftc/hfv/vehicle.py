@@ -55,7 +55,7 @@ def hfv_coefficients(V, h, alpha, q, de, dT, aero='mach15',
 
     Examples
     --------
-    >>> CL, CD, CT, CM = ftc.hfv_coefficients(4590.3, 33528.0, 0.03123,
+    >>> CL, CD, CT, CM = hfv.hfv_coefficients(4590.3, 33528.0, 0.03123,
     ...                                       0.0, -0.00695, 0.1762)
     >>> round(CL, 5), round(CT, 6)
     (0.01937, 0.004539)
@@ -135,9 +135,9 @@ def create_hfv_iosystem(aero='mach15', thrust='standard', engine=False,
 
     Examples
     --------
-    >>> hfv = ftc.create_hfv_iosystem()
-    >>> x0, u0 = ftc.trim(4590.3, 33528.0)
-    >>> bool(np.max(np.abs(hfv.dynamics(0.0, x0, u0)[[0, 1, 4]])) < 1e-8)
+    >>> vehicle = hfv.create_hfv_iosystem()
+    >>> x0, u0 = hfv.trim(4590.3, 33528.0)
+    >>> bool(np.max(np.abs(vehicle.dynamics(0.0, x0, u0)[[0, 1, 4]])) < 1e-8)
     True
     """
     _check(aero, thrust)
@@ -204,7 +204,7 @@ def trim(V, h, aero='mach15', thrust='standard', params=None,
 
     Examples
     --------
-    >>> x0, u0 = ftc.trim(3750.0, 33500.0)
+    >>> x0, u0 = hfv.trim(3750.0, 33500.0)
     >>> round(float(x0[3]), 4), round(float(u0[1]), 4), round(float(u0[0]), 4)
     (0.0546, 0.2305, -0.0105)
     """
@@ -323,7 +323,7 @@ def hfv_fuzzy_model(reference=(3750.0, 33500.0),
 
     Examples
     --------
-    >>> model, info = ftc.hfv_fuzzy_model(structure='derived')
+    >>> model, info = hfv.hfv_fuzzy_model(structure='derived')
     >>> model.nrules, model.structure.A_s.shape
     (2, (5, 5))
     >>> bool(np.allclose(model.dynamics(0.0, np.zeros(5), np.zeros(2)) -
@@ -332,7 +332,7 @@ def hfv_fuzzy_model(reference=(3750.0, 33500.0),
 
     With the curvature terms each rule declares its mu_i on (e_V, e_alpha'):
 
-    >>> model, _ = ftc.hfv_fuzzy_model(curvature=0.1)
+    >>> model, _ = hfv.hfv_fuzzy_model(curvature=0.1)
     >>> [round(r.lipschitz, 1) for r in model.rules]
     [30.9, 28.4]
     """

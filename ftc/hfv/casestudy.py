@@ -1,6 +1,6 @@
 """The hypersonic-vehicle case study of the paper's section 4, from a scenario.
 
-`build_case` turns a checked scenario (`ftc.load_scenario`) into the IT2
+`build_case` turns a checked scenario (`hfv.load_scenario`) into the IT2
 T-S model of the winged cone and the simulated plant (that model, the same
 model of a perturbed vehicle, or the nonlinear winged cone), solves every
 design of the method (Theorem 1,
@@ -20,6 +20,7 @@ on the detector's latch): with a plant the model does not match, the
 bank's residuals can exceed their thresholds on the model error alone.
 """
 
+import json
 import time
 from types import SimpleNamespace
 
@@ -27,21 +28,22 @@ import numpy as np
 
 import design
 
-from .assembly import create_ftc_loop, initial_state
-from .controllers import create_fuzzy_controller_iosystem
-from .detection import create_detection_iosystem
-from .estimation import (create_augmented_observer_iosystem,
+from ..assembly import create_ftc_loop, initial_state
+from ..controllers import create_fuzzy_controller_iosystem
+from ..detection import create_detection_iosystem
+from ..estimation import (create_augmented_observer_iosystem,
                          create_pi_observer_iosystem)
-from .hypersonic import create_hfv_iosystem, hfv_fuzzy_model
-from .isolation import create_isolation_iosystem
-from .metrics import alarm_time, false_alarms, isolation_decision, rmse
-from .plant import create_deviation_iosystem, create_plant_iosystem
-from .simulation import simulate
-from .sources import (SensorFault, create_disturbance_iosystem,
+from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
+from ..isolation import create_isolation_iosystem
+from ..metrics import alarm_time, false_alarms, isolation_decision, rmse
+from ..plant import create_deviation_iosystem, create_plant_iosystem
+from ..simulation import simulate
+from ..sources import (SensorFault, create_disturbance_iosystem,
                       create_reference_iosystem, create_sensor_iosystem,
                       noise_signal)
 
-__all__ = ['build_case', 'run_case', 'SIGNAL_SCALE']
+__all__ = ['design_case', 'design_key', 'build_case', 'run_case',
+           'SIGNAL_SCALE']
 
 #: Typical sizes of the five signals (m/s, rad, m, rad, rad/s) used to
 #: scale the observer designs and the disturbance law.
@@ -53,27 +55,6 @@ SIGNAL_SCALE = np.array([100.0, 0.01, 1000.0, 0.01, 0.01])
 #: would look negligible to the LMI and the pitch disturbance alone would
 #: cross epsilon = 0.5.
 RESIDUAL_SCALE = np.array([1.0, 0.01, 1.0, 0.01, 0.01])
-
-
-def _timed(record, key, fn):
-    start = time.perf_counter()
-    try:
-        res = fn()
-    except (design.InfeasibleDesignError, ValueError) as exc:
-        record[key] = dict(feasible=False, margin=None,
-                           solve_time_s=time.perf_counter() - start,
-                           error=str(exc))
-        return None
-    record[key] = dict(feasible=True, margin=float(res.margin),
-                       solve_time_s=float(time.perf_counter() - start))
-    return res
-
-
-def _pair_matrix(pair, p=5):
-    F = np.zeros((p, len(pair)))
-    for col, k in enumerate(pair):
-        F[k, col] = 1.0
-    return F
 
 
 def _plant_model(sc, model, info, structure):
@@ -104,13 +85,38 @@ def _plant_model(sc, model, info, structure):
     return plant
 
 
-def build_case(sc, solver='clarabel', progress=None):
-    """Model, designs and both loops of a scenario.
+def design_key(sc):
+    """What of a scenario its designs depend on, as a canonical string.
+
+    Scenarios with the same key share one design set (`design_case`):
+    faults, noise, seed, commands, uncertainty and the plant change only
+    the simulation.
+
+    Examples
+    --------
+    >>> sc = hfv.load_scenario('paper')
+    >>> other = dict(sc, seed=7, faults=[])
+    >>> hfv.design_key(sc) == hfv.design_key(other)
+    True
+    """
+    diag = sc['diagnosis']
+    return json.dumps(dict(
+        model=sc['model'], structure=sc['structure'],
+        D=sc['disturbance']['D'],
+        diagnosis={k: diag[k] for k in _DESIGN_DIAGNOSIS}), sort_keys=True)
+
+
+#: The diagnosis keys that change a design (the others act at run time).
+_DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby')
+
+
+def design_case(sc, solver='clarabel', progress=None):
+    """The IT2 T-S models and the method's design set of a scenario.
 
     Parameters
     ----------
     sc : dict
-        A checked scenario (`ftc.load_scenario` or `ftc.parse_scenario`).
+        A checked scenario (`load_scenario` or `parse_scenario`).
     solver : str, optional
     progress : callable, optional
         Called with a short message before each stage.
@@ -118,17 +124,20 @@ def build_case(sc, solver='clarabel', progress=None):
     Returns
     -------
     types.SimpleNamespace
-        ``model``, ``info``, ``designs`` (record per design), ``results``
-        (the design objects), ``loops`` (``nominal``, ``ftc``), ``X0``,
-        ``bank``, ``faulty_sets``, ``sensors``.
+        ``model`` (the estimators' and controller's T-S model), ``plain``
+        (the residual generators' model, without nonlinear terms),
+        ``info`` (operating points, sensors), ``method`` (the
+        `design.MethodDesign`), ``key`` (`design_key`) and
+        ``design_s`` (wall time).
 
-    Examples
-    --------
-    >>> case = ftc.build_case(ftc.load_scenario('paper'))
-    >>> case.designs['theorem1']['feasible'], len(case.faulty_sets)
-    (True, 10)
+    Raises
+    ------
+    design.InfeasibleDesignError
+        When the nominal controller or the detection observer is
+        infeasible (every other design is recorded, feasible or not).
     """
     say = progress or (lambda msg: None)
+    start = time.perf_counter()
     kind = sc['structure']['kind']
     structure = None if kind == 'none' else kind
     ts = sc['structure']['switch_time']
@@ -146,73 +155,82 @@ def build_case(sc, solver='clarabel', progress=None):
     # detector the robustness.
     plain = model if not m['curvature'] else hfv_fuzzy_model(
         operating=info, **spec)[0]
-    plant_model = _plant_model(sc, model, info, structure)
-    sensors = info['sensors']
     D = np.array(sc['disturbance']['D'])
     act = 1.0 if structure is not None else 0.0
     acts = [0.0, 1.0] if structure is not None else [0.0]
     scale = SIGNAL_SCALE
-    record, res = {}, {}
-    say("Theorem 1 (nominal controller)")
-    res['nominal'] = _timed(record, 'theorem1', lambda: design.
-                            nominal_controller(model, active=act,
-                                               solver=solver))
-    say("Theorem 2 (detection observer)")
-    res['detection'] = _timed(record, 'theorem2', lambda: design.
-                              lipschitz_observer(
-                                  plain, decay=sc['diagnosis']['decay'],
-                                  active=act,
-                                  max_rate=sc['diagnosis']['max_rate'],
-                                  state_scale=scale,
-                                  output_scale=RESIDUAL_SCALE,
-                                  solver=solver))
-    say("eq. (51) (isolation bank)")
-    start = time.perf_counter()
-    bank = design.isolation_bank(plain, faults=2,
-                                 decay=sc['diagnosis']['decay'], active=act,
-                                 max_rate=sc['diagnosis']['max_rate'],
-                                 state_scale=scale,
-                                 output_scale=RESIDUAL_SCALE,
-                                 solver=solver)
-    record['isolation_bank'] = dict(
-        feasible=bool(bank.isolable), solve_time_s=time.perf_counter() -
-        start, margin=max((o.result.margin for o in bank if o.isolable),
-                          default=None),
-        observers={o.name: o.method for o in bank})
-    say("Theorem 3 and PI observers for each isolable pair")
-    standby = sc['diagnosis']['standby']
-    est, pis = [], []
-    for obs in bank.observers:
-        F = _pair_matrix(obs.faulty)
-        tag = "&".join(sensors[k] for k in obs.faulty)
-        est.append(_timed(record, f"theorem3[{tag}]", lambda F=F: design.
-                          augmented_observer(model, D, F=F,
-                                             decay=sc['diagnosis'][
-                                                 'estimator_decay'],
-                                             active=acts,
-                                             output_scale=scale,
-                                             standby=standby,
-                                             solver=solver)))
-        pis.append(_timed(record, f"pi_observer[{tag}]", lambda F=F: design.
-                          pi_observer(model, D, F=F,
-                                      decay=sc['diagnosis']['estimator_decay'],
-                                      active=acts, standby=standby,
-                                      solver=solver)))
+    diag = sc['diagnosis']
+    standby = diag['standby']
+    md = design.method_designs(
+        model, D, faults=2, detection_model=plain,
+        nominal_options=dict(active=act),
+        detection_options=dict(decay=diag['decay'], active=act,
+                               max_rate=diag['max_rate'], state_scale=scale,
+                               output_scale=RESIDUAL_SCALE),
+        bank_options=dict(decay=diag['decay'], active=act,
+                          max_rate=diag['max_rate'], state_scale=scale,
+                          output_scale=RESIDUAL_SCALE),
+        estimator_options=dict(decay=diag['estimator_decay'], active=acts,
+                               output_scale=scale, standby=standby),
+        pi_options=dict(decay=diag['estimator_decay'], active=acts,
+                        standby=standby),
+        ftc_options=dict(active=act, state_scale=scale),
+        labels=info['sensors'], solver=solver, progress=say)
+    for key in ('theorem1', 'theorem2'):
+        if not md.record[key]['feasible']:
+            raise design.InfeasibleDesignError(
+                f"the case study's {key}", 'infeasible',
+                detail=md.record[key]['error'])
+    return SimpleNamespace(model=model, plain=plain, info=info, method=md,
+                           structure=structure, key=design_key(sc),
+                           design_s=time.perf_counter() - start)
+
+
+def build_case(sc, solver='clarabel', progress=None, designs=None):
+    """Model, designs and both loops of a scenario.
+
+    Parameters
+    ----------
+    sc : dict
+        A checked scenario (`load_scenario` or `parse_scenario`).
+    solver : str, optional
+    progress : callable, optional
+        Called with a short message before each stage.
+    designs : types.SimpleNamespace, optional
+        A `design_case` result for a scenario with the same `design_key`
+        (a campaign solves it once for all its cases); solved here when
+        absent.
+
+    Returns
+    -------
+    types.SimpleNamespace
+        ``model``, ``info``, ``designs`` (record per design), ``method``
+        (the `design.MethodDesign`), ``loops`` (``nominal``, ``ftc``),
+        ``X0``, ``bank``, ``faulty_sets``, ``sensors``.
+
+    Examples
+    --------
+    >>> case = hfv.build_case(hfv.load_scenario('paper'))
+    >>> case.designs['theorem1']['feasible'], len(case.faulty_sets)
+    (True, 10)
+    """
+    if designs is None:
+        designs = design_case(sc, solver, progress)
+    elif designs.key != design_key(sc):
+        raise ValueError("'designs' were solved for a scenario with another "
+                         "model, structure, disturbance direction or "
+                         "observer options")
+    model, plain, info, md = designs.model, designs.plain, designs.info, \
+        designs.method
+    structure = designs.structure
+    plant_model = _plant_model(sc, model, info, structure)
+    sensors = info['sensors']
+    D = np.array(sc['disturbance']['D'])
+    diag = sc['diagnosis']
+    standby = diag['standby']
+    bank = md.bank
     faulty = [f['sensor'] for f in sc['faults']]
     key_pair = tuple(sorted(sensors.index(s) for s in faulty))
-    k_est = next((k for k, o in enumerate(bank.observers)
-                  if o.faulty == key_pair), None)
-    if res['nominal'] is not None and k_est is not None and \
-            est[k_est] is not None:
-        say("FTC conditions (eqs. 99, 102, 104)")
-        ftc_res = _timed(record, 'ftc', lambda: design.ftc_conditions(
-            model, res['nominal'], est[k_est], active=act,
-            state_scale=scale, solver=solver))
-        if ftc_res is not None:
-            record['ftc']['h'] = ftc_res.info['h']
-    if res['nominal'] is None or res['detection'] is None:
-        raise ValueError("the nominal controller or the detection observer "
-                         "is infeasible; see the design record")
 
     faults = {}
     for f in sc['faults']:
@@ -224,7 +242,6 @@ def build_case(sc, solver='clarabel', progress=None):
 
     def d(t):
         return dist['amplitude'] * np.sin(dist['omega'] * t + dist['phase'])
-    diag = sc['diagnosis']
     yd = np.array(sc['desired'])
     gate = 'det_latch' if standby else None
     loops = {}
@@ -238,8 +255,8 @@ def build_case(sc, solver='clarabel', progress=None):
                 yd, [f"yd_{s}" for s in sensors], tau=sc['command']['tau'],
                 start=sc['initial']),
             detector=create_detection_iosystem(
-                plain, res['detection'], design.threshold(
-                    res['detection'], diag['epsilon'], diag['beta']),
+                plain, md.detection, design.threshold(
+                    md.detection, diag['epsilon'], diag['beta']),
                 diag['evaluation'], diag['tau'], premise='measurement'),
             isolation=create_isolation_iosystem(
                 plain, bank, diag['epsilon'], diag['beta'],
@@ -247,26 +264,36 @@ def build_case(sc, solver='clarabel', progress=None):
                 hold=diag['hold'], premise='measurement',
                 enable='det_latch'),
             estimator=create_augmented_observer_iosystem(
-                model, est, select='iso_decision', sensors=sensors,
+                model, md.estimators, select='iso_set', sensors=sensors,
                 premise='measurement', standby=gate),
             pi_observer=create_pi_observer_iosystem(
-                model, pis, select='iso_decision', sensors=sensors,
+                model, md.pi_observers, select='iso_set', sensors=sensors,
                 premise='measurement', standby=gate),
             controller=create_fuzzy_controller_iosystem(
-                model, res['nominal'], ftc=tolerant, D=D))
+                model, md.nominal, ftc=tolerant, D=D))
         loops['ftc' if tolerant else 'nominal'] = create_ftc_loop(**blocks)
     yd0 = loops['ftc'].blocks['reference'].output(0.0, [], [])
     X0 = initial_state(loops['ftc'], np.array(sc['initial']), yd0)
     return SimpleNamespace(
-        pi_available=k_est is not None and pis[k_est] is not None,
-        model=model, info=info, designs=record, results=res, loops=loops,
+        pi_available=md.pi_observers.get(key_pair) is not None,
+        model=model, info=info, designs=md.record, method=md, loops=loops,
         X0=X0, bank=bank, faulty_sets=loops['ftc'].blocks[
             'isolation'].faulty_sets, sensors=sensors, disturbance=d,
         faults=faults, scenario=sc)
 
 
-def run_case(sc, solver='clarabel', progress=None):
+def run_case(sc, solver='clarabel', progress=None, designs=None):
     """Design, simulate and measure a scenario.
+
+    Parameters
+    ----------
+    sc : dict
+        A checked scenario.
+    solver : str, optional
+    progress : callable, optional
+    designs : types.SimpleNamespace, optional
+        A `design_case` result to reuse (see `build_case`); its design
+        time is then not counted in ``timing.design_s``.
 
     Returns
     -------
@@ -277,8 +304,9 @@ def run_case(sc, solver='clarabel', progress=None):
     """
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
-    case = build_case(sc, solver, progress)
-    t_design = time.perf_counter() - t0
+    reused = designs is not None
+    case = build_case(sc, solver, progress, designs)
+    t_design = 0.0 if reused else time.perf_counter() - t0
     T = np.arange(0.0, sc['final_time'] + sc['output_step'] / 2,
                   sc['output_step'])
     # Noise held on its own sample grid: between samples it is linear, so

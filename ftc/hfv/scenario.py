@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .sources import FAULT_KINDS
+from ..sources import FAULT_KINDS
 
 __all__ = ['ScenarioError', 'load_scenario', 'parse_scenario',
            'shipped_scenarios', 'SENSORS']
@@ -105,13 +105,13 @@ def parse_scenario(data, source='scenario'):
 
     Examples
     --------
-    >>> sc = ftc.parse_scenario({'plant': 'fuzzy', 'final_time': 10.0})
+    >>> sc = hfv.parse_scenario({'plant': 'fuzzy', 'final_time': 10.0})
     >>> sc['plant'], sc['final_time'], sc['faults']
     ('fuzzy', 10.0, [])
-    >>> ftc.parse_scenario({'final_tme': 10.0})
+    >>> hfv.parse_scenario({'final_tme': 10.0})
     Traceback (most recent call last):
     ...
-    ftc.scenario.ScenarioError: scenario: unknown key 'final_tme'
+    ftc.hfv.scenario.ScenarioError: scenario: unknown key 'final_tme'
     """
     data = _table(copy.deepcopy(data), '')
     _known(data, '', _TOP)
@@ -269,10 +269,10 @@ def shipped_scenarios():
 
     Examples
     --------
-    >>> 'paper' in ftc.shipped_scenarios()
+    >>> 'paper' in hfv.shipped_scenarios()
     True
     """
-    folder = resources.files('ftc') / 'scenarios'
+    folder = resources.files('ftc.hfv') / 'scenarios'
     return sorted(p.name[:-5] for p in folder.iterdir()
                   if p.name.endswith('.toml'))
 
@@ -282,14 +282,14 @@ def load_scenario(name_or_path):
 
     Examples
     --------
-    >>> sc = ftc.load_scenario('paper')
+    >>> sc = hfv.load_scenario('paper')
     >>> [f['sensor'] for f in sc['faults']], sc['structure']['switch_time']
     (['V', 'h'], 20.0)
     """
     text = str(name_or_path)
     path = Path(text)
     if not path.suffix and text in shipped_scenarios():
-        raw = (resources.files('ftc') / 'scenarios' /
+        raw = (resources.files('ftc.hfv') / 'scenarios' /
                f"{text}.toml").read_text()
         source = text
     elif path.is_file():

@@ -1,0 +1,253 @@
+"""The method's whole design set, solved once and keyed by faulty set.
+
+`method_designs` solves, for one fuzzy model, every design the paper's
+diagnosis and compensation scheme needs: the nominal controller
+(Theorem 1), the detection observer (Theorem 2), the isolation bank
+(eq. 51), and, for every candidate faulty sensor set, the adaptive
+augmented observer (Theorem 3), the PI baseline and the FTC conditions
+(eqs. 99, 102, 104).  The estimators are keyed by the faulty set itself
+(a sorted tuple of output indices), never by a position in a list, so a
+block that follows an isolation decision picks the design of the set
+that was decided.
+
+Every design is recorded once, with one meaning of time: ``solve_time_s``
+is the wall time of the whole design call (set-up, solve and the numpy
+check of every condition).  A design that is infeasible is recorded with
+its error (``feasible`` False); only `InfeasibleDesignError` is taken as
+infeasibility, any other error propagates.
+"""
+
+import itertools
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .compensation import ftc_conditions
+from .estimation import augmented_observer, pi_observer
+from .models import vertices
+from .nominal import nominal_controller
+from .observer import isolation_bank, lipschitz_observer
+from .result import InfeasibleDesignError
+
+__all__ = ['MethodDesign', 'method_designs', 'fault_matrix', 'set_name']
+
+
+def fault_matrix(faulty, p):
+    """Output-perturbation directions F (p x k) of a faulty output set.
+
+    Examples
+    --------
+    >>> design.fault_matrix((0, 2), 5)[:, 1].tolist()
+    [0.0, 0.0, 1.0, 0.0, 0.0]
+    """
+    faulty = tuple(int(k) for k in faulty)
+    if not faulty or any(not 0 <= k < p for k in faulty) or \
+            len(set(faulty)) != len(faulty):
+        raise ValueError(f"'faulty' must be distinct indices of the {p} "
+                         f"outputs, got {faulty!r}")
+    F = np.zeros((p, len(faulty)))
+    for col, k in enumerate(faulty):
+        F[k, col] = 1.0
+    return F
+
+
+def set_name(faulty, labels):
+    """``'V&h'`` for the faulty set (0, 2) of outputs ``['V', ..., 'h']``.
+
+    Examples
+    --------
+    >>> design.set_name((0, 2), ['V', 'gamma', 'h'])
+    'V&h'
+    """
+    return "&".join(labels[k] for k in sorted(faulty))
+
+
+@dataclass
+class MethodDesign:
+    """All designs of the method for one model.
+
+    Attributes
+    ----------
+    nominal, detection : DesignResult or None
+        Theorem 1 and Theorem 2 (None when infeasible; see `record`).
+    bank : design.IsolationBank or None
+    estimators, pi_observers, ftc : dict
+        Faulty set (sorted tuple of output indices) -> DesignResult, or
+        None for a set whose design is infeasible.
+    labels : list of str
+        Output (sensor) names, for the record's keys.
+    record : dict
+        Design name -> ``feasible``, ``margin``, ``solve_time_s``
+        (``error`` when infeasible); names ``theorem1``, ``theorem2``,
+        ``isolation_bank``, ``theorem3[V&h]``, ``pi_observer[V&h]``,
+        ``ftc[V&h]``.
+    """
+    nominal: object
+    detection: object
+    bank: object
+    estimators: dict = field(default_factory=dict)
+    pi_observers: dict = field(default_factory=dict)
+    ftc: dict = field(default_factory=dict)
+    labels: list = field(default_factory=list)
+    record: dict = field(default_factory=dict)
+
+    @property
+    def sets(self):
+        """The candidate faulty sets, in the order they were designed."""
+        return list(self.estimators)
+
+    def key(self, faulty):
+        """Normalise a faulty set given by indices or sensor names."""
+        out = []
+        for s in faulty:
+            if isinstance(s, str):
+                if s not in self.labels:
+                    raise ValueError(f"unknown sensor {s!r}; the sensors "
+                                     f"are {self.labels}")
+                out.append(self.labels.index(s))
+            else:
+                out.append(int(s))
+        return tuple(sorted(out))
+
+    def estimable(self):
+        """Faulty sets with a verified Theorem 3 design."""
+        return [k for k, v in self.estimators.items() if v is not None]
+
+
+def _recorded(record, key, fn):
+    start = time.perf_counter()
+    try:
+        res = fn()
+    except InfeasibleDesignError as exc:
+        record[key] = dict(feasible=False, margin=None,
+                           solve_time_s=time.perf_counter() - start,
+                           error=str(exc))
+        return None
+    record[key] = dict(feasible=True, margin=float(res.margin),
+                       solve_time_s=time.perf_counter() - start)
+    return res
+
+
+def method_designs(model, D, faults=2, sets=None, detection_model=None,
+                   nominal_options=None, detection_options=None,
+                   bank_options=None, estimator_options=None,
+                   pi_options=None, ftc_options=None, labels=None,
+                   solver='clarabel', progress=None):
+    """Solve the method's design set for a fuzzy model.
+
+    Parameters
+    ----------
+    model : IT2TSSystem
+        Design model of the controller, the estimators and FTC.
+    D : array_like, shape (n,) or (n, q)
+        Disturbance input matrix.
+    faults : int, optional
+        m, the bank's hypothesis: observers ignore each set of m outputs.
+    sets : iterable of tuple of int, optional
+        Candidate faulty sets that get estimators and FTC conditions; by
+        default every set of 1 to m outputs (what the bank's decision can
+        name).
+    detection_model : IT2TSSystem, optional
+        Model of the residual generators (detector and bank), `model` by
+        default; the case study passes a model without the nonlinear
+        terms there.
+    nominal_options, detection_options, bank_options, estimator_options, \
+pi_options, ftc_options : dict, optional
+        Keyword arguments of `nominal_controller`, `lipschitz_observer`,
+        `isolation_bank`, `augmented_observer`, `pi_observer` and
+        `ftc_conditions`.
+    labels : sequence of str, optional
+        Sensor names of the outputs, for the record's keys (the model's
+        output labels by default).
+    solver : str, optional
+    progress : callable, optional
+        Called with a short message before each stage.
+
+    Returns
+    -------
+    MethodDesign
+
+    Examples
+    --------
+    >>> model = ftc.examples.four_sensor_model()
+    >>> md = design.method_designs(
+    ...     model, [0, 0, 0, 1.0], detection_options=dict(decay=0.3),
+    ...     bank_options=dict(decay=0.3), estimator_options=dict(decay=0.2),
+    ...     pi_options=dict(decay=0.2), labels=['x1', 'x2', 'x3', 'x4'])
+    >>> len(md.sets), md.record['theorem3[x1&x3]']['feasible']
+    (10, True)
+    >>> md.estimators[md.key(['x1', 'x3'])].info['faulty']
+    (0, 2)
+    """
+    say = progress or (lambda msg: None)
+    v = vertices(model, 0.0)
+    if v.C[0] is None:
+        raise ValueError("'model' has no output matrices C_i")
+    p = v.noutputs
+    if labels is None:
+        labels = v.output_labels or [f"y[{k}]" for k in range(p)]
+    labels = [str(s) for s in labels]
+    if len(labels) != p or len(set(labels)) != p:
+        raise ValueError(f"'labels' must be {p} distinct sensor names, got "
+                         f"{labels!r}")
+    if isinstance(faults, bool) or int(faults) != faults or \
+            not 1 <= faults < p:
+        raise ValueError(f"'faults' must be an integer with 1 <= m < p = "
+                         f"{p}, got {faults!r}")
+    faults = int(faults)
+    if sets is None:
+        sets = [c for m in range(1, faults + 1)
+                for c in itertools.combinations(range(p), m)]
+    keys = []
+    for s in sets:
+        key = tuple(sorted(int(k) for k in s))
+        fault_matrix(key, p)            # checks the indices
+        if key not in keys:
+            keys.append(key)
+    residual_model = model if detection_model is None else detection_model
+    opts = {name: dict(val or {}) for name, val in (
+        ('nominal', nominal_options), ('detection', detection_options),
+        ('bank', bank_options), ('estimator', estimator_options),
+        ('pi', pi_options), ('ftc', ftc_options))}
+    record = {}
+    say("Theorem 1 (nominal controller)")
+    nominal = _recorded(record, 'theorem1', lambda: nominal_controller(
+        model, solver=solver, **opts['nominal']))
+    say("Theorem 2 (detection observer)")
+    detection = _recorded(record, 'theorem2', lambda: lipschitz_observer(
+        residual_model, solver=solver, **opts['detection']))
+    say(f"eq. (51) (isolation bank, {faults} of {p} outputs)")
+    start = time.perf_counter()
+    bank = isolation_bank(residual_model, faults=faults, solver=solver,
+                          **opts['bank'])
+    record['isolation_bank'] = dict(
+        feasible=bool(bank.isolable),
+        solve_time_s=time.perf_counter() - start,
+        margin=max((o.result.margin for o in bank if o.isolable),
+                   default=None),
+        observers={o.name: o.method for o in bank})
+    md = MethodDesign(nominal, detection, bank, labels=labels, record=record)
+    say(f"Theorem 3, PI observer and FTC for {len(keys)} faulty sets")
+    for key in keys:
+        tag = set_name(key, labels)
+        F = fault_matrix(key, p)
+        est = _recorded(record, f"theorem3[{tag}]", lambda F=F:
+                        augmented_observer(model, D, F=F, solver=solver,
+                                           **opts['estimator']))
+        pio = _recorded(record, f"pi_observer[{tag}]", lambda F=F:
+                        pi_observer(model, D, F=F, solver=solver,
+                                    **opts['pi']))
+        for res in (est, pio):
+            if res is not None:
+                res.info['faulty'] = key
+        md.estimators[key], md.pi_observers[key] = est, pio
+        md.ftc[key] = None
+        if nominal is not None and est is not None:
+            res = _recorded(record, f"ftc[{tag}]", lambda est=est:
+                            ftc_conditions(model, nominal, est,
+                                           solver=solver, **opts['ftc']))
+            if res is not None:
+                record[f"ftc[{tag}]"]['h'] = res.info['h']
+            md.ftc[key] = res
+    return md

@@ -1,0 +1,89 @@
+"""The package layering, read from the import statements of the sources:
+fuzzyt2 <- design <- ftc <- ftc.hfv (the case study), never an arrow back;
+``import ftc`` brings neither the case study nor its file and template
+libraries."""
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LAYERS = {'fuzzyt2': 0, 'design': 1, 'ftc': 2, 'ftc.hfv': 3}
+
+
+def _layer(module):
+    parts = module.split('.')
+    if parts[:2] == ['ftc', 'hfv']:
+        return 3
+    return LAYERS.get(parts[0])
+
+
+def _module_name(path):
+    rel = path.relative_to(ROOT).with_suffix('')
+    parts = list(rel.parts)
+    if parts[-1] == '__init__':
+        parts = parts[:-1]
+    return '.'.join(parts)
+
+
+def _imports(path, text=None):
+    """Absolute names of the project modules that `path` imports."""
+    tree = ast.parse(path.read_text() if text is None else text, str(path))
+    here = _module_name(path).split('.')
+    package = here if path.name == '__init__.py' else here[:-1]
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found += [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[:len(package) - node.level + 1]
+                mod = '.'.join(base + ([node.module] if node.module else []))
+                names = [f"{mod}.{a.name}" for a in node.names] \
+                    if not node.module else [mod]
+                found += names
+            else:
+                found.append(node.module)
+    return [m for m in found if _layer(m) is not None]
+
+
+def _sources():
+    for top in ('fuzzyt2', 'design', 'ftc'):
+        for path in sorted((ROOT / top).rglob('*.py')):
+            # The entry point of `python -m ftc` starts the case study's
+            # command line: it is not part of the library.
+            if path.relative_to(ROOT).as_posix() != 'ftc/__main__.py':
+                yield path
+
+
+@pytest.mark.parametrize('path', list(_sources()),
+                         ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_no_import_against_the_layering(path):
+    mine = _layer(_module_name(path))
+    for target in _imports(path):
+        assert _layer(target) <= mine, (
+            f"{path.relative_to(ROOT)} imports {target}, a layer above it "
+            f"(fuzzyt2 <- design <- ftc <- ftc.hfv)")
+
+
+def test_the_checker_sees_an_arrow_back():
+    # Relative imports are resolved: in ftc/hfv ``from ..isolation import
+    # x`` is ftc.isolation (allowed); in ftc ``from .hfv import y`` is
+    # ftc.hfv, and in design ``import ftc`` is ftc (both arrows back).
+    assert _imports(ROOT / 'ftc' / 'hfv' / 'probe.py',
+                    "from ..isolation import x\n") == ['ftc.isolation']
+    assert _imports(ROOT / 'ftc' / 'probe.py',
+                    "from .hfv import vehicle\n") == ['ftc.hfv']
+    assert _layer('ftc.hfv') > _layer('ftc') > _layer('design') > \
+        _layer('fuzzyt2')
+
+
+def test_import_ftc_leaves_the_case_study_and_its_libraries_out():
+    code = ("import sys, ftc; bad = [m for m in ('ftc.hfv', 'jinja2', "
+            "'tomllib') if m in sys.modules]; print(','.join(bad))")
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True,
+                         text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == ''
