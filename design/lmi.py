@@ -318,7 +318,8 @@ class LMIProblem:
 
 
 def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False,
-                 max_rate=None, maps=None):
+                 max_rate=None, maps=None, disturbance=None,
+                 attenuation_weight=1.0):
     """The observer-gain problem shared by the observer designs.
 
     Find ``P >= I`` and gains ``Y_j`` such that, for every case
@@ -356,6 +357,19 @@ def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False,
         coordinates (`Vertices.lipschitz_terms`): the block is then
         ``P G E`` with ``kappa mu^2 arg' arg``; without it ``P G`` with
         ``kappa mu^2 I``.
+    disturbance : (ndarray, ndarray), optional
+        ``(B_d, C_z)``: the error is driven by ``B_d d`` and the
+        performance output is ``z = C_z e``.  The bounded-real-lemma
+        block bounds the L2 gain from d to z by ``sqrt(g)`` (variable
+        ``g``), every case, and ``attenuation_weight * g`` joins the
+        objective:
+
+            [[He(P A - Y C) + 2 decay P + C_z' C_z, P B_d], [*, -g I]] < 0
+
+        (with the Lipschitz rows in between).  V = e'Pe then also gives
+        ``dV/dt <= g |d|^2 - |z|^2``.
+    attenuation_weight : float, optional
+        Weight of g against the gain bound rho (and pbar).
 
     Returns
     -------
@@ -397,14 +411,39 @@ def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False,
         lp.positive('kappa > 0', lambda alg, x: alg.scale(x['kappa'],
                                                           np.eye(1)))
     maps = [(G, None)] * len(cases) if maps is None else list(maps)
+    if disturbance is not None:
+        Bd, Cz = (np.atleast_2d(np.asarray(a, dtype=float))
+                  for a in disturbance)
+        if Bd.shape[0] != k or Cz.shape[1] != k:
+            raise ValueError(f"'disturbance' must be (B_d, C_z) with {k} "
+                             f"rows of B_d and {k} columns of C_z")
+        w = float(attenuation_weight)
+        if not (np.isfinite(w) and w > 0):
+            raise ValueError(f"'attenuation_weight' must be positive, got "
+                             f"{attenuation_weight!r}")
+        lp.scalar('g')
+        CzCz = Cz.T @ Cz
     for (label, j, A, C), m, (Gin, arg) in zip(cases, mu, maps):
         def cond(alg, x, j=j, A=A, C=C, m=m, Gin=Gin, arg=arg):
             top = alg.he(alg.mm(x['P'], A) - alg.mm(x[f"{gains}{j}"], C)) \
                 + 2 * decay * x['P']
-            return lipschitz_block(alg, x, top, alg.mm(x['P'], Gin),
-                                   m if lip else None, Gin.shape[1], arg)
-        lp.negative(f"He(P A - {gains} C) + 2 alpha P (Lipschitz block)",
-                    cond, rule=label)
+            if disturbance is not None:
+                top = top + CzCz
+            blk = lipschitz_block(alg, x, top, alg.mm(x['P'], Gin),
+                                  m if lip else None, Gin.shape[1], arg)
+            if disturbance is None:
+                return blk
+            # The d column: P B_d against the state rows, zero against
+            # the Lipschitz rows.
+            rows = blk.shape[0]
+            col = alg.mm(x['P'], Bd)
+            if rows > k:
+                col = alg.block([[col], [np.zeros((rows - k, Bd.shape[1]))]])
+            return alg.block([[blk, col], [col.T, alg.scale(
+                -1.0 * x['g'], np.eye(Bd.shape[1]))]])
+        what = " + C_z' C_z (d block)" if disturbance is not None else ""
+        lp.negative(f"He(P A - {gains} C) + 2 alpha P{what} (Lipschitz "
+                    f"block)", cond, rule=label)
         if max_rate is not None:
             lp.positive(f"He(P A - {gains} C) + 2 r P >= 0 (modes no faster "
                         f"than r)", lambda alg, x, j=j, A=A, C=C: alg.he(
@@ -415,6 +454,10 @@ def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False,
             [alg.scale(x['rho'], np.eye(p)), x[f"{gains}{j}"].T],
             [x[f"{gains}{j}"], alg.scale(x['rho'], np.eye(k))]]),
             strict=False)
-    lp.minimize((lambda alg, x: x['rho'] + x['pbar']) if bound_P else
-                (lambda alg, x: x['rho']))
+    def objective(alg, x):
+        val = x['rho'] + x['pbar'] if bound_P else x['rho']
+        if disturbance is not None:
+            val = val + w * x['g']
+        return val
+    lp.minimize(objective)
     return lp

@@ -29,6 +29,7 @@ from .models import vertices
 from .nominal import nominal_controller
 from .observer import isolation_bank, lipschitz_observer
 from .result import InfeasibleDesignError
+from .thresholds import residual_bound
 
 __all__ = ['MethodDesign', 'method_designs', 'fault_matrix', 'set_name']
 
@@ -114,19 +115,58 @@ class MethodDesign:
         """Faulty sets with a verified Theorem 3 design."""
         return [k for k, v in self.estimators.items() if v is not None]
 
+    def residual_bounds(self, model, disturbance=None, **options):
+        """Fault-free bounds of the detector's and every bank observer's
+        residual (`residual_bound`), for thresholds per sensor.
 
-def _recorded(record, key, fn):
+        Parameters
+        ----------
+        model : IT2TSSystem
+            The residual generators' design model.
+        disturbance : array_like, optional
+            D.
+        **options
+            Passed to `residual_bound` (``d_bound``, ``noise_std``,
+            ``noise_sample``, ``model_error``, ``evaluation``, ``tau``,
+            ``active``, ``false_alarm``, ``margin``).
+
+        Returns
+        -------
+        detector : ResidualBound or None
+        bank : dict
+            Faulty set -> ResidualBound of the observer ignoring it.
+        """
+        det = None if self.detection is None else residual_bound(
+            self.detection, model, disturbance, **options)
+        bank = {o.faulty: residual_bound(o.result, model, disturbance,
+                                         **options)
+                for o in (self.bank or []) if o.isolable}
+        return det, bank
+
+
+def _recorded(record, key, fn, variants=None):
+    """Run a design, recording it; with `variants` (a list of option
+    dicts), the first variant that is feasible wins and the record says
+    which, with the errors of those tried before it."""
     start = time.perf_counter()
-    try:
-        res = fn()
-    except InfeasibleDesignError as exc:
-        record[key] = dict(feasible=False, margin=None,
-                           solve_time_s=time.perf_counter() - start,
-                           error=str(exc))
-        return None
-    record[key] = dict(feasible=True, margin=float(res.margin),
-                       solve_time_s=time.perf_counter() - start)
-    return res
+    tried = []
+    for k, opts in enumerate(variants or [{}]):
+        try:
+            res = fn(**opts)
+        except InfeasibleDesignError as exc:
+            tried.append(str(exc))
+            continue
+        record[key] = dict(feasible=True, margin=float(res.margin),
+                           solve_time_s=time.perf_counter() - start)
+        if variants is not None and len(variants) > 1:
+            record[key].update(variant=k, rejected=tried)
+        return res
+    record[key] = dict(feasible=False, margin=None,
+                       solve_time_s=time.perf_counter() - start,
+                       error=tried[-1] if len(tried) == 1 else
+                       " | ".join(f"variant {k}: {e}"
+                                  for k, e in enumerate(tried)))
+    return None
 
 
 def method_designs(model, D, faults=2, sets=None, detection_model=None,
@@ -156,7 +196,10 @@ def method_designs(model, D, faults=2, sets=None, detection_model=None,
 pi_options, ftc_options : dict, optional
         Keyword arguments of `nominal_controller`, `lipschitz_observer`,
         `isolation_bank`, `augmented_observer`, `pi_observer` and
-        `ftc_conditions`.
+        `ftc_conditions`.  `estimator_options` and `pi_options` may also
+        be a list of dicts, variants tried in order per faulty set until
+        one is feasible (for example scaled coordinates first, then the
+        model's units); the record names the variant used.
     labels : sequence of str, optional
         Sensor names of the outputs, for the record's keys (the model's
         output labels by default).
@@ -208,8 +251,11 @@ pi_options, ftc_options : dict, optional
     residual_model = model if detection_model is None else detection_model
     opts = {name: dict(val or {}) for name, val in (
         ('nominal', nominal_options), ('detection', detection_options),
-        ('bank', bank_options), ('estimator', estimator_options),
-        ('pi', pi_options), ('ftc', ftc_options))}
+        ('bank', bank_options), ('ftc', ftc_options))}
+    variants = {name: [dict(v) for v in val] if isinstance(val, (list, tuple))
+                else [dict(val or {})]
+                for name, val in (('estimator', estimator_options),
+                                  ('pi', pi_options))}
     record = {}
     say("Theorem 1 (nominal controller)")
     nominal = _recorded(record, 'theorem1', lambda: nominal_controller(
@@ -232,12 +278,12 @@ pi_options, ftc_options : dict, optional
     for key in keys:
         tag = set_name(key, labels)
         F = fault_matrix(key, p)
-        est = _recorded(record, f"theorem3[{tag}]", lambda F=F:
-                        augmented_observer(model, D, F=F, solver=solver,
-                                           **opts['estimator']))
-        pio = _recorded(record, f"pi_observer[{tag}]", lambda F=F:
-                        pi_observer(model, D, F=F, solver=solver,
-                                    **opts['pi']))
+        est = _recorded(record, f"theorem3[{tag}]", lambda F=F, **o:
+                        augmented_observer(model, D, F=F, solver=solver, **o),
+                        variants['estimator'])
+        pio = _recorded(record, f"pi_observer[{tag}]", lambda F=F, **o:
+                        pi_observer(model, D, F=F, solver=solver, **o),
+                        variants['pi'])
         for res in (est, pio):
             if res is not None:
                 res.info['faulty'] = key

@@ -146,8 +146,9 @@ unobservable mode -0.05, so no gain gives a decay rate above 0.05; 'decay' \
 
 def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
                        active=1.0, state_scale=None, output_scale=None,
-                       projection=None, max_rate=None, solver='clarabel',
-                       name=None, **options):
+                       projection=None, max_rate=None, disturbance=None,
+                       residual_scale=None, attenuation_weight=1.0,
+                       solver='clarabel', name=None, **options):
     """Observer gains H_i of the paper's Theorem 2 (eq. 32).
 
     Parameters
@@ -175,6 +176,19 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
         ``Re(lambda(A_i + H_i C_i)) >= -r``; without it a poorly
         conditioned pair of (A, C) can get modes at -1e3 that make any
         simulation stiff.
+    disturbance : array_like, shape (n,) or (n, q), optional
+        Disturbance input matrix D of the plant (``dx = ... + D d``, in
+        the model's units).  The design then also bounds the L2 gain from
+        d to the residual of the used outputs, each divided by its
+        `residual_scale`, by ``info['attenuation']`` (the bounded-real
+        lemma, see `observer_lmi`), and minimises it together with the
+        gains: the residual generator is made insensitive to d as far as
+        the kept sensors allow.
+    residual_scale : array_like, shape (p,), optional
+        Size of each output in the attenuated residual (for example the
+        smallest fault of interest per sensor); `output_scale` by default.
+    attenuation_weight : float, optional
+        Weight of the squared gain bound in the objective.
     solver : str, optional
     name : str, optional
         Name of the design in messages.
@@ -236,11 +250,25 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
 
     title = name or "Theorem 2, eq. (32) (Lipschitz observer)"
     check_decay(list(zip(v.names, A, C)), alpha, title)
+    perf = None
+    if disturbance is not None:
+        Dm = np.asarray(disturbance, dtype=float)
+        Dm = Dm[:, None] if Dm.ndim == 1 else Dm
+        if Dm.ndim != 2 or Dm.shape[0] != n or not np.all(np.isfinite(Dm)):
+            raise ValueError(f"'disturbance' must be a finite matrix with {n} "
+                             f"rows, got shape {np.shape(disturbance)}")
+        sz = _scales(output_scale if residual_scale is None else
+                     residual_scale, p, 'residual_scale')[rows]
+        # The error xhat - x is driven by -D d; z is the residual of the
+        # used outputs in units of residual_scale (the rules share C here
+        # or the first rule's is used: the bank's models have C = I).
+        perf = (-(T @ Sxi @ Dm), np.diag(1 / sz) @ v.C[0][rows] @ Sx @ T.T)
     # -C: the helper writes He(P A - Y C); eq. (32) has + Y_i C_i.
     lp = observer_lmi(title, [(v.names[i], i, A[i], -C[i])
                               for i in range(v.nrules)], np.eye(k), alpha,
                       mu, 'Y', v.nrules, bound_P=True, max_rate=max_rate,
-                      maps=maps)
+                      maps=maps, disturbance=perf,
+                      attenuation_weight=attenuation_weight)
 
     def recover(x):
         # Gains of the solved coordinates, acting on the scaled residual.
@@ -262,6 +290,9 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
     eig = np.linalg.eigvalsh(P)
     res.info.update(decay=alpha, outputs=rows, cond_P=float(eig[-1] / eig[0]),
                     **{'lambda': float(2 * alpha * eig[0] / eig[-1])})
+    if perf is not None:
+        g = float(np.asarray(res.variables['g']).reshape(-1)[0])
+        res.info['attenuation'] = float(np.sqrt(max(g, 0.0)))
     return res.require_ok()
 
 
@@ -361,8 +392,9 @@ def _common_unobservable(v, rows, sx, tol):
 
 def isolation_bank(model, faults=2, decay=0.1, lipschitz=None, active=1.0,
                    state_scale=None, output_scale=None, tol=1e-9,
-                   coupling_tol=1e-3, max_rate=None, solver='clarabel',
-                   **options):
+                   coupling_tol=1e-3, max_rate=None, disturbance=None,
+                   residual_scale=None, attenuation_weight=1.0,
+                   solver='clarabel', **options):
     """Design the whole bank of isolation observers of eq. (51).
 
     One observer per set of `faults` sensors assumed faulty: it ignores
@@ -377,6 +409,9 @@ def isolation_bank(model, faults=2, decay=0.1, lipschitz=None, active=1.0,
         m, the number of simultaneous sensor faults (``1 <= m < p``).
     decay, lipschitz, active, state_scale, output_scale, max_rate, solver
         As in `lipschitz_observer`.
+    disturbance, residual_scale, attenuation_weight
+        As in `lipschitz_observer`: each observer then also attenuates
+        the disturbance in its reduced residual.
     tol : float, optional
         Rank tolerance of the observability analysis.
     coupling_tol : float, optional
@@ -444,7 +479,10 @@ def isolation_bank(model, faults=2, decay=0.1, lipschitz=None, active=1.0,
                 model, decay=decay, outputs=kept, lipschitz=lipschitz,
                 active=active, state_scale=sx, output_scale=output_scale,
                 projection=proj if proj is not None else None,
-                max_rate=max_rate, solver=solver, name=name, **options)
+                max_rate=max_rate, disturbance=disturbance,
+                residual_scale=residual_scale,
+                attenuation_weight=attenuation_weight, solver=solver,
+                name=name, **options)
         except InfeasibleDesignError as exc:
             observers.append(IsolationObserver(
                 faulty, kept, 'not isolable', None, proj,

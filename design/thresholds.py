@@ -1,4 +1,5 @@
-"""Detection and isolation thresholds (eqs. 40-46 and 53-55).
+"""Detection and isolation thresholds: the paper's (eqs. 40-46 and 53-55)
+and per-residual thresholds from fault-free bounds.
 
 From an observer design with Lyapunov matrix P and decay figure
 ``lambda = lambda_min(Q) / lambda_max(P)`` (eq. 40), the fault-free
@@ -10,15 +11,30 @@ and the threshold adds the effect of disturbances and noise (eq. 46):
 ``J(t) = beta J_0(t) + epsilon`` with ``beta > 1`` and ``epsilon > 0``
 chosen from their magnitudes.  With the observer started at the plant's
 state, ``r(0) = 0`` and J is the constant epsilon (errata item 14).
+
+The paper's epsilon is one number for a norm over outputs in different
+units.  `residual_bound` instead bounds each output channel of an
+observer's residual when no fault is present, from what drives it: the
+disturbance (peak bound times the channel's peak-to-peak gain, the L1
+norm of its impulse response), the sensor noise (its standard deviation
+after the observer, from a Lyapunov equation, times a quantile of the
+evaluated RMS) and an additive model error.  `ResidualBound.threshold` is
+that bound times a safety margin: a threshold per channel, in the
+channel's own units, so a residual crosses it because of a fault and not
+because of its units.
 """
 
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as la
+from scipy import stats
 
+from .models import vertices
 from .result import DesignResult
 
-__all__ = ['Threshold', 'threshold']
+__all__ = ['Threshold', 'threshold', 'ResidualBound', 'residual_bound',
+           'peak_gain']
 
 
 @dataclass(frozen=True)
@@ -94,3 +110,275 @@ def threshold(observer, epsilon, beta=1.0, r0=0.0):
     return Threshold(vals['beta'], vals['epsilon'],
                      float(observer.info['lambda']),
                      float(observer.info['cond_P']), vals['r0'])
+
+
+def peak_gain(A, B, C, dt=None, horizon=None):
+    """Peak-to-peak gains of ``dx = A x + B d``, ``z = C x`` per output.
+
+    ``sup |z_j(t)| <= g_j sup |d(t)|`` for every signal d and x(0) = 0,
+    with ``g_j = sum_k int_0^inf |C_j e^{A t} B_k| dt`` (the L1 norm of
+    the impulse response; exact for a scalar d).  The integral is a
+    trapezoid rule on a grid fine against the fastest mode, up to twelve
+    time constants of the slowest.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        Hurwitz.
+    B : array_like, shape (n, q)
+    C : array_like, shape (m, n)
+    dt, horizon : float, optional
+        Grid step and length (defaults from the eigenvalues of A).
+
+    Returns
+    -------
+    ndarray, shape (m,)
+
+    Examples
+    --------
+    ``1 / (s + 2)``: the impulse response ``e^{-2t}`` has L1 norm 1/2.
+
+    >>> g = design.peak_gain([[-2.0]], [[1.0]], [[1.0]])
+    >>> bool(abs(g[0] - 0.5) < 1e-3)
+    True
+    """
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    B = np.atleast_2d(np.asarray(B, dtype=float))
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    lam = np.linalg.eigvals(A)
+    slow = -float(np.max(lam.real))
+    if not slow > 0:
+        raise ValueError(f"'A' must be Hurwitz (its slowest mode is at "
+                         f"{-slow:.3g})")
+    fast = float(np.max(np.abs(lam)))
+    dt = min(0.05 / fast, 0.1 / slow) if dt is None else float(dt)
+    horizon = 12.0 / slow if horizon is None else float(horizon)
+    steps = int(np.ceil(horizon / dt))
+    # Samples x_k = Phi^k B in chunks: x_(c+j) = Phi^j x_c for a table of
+    # the first powers, one batched product per chunk.
+    chunk = min(steps + 1, 512)
+    powers = np.empty((chunk,) + A.shape)
+    powers[0] = np.eye(A.shape[0])
+    Phi = la.expm(A * dt)
+    for j in range(1, chunk):
+        powers[j] = powers[j - 1] @ Phi
+    step = powers[-1] @ Phi
+    x = B.copy()
+    parts, done = [], 0
+    while done <= steps:
+        take = min(chunk, steps + 1 - done)
+        parts.append(np.abs(np.einsum('ij,kjq->kiq', C, powers[:take] @ x))
+                     .sum(axis=2))                      # take, m
+        x = step @ x
+        done += take
+    Z = np.concatenate(parts)
+    # Trapezoid rule: the end samples count half.
+    return (Z.sum(axis=0) - 0.5 * (Z[0] + Z[-1])) * dt
+
+
+@dataclass(frozen=True)
+class ResidualBound:
+    """Fault-free bound of an observer's residual, per output channel.
+
+    Attributes
+    ----------
+    outputs : tuple of int
+        The residual's channels (outputs of the model).
+    disturbance, noise, model_error : ndarray
+        Per channel: the disturbance's peak contribution, the noise's
+        standard deviation and the model error's peak contribution, in
+        the output's units.
+    noise_factor : float
+        Quantile factor on the noise for the chosen evaluation.
+    margin : float
+        Safety factor of the threshold.
+    """
+    outputs: tuple
+    disturbance: np.ndarray
+    noise: np.ndarray
+    model_error: np.ndarray
+    noise_factor: float
+    margin: float
+
+    @property
+    def bound(self):
+        """Bound of the evaluated fault-free residual, per channel."""
+        return self.disturbance + self.model_error + \
+            self.noise_factor * self.noise
+
+    @property
+    def threshold(self):
+        """``margin * bound`` per channel (a floor of 1e-12 relative to
+        the largest keeps a channel that nothing drives from alarming on
+        rounding)."""
+        b = self.margin * self.bound
+        return np.maximum(b, 1e-12 * max(float(np.max(b)), 1e-300))
+
+    def to_dict(self):
+        """Plain lists, for JSON."""
+        return dict(outputs=list(self.outputs),
+                    disturbance=self.disturbance.tolist(),
+                    noise=self.noise.tolist(),
+                    model_error=self.model_error.tolist(),
+                    noise_factor=self.noise_factor, margin=self.margin,
+                    threshold=self.threshold.tolist())
+
+
+def residual_bound(observer, model, disturbance=None, d_bound=0.0,
+                   noise_std=None, noise_sample=0.01, model_error=None,
+                   state_bound=None, evaluation='rms', tau=1.0,
+                   active=(0.0, 1.0), false_alarm=1e-6, margin=1.25):
+    """Per-channel fault-free bound and threshold of an observer's residual.
+
+    The residual ``yhat - y`` of an observer of `model` with gains H_i
+    (a `lipschitz_observer` result, full or on a projection; the bank's
+    observers included) obeys, without faults, for each frozen rule i and
+    structure activation, ``de = (A_i + H_i C_i) e - D d - w + H_i n`` and
+    ``r = C e - n``: d the disturbance, w the model error, n the noise of
+    the used outputs.  Per channel of the used outputs this gives
+
+    * disturbance: ``d_bound * peak_gain(A_cl, D, C_j)``;
+    * model error: ``sum_k model_error_k * peak_gain(A_cl, e_k, C_j)``;
+    * noise: the standard deviation of ``C_j e - n_j`` (sample-and-hold
+      noise of variance ``noise_std**2`` read as white noise of intensity
+      ``noise_std**2 * noise_sample``; the direct term added by the
+      triangle inequality), times a factor for the evaluation: with the
+      moving RMS over `tau`, the ``1 - false_alarm`` quantile of
+      ``sqrt(chi2_nu / nu)`` with ``nu = 2 tau / noise_sample`` degrees of
+      freedom; otherwise the two-sided Gaussian quantile;
+
+    * for an observer of the observable part only (``z = Pi x``,
+      ``xhat = R z``), the part of the state it does not see,
+      ``x_u = (I - R Pi) x``: it reaches the residual directly through
+      ``C x_u`` and through the coupling ``Pi A_i x_u`` (small when the
+      unobservable subspaces nearly agree), bounded with `state_bound`
+      as ``|x_u| <= |I - R Pi| state_bound`` and counted with the model
+      error;
+
+    each the largest over the rules and activations.  A bound over frozen
+    rules does not cover fast switching between them; the margin is there
+    for that and for the quantile's approximations.
+
+    Parameters
+    ----------
+    observer : DesignResult
+        A `lipschitz_observer` result (``gains['H']``, ``info['outputs']``,
+        ``info['projection']`` and ``info['reconstruction']``).
+    model : IT2TSSystem or sequence of local models
+        The model it was designed for.
+    disturbance : array_like, shape (n,) or (n, q), optional
+        D.
+    d_bound : float, optional
+        Bound on ``|d(t)|`` (every entry).
+    noise_std : array_like, shape (p,), optional
+        Noise standard deviation of every output (zero by default).
+    noise_sample : float, optional
+        Sample time of the held noise (s).
+    model_error : array_like, shape (n,), optional
+        Bound on each entry of the additive model error w (for a plant
+        that the model does not match exactly).
+    state_bound : array_like, shape (n,), optional
+        Bound on each entry of the state over the run (the envelope),
+        for the unobserved part of a reduced observer; without it that
+        part is taken as zero.
+    evaluation : {'rms', 'lowpass', 'raw'}, optional
+        The residual evaluation the threshold is used with.
+    tau : float, optional
+        Its time constant (s).
+    active : sequence of float, optional
+        Structure activations to cover.
+    false_alarm : float, optional
+        Tail probability of the noise quantile.
+    margin : float, optional
+        Safety factor (>= 1) of the threshold.
+
+    Returns
+    -------
+    ResidualBound
+
+    Examples
+    --------
+    >>> model = ftc.examples.four_sensor_model()
+    >>> obs = design.lipschitz_observer(model, decay=0.3, active=0.0)
+    >>> b = design.residual_bound(obs, model, [0, 0, 0, 1.0], d_bound=0.2,
+    ...                           noise_std=[0.01] * 4, active=[0.0])
+    >>> b.outputs, bool(np.all(b.threshold > b.bound))
+    ((0, 1, 2, 3), True)
+    """
+    if not isinstance(observer, DesignResult) or 'H' not in observer.gains:
+        raise TypeError("'observer' must be a lipschitz_observer result")
+    acts = [float(a) for a in np.atleast_1d(active)]
+    vs = [vertices(model, a) for a in acts]
+    v = vs[0]
+    n, p = v.nstates, v.noutputs
+    rows = list(observer.info.get('outputs', range(p)))
+    H = observer.gains['H']
+    if len(H) != v.nrules:
+        raise ValueError(f"'observer' has {len(H)} gains, 'model' has "
+                         f"{v.nrules} rules")
+    Pi = observer.info.get('projection', np.eye(n))
+    R = observer.info.get('reconstruction', np.eye(n))
+    if Pi.shape[1] != n:
+        raise ValueError(f"'observer' was designed for {Pi.shape[1]} states, "
+                         f"'model' has {n}")
+    D = np.zeros((n, 1)) if disturbance is None else \
+        np.asarray(disturbance, dtype=float).reshape(n, -1)
+    sd = np.zeros(p) if noise_std is None else \
+        np.asarray(noise_std, dtype=float).reshape(-1)
+    w = np.zeros(n) if model_error is None else \
+        np.asarray(model_error, dtype=float).reshape(-1)
+    xb = np.zeros(n) if state_bound is None else \
+        np.asarray(state_bound, dtype=float).reshape(-1)
+    for label, arr, size in (('noise_std', sd, p), ('model_error', w, n),
+                             ('state_bound', xb, n)):
+        if arr.size != size or not np.all(np.isfinite(arr)) or \
+                np.any(arr < 0):
+            raise ValueError(f"'{label}' must be {size} nonnegative numbers")
+    for label, val, low in (('d_bound', d_bound, 0.0),
+                            ('noise_sample', noise_sample, None),
+                            ('tau', tau, None), ('margin', margin, 1.0)):
+        val = float(val)
+        if not np.isfinite(val) or (low is None and val <= 0) or \
+                (low is not None and val < low):
+            need = 'positive' if low is None else f">= {low:g}"
+            raise ValueError(f"'{label}' must be {need}, got {val}")
+    if not 0 < false_alarm < 0.5:
+        raise ValueError(f"'false_alarm' must be in (0, 0.5), got "
+                         f"{false_alarm}")
+    if evaluation == 'rms':
+        nu = max(2.0 * tau / noise_sample, 1.0)
+        factor = float(np.sqrt(stats.chi2.ppf(1 - false_alarm, nu) / nu))
+    elif evaluation in ('lowpass', 'raw'):
+        factor = float(stats.norm.ppf(1 - false_alarm / 2))
+    else:
+        raise ValueError(f"'evaluation' must be 'rms', 'lowpass' or 'raw', "
+                         f"got {evaluation!r}")
+    dist, noise, werr = (np.zeros(len(rows)) for _ in range(3))
+    hidden = np.eye(n) - R @ Pi              # I - R Pi: what z does not see
+    xu = np.abs(hidden) @ xb                 # bound on |x_u|
+    for vv in vs:
+        for i in range(vv.nrules):
+            C = vv.C[i]
+            A_cl = Pi @ vv.A[i] @ R + H[i] @ C[rows] @ R
+            Cr = C[rows] @ R
+            if d_bound and np.any(D):
+                dist = np.maximum(dist, d_bound * peak_gain(
+                    A_cl, Pi @ D, Cr))
+            g = np.zeros(len(rows))
+            for k in np.flatnonzero(w):
+                g += w[k] * peak_gain(A_cl, Pi[:, k:k + 1], Cr)
+            if np.any(xu > 0) and np.any(np.abs(hidden) > 1e-12):
+                into = Pi @ vv.A[i]
+                for k in np.flatnonzero(xu):
+                    if np.any(into[:, k]):
+                        g += xu[k] * peak_gain(A_cl, into[:, k:k + 1], Cr)
+                g += np.abs(C[rows]) @ xu
+            werr = np.maximum(werr, g)
+            if np.any(sd[rows]):
+                Bn = H[i] * sd[rows]
+                X = la.solve_continuous_lyapunov(
+                    A_cl, -(Bn @ Bn.T) * noise_sample)
+                filt = np.sqrt(np.maximum(np.diag(Cr @ X @ Cr.T), 0.0))
+                noise = np.maximum(noise, filt + sd[rows])
+    return ResidualBound(tuple(rows), dist, noise, werr, factor,
+                         float(margin))

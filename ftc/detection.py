@@ -2,10 +2,14 @@
 
 ``dxhat = f_TS(t, xhat, u) + sum_i h_i(xhat) H_i (yhat - y_f)``, where
 ``f_TS`` is the fuzzy model's own right-hand side (variable structure and
-g_i included) and ``yhat`` its output at xhat.  The residual
-``r = ||yhat - y_f||`` (eq. 37) is evaluated (`ftc.Evaluation`) and
-compared with the threshold ``J(t)`` (eq. 46); the alarm output is 1 where
-the evaluated residual exceeds it.
+g_i included) and ``yhat`` its output at xhat.  In the paper's form the
+residual ``r = ||yhat - y_f||`` (eq. 37) is evaluated (`ftc.Evaluation`)
+and compared with the threshold ``J(t)`` (eq. 46).  With a threshold per
+output (`design.residual_bound`), each output channel of the residual is
+evaluated on its own and compared with its own threshold, in its own
+units: an alpha bias of 0.01 rad is then not drowned by the noise of a
+velocity measured in m/s.  The alarm output is 1 where an evaluated
+residual exceeds its threshold.
 """
 
 import math
@@ -61,8 +65,11 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
         The fuzzy model the observer runs (inputs named as the plant's).
     observer : DesignResult
         A `design.lipschitz_observer` design using all outputs.
-    threshold : design.Threshold or float
-        J(t), or a constant threshold.
+    threshold : design.Threshold, float, design.ResidualBound or array_like
+        J(t) or a constant threshold of the residual norm (the paper); or
+        a threshold per output (a `design.ResidualBound` of this observer,
+        or p positive numbers in the outputs' units): each channel is then
+        evaluated and tested on its own.
     evaluation : {'raw', 'lowpass', 'rms'} or Evaluation, optional
     tau : float, optional
         Time constant of the evaluation filter.
@@ -74,9 +81,12 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
         plant does (eqs. 8 and 30 write the grades of x(t)), so the
         estimation error does not excite a grade mismatch.
     prefix : str, optional
-        Prefix of the output names: ``<prefix>_r``, ``<prefix>_reval``,
-        ``<prefix>_J``, ``<prefix>_alarm``, ``<prefix>_latch`` (1 from the
-        first alarm on), then the state estimate ``<prefix>_xhat_<state>``.
+        Prefix of the output names: ``<prefix>_r`` (the residual norm),
+        ``<prefix>_reval`` (the evaluated norm; per channel, the largest
+        ratio of evaluated residual to threshold), ``<prefix>_J`` (the
+        threshold; 1 per channel), ``<prefix>_alarm``, ``<prefix>_latch``
+        (1 from the first alarm on), then the state estimate
+        ``<prefix>_xhat_<state>``.
     name : str, optional
 
     Returns
@@ -106,8 +116,22 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
     if len(observer.gains['H']) != model.nrules:
         raise ValueError(f"'observer' has {len(observer.gains['H'])} gains, "
                          f"'model' has {model.nrules} rules")
+    Jc = None                   # per-channel thresholds
     if isinstance(threshold, _design.Threshold):
         J = threshold
+    elif isinstance(threshold, _design.ResidualBound) or np.ndim(
+            threshold) == 1:
+        if isinstance(threshold, _design.ResidualBound):
+            if tuple(threshold.outputs) != tuple(range(p)):
+                raise ValueError("'threshold' bounds the outputs "
+                                 f"{threshold.outputs}, the detector uses "
+                                 f"all {p}")
+            threshold = threshold.threshold
+        Jc = np.asarray(threshold, dtype=float)
+        if Jc.size != p or not np.all(np.isfinite(Jc)) or np.any(Jc <= 0):
+            raise ValueError(f"'threshold' must be {p} positive numbers, "
+                             f"one per output")
+        J = (lambda t: 1.0)
     else:
         val = float(threshold)
         if not (np.isfinite(val) and val > 0):
@@ -115,10 +139,21 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
         J = (lambda t, v=val: v)
     ev = evaluation if isinstance(evaluation, Evaluation) else \
         Evaluation(evaluation, tau)
+    comps = p if Jc is not None else 1
+
+    def components(e):
+        # What is evaluated: each channel's magnitude, or the norm.
+        return np.abs(e) if Jc is not None else \
+            np.sqrt((e * e).sum(axis=0, keepdims=True))
+
+    def ratio(val):
+        # Largest evaluated component over its threshold (per channel).
+        return np.max(val / Jc.reshape((p,) + (1,) * (val.ndim - 1)),
+                      axis=0) if Jc is not None else val[0]
     H = np.stack(observer.gains['H'])                   # (r, n, p)
     meas = _measurements(model, measurements)
     nu = model.ninputs
-    nev = ev.nstates(1)
+    nev = ev.nstates(comps)
     measured = _premise_source(model, premise)
 
     Hflat = H.reshape(H.shape[0], -1)
@@ -134,8 +169,8 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
     def residual(t, x, u, params):
         return memo(t, x, u)
 
-    def alarm(t, x, r):
-        rev = float(ev.value(x[n:n + nev], np.array([r]))[0])
+    def alarm(t, x, c):
+        rev = float(ratio(ev.value(x[n:n + nev], c)))
         Jt = float(J(t))
         return rev, Jt, rev > Jt
 
@@ -143,18 +178,17 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
         h, e = residual(t, x, u, params)
         dx = model._dynamics(t, x[:n], u[:nu], params, h=h) + \
             (h @ Hflat).reshape(n, p) @ e
-        r = math.sqrt(e @ e)
-        parts = [dx, ev.derivative(x[n:n + nev], np.array([r]))]
+        c = components(e)
+        parts = [dx, ev.derivative(x[n:n + nev], c)]
         # Time spent in alarm: zero until the first alarm, then latched.
-        parts.append([1.0 if alarm(t, x, r)[2] else 0.0])
+        parts.append([1.0 if alarm(t, x, c)[2] else 0.0])
         return np.concatenate(parts)
 
     def out(t, x, u, params):
         _, e = residual(t, x, u, params)
-        r = math.sqrt(e @ e)
-        rev, Jt, on = alarm(t, x, r)
-        return np.concatenate([[r, rev, Jt, 1.0 if on else 0.0,
-                                1.0 if x[-1] > 0 else 0.0], x[:n]])
+        rev, Jt, on = alarm(t, x, components(e))
+        return np.concatenate([[math.sqrt(e @ e), rev, Jt, 1.0 if on else
+                                0.0, 1.0 if x[-1] > 0 else 0.0], x[:n]])
 
     Cc = model._C_common
 
@@ -165,7 +199,7 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
                              for j, t in enumerate(T)], axis=1)
         e = Cc @ X[:n] - U[nu:nu + p]
         r = np.sqrt((e * e).sum(axis=0))
-        rev = ev.value(X[n:n + nev], r[None, :])[0]
+        rev = ratio(ev.value(X[n:n + nev], components(e)))
         # A Threshold takes arrays; a constant one returns its value.
         Jt = np.broadcast_to(np.asarray(J(np.asarray(T, float)), float),
                              np.shape(T))
@@ -173,7 +207,9 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
                           (X[-1] > 0).astype(float), X[:n]])
 
     states = [f"{prefix}_xhat_{s}" for s in model.state_labels] + \
-        ([f"{prefix}_filter"] if nev else []) + [f"{prefix}_alarmed"]
+        ([f"{prefix}_filter"] if nev == 1 else
+         [f"{prefix}_filter[{j}]" for j in range(nev)]) + \
+        [f"{prefix}_alarmed"]
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas,
                    states=states,
                    outputs=[f"{prefix}_{k}" for k in ('r', 'reval', 'J',
@@ -182,7 +218,7 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
                    name=name, params=dict(model.params))
     blk.bulk_output = bulk
     blk.evaluation = ev
-    blk.threshold = J
+    blk.threshold = J if Jc is None else Jc
     # Inputs the outputs depend on (the fused simulation orders blocks).
     has_d = any(np.any(rule.D) for rule in model.rules)
     blk._feedthrough = set(meas) | (set(model.input_labels) if has_d

@@ -55,7 +55,7 @@ def four_sensor_model():
                          outputs=[f"y_{s}" for s in STATES], name='model')
 
 
-def four_sensor_example(ftc=True, noise_std=0.01, epsilon=0.3,
+def four_sensor_example(ftc=True, noise_std=0.01, epsilon=None,
                         evaluation='rms', tau=0.5, solver='clarabel'):
     """Designs, blocks and the assembled loop of the example.
 
@@ -66,7 +66,9 @@ def four_sensor_example(ftc=True, noise_std=0.01, epsilon=0.3,
     noise_std : float, optional
         Standard deviation of the sensor noise (all channels).
     epsilon : float, optional
-        Threshold allowance of detection and isolation.
+        The paper's threshold of the detection and reduced residual norms;
+        by default every residual channel gets its own threshold from its
+        fault-free bound (`design.residual_bound`).
     evaluation, tau : optional
         Residual evaluation.
     solver : str, optional
@@ -92,8 +94,8 @@ def four_sensor_example(ftc=True, noise_std=0.01, epsilon=0.3,
 
     md = design.method_designs(
         model, D, faults=2, nominal_options=dict(active=0.0),
-        detection_options=dict(decay=0.3, active=0.0),
-        bank_options=dict(decay=0.3, active=0.0),
+        detection_options=dict(decay=0.3, active=0.0, disturbance=D),
+        bank_options=dict(decay=0.3, active=0.0, disturbance=D),
         estimator_options=dict(decay=0.2), pi_options=dict(decay=0.2),
         ftc_options=dict(active=0.0), labels=STATES, solver=solver)
     nom, det_design, bank = md.nominal, md.detection, md.bank
@@ -104,11 +106,17 @@ def four_sensor_example(ftc=True, noise_std=0.01, epsilon=0.3,
                                      noise_gain=noise_std * np.eye(4))
     dist = create_disturbance_iosystem(d)
     ref = create_reference_iosystem(yd, [f"yd_{s}" for s in STATES])
-    det = create_detection_iosystem(
-        model, det_design, design.threshold(det_design, epsilon=epsilon),
-        evaluation=evaluation, tau=tau)
-    iso = create_isolation_iosystem(model, bank, epsilon=epsilon,
+    if epsilon is None:
+        det_J, iso_J = md.residual_bounds(
+            model, D, d_bound=0.2, noise_std=[noise_std] * 4,
+            noise_sample=0.01, evaluation=evaluation, tau=tau, active=[0.0])
+    else:
+        det_J, iso_J = design.threshold(det_design, epsilon=epsilon), epsilon
+    det = create_detection_iosystem(model, det_design, det_J,
                                     evaluation=evaluation, tau=tau)
+    iso = create_isolation_iosystem(model, bank, iso_J,
+                                    evaluation=evaluation, tau=tau,
+                                    enable='det_latch')
     est = create_augmented_observer_iosystem(model, md.estimators,
                                              select='iso_set')
     pio = create_pi_observer_iosystem(model, md.pi_observers,

@@ -1,4 +1,4 @@
-"""The bank of isolation observers (eqs. 47-56) as one vectorised block.
+"""The bank of isolation observers (eqs. 47-51) and its structure decision.
 
 Every isolable observer of a `design.IsolationBank` runs in the same
 block: its state ``z_m = Pi_m x`` (the full state, or the observable part
@@ -8,21 +8,51 @@ call, not ten.  For observer m (eq. 48)::
 
     dz_m = Pi_m f_TS(t, R_m z_m, u) + sum_i h_i H_m,i (yhat_m - y_f)[kept_m]
 
-with ``xhat_m = R_m z_m``.  Its residuals are ``r_m = ||yhat_m - y_f||``
-over all outputs and ``r^r_m`` over the kept ones (eq. 49), evaluated as
-in detection and compared with ``J_m`` and ``J^r_m`` (eq. 54).  The
-decision (eq. 56) flags observer m when ``r^r_m <= J^r_m`` and
-``r_m > J_m``; ``<prefix>_index`` is the only flagged observer, -1 when
-none is and -2 when several are (not isolable).
+with ``xhat_m = R_m z_m``.  Observer m ignores the sensors S_m, so a fault
+on those sensors never reaches it: it stays quiet exactly when every
+faulty sensor is in S_m (a fault signature, the bank's structure matrix).
 
-A time-varying fault lets other observers match briefly (near its zero
-crossings), so the instantaneous index flickers.  The decision is
-therefore latched through evidence states, ``de_m/dt = 1`` while observer
-m alone matches (and, with an ``enable`` input, once detection has
-alarmed): ``<prefix>_decision`` is the observer with the most evidence
-once it has reached `hold` seconds (-1 before).  It is what fixes
-F for estimation and compensation, as in the paper once isolation is done.
+**Residuals and thresholds.**  Each observer's residual on its kept
+sensors is evaluated (`ftc.Evaluation`) channel by channel and compared
+with a threshold per channel (``design.residual_bound``: the channel's
+own fault-free bound, in its own units), or, in the paper's form, as one
+norm against one number.  ``<prefix>_r[m]`` is the largest ratio of
+evaluated residual to threshold (unit-free: the observer fires above 1).
+
+**Decision (structure matrix).**  The paper's eq. (56) picks the one
+observer whose reduced residual stays small while its full residual is
+large; with observers that each ignore two of five sensors a single fault
+leaves four observers quiet, and eq. (56) then has no unique answer.  The
+block reasons on the structure matrix instead.  Observer m *fires* once
+it has exceeded its threshold for `hold` seconds in total since the
+decision was enabled (``<prefix>_fired[m]``, latched).  A threshold from
+a fault-free bound makes firing reliable evidence, while staying quiet is
+weak evidence (a fault that the observer partly absorbs may not lift its
+residual above the bound).  So, from `hold` seconds after the enable
+input rose (the detector's alarm):
+
+* the candidate sets are those of at most the bank's number of faults
+  that every fired observer can see (each fired observer keeps at least
+  one sensor of the set: the minimal hitting sets of the fired
+  observers' kept sensors);
+* the smallest candidates are kept, and among them those that fewest
+  quiet observers contradict (a quiet observer that keeps a sensor of the
+  set should have fired);
+* one candidate left: it is decided.  Several: their common sensors are
+  decided and the status says the rest is ambiguous.  None: more sensors
+  are faulty than the bank's hypothesis.
+
+A V fault makes the observers that keep V fire; {V} is then the one
+smallest set they all see.  An h fault joining later makes the observers
+that ignore V but keep h fire as well, and the decision refines to
+{V, h}: a sensor is named only once observers that keep it have fired.
+
+``<prefix>_set`` is the decided set's code (`ftc.set_mask`, 0 while
+nothing is decided) and ``<prefix>_status`` one of `STATUS`.
 """
+
+import itertools
+from collections.abc import Mapping
 
 import control as ct
 import numpy as np
@@ -33,61 +63,174 @@ from .detection import _check_model, _measurements, _premise_source
 from .estimation import set_mask
 from .residuals import Evaluation, residual_memo
 
-__all__ = ['create_isolation_iosystem']
+__all__ = ['create_isolation_iosystem', 'STATUS', 'structure_decision']
+
+#: Values of ``<prefix>_status``.
+STATUS = {0: 'waiting', 1: 'decided',
+          2: "more faulty sensors than the bank's hypothesis",
+          3: 'ambiguous'}
 
 
-def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
-                              epsilon_reduced=None, evaluation='rms',
+def structure_decision(fired, kept, ready, nfaults):
+    """The decided set from the firing pattern, over a time axis.
+
+    Parameters
+    ----------
+    fired : array_like of bool, shape (M, T)
+        Whether observer m has fired by time k.
+    kept : array_like of bool, shape (M, p)
+        ``kept[m, j]``: observer m uses sensor j.
+    ready : array_like of bool, shape (T,)
+        Whether a decision may be taken (the alarm has lasted `hold`).
+    nfaults : int
+        The bank's hypothesis: at most this many faulty sensors.
+
+    Returns
+    -------
+    mask : ndarray of int, shape (T,)
+        Code of the decided set (`set_mask`), 0 when none.
+    status : ndarray of int, shape (T,)
+        Keys of `STATUS`.
+
+    Examples
+    --------
+    Three sensors, observers ignoring {0}, {1} and {2}, one fault: the two
+    observers that keep sensor 0 fired, so sensor 0 is faulty; all three
+    fired, which no single faulty sensor explains.
+
+    >>> kept = ~np.eye(3, dtype=bool)
+    >>> fired = np.array([[0, 1], [1, 1], [1, 1]], dtype=bool)
+    >>> mask, status = ftc.structure_decision(fired, kept, [True, True], 1)
+    >>> mask.tolist(), status.tolist()
+    ([1, 0], [1, 2])
+    """
+    fired = np.asarray(fired, dtype=bool)
+    kept = np.asarray(kept, dtype=bool)
+    ready = np.asarray(ready, dtype=bool).reshape(-1)
+    M, p = kept.shape
+    sets = [c for m in range(1, int(nfaults) + 1)
+            for c in itertools.combinations(range(p), m)]
+    member = np.zeros((len(sets), p), dtype=bool)
+    for c, s in enumerate(sets):
+        member[c, list(s)] = True
+    size = member.sum(axis=1)
+    masks = member @ (1 << np.arange(p))
+    sees = (member.astype(int) @ kept.T.astype(int)) > 0        # C, M
+    # Consistent: every fired observer sees the set.
+    consistent = np.all(sees[:, :, None] | ~fired[None], axis=1)  # C, T
+    # Contradictions: quiet observers that see the set.
+    against = (sees[:, :, None] & ~fired[None]).sum(axis=1)      # C, T
+    big = len(sets) * (M + 1) + M + 1
+    rank = np.where(consistent, size[:, None] * (M + 1) + against, big)
+    best = rank.min(axis=0)
+    chosen = rank == best[None]                                  # C, T
+    common = np.bitwise_and.reduce(
+        np.where(chosen, masks[:, None], (1 << p) - 1), axis=0)
+    count = chosen.sum(axis=0)
+    status = np.where(~ready | ~fired.any(axis=0), 0,
+                      np.where(best == big, 2,
+                               np.where(count == 1, 1, 3)))
+    mask = np.where((status == 1) | (status == 3), common, 0)
+    return mask.astype(int), status.astype(int)
+
+
+def _thresholds(bank, observers, thresholds, p):
+    """Per observer, its thresholds as an (M, Q) array; Q = p (per
+    channel) or 1 (the paper's norm)."""
+    if isinstance(thresholds, (int, float)) and not isinstance(
+            thresholds, bool):
+        eps = float(thresholds)
+        if not (np.isfinite(eps) and eps > 0):
+            raise ValueError(f"'thresholds' must be positive, got "
+                             f"{thresholds!r}")
+        return np.full((len(observers), 1), eps), False
+    if not isinstance(thresholds, Mapping):
+        raise TypeError("'thresholds' must be a number (the paper's "
+                        "epsilon on each reduced residual norm) or a "
+                        "mapping from faulty sets to per-sensor thresholds "
+                        "(design.residual_bound results or arrays over the "
+                        "kept sensors)")
+    keyed = {tuple(sorted(int(k) for k in key)): val
+             for key, val in thresholds.items()}
+    J = np.full((len(observers), p), np.inf)
+    for m, obs in enumerate(observers):
+        if obs.faulty not in keyed:
+            raise ValueError(f"'thresholds' has no entry for the observer "
+                             f"{obs.name} (faulty set {obs.faulty})")
+        val = keyed[obs.faulty]
+        if isinstance(val, _design.ResidualBound):
+            if tuple(val.outputs) != tuple(obs.kept):
+                raise ValueError(f"'thresholds'[{obs.faulty}] bounds the "
+                                 f"outputs {val.outputs}, observer "
+                                 f"{obs.name} keeps {obs.kept}")
+            val = val.threshold
+        val = np.asarray(val, dtype=float).reshape(-1)
+        if val.size != len(obs.kept) or not np.all(np.isfinite(val)) or \
+                np.any(val <= 0):
+            raise ValueError(f"'thresholds'[{obs.faulty}] must be "
+                             f"{len(obs.kept)} positive numbers (one per "
+                             f"kept sensor of {obs.name})")
+        J[m, list(obs.kept)] = val
+    return J, True
+
+
+def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
                               tau=1.0, hold=1.0, measurements=None,
                               premise='estimate', enable=None, prefix='iso',
                               name='isolation'):
-    """Isolation bank block: residuals, thresholds and the decision.
+    """Isolation bank block: residuals, thresholds and the set decision.
 
     Parameters
     ----------
     model : IT2TSSystem
     bank : design.IsolationBank
         Only its isolable observers are run.
-    epsilon : float
-        epsilon_m of ``J_m = beta_m J_0m + epsilon_m`` (all observers).
-    beta : float, optional
-    epsilon_reduced : float, optional
-        epsilon of ``J^r_m`` (default `epsilon`).
+    thresholds : float or mapping
+        Per observer, keyed by its faulty set: a `design.ResidualBound`
+        or an array of thresholds over its kept sensors (in their units);
+        or one number, the paper's epsilon of ``J^r`` (eq. 54 with
+        ``r(0) = 0``) for every reduced residual norm.
     evaluation, tau, measurements
         As in `create_detection_iosystem`.
     hold : float, optional
-        Seconds of unique matching an observer needs before the decision
-        latches on it.
+        Seconds above its threshold an observer needs to count as fired,
+        and seconds after the enable input rises before the first
+        decision (the residuals' time to react).
     premise : {'estimate', 'measurement'}, optional
-        As in `create_detection_iosystem`; with measurements, the premise
-        sensors must be among those every observer trusts (healthy).
+        Grades from each observer's estimate, or from the measurements
+        (C = I); with measurements, each observer reads its kept sensors
+        and its own estimate of the sensors it ignores, so a faulty
+        premise sensor does not skew the observers that ignore it.
     enable : str, optional
-        Name of an extra input (for example the detector's ``det_latch``)
-        that gates the evidence: it accumulates only while that input is
-        above 0.5, so the bank decides after a detected fault, not on a
-        model-error transient of its own before any alarm.
+        Name of an extra input (the detector's ``det_latch``): evidence
+        accumulates only while it is above 0.5, so the bank decides after
+        a detected fault, not on a model-error transient before any
+        alarm.  Without it the bank is always enabled.
     prefix : str, optional
-        Outputs: ``<prefix>_r[m]``, ``<prefix>_rr[m]``, ``<prefix>_J[m]``,
-        ``<prefix>_Jr[m]``, ``<prefix>_match[m]``, ``<prefix>_index``,
-        ``<prefix>_decision`` and ``<prefix>_set``, the decided set's
-        code (`ftc.set_mask`, 0 before a decision), which the estimation
-        blocks read.
+        Outputs ``<prefix>_r[m]`` (largest evaluated residual over
+        threshold of observer m), ``<prefix>_fired[m]``, ``<prefix>_set``
+        and ``<prefix>_status``.
     name : str, optional
 
     Returns
     -------
     control.NonlinearIOSystem
-        Attributes ``observers`` (the isolable `IsolationObserver` list, in
-        the order of the outputs) and ``faulty_sets``.
+        States: ``<prefix>_z<m>[j]`` (observer m, padded to n), the
+        evaluation filters ``<prefix>_filter[k]`` (observer-major, one per
+        residual component), ``<prefix>_evidence[m]`` (time above
+        threshold while enabled) and ``<prefix>_enabled`` (time since
+        enabled).  Attributes ``observers`` (the isolable
+        `design.IsolationObserver` list, in the order of the outputs),
+        ``faulty_sets``, ``thresholds`` (M x Q) and ``hold``.
 
     Examples
     --------
     >>> model = fuzzyt2.examples.paper_two_rule_system()
     >>> bank = design.isolation_bank(model, faults=2, decay=0.02,
     ...                              lipschitz=0.01, active=0.0)
-    >>> iso = ftc.create_isolation_iosystem(model, bank, epsilon=0.5)
-    >>> iso.nstates, len(iso.faulty_sets), iso.output_labels[-1]
-    (80, 10, 'iso_set')
+    >>> iso = ftc.create_isolation_iosystem(model, bank, thresholds=0.5)
+    >>> iso.nstates, len(iso.faulty_sets), iso.output_labels[-2:]
+    (71, 10, ['iso_set', 'iso_status'])
     """
     _check_model(model)
     if enable is not None and not isinstance(enable, str):
@@ -99,17 +242,19 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
         raise ValueError("'bank' has no isolable observer")
     n, p, r, nu = model.nstates, model.noutputs, model.nrules, \
         model.ninputs
+    if len(bank.labels) != p:
+        raise ValueError(f"'bank' was designed for {len(bank.labels)} "
+                         f"outputs, 'model' has {p}")
     M = len(observers)
-    thresholds = []
-    eps_r = epsilon if epsilon_reduced is None else epsilon_reduced
     for obs in observers:
-        res = obs.result
-        if len(res.gains['H']) != r:
+        if len(obs.result.gains['H']) != r:
             raise ValueError(f"observer {obs.name} has "
-                             f"{len(res.gains['H'])} gains, 'model' has {r} "
-                             f"rules")
-        thresholds.append((_design.threshold(res, epsilon, beta),
-                           _design.threshold(res, eps_r, beta)))
+                             f"{len(obs.result.gains['H'])} gains, 'model' "
+                             f"has {r} rules")
+    J, per_channel = _thresholds(bank, observers, thresholds, p)
+    Q = J.shape[1]
+    if not (np.isfinite(hold) and hold > 0):
+        raise ValueError(f"'hold' must be positive, got {hold}")
     Pi = np.zeros((M, n, n))
     R = np.zeros((M, n, n))
     H = np.zeros((M, r, n, p))
@@ -128,9 +273,7 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
     measured = _premise_source(model, premise)
     ev = evaluation if isinstance(evaluation, Evaluation) else \
         Evaluation(evaluation, tau)
-    nev = ev.nstates(2 * M)
-    if not (np.isfinite(hold) and hold > 0):
-        raise ValueError(f"'hold' must be positive, got {hold}")
+    nev = ev.nstates(M * Q)
     base = M * n + nev          # start of the evidence states
 
     # Composite per-observer, per-rule matrices on w_m = [z_m; u; 1]:
@@ -155,65 +298,54 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
         PiAsR = np.matmul(Pi, np.matmul(model._A_s, R))
         PiBs = np.matmul(Pi, model._B_s)
         Pias = Pi @ model.structure.a_s
-    # J = beta sqrt(cond) r0 exp(-lambda t / 2) + epsilon, all at once
-    # (rows: J_m, then J^r_m).
-    th = [pair[0] for pair in thresholds] + [pair[1] for pair in thresholds]
-    th_amp = np.array([t_.beta * np.sqrt(t_.cond) * t_.r0 for t_ in th])
-    th_lam = np.array([t_.lam for t_ in th])
-    th_eps = np.array([t_.epsilon for t_ in th])
 
-    def threshold_values(t):
-        # Rows J_m then J^r_m; a column per time when t is an array.
-        if np.ndim(t):
-            t = np.asarray(t, dtype=float)[None, :]
-            return th_amp[:, None] * np.exp(-th_lam[:, None] * t / 2.0) + \
-                th_eps[:, None]
-        if not th_amp.any():
-            return th_eps
-        return th_amp * np.exp(-th_lam * t / 2.0) + th_eps
+    def components(E):
+        # Residual components per observer, any trailing axes: the kept
+        # channels' magnitudes, or the kept channels' norm (paper form).
+        if per_channel:
+            return np.abs(E) * kept.reshape(kept.shape + (1,) * (E.ndim - 2))
+        k_ = kept.reshape(kept.shape + (1,) * (E.ndim - 2))
+        return np.sqrt((E * E * k_).sum(axis=1, keepdims=True))
 
-    def verdict(val, Jall):
-        # Eq. (56) per column: observer m matches when its reduced
-        # residual stays under J^r_m and its full one exceeds J_m; the
-        # index is the only match, -1 for none, -2 for several.
-        rr, rrr, J, Jr = val[:M], val[M:], Jall[:M], Jall[M:]
-        match = (rrr <= Jr) & (rr > J)
-        count = match.sum(axis=0)
-        index = np.where(count == 1, np.argmax(match, axis=0),
-                         np.where(count == 0, -1, -2))
-        return rr, rrr, J, Jr, match, index
+    def law(raw, filt, evidence, enabled):
+        # The block's output law over a trailing time axis: evaluated
+        # residuals against thresholds, latched firing, the decision.
+        val = ev.value(filt, raw) if nev else raw
+        ratio = np.max(np.where(np.isfinite(J)[:, :, None],
+                                val / J[:, :, None], 0.0), axis=1)   # M, T
+        fired = evidence >= hold
+        mask, status = structure_decision(fired, kept, enabled >= hold,
+                                          bank.nfaults)
+        return ratio, fired, mask, status
+
+    Cc = model._C_common
 
     def _errors(t, x, u):
         Z = x[:M * n].reshape(M, n)
         X = np.matmul(R, Z[:, :, None])[:, :, 0]
-        h = model.grades(np.broadcast_to(u[nu:], (M, p)) if measured else X)
+        y = u[nu:]
+        if measured:
+            h = model.grades(np.where(kept, y, X))
+        else:
+            h = model.grades(X)
         if Cc is not None:
             # One output map y = C x for every rule: no blending.
-            E = X @ Cc.T - u[nu:]
+            E = X @ Cc.T - y
         else:
             w = np.concatenate([Z, np.broadcast_to(
                 np.concatenate([u[:nu], [1.0]]), (M, nu + 1))], axis=1)
             Qb = np.matmul(h[:, None, :], Qf).reshape(M, p, W)
-            E = np.matmul(Qb, w[:, :, None])[:, :, 0] - u[nu:]
-        return Z, X, h, E, decide(t, x, E)
+            E = np.matmul(Qb, w[:, :, None])[:, :, 0] - y
+        return Z, X, h, E, components(E[:, :, None])[:, :, 0]
 
-    Cc = model._C_common
     memo = residual_memo(_errors, model, nu)
     ny = nu + p                 # an `enable` input comes after these
 
-    def errors(t, x, u, params):
+    def errors(t, x, u):
         return memo(t, x, u[:ny])
 
-    def decide(t, x, E):
-        E2 = E * E
-        raw = np.sqrt(np.concatenate([E2.sum(axis=1),
-                                      (E2 * kept).sum(axis=1)]))
-        rr, rrr, J, Jr, match, index = verdict(
-            ev.value(x[M * n:base], raw), threshold_values(t))
-        return raw, rr, rrr, J, Jr, match, int(index)
-
     def upd(t, x, u, params):
-        Z, X, h, E, decided = errors(t, x, u, params)
+        Z, X, h, E, raw = errors(t, x, u)
         # The memo ignores the control input (E does not depend on it
         # without D_i); the state update does, so w is formed here.
         w = np.concatenate([Z, np.broadcast_to(
@@ -233,23 +365,26 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
                 gv = np.stack([np.asarray(g(xm, t), dtype=float)
                                for xm in X])
             dZ = dZ + h[:, i:i + 1] * np.matmul(Pi, gv[:, :, None])[:, :, 0]
-        raw, _, _, _, _, _, index = decided
-        evidence = np.zeros(M)
-        if index >= 0 and (enable is None or u[ny] > 0.5):
-            evidence[index] = 1.0
+        on = enable is None or u[ny] > 0.5
         parts = [dZ.reshape(-1)]
         if nev:
-            parts.append(ev.derivative(x[M * n:base], raw))
-        parts.append(evidence)
+            parts.append(ev.derivative(x[M * n:base], raw.reshape(-1)))
+        if on:
+            val = ev.value(x[M * n:base].reshape(M, Q), raw) if nev else raw
+            above = np.any(val > J, axis=1)
+            parts.append(above.astype(float))
+        else:
+            parts.append(np.zeros(M))
+        parts.append([1.0 if on else 0.0])
         return np.concatenate(parts)
 
     def out(t, x, u, params):
-        _, rr, rrr, J, Jr, match, index = errors(t, x, u, params)[4]
-        votes = x[base:]
-        decided = int(np.argmax(votes)) if votes.max() >= hold else -1
-        return np.concatenate([rr, rrr, J, Jr, match.astype(float),
-                               [float(index), float(decided),
-                                masks[decided] if decided >= 0 else 0.0]])
+        raw = errors(t, x, u)[4]
+        ratio, fired, mask, status = law(
+            raw[:, :, None], x[M * n:base].reshape(M, Q, 1) if nev else None,
+            x[base:base + M, None], x[-1:])
+        return np.concatenate([ratio[:, 0], fired[:, 0].astype(float),
+                               [float(mask[0]), float(status[0])]])
 
     def bulk(T, Xs, Us, params):
         # The outputs at all times at once (the fused path's bulk pass).
@@ -259,27 +394,19 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
         Z = Xs[:M * n].reshape(M, n, -1)
         E = np.einsum('ij,mjt->mit', Cc, np.einsum('mab,mbt->mat', R, Z)) \
             - Us[None, nu:nu + p]
-        E2 = E * E
-        raw = np.sqrt(np.concatenate([E2.sum(axis=1),
-                                      (E2 * kept[:, :, None]).sum(axis=1)]))
-        rr, rrr, J, Jr, match, index = verdict(
-            ev.value(Xs[M * n:base], raw), threshold_values(T))
-        votes = Xs[base:]
-        decision = np.where(votes.max(axis=0) >= hold,
-                            np.argmax(votes, axis=0), -1)
-        return np.vstack([rr, rrr, J, Jr, match.astype(float),
-                          index[None].astype(float),
-                          decision[None].astype(float),
-                          np.where(decision >= 0, masks[decision], 0.0)[None]])
+        ratio, fired, mask, status = law(
+            components(E), Xs[M * n:base].reshape(M, Q, -1) if nev else None,
+            Xs[base:base + M], Xs[-1])
+        return np.vstack([ratio, fired.astype(float), mask[None],
+                          status[None]]).astype(float)
 
-    labels = []
-    for key in ('r', 'rr', 'J', 'Jr', 'match'):
-        labels += [f"{prefix}_{key}[{m}]" for m in range(M)]
-    labels += [f"{prefix}_index", f"{prefix}_decision", f"{prefix}_set"]
-    masks = np.array([float(set_mask(o.faulty)) for o in observers])
+    labels = [f"{prefix}_r[{m}]" for m in range(M)] + \
+        [f"{prefix}_fired[{m}]" for m in range(M)] + \
+        [f"{prefix}_set", f"{prefix}_status"]
     states = [f"{prefix}_z{m}[{j}]" for m in range(M) for j in range(n)]
     states += [f"{prefix}_filter[{j}]" for j in range(nev)]
     states += [f"{prefix}_evidence[{m}]" for m in range(M)]
+    states += [f"{prefix}_enabled"]
     gate = [enable] if enable is not None else []
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas + gate,
                    states=states, outputs=labels, name=name,
@@ -293,8 +420,9 @@ def create_isolation_iosystem(model, bank, epsilon, beta=1.0,
     blk.projections = Pi
     blk.state_count = M * n
     blk.sensor_labels = bank.labels
+    blk.thresholds = J
     blk.initial = lambda x0: np.concatenate([
         np.einsum('mab,b->ma', Pi, np.asarray(x0, float)).reshape(-1),
-        np.zeros(nev + M)])
+        np.zeros(nev + M + 1)])
     blk.hold = hold
     return blk

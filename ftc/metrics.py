@@ -2,14 +2,14 @@
 
 All functions read a `control.TimeResponseData` of an assembled loop by
 signal name: alarm time and detection delay, false alarms (alarms before
-the first fault onset), the isolation decision and its time, estimation
+the first fault onset), the isolation decisions over time, estimation
 RMSE after a settling time, and tracking RMSE against references.
 """
 
 import numpy as np
 
 __all__ = ['signal', 'alarm_time', 'false_alarms', 'detection_delay',
-           'isolation_decision', 'rmse']
+           'isolation_timeline', 'isolation_decision', 'rmse']
 
 
 def signal(resp, name):
@@ -63,28 +63,62 @@ def detection_delay(resp, onset, alarm='det_alarm'):
     return None if at is None else at - onset
 
 
-def isolation_decision(resp, faulty_sets, labels, index='iso_decision',
-                       after=-np.inf, hold=0.0):
-    """The isolated sensor set and the time it was decided.
+def isolation_timeline(resp, labels, code='iso_set'):
+    """The isolation decisions of a response, as they were refined.
 
-    The decision is the first observer index (``index >= 0``) reported
-    from `after` on and kept for `hold` seconds; with the bank's latched
-    ``iso_decision`` output, ``hold = 0`` reads the latch directly.
+    Parameters
+    ----------
+    resp : control.TimeResponseData
+    labels : sequence of str
+        Sensor names, in the order of the set codes' bits.
+    code : str, optional
+        The output carrying the decided set's code (`ftc.set_mask`).
+
+    Returns
+    -------
+    list of dict
+        ``{'time': t, 'sensors': [...]}`` at each change of the decided
+        set (an empty list where the decision is withdrawn).
+
+    Examples
+    --------
+    >>> resp = ct.TimeResponseData([0, 1, 2, 3], [[0, 1, 1, 5]],
+    ...                            output_labels=['iso_set'], issiso=False)
+    >>> ftc.isolation_timeline(resp, ['V', 'gamma', 'h'])
+    [{'time': 1.0, 'sensors': ['V']}, {'time': 3.0, 'sensors': ['V', 'h']}]
+    """
+    t = np.asarray(resp.time, dtype=float)
+    masks = np.rint(signal(resp, code)).astype(int)
+    out, last = [], 0
+    for k in np.flatnonzero(np.diff(np.concatenate([[0], masks])) != 0):
+        last = masks[k]
+        out.append(dict(time=float(t[k]), sensors=[
+            labels[j] for j in range(len(labels)) if last >> j & 1]))
+    return out
+
+
+def isolation_decision(resp, labels, code='iso_set'):
+    """The final isolated sensor set and the time it was first decided.
 
     Returns
     -------
     sensors : list of str or None
-        Sorted sensor names, or None when nothing is isolated.
+        Sensor names (in the labels' order) decided at the end of the
+        response, or None when nothing is.
     time : float or None
+        When that set was decided (the start of its last stretch).
+
+    Examples
+    --------
+    >>> resp = ct.TimeResponseData([0, 1, 2, 3], [[0, 1, 5, 5]],
+    ...                            output_labels=['iso_set'], issiso=False)
+    >>> ftc.isolation_decision(resp, ['V', 'gamma', 'h'])
+    (['V', 'h'], 2.0)
     """
-    t = np.asarray(resp.time)
-    idx = np.round(signal(resp, index)).astype(int)
-    for k in np.flatnonzero((idx >= 0) & (t >= after)):
-        same = (t >= t[k]) & (t <= t[k] + hold)
-        if np.all(idx[same] == idx[k]):
-            names = sorted(labels[j] for j in faulty_sets[idx[k]])
-            return names, float(t[k])
-    return None, None
+    line = isolation_timeline(resp, labels, code)
+    if not line or not line[-1]['sensors']:
+        return None, None
+    return line[-1]['sensors'], line[-1]['time']
 
 
 def rmse(resp, name, reference, after=-np.inf):

@@ -39,13 +39,18 @@ def test_no_alarm_before_the_fault_and_a_prompt_alarm_after(run, request):
     assert ftc.detection_delay(resp, ONSET) <= 0.5
 
 
-def test_the_faulty_pair_is_isolated(ftc_run):
+def test_the_faulty_pair_is_isolated_as_its_faults_appear(ftc_run):
     ex, resp = ftc_run
-    sensors, when = ftc.isolation_decision(resp, ex.isolation.faulty_sets,
-                                           STATES)
+    sensors, when = ftc.isolation_decision(resp, STATES)
     assert sensors == ['x1', 'x3']
-    # Both faults act from 15 s; the latch needs `hold` seconds of evidence.
+    # x3 fails at 15 s; the bank needs `hold` seconds of evidence.
     assert 15.0 < when < 15.0 + 5.0
+    # Before x3's fault the decision names x1 alone, never x3.
+    line = ftc.isolation_timeline(resp, STATES)
+    assert line[0]['sensors'] == ['x1'] and 10.0 < line[0]['time'] < 15.0
+    for entry in line:
+        if 'x3' in entry['sensors']:
+            assert entry['time'] > 15.0
 
 
 def test_fault_estimates_converge(ftc_run):

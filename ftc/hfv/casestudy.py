@@ -33,14 +33,15 @@ from ..controllers import create_fuzzy_controller_iosystem
 from ..detection import create_detection_iosystem
 from ..estimation import (create_augmented_observer_iosystem,
                          create_pi_observer_iosystem)
-from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
-from ..isolation import create_isolation_iosystem
-from ..metrics import alarm_time, false_alarms, isolation_decision, rmse
+from ..isolation import STATUS, create_isolation_iosystem
+from ..metrics import (alarm_time, false_alarms, isolation_decision,
+                       isolation_timeline, rmse, signal)
 from ..plant import create_deviation_iosystem, create_plant_iosystem
 from ..simulation import simulate
 from ..sources import (SensorFault, create_disturbance_iosystem,
                       create_reference_iosystem, create_sensor_iosystem,
                       noise_signal)
+from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 
 __all__ = ['design_case', 'design_key', 'build_case', 'run_case',
            'SIGNAL_SCALE']
@@ -102,12 +103,17 @@ def design_key(sc):
     diag = sc['diagnosis']
     return json.dumps(dict(
         model=sc['model'], structure=sc['structure'],
-        D=sc['disturbance']['D'],
+        D=sc['disturbance']['D'], d_bound=abs(sc['disturbance']['amplitude']),
+        noise=[sc['noise'][k] for k in ('gain', 'std', 'sample')],
+        envelope=[sc['desired'], sc['initial']],
         diagnosis={k: diag[k] for k in _DESIGN_DIAGNOSIS}), sort_keys=True)
 
 
-#: The diagnosis keys that change a design (the others act at run time).
-_DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby')
+#: The diagnosis keys that change a design or its thresholds (the others
+#: act at run time).
+_DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
+                     'thresholds', 'margin', 'false_alarm', 'fault_scale',
+                     'attenuation', 'evaluation', 'tau')
 
 
 def design_case(sc, solver='clarabel', progress=None):
@@ -161,19 +167,30 @@ def design_case(sc, solver='clarabel', progress=None):
     scale = SIGNAL_SCALE
     diag = sc['diagnosis']
     standby = diag['standby']
+    # Residual generators: with attenuation, each also bounds its gain
+    # from the disturbance to its residual, in units of the smallest
+    # fault per sensor, and minimises it.
+    residual = dict(decay=diag['decay'], active=act,
+                    max_rate=diag['max_rate'], state_scale=scale,
+                    output_scale=RESIDUAL_SCALE)
+    if diag['attenuation']:
+        residual.update(disturbance=D, residual_scale=diag['fault_scale'])
     md = design.method_designs(
         model, D, faults=2, detection_model=plain,
-        nominal_options=dict(active=act),
-        detection_options=dict(decay=diag['decay'], active=act,
-                               max_rate=diag['max_rate'], state_scale=scale,
-                               output_scale=RESIDUAL_SCALE),
-        bank_options=dict(decay=diag['decay'], active=act,
-                          max_rate=diag['max_rate'], state_scale=scale,
-                          output_scale=RESIDUAL_SCALE),
-        estimator_options=dict(decay=diag['estimator_decay'], active=acts,
-                               output_scale=scale, standby=standby),
-        pi_options=dict(decay=diag['estimator_decay'], active=acts,
-                        standby=standby),
+        nominal_options=dict(active=act), detection_options=residual,
+        bank_options=residual,
+        # Scaled coordinates first (unit-free rank verdicts); the model's
+        # units where the scaled problem is numerically harder.
+        estimator_options=[
+            dict(decay=diag['estimator_decay'], active=acts,
+                 output_scale=scale, state_scale=scale, standby=standby),
+            dict(decay=diag['estimator_decay'], active=acts,
+                 output_scale=scale, standby=standby)],
+        pi_options=[
+            dict(decay=diag['estimator_decay'], active=acts,
+                 output_scale=scale, state_scale=scale, standby=standby),
+            dict(decay=diag['estimator_decay'], active=acts,
+                 standby=standby)],
         ftc_options=dict(active=act, state_scale=scale),
         labels=info['sensors'], solver=solver, progress=say)
     for key in ('theorem1', 'theorem2'):
@@ -181,9 +198,37 @@ def design_case(sc, solver='clarabel', progress=None):
             raise design.InfeasibleDesignError(
                 f"the case study's {key}", 'infeasible',
                 detail=md.record[key]['error'])
+    say("thresholds of the residual generators")
+    thresholds = _thresholds(sc, md, plain, D, acts)
     return SimpleNamespace(model=model, plain=plain, info=info, method=md,
                            structure=structure, key=design_key(sc),
+                           thresholds=thresholds,
                            design_s=time.perf_counter() - start)
+
+
+def _thresholds(sc, md, plain, D, acts):
+    """Detector and bank thresholds: from each residual's fault-free bound
+    (``diagnosis.thresholds = 'bounds'``) or the paper's epsilon."""
+    diag = sc['diagnosis']
+    if diag['thresholds'] == 'paper':
+        return dict(detector=design.threshold(md.detection, diag['epsilon'],
+                                              diag['beta']),
+                    bank=diag['epsilon'], bounds=None)
+    noise = np.abs(np.array(sc['noise']['gain'])) * sc['noise']['std']
+    # The run's state envelope (deviations): the commanded change plus a
+    # typical size of each signal for the transients.
+    envelope = np.abs(np.array(sc['desired']) - np.array(sc['initial'])) \
+        + SIGNAL_SCALE
+    det, bank = md.residual_bounds(
+        plain, D, d_bound=abs(sc['disturbance']['amplitude']),
+        state_bound=envelope,
+        noise_std=noise, noise_sample=sc['noise']['sample'],
+        evaluation=diag['evaluation'], tau=diag['tau'], active=acts,
+        false_alarm=diag['false_alarm'], margin=diag['margin'])
+    return dict(detector=det, bank=bank, bounds=dict(
+        detector=det.to_dict(), bank={
+            design.set_name(k, md.labels): b.to_dict()
+            for k, b in bank.items()}))
 
 
 def build_case(sc, solver='clarabel', progress=None, designs=None):
@@ -229,8 +274,6 @@ def build_case(sc, solver='clarabel', progress=None, designs=None):
     diag = sc['diagnosis']
     standby = diag['standby']
     bank = md.bank
-    faulty = [f['sensor'] for f in sc['faults']]
-    key_pair = tuple(sorted(sensors.index(s) for s in faulty))
 
     faults = {}
     for f in sc['faults']:
@@ -255,11 +298,10 @@ def build_case(sc, solver='clarabel', progress=None, designs=None):
                 yd, [f"yd_{s}" for s in sensors], tau=sc['command']['tau'],
                 start=sc['initial']),
             detector=create_detection_iosystem(
-                plain, md.detection, design.threshold(
-                    md.detection, diag['epsilon'], diag['beta']),
+                plain, md.detection, designs.thresholds['detector'],
                 diag['evaluation'], diag['tau'], premise='measurement'),
             isolation=create_isolation_iosystem(
-                plain, bank, diag['epsilon'], diag['beta'],
+                plain, bank, designs.thresholds['bank'],
                 evaluation=diag['evaluation'], tau=diag['tau'],
                 hold=diag['hold'], premise='measurement',
                 enable='det_latch'),
@@ -275,8 +317,8 @@ def build_case(sc, solver='clarabel', progress=None, designs=None):
     yd0 = loops['ftc'].blocks['reference'].output(0.0, [], [])
     X0 = initial_state(loops['ftc'], np.array(sc['initial']), yd0)
     return SimpleNamespace(
-        pi_available=md.pi_observers.get(key_pair) is not None,
         model=model, info=info, designs=md.record, method=md, loops=loops,
+        thresholds=designs.thresholds['bounds'],
         X0=X0, bank=bank, faulty_sets=loops['ftc'].blocks[
             'isolation'].faulty_sets, sensors=sensors, disturbance=d,
         faults=faults, scenario=sc)
@@ -326,8 +368,18 @@ def run_case(sc, solver='clarabel', progress=None, designs=None):
     t_sim = time.perf_counter() - t1
     resp = case.responses['ftc']
     first = min((f['onset'] for f in sc['faults']), default=np.inf)
-    iso_set, iso_t = isolation_decision(resp, case.faulty_sets,
-                                        case.sensors)
+    iso_set, iso_t = isolation_decision(resp, case.sensors)
+    timeline = isolation_timeline(resp, case.sensors)
+    status = STATUS[int(round(signal(resp, 'iso_status')[-1]))]
+    onsets = {}
+    for f in sc['faults']:
+        onsets[f['sensor']] = min(onsets.get(f['sensor'], np.inf),
+                                  f['onset'])
+    # A sensor named before its own fault exists is named for a wrong
+    # reason, even when the final set is right.
+    early = sorted({s for entry in timeline for s in entry['sensors']
+                    if entry['time'] < onsets.get(s, np.inf)})
+    decided = tuple(sorted(case.sensors.index(s) for s in iso_set or []))
     truth = {}
     for s, items in case.faults.items():
         truth[s] = (lambda t, items=items: np.array(
@@ -343,22 +395,38 @@ def run_case(sc, solver='clarabel', progress=None, designs=None):
                                          after=after) for s in ('V', 'h')}
                 for kind in ('ftc', 'nominal')}
     settle = first + 5.0 if np.isfinite(first) else 0.0
+    record = dict(case.designs)
+    tag = design.set_name(decided, case.sensors) if decided else None
+    # The FTC conditions of the set that was decided (the record keeps
+    # every set's as ftc[<set>]).
+    record['ftc'] = dict(record.get(f"ftc[{tag}]", dict(
+        feasible=False, margin=None, solve_time_s=0.0,
+        error="no FTC design for the decided set" if tag else
+        "nothing was decided")), decided=tag)
+    pi_available = bool(decided) and \
+        case.method.pi_observers.get(decided) is not None
+    alarm = alarm_time(resp)
     results = dict(
         scenario=sc['name'], plant=sc['plant'], seed=sc['seed'],
-        design=case.designs,
-        detection=dict(alarm_time=alarm_time(resp),
-                       false_alarms=false_alarms(resp, first)),
+        design=record,
+        detection=dict(alarm_time=alarm,
+                       false_alarms=false_alarms(resp, first),
+                       delay=alarm - first if alarm is not None and
+                       np.isfinite(first) and alarm >= first else None),
         isolation=dict(sensors=iso_set, decision_time=iso_t,
+                       timeline=timeline, status=status,
+                       named_before_onset=early,
                        isolable=len(case.bank.isolable) ==
                        len(case.bank.observers)),
+        thresholds=case.thresholds,
         estimation=dict(
             fault_rmse=fault_rmse,
             disturbance_rmse=rmse(resp, 'est_dhat', case.disturbance,
                                   after=settle),
-            # No PI design for the isolated pair: no number to compare.
+            # No PI design for the decided set: no number to compare.
             disturbance_rmse_pi=rmse(resp, 'pi_dhat', case.disturbance,
                                      after=settle)
-            if case.pi_available else None),
+            if pi_available else None),
         tracking=tracking,
         timing=dict(design_s=t_design, simulation_s=t_sim))
     return results, case

@@ -50,7 +50,8 @@ def make_figures(case):
         ax.grid(alpha=0.3)
 
     fig, ax = plt.subplots(figsize=(7, 3))
-    ax.plot(t, signal(resp, 'det_reval'), label='evaluated residual r(t)')
+    ax.plot(t, np.maximum(signal(resp, 'det_reval'), 1e-4),
+            label='evaluated residual (per-sensor: largest over threshold)')
     ax.plot(t, signal(resp, 'det_J'), 'k--', label='threshold J')
     ax.set_yscale('log')
     ax.legend()
@@ -58,17 +59,19 @@ def make_figures(case):
     ax.set_title('Fig 3: detection residual and threshold')
     figs['fig3_detection'] = fig
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3))
-    names = [o.name for o in case.loops['ftc'].blocks['isolation'].observers]
-    for ax, want in zip(axes, ('not y_V&y_h', 'not y_V&y_alpha')):
-        if want in names:
-            m = names.index(want)
-            ax.plot(t, signal(resp, f"iso_rr[{m}]"), label='reduced residual')
-            ax.plot(t, signal(resp, f"iso_Jr[{m}]"), 'k--', label='J^r')
-            ax.set_yscale('log')
-        ax.set_title(f"Fig 4: observer {want}")
-        ax.legend()
-        marks(ax)
+    fig, ax = plt.subplots(figsize=(10, 3.6))
+    observers = case.loops['ftc'].blocks['isolation'].observers
+    for m, obs in enumerate(observers):
+        name = "not " + "&".join(case.sensors[k] for k in obs.faulty)
+        ax.plot(t, np.maximum(signal(resp, f"iso_r[{m}]"), 1e-4), lw=1.0,
+                label=name)
+    ax.axhline(1.0, color='k', ls='--', lw=0.9, label='threshold')
+    ax.set_yscale('log')
+    ax.set_ylabel('residual / threshold')
+    ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize=7)
+    marks(ax)
+    ax.set_title('Fig 4: isolation observers (largest channel over its '
+                 'threshold)')
     figs['fig4_isolation'] = fig
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3))

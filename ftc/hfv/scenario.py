@@ -5,7 +5,12 @@ simulates; ``nonlinear``: the winged-cone model), the final time and
 output step, the seed, the fuzzy model's construction, initial and desired
 states (deviations from the reference trim), sensor faults, the input
 disturbance, the output noise, the variable-structure switch, parameter
-uncertainties, the residual evaluation (with the observers' decay rates),
+uncertainties, the residual evaluation and its thresholds (``diagnosis.
+thresholds = "bounds"``: a threshold per observer and sensor from its
+fault-free bound, with ``margin`` and ``false_alarm``; ``"paper"``: the
+paper's epsilon on residual norms), the observers' decay rates and whether
+they attenuate the disturbance (``diagnosis.attenuation``, weighted by
+``diagnosis.fault_scale``),
 an optional command filter (``command.tau``: 0 gives the paper's step
 commands) and the integrator's tolerances (``integration.rtol``,
 ``integration.atol``).  The package ships ``paper`` (section 4 of the
@@ -31,6 +36,10 @@ __all__ = ['ScenarioError', 'load_scenario', 'parse_scenario',
            'shipped_scenarios', 'SENSORS']
 
 SENSORS = ('V', 'gamma', 'h', 'alpha', 'q')
+
+#: The smallest fault of interest per sensor (m/s, rad, m, rad, rad/s):
+#: the residual generators attenuate the disturbance in these units.
+FAULT_SCALE = (10.0, 0.002, 50.0, 0.005, 0.005)
 
 
 class ScenarioError(ValueError):
@@ -241,7 +250,9 @@ def parse_scenario(data, source='scenario'):
     diag = _table(data.get('diagnosis', {}), 'diagnosis')
     _known(diag, 'diagnosis', ('evaluation', 'tau', 'epsilon', 'beta',
                                'hold', 'decay', 'max_rate',
-                               'estimator_decay', 'standby'))
+                               'estimator_decay', 'standby', 'thresholds',
+                               'margin', 'false_alarm', 'fault_scale',
+                               'attenuation'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
                            'diagnosis.evaluation', ('raw', 'lowpass', 'rms')),
@@ -257,7 +268,22 @@ def parse_scenario(data, source='scenario'):
                          positive=True),
         estimator_decay=_number(diag.get('estimator_decay', 0.01),
                                 'diagnosis.estimator_decay', positive=True),
-        standby=_flag(diag.get('standby', False), 'diagnosis.standby'))
+        standby=_flag(diag.get('standby', False), 'diagnosis.standby'),
+        thresholds=_string(diag.get('thresholds', 'bounds'),
+                           'diagnosis.thresholds', ('bounds', 'paper')),
+        margin=_number(diag.get('margin', 1.25), 'diagnosis.margin', 1.0),
+        false_alarm=_number(diag.get('false_alarm', 1e-6),
+                            'diagnosis.false_alarm', positive=True),
+        fault_scale=_vector(diag.get('fault_scale', list(FAULT_SCALE)),
+                            'diagnosis.fault_scale', 5),
+        attenuation=_flag(diag.get('attenuation', True),
+                          'diagnosis.attenuation'))
+    if not out['diagnosis']['false_alarm'] < 0.5:
+        raise ScenarioError("scenario: 'diagnosis.false_alarm' must be "
+                            "below 0.5")
+    if min(out['diagnosis']['fault_scale']) <= 0:
+        raise ScenarioError("scenario: 'diagnosis.fault_scale' must be "
+                            "positive")
     if out['diagnosis']['max_rate'] <= out['diagnosis']['decay']:
         raise ScenarioError("scenario: 'diagnosis.max_rate' must exceed "
                             "'diagnosis.decay'")
