@@ -23,7 +23,7 @@ with ``M_i = U A_au,i - R_i C_au``, ``M_s = U A_au,s``, ``N_i = R_i + M_i V``,
     de_au = sum h_i [(M_i + M_s) e_au + U (g_i(xhat) - g_i(x)) + U D e_d]
 
 whatever the faults do: the consistent form of eq. (67), with U itself in
-the structural part (errata item 11; the printed ``U* = theta_1 dhat-dot
+the structural part (departure D11; the printed ``U* = theta_1 dhat-dot
 theta_2 U`` vanishes for constant dhat and breaks ``U E + V C = I``).
 
 The disturbance law is the PD-type update of eq. (69),
@@ -32,7 +32,7 @@ measurable.  The paper's "fast adaptive compensation" enters here: the
 factor ``1 + rho(t)``, ``rho = theta_1 theta_2 dhat-dot`` clipped to a
 design range, raises the adaptation gain while the disturbance moves fast.
 The conditions are affine in rho and in the structure activation, so they
-are imposed at the vertices of both ranges (errata item 10).
+are imposed at the vertices of both ranges (departure D10, docs/departures.md).
 
 With ``e = [e_au; e_d]`` the error matrices are (eq. 78, consistent form)::
 
@@ -413,7 +413,7 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
         Bound on ``|d-dot|`` (Assumption 2), for eta_2 (eq. 81).
     reduce : bool, optional
         When the augmented pair has unobservable modes (the winged cone's
-        V-h mode once V and h are faulty, errata item 23), design on the
+        V-h mode once V and h are faulty, departure D23), design on the
         observable part ``e_o = T_o e_au``: the unobservable subspace
         lies in ker C_au and is invariant, so ``T_o M T_u = 0`` and
         ``C_au M T_u = 0`` for any gain with ``R = T_o' R~``; the error

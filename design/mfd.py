@@ -1,7 +1,7 @@
 """Membership-function-dependent PDC design for IT2 T-S models.
 
 Rule-wise conditions (`design.pdc`) hold for every grade function, so they
-ignore what the IT2 sets say (errata item 5).  In the line of H.K. Lam's
+ignore what the IT2 sets say (departure D5).  In the line of H.K. Lam's
 IT2 fuzzy-model-based control, this module uses bounds on the grades over
 the premise domain.
 

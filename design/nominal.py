@@ -7,7 +7,7 @@ Eq. (15) asks for ``P_c > 0``, ``G > 0`` and gains ``K_i`` with::
 
 which is bilinear in (K_i, P_c).  The congruence ``diag(X, X)`` with
 ``X = P_c^-1``, ``M_i = K_i X`` and ``Ghat = X G X`` turns it into the LMI
-(errata item 7)::
+(departure D7, docs/departures.md)::
 
     [[Tx_i + Tx_i', -Tx_i'], [-Tx_i, Ghat - 2 X]] < 0,
     Tx_i = (A_i + A_s) X - (B_i + B_s) M_i,

@@ -17,7 +17,7 @@ alpha > 0 asks for a decay rate: ``V = x'Px`` falls at least as
 ``exp(-2 alpha t)``.  Because the conditions are homogeneous in (X, M, Y),
 ``X >= I`` fixes the scale without loss.  The rule-wise conditions hold
 for every grade function, so they never use the membership functions
-(errata item 5); `design.mfd` adds conditions that do.
+(departure D5, docs/departures.md); `design.mfd` adds conditions that do.
 """
 
 import itertools

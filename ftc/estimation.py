@@ -10,7 +10,7 @@ of `design.augmented_observer`::
 
 with the activation s of the variable structure and the grades at the
 state estimate.  ``de_y`` is a filtered derivative: a state w with
-``tau dw/dt = e_y - w`` gives ``de_y ~ (e_y - w) / tau`` (errata item 13).
+``tau dw/dt = e_y - w`` gives ``de_y ~ (e_y - w) / tau`` (departure D13).
 The fast adaptive compensation ``rho = clip(theta * ddhat_f)`` uses a
 filtered copy of ``ddhat`` (a state, so the law has no algebraic loop),
 clipped to the design's range.

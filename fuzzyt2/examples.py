@@ -3,7 +3,7 @@
 `paper_sets` returns the paper's two membership functions on the flight-path
 angle (section 4) in their valid order: the printed "lower" set of width
 0.44 is the wider one, so lower and upper are swapped in the paper
-(errata item 16).  `paper_two_rule_system` puts them in front of two local
+(departure D16).  `paper_two_rule_system` puts them in front of two local
 models.  Its default local models are a teaching example of the same
 size as the paper's (5 states V, gamma, h, alpha, q; 2 inputs), not the
 hypersonic vehicle: the case study in `ftc` derives those by linearisation.
@@ -46,7 +46,7 @@ def paper_sets(centre=-0.5, narrow=0.36, wide=0.44):
 
 
 def paper_structure(switch_time=20.0):
-    """The paper's literal variable-structure terms (errata item 19).
+    """The paper's literal variable-structure terms (departure D19).
 
     ``A_s = I_5`` and ``B_s`` with 0.5 at (V, de) and (h, dT), off before
     `switch_time` and on afterwards.

@@ -218,7 +218,7 @@ def test_isolation_bank_covers_every_pair_and_reduces_where_needed():
 
 
 def test_unobservable_integrator_is_removed_and_the_subset_stays_isolable():
-    # x3 is an undamped integrator seen by y2 only (errata item 23's case).
+    # x3 is an undamped integrator seen by y2 only (departure D23's case).
     A = np.diag([-1.0, -2.0, 0.0])
     B, C = np.eye(3), np.eye(3)
     bank = design.isolation_bank([(A, B, C), (A, B, C)], faults=1,

@@ -29,7 +29,7 @@ def test_trim_reproduces_the_reference_values(V, h, aero, alpha, dT, de, tol):
 
 
 def test_trim_of_table1_alpha_zero_is_not_an_equilibrium():
-    # errata item 20: Table 1's alpha = 0 is not a trim at 3750 m/s.
+    # departure D20: Table 1's alpha = 0 is not a trim at 3750 m/s.
     vehicle = hfv.create_hfv_iosystem()
     x0, u0 = hfv.trim(3750.0, 33500.0)
     x_table = np.array([3750.0, 0.0, 33500.0, 0.0, 0.0])
@@ -71,7 +71,7 @@ def test_uncertainties_are_parameters():
     assert f[1] < 0 < nominal.dynamics(0.0, x0, u0)[1] + 1e-12
     g = nominal.dynamics(0.0, x0, u0, params={'drho': 0.06})
     # Thrust and drag both scale with qbar: denser air leaves dV at zero
-    # (the root of errata item 23), while the extra lift raises gamma.
+    # (the root of departure D23), while the extra lift raises gamma.
     assert g[0] == pytest.approx(0.0, abs=1e-9)
     assert g[1] > 1e-4
 
@@ -164,7 +164,7 @@ def test_fuzzy_model_bad_input():
 
 
 def test_every_pair_of_the_winged_cone_is_isolable():
-    # errata item 23: without V and h the V-h mode is unobservable, so that
+    # departure D23: without V and h the V-h mode is unobservable, so that
     # observer is built on the observable part; the nine others are full.
     model, _ = hfv.hfv_fuzzy_model(structure='derived')
     scale = np.array([100.0, 0.01, 1000.0, 0.01, 0.01])

@@ -4,7 +4,7 @@ States V (m/s), gamma (rad), h (m), alpha (rad), q (rad/s); inputs the
 elevator de (rad) and the throttle dT; with ``engine=True`` the throttle
 is a command to second-order engine dynamics (two more states).  The
 equations are the standard ones (Wang and Stengel 2000) with the paper's
-errata applied (mu, not rho, in the gravity terms; the moment
+errors corrected (departures D1, D2: mu, not rho, in the gravity terms; the moment
 ``qbar (S + S_s) cbar [C_M(alpha) + c_q C_M(q) + C_M(de)]``)::
 
     r = R_E + h,   qbar = rho(h) V^2 / 2,   rho(h) = rho0 exp(-h / h_s)
@@ -273,7 +273,7 @@ def hfv_fuzzy_model(reference=(3750.0, 33500.0),
     one operating point, expressed about the trim at `reference`: states
     ``x - x_ref``, inputs ``u - u_ref``, outputs ``y - y_ref``.  A rule
     whose point is not the reference carries the affine term that makes
-    its model exact there (errata item 15).
+    its model exact there (departure D15, docs/departures.md).
 
     Parameters
     ----------
@@ -288,7 +288,7 @@ def hfv_fuzzy_model(reference=(3750.0, 33500.0),
         deviation centred at the first point and its complement, which
         moves the blend from one operating point to the other as V changes.
     structure : {'literal', 'derived', None}, optional
-        ``'literal'``: the paper's ``A_s = I`` and ``B_s`` (errata item 19;
+        ``'literal'``: the paper's ``A_s = I`` and ``B_s`` (departure D19;
         reproduces the paper, not physics: it shifts every eigenvalue by
         +1); ``'derived'``: the difference of the linearisations with and
         without the area S_s at the reference (with its affine term);
