@@ -1,6 +1,8 @@
 """LMI-based design for IT2 T-S fuzzy systems, written with PICOS and solved
 by Clarabel through this package's bridge (`ClarabelSolver`).
 
+The paper's equations and where they live: docs/paper_map.md.
+
 Every routine returns a `DesignResult` whose matrix inequalities have been
 evaluated again with numpy at the returned values; a design whose solver
 fails or whose values violate a condition raises `InfeasibleDesignError`.

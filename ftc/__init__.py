@@ -4,6 +4,8 @@ Every block is a python-control I/O system with named signals, built by a
 ``create_<thing>_iosystem`` function from a `design` result, and the blocks
 connect through `control.interconnect` by those names.
 
+The paper's equations and where they live: docs/paper_map.md.
+
 Modules
 -------
 sources

@@ -1,5 +1,7 @@
 """Interval type-2 Takagi-Sugeno fuzzy systems as python-control blocks.
 
+The paper's equations and where they live: docs/paper_map.md.
+
 Modules
 -------
 sets
