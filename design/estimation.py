@@ -604,6 +604,16 @@ def pi_observer(model, D, F=None, decay=0.1, lipschitz=None, active=None,
     ``GammaI`` on the outputs and ``GammaF`` on the pseudo-measurement
     ``fbar = 0``).
 
+    Parameters
+    ----------
+    model, D, F, lipschitz, active, reduce, coupling_tol, output_scale, \
+state_scale, standby, solver
+        As in `augmented_observer`.
+    decay : float, optional
+        Decay rate alpha of the augmented error ``[e_au; e_d]``.
+    **options
+        Passed to `LMIProblem.solve`.
+
     Returns
     -------
     DesignResult

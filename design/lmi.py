@@ -39,6 +39,24 @@ def lipschitz_block(alg, x, top, PG, mu, size, arg=None):
     declared: a block that nothing needs would only let the solver push
     kappa to infinity.
 
+    Parameters
+    ----------
+    alg : algebra
+        `design.algebra.PICOS_ALGEBRA` or `design.algebra.NUMPY_ALGEBRA`.
+    x : dict
+        Decision variables; ``x['kappa']`` is used when `mu` is given.
+    top : matrix
+        The condition without the nonlinear term.
+    PG : matrix
+        Gain of phi~ in the cross term, shape (n, size).
+    mu : float or None
+        Lipschitz constant of phi~.
+    size : int
+        Dimension of phi~.
+    arg : ndarray, shape (k, n), optional
+        Map from e to the argument of the nonlinearity (the identity by
+        default).
+
     Examples
     --------
     >>> from design.algebra import NUMPY_ALGEBRA as alg

@@ -36,6 +36,14 @@ __all__ = ['MethodDesign', 'method_designs', 'fault_matrix', 'set_name']
 def fault_matrix(faulty, p):
     """Output-perturbation directions F (p x k) of a faulty output set.
 
+    Parameters
+    ----------
+    faulty : sequence of int
+        Distinct indices of the faulty outputs; column k of F is the unit
+        vector of the k-th of them.
+    p : int
+        Number of outputs.
+
     Examples
     --------
     >>> design.fault_matrix((0, 2), 5)[:, 1].tolist()
@@ -54,6 +62,13 @@ def fault_matrix(faulty, p):
 
 def set_name(faulty, labels):
     """``'V&h'`` for the faulty set (0, 2) of outputs ``['V', ..., 'h']``.
+
+    Parameters
+    ----------
+    faulty : sequence of int
+        Indices of the faulty outputs (in any order).
+    labels : sequence of str
+        Names of all outputs.
 
     Examples
     --------

@@ -33,6 +33,8 @@ class Vertices:
         unknown).
     affine : bool
         Whether any rule has a nonzero affine term.
+    output_labels : list of str
+        Output names of the model (empty for plain matrices).
     maps : list of (ndarray, ndarray)
         Per rule, ``(E, G)`` of its nonlinear term ``g = E phi(G x)``
         (identities when the rule declares none); see `lipschitz_terms`.

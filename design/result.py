@@ -19,6 +19,13 @@ __all__ = ['DesignResult', 'Check', 'InfeasibleDesignError',
 class InfeasibleDesignError(ValueError):
     """A design's conditions have no solution (or the solution fails them).
 
+    Parameters
+    ----------
+    design, status, condition, rule, margin
+        The attributes below (all but `design` and `status` optional).
+    detail : str, optional
+        Appended to the message.
+
     Attributes
     ----------
     design : str
@@ -59,6 +66,15 @@ class StructuralInfeasibilityError(InfeasibleDesignError):
     for the requested decay, unobservable subspaces that the rules do not
     share) rather than a solver failure; ``status`` is ``'structural'``.
 
+    Parameters
+    ----------
+    design : str
+        Name of the design routine.
+    message : str
+        The whole message of the error.
+    rule, margin : optional
+        As in `InfeasibleDesignError`.
+
     Examples
     --------
     >>> err = design.StructuralInfeasibilityError('demo', "no gain", 'R1')
@@ -79,6 +95,19 @@ class Check:
     ``margin`` is the largest eigenvalue of the matrix that must be
     negative definite (``strict``) or semidefinite; ``ok`` says whether it
     is below zero (strict) or below the tolerance (non-strict).
+
+    Attributes
+    ----------
+    condition : str
+        Name of the matrix inequality.
+    rule : object
+        Rule (or vertex) of the condition, None for a common one.
+    margin : float
+        Largest eigenvalue of the matrix that must be negative.
+    strict : bool
+        Whether the inequality is strict.
+    ok : bool
+        Whether the condition holds at the returned values.
     """
     condition: str
     rule: object

@@ -107,6 +107,11 @@ class ClarabelSolver(Solver):
     ``tol_gap_rel``).  Other Clarabel settings are given by deriving a
     configured class with `configured`.
 
+    Parameters
+    ----------
+    problem : picos.Problem
+        The problem to solve; PICOS creates the solver with it.
+
     Examples
     --------
     A small SDP: the smallest t with ``t I >= [[2, 1], [1, 2]]`` is 3.

@@ -43,6 +43,16 @@ class LocalModel:
     In deviation coordinates about ``(x_ref, u_ref)`` the variables are
     ``x - x_ref`` and ``u - u_ref`` and y is measured from the reference
     output.
+
+    Attributes
+    ----------
+    A, B, C, D : ndarray
+        Jacobians of the state and output functions.
+    a, c : ndarray
+        Affine terms of the state and output equations (zero at an
+        equilibrium).
+    x0, u0 : ndarray
+        Operating point (state and input) of the linearisation.
     """
     A: np.ndarray
     B: np.ndarray

@@ -30,6 +30,13 @@ def paper_sets(centre=-0.5, narrow=0.36, wide=0.44):
     Rule 1: ``exp(-((z - c) / w)**2)`` with the narrow width as lower and
     the wide width as upper grade; rule 2 is its complement.
 
+    Parameters
+    ----------
+    centre : float, optional
+        Centre c of both Gaussians (rad of flight-path angle).
+    narrow, wide : float, optional
+        Widths w of the lower and of the upper grade of rule 1.
+
     Returns
     -------
     near, far : IT2Set
@@ -50,6 +57,15 @@ def paper_structure(switch_time=20.0):
 
     ``A_s = I_5`` and ``B_s`` with 0.5 at (V, de) and (h, dT), off before
     `switch_time` and on afterwards.
+
+    Parameters
+    ----------
+    switch_time : float, optional
+        Time (s) at which the variable structure is deployed.
+
+    Returns
+    -------
+    VariableStructure
 
     Examples
     --------

@@ -71,6 +71,11 @@ def nie_tan_grades(w_low, w_up):
 
     Returns the same pair as `weighted_grades` with ``v = 1/2``.
 
+    Parameters
+    ----------
+    w_low, w_up : array_like, shape (..., r)
+        Lower and upper firing strengths, ``0 <= w_low <= w_up``.
+
     Examples
     --------
     >>> lo, up = fuzzyt2.nie_tan_grades([0.2, 0.6], [0.4, 1.0])

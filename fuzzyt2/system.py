@@ -29,7 +29,15 @@ BlendedModel = namedtuple('BlendedModel', ['A', 'B', 'C', 'D', 'a', 'c'])
 BlendedModel.__doc__ = """Matrices of the blended model at one point.
 
 ``dx/dt = A x + B u + a`` and ``y = C x + D u + c``, nonlinear terms g_i
-excluded."""
+excluded.
+
+Parameters
+----------
+A, B, C, D : ndarray
+    Blended state, input, output and feedthrough matrices.
+a, c : ndarray
+    Blended affine terms of the state and output equations.
+"""
 
 _REDUCTIONS = ('weighted', 'nie-tan', 'bmm')
 
@@ -61,6 +69,12 @@ class IT2TSSystem(ct.NonlinearIOSystem):
 
     Use the factory `it2ts` to create one; the constructor takes the same
     arguments.
+
+    Parameters
+    ----------
+    rules, reduction, weights, bmm_weight, structure, states, inputs, \
+outputs, name, params
+        As in `it2ts`.
 
     Attributes
     ----------
