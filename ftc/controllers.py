@@ -42,8 +42,8 @@ def create_fuzzy_controller_iosystem(model, nominal, ftc=False, P=None,
     ftc : bool, optional
         Build the FTC law (91)-(94) instead of the nominal one (13)-(14).
     P : array_like, optional
-        P of the adaptive law (P_c for nominal, P_f1 for FTC); from the
-        design by default.
+        P of the adaptive law (P_c in eq. 14, P_f1 in eq. 93); by default
+        the nominal design's P_c, for the FTC law too (departure D28).
     Gamma1 : array_like, optional
         Adaptation gain (default: the design's, the identity).
     Gamma3, Gamma4 : array_like, optional

@@ -48,6 +48,11 @@ def set_mask(faulty):
     decided) and the estimation blocks decode it to pick the design of
     that set.
 
+    Parameters
+    ----------
+    faulty : iterable of int
+        Indices of the faulty outputs.
+
     Examples
     --------
     >>> ftc.set_mask((0, 2)), ftc.mask_set(5)
@@ -57,7 +62,13 @@ def set_mask(faulty):
 
 
 def mask_set(mask):
-    """The faulty output set (sorted tuple) of an integer code."""
+    """The faulty output set (sorted tuple) of an integer code.
+
+    Parameters
+    ----------
+    mask : int
+        Code of `set_mask` (0: the empty set).
+    """
     mask = int(mask)
     return tuple(k for k in range(max(mask, 0).bit_length())
                  if mask >> k & 1)
@@ -405,6 +416,13 @@ def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,
 
     Same signals and options as `create_augmented_observer_iosystem`, with
     ``ddhat = -Gamma_I e_y`` (in standby also ``- Gamma_F fbar_hat``).
+
+    Parameters
+    ----------
+    model, designs, tau, measurements, select, sensors, premise, standby
+        As in `create_augmented_observer_iosystem`, with
+        `design.pi_observer` results as `designs`.
+    prefix, name : str, optional
 
     Examples
     --------

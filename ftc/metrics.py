@@ -15,6 +15,13 @@ __all__ = ['signal', 'alarm_time', 'false_alarms', 'detection_delay',
 def signal(resp, name):
     """The trajectory of the output `name` of a response.
 
+    Parameters
+    ----------
+    resp : control.TimeResponseData
+        Response of an assembled loop.
+    name : str
+        Output signal name.
+
     Examples
     --------
     >>> resp = ct.TimeResponseData([0.0, 1.0], [[1.0, 2.0]],
@@ -35,7 +42,22 @@ def _rising(flag):
 
 
 def alarm_time(resp, alarm='det_alarm', after=-np.inf):
-    """First time at or after `after` at which the alarm is raised."""
+    """First time at or after `after` at which the alarm is raised.
+
+    Parameters
+    ----------
+    resp : control.TimeResponseData
+        Response of an assembled loop.
+    alarm : str, optional
+        Name of the alarm output (1 while in alarm).
+    after : float, optional
+        Earliest time considered.
+
+    Returns
+    -------
+    float or None
+        None when the alarm is never raised.
+    """
     t = np.asarray(resp.time)
     flag = signal(resp, alarm) > 0.5
     hits = np.flatnonzero(flag & (t >= after))
@@ -44,6 +66,15 @@ def alarm_time(resp, alarm='det_alarm', after=-np.inf):
 
 def false_alarms(resp, first_onset, alarm='det_alarm'):
     """Number of alarm episodes that start before the first fault onset.
+
+    Parameters
+    ----------
+    resp : control.TimeResponseData
+        Response of an assembled loop.
+    first_onset : float
+        Onset time of the first fault.
+    alarm : str, optional
+        Name of the alarm output.
 
     Examples
     --------
@@ -58,7 +89,17 @@ def false_alarms(resp, first_onset, alarm='det_alarm'):
 
 
 def detection_delay(resp, onset, alarm='det_alarm'):
-    """Time from `onset` to the first alarm at or after it (None if none)."""
+    """Time from `onset` to the first alarm at or after it (None if none).
+
+    Parameters
+    ----------
+    resp : control.TimeResponseData
+        Response of an assembled loop.
+    onset : float
+        Fault onset time.
+    alarm : str, optional
+        Name of the alarm output.
+    """
     at = alarm_time(resp, alarm, after=onset)
     return None if at is None else at - onset
 
@@ -70,6 +111,22 @@ def isolation_decision(resp, faulty_sets, labels, index='iso_decision',
     The decision is the first observer index (``index >= 0``) reported
     from `after` on and kept for `hold` seconds; with the bank's latched
     ``iso_decision`` output, ``hold = 0`` reads the latch directly.
+
+    Parameters
+    ----------
+    resp : control.TimeResponseData
+        Response of an assembled loop.
+    faulty_sets : sequence of tuple of int
+        Faulty output set of each observer index (the isolation block's
+        ``faulty_sets``).
+    labels : sequence of str
+        Sensor names of the outputs.
+    index : str, optional
+        Name of the observer-index output.
+    after : float, optional
+        Earliest time considered.
+    hold : float, optional
+        Seconds an index must be kept to count as the decision.
 
     Returns
     -------
@@ -90,7 +147,16 @@ def isolation_decision(resp, faulty_sets, labels, index='iso_decision',
 def rmse(resp, name, reference, after=-np.inf):
     """Root mean square of ``signal - reference`` for t >= `after`.
 
-    `reference` is a number, an array over time, or a callable of t.
+    Parameters
+    ----------
+    resp : control.TimeResponseData
+        Response of an assembled loop.
+    name : str
+        Output signal name.
+    reference : float, array_like or callable
+        A number, an array over the response's time, or a callable of t.
+    after : float, optional
+        Earliest time included.
 
     Examples
     --------

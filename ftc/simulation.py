@@ -206,7 +206,15 @@ class FusedLoop:
 
 
 def loop_events(loop, t_final):
-    """Event times of all blocks of a loop within [0, t_final]."""
+    """Event times of all blocks of a loop within [0, t_final].
+
+    Parameters
+    ----------
+    loop : control.InterconnectedSystem
+        An assembled loop (`ftc.create_ftc_loop`).
+    t_final : float
+        End of the time span.
+    """
     return event_times(*loop.syslist, t_final=t_final)
 
 

@@ -238,6 +238,14 @@ def create_sensor_iosystem(sensors, faults=None, noise_gain=None,
 def create_disturbance_iosystem(fn, outputs=('d',), name='disturbance'):
     """Static source block ``d = fn(t)`` (deterministic).
 
+    Parameters
+    ----------
+    fn : callable
+        ``fn(t)``, a number or an array with one entry per output.
+    outputs : sequence of str, optional
+        Output signal names.
+    name : str, optional
+
     Examples
     --------
     >>> dist = ftc.create_disturbance_iosystem(
@@ -271,6 +279,7 @@ def create_reference_iosystem(values, outputs, steps=None, tau=0.0,
         form, so the block stays static.
     start : array_like, optional
         Value the filtered command starts from (default `values`).
+    name : str, optional
 
     Examples
     --------
@@ -360,6 +369,18 @@ def noise_signal(T, channels=1, std=1.0, seed=0, dt=None):
 
 def event_times(*blocks, t_final=np.inf):
     """Abrupt-change times of sources, sensors and switching models.
+
+    Parameters
+    ----------
+    *blocks : control.InputOutputSystem
+        Blocks whose fault onsets, ``events`` or ``event_times`` are read.
+    t_final : float, optional
+        Only times in ``[0, t_final]`` are returned.
+
+    Returns
+    -------
+    list of float
+        Sorted times.
 
     Examples
     --------

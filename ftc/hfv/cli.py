@@ -104,7 +104,13 @@ def run_design(out, solver='clarabel', faults=2, progress=print):
 
 
 def main(argv=None):
-    """Entry point; returns the process exit code."""
+    """Entry point; returns the process exit code.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments (default ``sys.argv[1:]``).
+    """
     from design import InfeasibleDesignError
 
     from .scenario import ScenarioError, load_scenario

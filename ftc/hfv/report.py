@@ -30,7 +30,13 @@ def _json_default(obj):
 
 
 def make_figures(case):
-    """The five figures (name -> matplotlib Figure)."""
+    """The five figures (name -> matplotlib Figure).
+
+    Parameters
+    ----------
+    case : types.SimpleNamespace
+        A `ftc.hfv.run_case` case (with its ``responses``).
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -130,6 +136,15 @@ def _number(value, spec='.4g'):
 
 def write_outputs(results, case, out):
     """Write results.json, the PNG figures and report.html to `out`.
+
+    Parameters
+    ----------
+    results : dict
+        Figures of merit of `ftc.hfv.run_case`.
+    case : types.SimpleNamespace
+        Its case (with its ``responses``).
+    out : str or path-like
+        Output directory (created when missing).
 
     Returns
     -------

@@ -103,6 +103,19 @@ _UNCERTAIN = ('dm', 'dIyy', 'dS', 'dSs', 'dce', 'dcq', 'drho')
 def parse_scenario(data, source='scenario'):
     """Check a scenario table and return it normalised (a plain dict).
 
+    Parameters
+    ----------
+    data : dict
+        The scenario table (as read from TOML).
+    source : str, optional
+        Where it came from, for messages; its stem is the default
+        ``name``.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the key that is unknown, mistyped or out of range.
+
     Examples
     --------
     >>> sc = hfv.parse_scenario({'plant': 'fuzzy', 'final_time': 10.0})
@@ -279,6 +292,11 @@ def shipped_scenarios():
 
 def load_scenario(name_or_path):
     """Read and check a scenario: a shipped name or a path to a TOML file.
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        A shipped name (`shipped_scenarios`) or the path of a TOML file.
 
     Examples
     --------

@@ -53,6 +53,22 @@ def hfv_coefficients(V, h, alpha, q, de, dT, aero='mach15',
                      thrust='standard', cbar=24.384, ce=0.0292, cq=1.0):
     """Aerodynamic and thrust coefficients (C_L, C_D, C_T, C_M).
 
+    Parameters
+    ----------
+    V, h, alpha, q : float
+        Speed (m/s), altitude (m), angle of attack (rad), pitch rate
+        (rad/s).
+    de, dT : float
+        Elevator deflection (rad) and throttle setting.
+    aero, thrust : str, optional
+        As in `create_hfv_iosystem`.
+    cbar : float, optional
+        Mean aerodynamic chord (m), in the pitch-damping term.
+    ce : float, optional
+        Elevator effectiveness: ``C_M(de) = ce (de - alpha)``.
+    cq : float, optional
+        Multiplier on the pitch-damping coefficient ``C_M(q)``.
+
     Examples
     --------
     >>> CL, CD, CT, CM = hfv.hfv_coefficients(4590.3, 33528.0, 0.03123,
