@@ -4,7 +4,8 @@ The observer ``dxhat = sum h_i [(A_i + A_s) xhat + (B_i + B_s) u +
 g_i(xhat) + H_i (yhat - y)]`` has error dynamics ``de = sum h_i [(A_i +
 A_s + H_i C_i) e + g_i(xhat) - g_i(x)]``.  With ``H_i = P^-1 Y_i`` and
 ``||g_i(a) - g_i(b)|| <= mu_i ||a - b||``, ``V = e'Pe`` decreases when,
-for every rule (the grade-free form of eq. 32, errata item 8)::
+for every rule (the grade-free form of eq. 32, departure D8 of
+docs/departures.md)::
 
     [[He(P (A_i + A_s)) + Y_i C_i + C_i' Y_i' + kappa mu_i^2 I + Q, P],
      [P,                                                  -kappa I]] < 0.
@@ -18,7 +19,8 @@ figure of eq. (40) is ``lambda = lambda_min(Q) / lambda_max(P)``.
 
 The isolation bank (eq. 51) is the same design with the outputs of each
 candidate faulty set removed.  A subset whose remaining sensors leave a
-mode unobservable cannot satisfy the strict LMI (errata item 23); if the
+mode unobservable cannot satisfy the strict LMI (departure D23 of
+docs/departures.md); if the
 unobservable subspace is common to the rules and invariant under them, the
 observer is designed on the observable part ``z = T x``, whose reduced
 residual that mode cannot reach; otherwise the subset is reported as not
@@ -111,6 +113,8 @@ def check_decay(pairs, decay, design, tol=1e-9):
         Requested decay rate alpha.
     design : str
         Name used in the message.
+    tol : float, optional
+        Relative tolerance of the PBH test (see `observability`).
 
     Raises
     ------
@@ -314,6 +318,8 @@ class IsolationObserver:
         T, rows spanning the estimated part of the state.
     reason : str
         Why the subset is not isolable, or how it was built.
+    labels : list of str
+        Output names, for `name`.
     """
     faulty: tuple
     kept: tuple
@@ -336,7 +342,17 @@ class IsolationObserver:
 
 @dataclass
 class IsolationBank:
-    """Designs of all isolation observers for m faults among p sensors."""
+    """Designs of all isolation observers for m faults among p sensors.
+
+    Attributes
+    ----------
+    observers : list of IsolationObserver
+        One per candidate faulty set, in lexicographic order.
+    nfaults : int
+        m, the bank's hypothesis on the number of faulty sensors.
+    labels : list of str
+        Output names.
+    """
     observers: list
     nfaults: int
     labels: list

@@ -10,7 +10,8 @@ residual is bounded by (eqs. 43-45)::
 and the threshold adds the effect of disturbances and noise (eq. 46):
 ``J(t) = beta J_0(t) + epsilon`` with ``beta > 1`` and ``epsilon > 0``
 chosen from their magnitudes.  With the observer started at the plant's
-state, ``r(0) = 0`` and J is the constant epsilon (errata item 14).
+state, ``r(0) = 0`` and J is the constant epsilon (departure D14,
+docs/departures.md).
 
 The paper's epsilon is one number for a norm over outputs in different
 units.  `residual_bound` instead bounds each output channel of an

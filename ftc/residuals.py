@@ -1,7 +1,8 @@
 """Residual evaluation: raw norm, low-pass filtered norm, moving RMS.
 
 A raw residual norm compared with a constant threshold raises false alarms
-as soon as white noise enters the outputs (errata item 14).  Evaluation
+as soon as white noise enters the outputs (departure D14,
+docs/departures.md).  Evaluation
 filters it first:
 
 * ``'raw'``: ``r``;
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['Evaluation', 'EVALUATIONS', 'LastCall', 'residual_memo']
+__all__ = ['Evaluation', 'EVALUATIONS']
 
 EVALUATIONS = ('raw', 'lowpass', 'rms')
 
@@ -27,6 +28,13 @@ EVALUATIONS = ('raw', 'lowpass', 'rms')
 @dataclass(frozen=True)
 class Evaluation:
     """How a residual norm is evaluated before the threshold test.
+
+    Parameters
+    ----------
+    kind : {'raw', 'lowpass', 'rms'}, optional
+        The evaluation (see the module docstring).
+    tau : float, optional
+        Time constant of the filter (s).
 
     Examples
     --------

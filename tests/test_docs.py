@@ -22,16 +22,6 @@ SUFFIXES = ('.py', '.toml', '.ipynb', '.md', '.html')
 SKIP_DIRS = {'.git', '.venv', 'venv', 'build', 'dist', 'out',
              '__pycache__', '.pytest_cache', '.hypothesis'}
 
-# Files the lead is rewriting while the departures were written: their
-# outside references are handed over to the lead, who points them to
-# docs/departures.md after merging (see the hand-over report of branch
-# `docs`).  Remove a file from this set once it is clean.
-HANDED_OVER = {
-    'ftc/isolation.py', 'ftc/detection.py', 'ftc/residuals.py',
-    'design/thresholds.py', 'design/observer.py', 'ftc/hfv/casestudy.py',
-    'ftc/hfv/scenarios/paper.toml', 'ftc/hfv/scenarios/nonlinear.toml',
-    'ftc/hfv/scenarios/uncertain.toml',
-}
 
 OUTSIDE = re.compile('err' + 'ata|' + 'shared/' + 'reference', re.IGNORECASE)
 # "departure D7", "departures D1, D2", "departures D15-D22",
@@ -88,25 +78,12 @@ def _cited(text):
     return ids
 
 
-def _case(rel):
-    if rel in HANDED_OVER:
-        return pytest.param(rel, marks=pytest.mark.xfail(
-            strict=False, reason="handed over to the lead: this file was "
-            "being rewritten when its outside references were mapped to "
-            "departures (see the report of branch `docs`)"))
-    return rel
-
-
 @pytest.mark.parametrize(
-    'rel', [_case(rel) for rel in FILES])
+    'rel', FILES)
 def test_no_reference_points_outside_the_repository(rel):
     hits = _outside_references(rel)
     assert not hits, ("cite a departure of docs/departures.md (for example "
                       "'departure D7') instead of:\n" + "\n".join(hits))
-
-
-def test_the_handed_over_files_exist():
-    assert HANDED_OVER <= set(FILES)
 
 
 def test_departures_have_unique_anchors_and_headings():

@@ -35,13 +35,6 @@ PACKAGES = (fuzzyt2, design, ftc)
 # over to the lead.  The test fails as soon as an entry is no longer
 # exactly the gap it records, so remove (or shrink) it with the fix.
 KNOWN_GAPS = {
-    'design.observer.IsolationBank': {'observers', 'nfaults', 'labels'},
-    'design.observer.IsolationObserver': {'labels'},
-    'design.observer.check_decay': {'tol'},
-    'ftc.residuals.Evaluation': {'kind', 'tau'},
-    'ftc.residuals.LastCall': {'fn'},
-    'ftc.residuals.residual_memo': {'fn', 'model', 'ncontrol'},
-    'ftc.hfv.casestudy.design_key': {'sc'},
 }
 
 

@@ -90,8 +90,13 @@ def design_key(sc):
     """What of a scenario its designs depend on, as a canonical string.
 
     Scenarios with the same key share one design set (`design_case`):
-    faults, noise, seed, commands, uncertainty and the plant change only
-    the simulation.
+    faults, noise seed, uncertainty and the plant change only the
+    simulation.
+
+    Parameters
+    ----------
+    sc : dict
+        A checked scenario.
 
     Examples
     --------
