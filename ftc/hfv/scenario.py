@@ -19,6 +19,7 @@ type, a fault on an unknown sensor or a negative time raises
 """
 
 import copy
+import re
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -28,7 +29,8 @@ import numpy as np
 from ..sources import FAULT_KINDS
 
 __all__ = ['ScenarioError', 'load_scenario', 'parse_scenario',
-           'shipped_scenarios', 'SENSORS']
+           'shipped_scenarios', 'scenario_table', 'apply_setting',
+           'SENSORS']
 
 SENSORS = ('V', 'gamma', 'h', 'alpha', 'q')
 
@@ -277,14 +279,24 @@ def shipped_scenarios():
                   if p.name.endswith('.toml'))
 
 
-def load_scenario(name_or_path):
-    """Read and check a scenario: a shipped name or a path to a TOML file.
+def scenario_table(name_or_path):
+    """The raw TOML table of a scenario (a shipped name or a path), unchecked.
+
+    `parse_scenario` normalises (``initial`` becomes a list, defaults are
+    filled in) and does not accept its own output; edit this table instead
+    (`apply_setting`) and check it with `parse_scenario`.
+
+    Returns
+    -------
+    table : dict
+    source : str or pathlib.Path
+        The shipped name or the path, for `parse_scenario`.
 
     Examples
     --------
-    >>> sc = hfv.load_scenario('paper')
-    >>> [f['sensor'] for f in sc['faults']], sc['structure']['switch_time']
-    (['V', 'h'], 20.0)
+    >>> table, source = hfv.scenario_table('paper')
+    >>> table['faults'][0]['sensor'], source
+    ('V', 'paper')
     """
     text = str(name_or_path)
     path = Path(text)
@@ -299,8 +311,98 @@ def load_scenario(name_or_path):
             f"scenario: {text!r} is neither a shipped scenario "
             f"({', '.join(shipped_scenarios())}) nor a file")
     try:
-        data = tomllib.loads(raw)
+        return tomllib.loads(raw), source
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"scenario: {source} is not valid TOML "
                             f"({exc})") from exc
+
+
+def load_scenario(name_or_path):
+    """Read and check a scenario: a shipped name or a path to a TOML file.
+
+    Examples
+    --------
+    >>> sc = hfv.load_scenario('paper')
+    >>> [f['sensor'] for f in sc['faults']], sc['structure']['switch_time']
+    (['V', 'h'], 20.0)
+    """
+    data, source = scenario_table(name_or_path)
     return parse_scenario(data, source)
+
+
+_STEP = re.compile(r'^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$')
+
+
+def apply_setting(table, setting):
+    """Set one dotted key of a raw scenario table from ``KEY=VALUE`` text.
+
+    The key is dotted (``diagnosis.epsilon``), with ``[k]`` to index an
+    array of tables (``faults[0].magnitude``); missing tables are created.
+    The value is read as a TOML value (``30.0``, ``"bias"``, ``[1, 2]``,
+    ``[{sensor = "V", kind = "bias", onset = 20.0, magnitude = 30.0}]``);
+    text that is not TOML is taken as a string (``plant=nonlinear``).
+    Check the result with `parse_scenario`.
+
+    Parameters
+    ----------
+    table : dict
+        A raw scenario table (`scenario_table`), changed in place.
+    setting : str
+        ``KEY=VALUE``.
+
+    Returns
+    -------
+    dict
+        `table`.
+
+    Examples
+    --------
+    >>> table, _ = hfv.scenario_table('paper')
+    >>> _ = hfv.apply_setting(table, 'faults[0].magnitude=12.5')
+    >>> _ = hfv.apply_setting(table, 'plant=nonlinear')
+    >>> sc = hfv.parse_scenario(table)
+    >>> sc['faults'][0]['magnitude'], sc['plant']
+    (12.5, 'nonlinear')
+    >>> hfv.apply_setting(table, 'faults[5].onset=3')
+    Traceback (most recent call last):
+    ...
+    ftc.hfv.scenario.ScenarioError: --set faults[5].onset: 'faults' has 2 entries
+    """
+    key, sep, text = str(setting).partition('=')
+    key = key.strip()
+    if not sep or not key:
+        raise ScenarioError(f"--set {setting}: expected KEY=VALUE")
+    try:
+        value = tomllib.loads(f"v = {text.strip()}")['v']
+    except tomllib.TOMLDecodeError:
+        value = text.strip()
+    steps = []
+    for part in key.split('.'):
+        match = _STEP.match(part)
+        if match is None:
+            raise ScenarioError(f"--set {key}: {part!r} is not a key")
+        steps.append((match[1], None if match[2] is None else
+                      int(match[2])))
+    node = table
+    for n, (name, index) in enumerate(steps):
+        last = n == len(steps) - 1
+        if not isinstance(node, dict):
+            raise ScenarioError(f"--set {key}: {name!r} is not inside a "
+                                f"table")
+        if index is None:
+            if last:
+                node[name] = value
+            else:
+                node = node.setdefault(name, {})
+            continue
+        items = node.get(name)
+        if not isinstance(items, list):
+            raise ScenarioError(f"--set {key}: {name!r} is not an array")
+        if index >= len(items):
+            raise ScenarioError(f"--set {key}: {name!r} has {len(items)} "
+                                f"entries")
+        if last:
+            items[index] = value
+        else:
+            node = items[index]
+    return table
