@@ -16,6 +16,12 @@ casestudy
     simulation and figures of merit.
 report
     ``results.json``, the figures and ``report.html`` of a run.
+campaign
+    Monte Carlo campaigns: case distributions (TOML specs), designs solved
+    once, parallel and resumable runs on a process pool or Dask, the
+    minimum detectable fault.
+campaign_report
+    A campaign's statistics, ``summary.json`` and ``campaign.html``.
 cli
     ``python -m ftc``.
 
@@ -36,4 +42,8 @@ def __getattr__(name):
     if name in ('write_outputs', 'make_figures'):
         from . import report
         return getattr(report, name)
+    # Campaigns need pandas, tqdm and (for Dask) distributed: on first use.
+    if name in ('campaign', 'campaign_report'):
+        import importlib
+        return importlib.import_module(f"{__name__}.{name}")
     raise AttributeError(f"module 'ftc.hfv' has no attribute {name!r}")

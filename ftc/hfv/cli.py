@@ -7,7 +7,14 @@ run
     models, solves every LMI, simulates the loop under nominal control and
     under FTC, and writes ``results.json``, the figures (PNG) and
     ``report.html`` to DIR; ``--plant fuzzy|nonlinear`` overrides the
-    scenario's plant.
+    scenario's plant, ``--seed S`` its noise seed and ``--set KEY=VALUE``
+    (repeatable) any dotted scenario key, checked by the same schema.
+campaign
+    ``python -m ftc campaign SPEC --out DIR`` runs (or resumes) a Monte
+    Carlo campaign (`ftc.hfv.campaign`) and writes ``cases.jsonl``,
+    ``cases.parquet``, ``summary.json`` and ``campaign.html``;
+    ``python -m ftc campaign mdf BASE --sensor V --kind bias`` finds a
+    minimum detectable fault.
 check
     Read and check a scenario (a shipped name such as ``paper`` or a TOML
     path) and print what it simulates.
@@ -41,6 +48,11 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
+def _specs():
+    from .campaign import shipped_specs
+    return ', '.join(shipped_specs())
+
+
 def _parser():
     parser = _Parser(prog='python -m ftc',
                      description="IT2 T-S fuzzy fault diagnosis and "
@@ -52,6 +64,12 @@ def _parser():
     run.add_argument('--plant', choices=('fuzzy', 'nonlinear'),
                      help="override the scenario's plant: the IT2 T-S "
                      "model (as the paper) or the nonlinear winged cone")
+    run.add_argument('--seed', type=int, help="override the noise seed")
+    run.add_argument('--set', action='append', default=[],
+                     metavar='KEY=VALUE', dest='settings',
+                     help="set a dotted scenario key to a TOML value, e.g. "
+                     "diagnosis.epsilon=0.6 or faults[0].magnitude=20 "
+                     "(repeatable)")
     chk = sub.add_parser('check', help="check a scenario file")
     chk.add_argument('scenario', help="shipped name (e.g. paper) or path")
     des = sub.add_parser('design', help="solve the paper's design set for "
@@ -61,7 +79,110 @@ def _parser():
                      help="'clarabel' (default) or a PICOS solver name")
     des.add_argument('--faults', type=int, default=2,
                      help="simultaneous sensor faults m (default 2)")
+    camp = sub.add_parser(
+        'campaign', help="run or resume a Monte Carlo campaign (or: "
+        "campaign mdf ...)",
+        description="Run a Monte Carlo campaign of case-study scenarios "
+        "in parallel; rerun the same command to resume. Shipped specs: "
+        f"{_specs()}. 'python -m ftc campaign mdf --help': the minimum "
+        "detectable fault.")
+    camp.add_argument('spec', help="shipped spec name or TOML path")
+    camp.add_argument('--out', required=True, help="output directory")
+    camp.add_argument('--cases', type=int, help="number of cases")
+    camp.add_argument('--seed', type=int, help="campaign seed")
+    camp.add_argument('--workers', type=int,
+                      help="worker processes (default: the cores)")
+    camp.add_argument('--scheduler', help="'processes' (default), "
+                      "'dask-local' or a Dask address tcp://host:port")
+    camp.add_argument('--timeout', type=float,
+                      help="seconds per case before it is failed")
+    camp.add_argument('--force', action='store_true',
+                      help="start afresh in a directory holding another "
+                      "campaign")
+    camp.add_argument('--retry-failed', action='store_true',
+                      help="run the failed cases again")
+    camp.add_argument('--no-progress', action='store_true',
+                      help="no progress bar")
     return parser
+
+
+def _mdf_parser():
+    p = _Parser(prog='python -m ftc campaign mdf',
+                description="Minimum detectable fault: the smallest "
+                "magnitude detected within DELAY seconds in at least "
+                "FRACTION of the noise seeds, by bisection.")
+    p.add_argument('base', help="a scenario (e.g. paper) or a campaign "
+                   f"spec ({_specs()})")
+    p.add_argument('--sensor', required=True)
+    p.add_argument('--kind', default='bias')
+    p.add_argument('--delay', type=float, default=1.0)
+    p.add_argument('--fraction', type=float, default=0.95)
+    p.add_argument('--seeds', type=int, default=10)
+    p.add_argument('--onset', type=float)
+    p.add_argument('--low', type=float)
+    p.add_argument('--high', type=float)
+    p.add_argument('--rtol', type=float, default=0.05)
+    p.add_argument('--workers', type=int)
+    p.add_argument('--scheduler')
+    p.add_argument('--out', help="write mdf.json there")
+    return p
+
+
+def _mdf_spec(base):
+    """A campaign spec, or a scenario wrapped as one."""
+    import tomllib
+
+    from .campaign import load_spec, shipped_specs
+    if base in shipped_specs():
+        return load_spec(base)
+    path = Path(base)
+    if path.suffix == '.toml' and path.is_file():
+        try:
+            if 'base' in tomllib.loads(path.read_text()):
+                return load_spec(path)
+        except tomllib.TOMLDecodeError as exc:
+            raise UsageError(f"{base} is not valid TOML ({exc})") from exc
+    return load_spec(dict(base=base, name='mdf'))
+
+
+def _campaign(args):
+    from .campaign import run
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    if args.cases is not None and args.cases < 1:
+        raise UsageError(f"--cases must be at least 1, got {args.cases}")
+    res = run(args.spec, args.out, cases=args.cases, seed=args.seed,
+              workers=args.workers, scheduler=args.scheduler,
+              timeout=args.timeout, force=args.force,
+              retry_failed=args.retry_failed,
+              progress=not args.no_progress)
+    s = res['summary']
+    share = s['isolation']['share_correct']
+    fa = s['false_alarms']
+    print(f"{s['spec']}: {s['cases']} cases ({res['ran']} run now, "
+          f"{res['skipped']} already done; {s['failed']} failed); isolation "
+          f"correct {'n/a' if share is None else f'{share:.1%}'}, false "
+          f"alarms {fa['count']}/{s['ok']}; report in "
+          f"{Path(args.out) / 'campaign.html'}")
+
+
+def _mdf(argv):
+    from .campaign import mdf
+    args = _mdf_parser().parse_args(argv)
+    res = mdf(_mdf_spec(args.base), args.sensor, args.kind, args.delay,
+              args.fraction, args.seeds, onset=args.onset, low=args.low,
+              high=args.high, rtol=args.rtol, workers=args.workers,
+              scheduler=args.scheduler)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / 'mdf.json').write_text(json.dumps(res, indent=1))
+    mag = res['magnitude']
+    print(f"{args.kind} on {args.sensor}: " + (
+        f"minimum detectable magnitude {mag:.4g} (bracket "
+        f"{res['bracket'][0]:.4g}-{res['bracket'][1]:.4g}, "
+        f"{len(res['steps'])} steps)" if mag is not None else
+        f"not detected up to {res['bracket'][1]:.4g}"))
 
 
 def run_design(out, solver='clarabel', faults=2, progress=print):
@@ -107,14 +228,35 @@ def main(argv=None):
     """Entry point; returns the process exit code."""
     from design import InfeasibleDesignError
 
-    from .scenario import ScenarioError, load_scenario
+    from .scenario import (ScenarioError, apply_setting, load_scenario,
+                           parse_scenario, scenario_table)
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
+        if argv[:2] == ['campaign', 'mdf']:
+            from .campaign import CampaignError
+            try:
+                _mdf(argv[2:])
+            except (CampaignError, ScenarioError) as exc:
+                raise UsageError(str(exc)) from exc
+            return 0
         args = _parser().parse_args(argv)
+        if args.command == 'campaign':
+            from .campaign import CampaignError
+            try:
+                _campaign(args)
+            except (CampaignError, ScenarioError) as exc:
+                raise UsageError(str(exc)) from exc
+            return 0
         if args.command == 'run':
             from .casestudy import run_case
             from .report import write_outputs
             try:
-                sc = load_scenario(args.scenario)
+                table, source = scenario_table(args.scenario)
+                for setting in args.settings:
+                    apply_setting(table, setting)
+                if args.seed is not None:
+                    table['seed'] = args.seed
+                sc = parse_scenario(table, source)
             except ScenarioError as exc:
                 raise UsageError(str(exc)) from exc
             if args.plant:
