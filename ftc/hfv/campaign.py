@@ -578,12 +578,11 @@ def _work(task):
     index, sc, key = task
     start = time.perf_counter()
     try:
-        designs = _STATE['designs'].get(key)
-        if designs is None:
+        if key not in _STATE['designs']:
             raise RuntimeError(_STATE['design_errors'].get(
                 key, "no design set for this case"))
         with _deadline(_STATE['timeout']):
-            results = _STATE['runner'](sc, designs)
+            results = _STATE['runner'](sc, _STATE['designs'][key])
         status, error = 'ok', None
     except CaseTimeout:
         results, status = {}, 'failed'
@@ -853,9 +852,10 @@ def _check_dir(out):
 
 def _same_spec(a, b):
     # Cases depend on (seed, index) only: a different count extends or
-    # shortens the same campaign.
-    return {k: v for k, v in a.items() if k != 'cases'} == \
-        {k: v for k, v in b.items() if k != 'cases'}
+    # shortens the same campaign; the timeout changes no finished case.
+    free = ('cases', 'timeout')
+    return {k: v for k, v in a.items() if k not in free} == \
+        {k: v for k, v in b.items() if k not in free}
 
 
 def run(spec, out, cases=None, seed=None, workers=None, scheduler=None,
@@ -952,8 +952,7 @@ def run(spec, out, cases=None, seed=None, workers=None, scheduler=None,
             todo = todo[:limit]
         from .casestudy import design_key
         designs, errors, record = _solve_designs(
-            [c['scenario'] for c in todo] or
-            [all_cases[0]['scenario']], designer or _real_designer)
+            [c['scenario'] for c in todo], designer or _real_designer)
         drec = out / 'designs.json'
         if drec.exists():
             record = {**json.loads(drec.read_text()), **record}

@@ -1,0 +1,442 @@
+"""Monte Carlo campaigns: reproducible cases, designs once, resume, failures,
+the Dask path, the spec errors and the command line.
+
+Most tests use a stub runner and designer (seconds); one runs two real
+short cases of the case study end to end through the command line, and
+the Dask test runs the same two cases on a 2-worker LocalCluster and
+compares the tables.
+"""
+
+import json
+import shlex
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from ftc import hfv
+from ftc.hfv import campaign as C
+from ftc.hfv import campaign_report as R
+from ftc.hfv.cli import main
+
+pytestmark = pytest.mark.filterwarnings(
+    'ignore::DeprecationWarning')        # fork with threads (3.12+)
+
+
+def stub_designer(sc):
+    return SimpleNamespace(key=hfv.design_key(sc), design_s=0.0,
+                           record={'stub': {'feasible': True}})
+
+
+def stub_runner(sc, designs):
+    """A diagnosis that is right, 0.2 s late and 1 % off, from the scenario."""
+    faults = sc['faults']
+    first = min((f['onset'] for f in faults), default=None)
+    return dict(
+        scenario=sc['name'], seed=sc['seed'],
+        detection=dict(alarm_time=None if first is None else first + 0.2,
+                       false_alarms=0),
+        isolation=dict(sensors=sorted(f['sensor'] for f in faults) or None,
+                       decision_time=None if first is None else
+                       max(f['onset'] for f in faults) + 0.5),
+        estimation=dict(fault_rmse={f['sensor']: 0.01 * abs(f['magnitude'])
+                                    for f in faults}),
+        tracking=dict(ftc=dict(V_rmse=1.0, h_rmse=2.0),
+                      nominal=dict(V_rmse=4.0, h_rmse=10.0)))
+
+
+def failing_runner(sc, designs):
+    if sc['name'].endswith('1'):
+        raise np.linalg.LinAlgError("integrator blew up\nat t = 3")
+    if sc['name'].endswith('2'):
+        while True:                   # never returns: the timeout ends it
+            time.sleep(0.01)
+    return stub_runner(sc, designs)
+
+
+def _stable(table):
+    """The table without wall times (and timings), for comparisons."""
+    drop = [c for c in table.columns if c == 'wall_s' or
+            c.startswith('timing.')]
+    return table.drop(columns=drop).sort_values('index').reset_index(
+        drop=True)
+
+
+def _run(spec, out, **kw):
+    kw.setdefault('scheduler', 'serial')
+    return C.run(spec, out, runner=kw.pop('runner', stub_runner),
+                 designer=stub_designer, progress=False, **kw)
+
+
+# ----------------------------------------------------------- the cases
+
+def test_a_case_depends_on_the_seed_and_its_index_only():
+    full = C.cases_of('paper-mixed', stop=6)
+    alone = C.cases_of('paper-mixed', start=4, stop=5)[0]
+    assert alone == full[4]
+    again = C.cases_of('paper-mixed', stop=6)
+    assert again == full
+    assert full[4]['scenario'] != full[5]['scenario']
+    other = C.cases_of(dict(C.load_spec('paper-mixed'), seed=1), stop=6)
+    assert other[4]['scenario']['faults'] != full[4]['scenario']['faults']
+    # The faulty set cycles with the index; the draws differ.
+    assert other[4]['params']['faulty'] == full[4]['params']['faulty']
+
+
+def test_modes_kinds_and_ranges_follow_the_spec():
+    pairs = C.cases_of('paper-pairs', stop=10)
+    assert len({tuple(c['params']['faulty']) for c in pairs}) == 10
+    assert all(len(c['params']['faulty']) == 2 for c in pairs)
+    mixed = C.cases_of(dict(C.load_spec('paper-mixed'), cases=45))
+    kinds = {k for c in mixed for k in c['params']['kind'].values()}
+    assert kinds == {'bias', 'sinusoid', 'ramp'}
+    assert {len(c['params']['faulty']) for c in mixed} == {1, 2}
+    for c in mixed:
+        for f in c['scenario']['faults']:
+            lo, hi = C.MAGNITUDES[f['sensor']]
+            amp = c['params']['amplitude'][f['sensor']]
+            assert lo <= amp <= hi
+            assert 15.0 <= f['onset'] <= 30.0
+            if f['kind'] == 'sinusoid':
+                assert 0.5 <= f['omega'] <= 2.0
+            if f['kind'] == 'ramp':      # reaches amp after ramp_time
+                assert abs(f['magnitude']) * 10.0 == pytest.approx(amp)
+    signs = {np.sign(f['magnitude']) for c in mixed
+             for f in c['scenario']['faults']}
+    assert signs == {-1.0, 1.0}
+    free = C.cases_of('paper-faultfree')
+    assert len(free) == 20 and all(not c['scenario']['faults']
+                                   for c in free)
+    assert len({c['params']['seed'] for c in free}) == 20
+    corners = C.cases_of('nonlinear-faultfree')
+    for c in corners:
+        assert c['scenario']['plant'] == 'nonlinear'
+        assert {abs(v) for v in c['scenario']['uncertainty'].values()} == \
+            {0.1}
+    assert len({tuple(c['scenario']['uncertainty'].values())
+                for c in corners}) > 5
+    spec = C.parse_spec(dict(base='paper', cases=6, faults=dict(
+        mode='list', sets=[['h'], ['q', 'V']], order='cycle'),
+        uncertainty=dict(mode='uniform', box=dict(dm=0.05))))
+    cases = C.cases_of(spec)
+    assert [c['params']['faulty'] for c in cases] == [['h'], ['V', 'q']] * 3
+    for c in cases:
+        u = c['scenario']['uncertainty']
+        assert abs(u['dm']) <= 0.05 and u['dIyy'] == 0.0
+
+
+def test_a_case_command_line_reruns_its_scenario():
+    spec = dict(C.load_spec('nonlinear-faultfree'))
+    spec['faults'] = dict(C.load_spec('paper-mixed')['faults'])
+    for case in C.cases_of(spec, stop=4):
+        words = shlex.split(case['command'])
+        assert words[:5] == ['python', '-m', 'ftc', 'run', 'nonlinear']
+        table, source = hfv.scenario_table(words[4])
+        for k, w in enumerate(words):
+            if w == '--set':
+                hfv.apply_setting(table, words[k + 1])
+            if w == '--seed':
+                table['seed'] = int(words[k + 1])
+        sc = hfv.parse_scenario(table, source)
+        assert dict(sc, name='') == dict(case['scenario'], name='')
+
+
+BAD_SPECS = [
+    (dict(cases=3), "'base' is missing"),
+    (dict(base='nowhere'), "'base': scenario: 'nowhere' is neither"),
+    (dict(base='paper', cases=0), "'cases' must be an integer >= 1"),
+    (dict(base='paper', seed=-1), "'seed' must be an integer >= 0"),
+    (dict(base='paper', cses=3), "unknown key 'cses'"),
+    (dict(base='paper', faults=dict(mdoe='pairs')),
+     "unknown key 'faults.mdoe'"),
+    (dict(base='paper', faults=dict(mode='triples')), "'faults.mode' must"),
+    (dict(base='paper', faults=dict(kinds=[])), "'faults.kinds' must be a "
+     "non-empty"),
+    (dict(base='paper', faults=dict(kinds=['bais'])),
+     r"'faults.kinds\[0\]' must be one of"),
+    (dict(base='paper', faults=dict(mode='list')), "'faults.sets' must be a "
+     "non-empty"),
+    (dict(base='paper', faults=dict(mode='list', sets=[['V', 'x']])),
+     r"'faults.sets\[0\]' names 'x'"),
+    (dict(base='paper', faults=dict(sets=[['V']])), "'faults.sets' is read "
+     "only with mode 'list'"),
+    (dict(base='paper', faults=dict(onset=[30.0, 15.0])),
+     r"'faults.onset' must be \[low, high\]"),
+    (dict(base='paper', faults=dict(magnitude=dict(V=[-1.0, 5.0]))),
+     "'faults.magnitude.V' must be >= 0"),
+    (dict(base='paper', faults=dict(magnitude=dict(x=[1.0, 5.0]))),
+     "unknown key 'faults.magnitude.x'"),
+    (dict(base='paper', noise=dict(seeds=[])), "'noise.seeds' is an empty"),
+    (dict(base='paper', uncertainty=dict(mode='corner')),
+     "'uncertainty.mode' must be"),
+    (dict(base='paper', uncertainty=dict(box=dict(dm=2.0))),
+     "'uncertainty.box.dm' must be a number in"),
+    (dict(base='paper', plant='linear'), "'plant' must be"),
+    (dict(base='paper', timeout=0), "'timeout' must be a positive"),
+    (dict(base='paper', scenario=dict(final_tme=3.0)),
+     "'scenario': scenario: unknown key 'final_tme'"),
+]
+
+
+@pytest.mark.parametrize('data, message', BAD_SPECS,
+                         ids=[m for _, m in BAD_SPECS])
+def test_spec_errors_name_the_key(data, message):
+    with pytest.raises(C.CampaignError, match=message) as info:
+        C.parse_spec(data)
+    assert '\n' not in str(info.value)
+
+
+def test_malformed_toml_spec(tmp_path):
+    path = tmp_path / 'bad.toml'
+    path.write_text('base = "paper"\ncases = [\n')
+    with pytest.raises(C.CampaignError, match='is not valid TOML'):
+        C.load_spec(path)
+
+
+# ------------------------------------------------------ running and resuming
+
+SMALL = dict(base='paper', name='small', cases=3, seed=5,
+             faults=dict(mode='pairs+singles', kinds=['bias', 'sinusoid']))
+
+
+def test_designs_are_solved_once_and_recorded(tmp_path):
+    calls = []
+
+    def designer(sc):
+        calls.append(sc['name'])
+        return stub_designer(sc)
+    res = C.run(SMALL, tmp_path, runner=stub_runner, designer=designer,
+                scheduler='processes', workers=2, progress=False)
+    assert len(calls) == 1
+    record = json.loads((tmp_path / 'designs.json').read_text())
+    (only,) = record.values()
+    assert only['feasible'] and only['designs'] == {'stub':
+                                                    {'feasible': True}}
+    assert list(res['table']['status']) == ['ok'] * 3
+    assert (tmp_path / 'cases.parquet').exists()
+    back = pd.read_parquet(tmp_path / 'cases.parquet')
+    assert list(back['index']) == [0, 1, 2]
+    assert json.loads(back['case.faulty'][0]) == res['table'][
+        'case.faulty'][0]
+
+
+def test_an_interrupted_campaign_resumes_to_the_same_table(tmp_path):
+    clean = _run(SMALL, tmp_path / 'clean', scheduler='processes',
+                 workers=2)['table']
+    part = _run(SMALL, tmp_path / 'part', limit=2)
+    assert part['ran'] == 2 and len(part['table']) == 2
+    # A kill while writing leaves a cut line: dropped, the case rerun.
+    lines = tmp_path / 'part' / 'cases.jsonl'
+    text = lines.read_text().splitlines()
+    lines.write_text(text[0] + '\n' + text[1][:40])
+    rest = _run(SMALL, tmp_path / 'part')
+    assert (rest['ran'], rest['skipped']) == (2, 1)
+    pd.testing.assert_frame_equal(_stable(rest['table']), _stable(clean))
+    again = _run(SMALL, tmp_path / 'part')
+    assert (again['ran'], again['skipped']) == (0, 3)
+    summary = json.loads((tmp_path / 'part' / 'summary.json').read_text())
+    assert summary['cases'] == 3 and summary['isolation']['correct'] == 3
+
+
+def test_failures_and_timeouts_are_recorded_and_the_campaign_goes_on(
+        tmp_path):
+    spec = dict(SMALL, cases=4)
+    res = C.run(spec, tmp_path, runner=failing_runner,
+                designer=stub_designer, scheduler='processes', workers=2,
+                timeout=1.0, progress=False)
+    t = res['table'].set_index('index')
+    assert list(t['status']) == ['ok', 'failed', 'failed', 'ok']
+    assert t.loc[1, 'error'] == 'LinAlgError: integrator blew up'
+    assert t.loc[2, 'error'] == 'timeout after 1 s'
+    assert t.loc[2, 'wall_s'] < 5.0
+    assert res['summary']['failures'] == [
+        dict(index=1, error='LinAlgError: integrator blew up'),
+        dict(index=2, error='timeout after 1 s')]
+    html = (tmp_path / 'campaign.html').read_text()
+    assert 'integrator blew up' in html
+    # Failed cases are done; --retry-failed runs them again.
+    assert _run(spec, tmp_path)['ran'] == 0
+    retry = _run(spec, tmp_path, retry_failed=True)
+    assert retry['ran'] == 2 and set(retry['table']['status']) == {'ok'}
+
+
+def test_an_infeasible_design_set_fails_its_cases_only(tmp_path):
+    def designer(sc):
+        raise hfv.campaign.CampaignError("theorem1 infeasible")
+    res = C.run(dict(SMALL, cases=2), tmp_path, runner=stub_runner,
+                designer=designer, scheduler='serial', progress=False)
+    assert set(res['table']['status']) == {'failed'}
+    assert 'theorem1 infeasible' in res['table']['error'][0]
+    (rec,) = json.loads((tmp_path / 'designs.json').read_text()).values()
+    assert rec['feasible'] is False
+
+
+def test_another_spec_in_the_same_directory_is_refused(tmp_path):
+    _run(SMALL, tmp_path)
+    with pytest.raises(C.CampaignError, match='holds another campaign'):
+        _run(dict(SMALL, seed=6), tmp_path)
+    # More cases of the same campaign extend it.
+    more = _run(dict(SMALL, cases=4), tmp_path)
+    assert (more['ran'], more['skipped']) == (1, 3)
+    fresh = _run(dict(SMALL, seed=6), tmp_path, force=True)
+    assert fresh['ran'] == 3
+
+
+def test_summary_statistics():
+    rows = [
+        # Correct, detected after 0.5 s; the timeline names h too early.
+        {'index': 0, 'status': 'ok', 'case.faulty': ['V', 'h'],
+         'case.onset.V': 20.0, 'case.onset.h': 25.0,
+         'case.amplitude.V': 10.0, 'case.amplitude.h': 100.0,
+         'detection.alarm_time': 20.5, 'detection.false_alarms': 0,
+         'isolation.sensors': ['V', 'h'],
+         'isolation.timeline': [{'time': 21.0, 'sensors': ['V']},
+                                {'time': 24.0, 'sensors': ['V', 'h']}],
+         'estimation.fault_rmse.V': 1.0, 'estimation.fault_rmse.h': 2.0,
+         'tracking.ftc.V_rmse': 1.0, 'tracking.nominal.V_rmse': 4.0},
+        # Wrong set, a false alarm before the onset, delay unmeasured.
+        {'index': 1, 'status': 'ok', 'case.faulty': ['q'],
+         'case.onset.q': 20.0, 'case.amplitude.q': 0.01,
+         'detection.alarm_time': 3.0, 'detection.false_alarms': 1,
+         'detection.delay': 2.5, 'isolation.sensors': ['alpha'],
+         'isolation.decision_time': 23.0,
+         'isolation.status': 'decided'},
+        # Fault-free with an alarm: a false alarm; nothing decided.
+        {'index': 2, 'status': 'ok', 'case.faulty': [],
+         'detection.alarm_time': 40.0, 'isolation.sensors': None},
+        {'index': 3, 'status': 'failed', 'error': 'boom'},
+    ]
+    s = R.summarise(pd.DataFrame(rows))
+    assert (s['cases'], s['ok'], s['failed']) == (4, 3, 1)
+    iso = s['isolation']
+    assert iso['confusion'] == {'V+h': {'V+h': 1}, 'q': {'alpha': 1},
+                                'none': {'none': 1}}
+    assert iso['share_correct'] == pytest.approx(2 / 3)
+    assert iso['status'] == {'decided': 1}
+    assert s['detection']['delays']['median'] == pytest.approx(1.5)
+    assert s['detection']['within_1s'] == 0.5
+    fa = s['false_alarms']
+    assert fa['cases'] == [1, 2] and fa['rate'] == pytest.approx(2 / 3)
+    lo, hi = R.wilson(2, 3)
+    assert fa['wilson95'] == [lo, hi] and lo < 2 / 3 < hi
+    assert s['early_decisions']['cases'] == [
+        dict(index=0, time=24.0, sensors=['h'])]
+    assert s['estimation']['per_sensor']['V']['median'] == 0.1
+    assert s['estimation']['per_set']['V+h']['max'] == 0.1
+    assert s['tracking']['nominal_V']['median'] == 0.25
+    assert s['failures'] == [dict(index=3, error='boom')]
+
+
+def test_wilson_interval_matches_the_formula():
+    lo, hi = R.wilson(5, 50)
+    assert (round(lo, 4), round(hi, 4)) == (0.0435, 0.2136)
+
+
+def test_mdf_bisects_to_the_detection_boundary():
+    def runner(sc, designs):
+        f = sc['faults'][0]
+        # Detection needs more than 2 + (seed % 3): harder on some seeds.
+        hit = abs(f['magnitude']) > 2.0 + sc['seed'] % 3
+        return dict(detection=dict(alarm_time=f['onset'] + 0.5 if hit
+                                   else None))
+    res = C.mdf(dict(base='paper', seed=3), 'h', 'bias', seeds=6,
+                fraction=0.5, low=0.1, high=8.0, rtol=0.01,
+                scheduler='serial', runner=runner, designer=stub_designer)
+    seeds = [int(C._rng(3, k).integers(2 ** 31)) for k in range(6)]
+    need = sorted(2.0 + s % 3 for s in seeds)[2]    # half of the seeds
+    assert res['magnitude'] == pytest.approx(need, rel=0.02)
+    assert res['steps'][0] == dict(magnitude=8.0, detected=1.0)
+
+
+# ------------------------------------------------- real cases, CLI and Dask
+
+TINY = """
+name = "tiny"
+base = "paper"
+cases = 2
+seed = 11
+[scenario]
+final_time = 7.0
+[faults]
+mode = "pairs"
+kinds = ["bias"]
+onset = [1.0, 2.0]
+"""
+
+
+@pytest.fixture(scope='module')
+def tiny_run(tmp_path_factory):
+    """Two real short cases through the command line (process pool)."""
+    root = tmp_path_factory.mktemp('tiny')
+    spec = root / 'tiny.toml'
+    spec.write_text(TINY)
+    out = root / 'out'
+    code = main(['campaign', str(spec), '--out', str(out), '--workers', '2',
+                 '--no-progress'])
+    return code, spec, out
+
+
+def test_two_real_cases_end_to_end(tiny_run, capsys):
+    code, spec, out = tiny_run
+    assert code == 0
+    for name in ('spec.json', 'designs.json', 'cases.jsonl',
+                 'cases.parquet', 'summary.json', 'campaign.html'):
+        assert (out / name).exists(), name
+    table = C.load(out)
+    assert list(table['status']) == ['ok', 'ok'], list(table['error'])
+    assert list(table['case.faulty']) == [['V', 'gamma'], ['V', 'h']]
+    assert (table['detection.alarm_time'] >= 1.0).all()
+    assert (table['timing.design_s'] == 0.0).all()   # solved once, above
+    (rec,) = json.loads((out / 'designs.json').read_text()).values()
+    assert rec['designs']['theorem1']['feasible']
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['ok'] == 2
+    html = (out / 'campaign.html').read_text()
+    assert 'data:image/png;base64,' in html and '--set' in html
+    # Rerun: nothing left to do.
+    assert main(['campaign', str(spec), '--out', str(out),
+                 '--no-progress']) == 0
+    assert '0 run now, 2 already done' in capsys.readouterr().out
+
+
+def test_dask_local_cluster_gives_the_same_table(tiny_run, tmp_path):
+    pytest.importorskip('distributed')
+    _, spec, out = tiny_run
+    res = C.run(spec, tmp_path, scheduler='dask-local', workers=2,
+                progress=False)
+    pd.testing.assert_frame_equal(_stable(res['table']),
+                                  _stable(C.load(out)))
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['campaign', 'nope', '--out', '{tmp}'], "'nope' is neither a shipped"),
+    (['campaign', 'paper-pairs', '--out', '{tmp}', '--workers', '0'],
+     '--workers must be at least 1'),
+    (['campaign', 'paper-pairs', '--out', '{tmp}', '--cases', '0'],
+     '--cases must be at least 1'),
+    (['campaign', 'paper-pairs', '--out', '/proc/no/such'], 'not writable'),
+    (['campaign', 'paper-pairs', '--out', '{tmp}', '--scheduler',
+      'tcp://127.0.0.1:9'], "'scheduler' tcp://127.0.0.1:9 is not "
+     "reachable"),
+    (['campaign', 'paper-pairs', '--out', '{tmp}', '--scheduler', 'mpi'],
+     "'scheduler' must be"),
+    (['campaign', '{tmp}/bad.toml', '--out', '{tmp}'], "unknown key 'cses'"),
+    (['campaign', 'mdf', 'paper', '--sensor', 'x'], "'sensor' must be one"),
+    (['run', 'paper', '--out', '{tmp}', '--set', 'faults[4].onset=1'],
+     "--set faults\\[4\\].onset: 'faults' has 2 entries"),
+    (['run', 'paper', '--out', '{tmp}', '--set', 'diagnosis.epsilon="x"'],
+     "'diagnosis.epsilon' must be a number"),
+])
+def test_command_line_errors_exit_2_with_one_line(argv, message, tmp_path,
+                                                  capsys):
+    (tmp_path / 'bad.toml').write_text('base = "paper"\ncses = 3\n')
+    start = time.perf_counter()
+    code = main([a.replace('{tmp}', str(tmp_path)) for a in argv])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count('\n') == 1, err
+    assert pytest.importorskip('re').search(message, err), err
+    assert time.perf_counter() - start < 10.0
+    assert not (tmp_path / 'cases.jsonl').exists()
