@@ -1,0 +1,68 @@
+"""Campaign throughput: a `paper` campaign on 1 and 2 local workers and on a
+2-worker Dask LocalCluster.
+
+Prints cases per minute, the parallel efficiency of 2 workers against 1
+(goal: at least 0.8), Dask's overhead against the process pool with the
+same workers (goal: under 10 %), and the design time, solved once per
+campaign (a per-case design would cost it ``cases`` times).  The times
+are wall times of `ftc.hfv.campaign.run` minus its one design solve, so
+they measure the case throughput; all three runs draw the same cases.
+
+Usage: ``python benchmarks/campaign.py [--cases 16] [--workers 2]``.
+"""
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+from ftc.hfv import campaign
+
+
+def _timed(spec, out, cases, workers, scheduler):
+    start = time.perf_counter()
+    res = campaign.run(spec, out, cases=cases, workers=workers,
+                       scheduler=scheduler, progress=False, report=False)
+    wall = time.perf_counter() - start
+    (rec,) = json.loads((Path(out) / 'designs.json').read_text()).values()
+    failed = int((res['table']['status'] != 'ok').sum())
+    return wall - rec['design_s'], rec['design_s'], failed, res['table']
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument('--cases', type=int, default=16)
+    p.add_argument('--workers', type=int, default=2)
+    p.add_argument('--spec', default='paper-pairs')
+    args = p.parse_args(argv)
+    runs = [('process pool, 1 worker', 1, 'processes'),
+            (f"process pool, {args.workers} workers", args.workers,
+             'processes'),
+            (f"Dask LocalCluster, {args.workers} workers", args.workers,
+             'dask-local')]
+    times, tables = {}, {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for n, (label, workers, scheduler) in enumerate(runs):
+            cases_s, design_s, failed, table = _timed(
+                args.spec, Path(tmp) / str(n), args.cases, workers,
+                scheduler)
+            times[n], tables[n] = cases_s, table
+            print(f"{label:32s} {cases_s:7.1f} s for {args.cases} cases "
+                  f"({60 * args.cases / cases_s:5.1f} cases/min, {failed} "
+                  f"failed); design solved once: {design_s:.1f} s")
+    eff = times[0] / (args.workers * times[1])
+    over = times[2] / times[1] - 1.0
+    same = all(tables[0][c].equals(tables[k][c]) for k in (1, 2)
+               for c in ('detection.alarm_time', 'isolation.sensors'))
+    print(f"parallel efficiency on {args.workers} workers: {eff:.2f} "
+          f"(goal >= 0.8)")
+    print(f"Dask overhead against the process pool: {100 * over:+.1f} % "
+          f"(goal < 10 %)")
+    print(f"design time counted once: {design_s:.1f} s per campaign "
+          f"(solved per case: {args.cases * design_s:.0f} s); same alarms "
+          f"and decisions on all three: {same}")
+
+
+if __name__ == '__main__':
+    main()
