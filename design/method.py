@@ -29,7 +29,7 @@ from .models import vertices
 from .nominal import nominal_controller
 from .observer import isolation_bank, lipschitz_observer
 from .result import InfeasibleDesignError
-from .thresholds import residual_bound
+from .thresholds import fault_sensitivity, residual_bound
 
 __all__ = ['MethodDesign', 'method_designs', 'fault_matrix', 'set_name']
 
@@ -157,6 +157,31 @@ class MethodDesign:
                                          **options)
                 for o in (self.bank or []) if o.isolable}
         return det, bank
+
+    def fault_signatures(self, model, bounds, fault_scale, **options):
+        """The bank's fault signature with numbers (`fault_sensitivity`).
+
+        Parameters
+        ----------
+        model : IT2TSSystem
+            The residual generators' design model.
+        bounds : dict
+            Faulty set -> the thresholds of that observer (the bank part
+            of `residual_bounds`).
+        fault_scale : array_like
+            Smallest fault of interest per sensor.
+        **options
+            Passed to `fault_sensitivity` (``band``, ``active``).
+
+        Returns
+        -------
+        dict
+            Faulty set -> sensitivity per sensor (0 for the ignored ones).
+        """
+        return {o.faulty: fault_sensitivity(o.result, model,
+                                            bounds[o.faulty], fault_scale,
+                                            **options)
+                for o in (self.bank or []) if o.isolable}
 
 
 def _recorded(record, key, fn, variants=None):

@@ -152,7 +152,8 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
                        active=1.0, state_scale=None, output_scale=None,
                        projection=None, max_rate=None, disturbance=None,
                        residual_scale=None, attenuation_weight=1.0,
-                       solver='clarabel', name=None, **options):
+                       decouple='auto', solver='clarabel', name=None,
+                       **options):
     """Observer gains H_i of the paper's Theorem 2 (eq. 32).
 
     Parameters
@@ -193,6 +194,16 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
         smallest fault of interest per sensor); `output_scale` by default.
     attenuation_weight : float, optional
         Weight of the squared gain bound in the objective.
+    decouple : {'auto', True, False}, optional
+        With a `disturbance`, True removes it exactly, which needs the
+        used outputs to see it (``rank(C D) = rank(D)``, a common C and
+        the full state): an unknown-input observer ``xhat = z + H_u y``
+        with ``H_u = D (C D)^+`` and ``dz = T f_TS(xhat, u) + H_i (yhat -
+        y)``, ``T = I - H_u C``, whose error ``de = (T A_i + H_i C) e``
+        does not depend on d (``T D = 0``); the gains are designed for
+        ``(T A_i, C)``.  False attenuates it (see `disturbance`).
+        ``'auto'`` decouples where that is possible and feasible and
+        attenuates elsewhere (``info['decoupling']`` says why not).
     solver : str, optional
     name : str, optional
         Name of the design in messages.
@@ -210,7 +221,9 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
         ``variables``: P, Q = 2 alpha P, kappa, rho, Y_i (solved, scaled
         coordinates); ``info``: ``lambda`` (eq. 40) and ``cond_P``
         (``lambda_max(P) / lambda_min(P)``, eq. 43) in those coordinates,
-        ``decay``, ``outputs``.
+        ``decay``, ``outputs``; with unknown-input decoupling also
+        ``input_gain`` (H_u, n x p_used) and ``input_transform`` (T), in
+        the model's units.
 
     Examples
     --------
@@ -219,6 +232,22 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
     >>> [H.shape for H in res.gains['H']], bool(res.info['lambda'] > 0)
     ([(5, 5), (5, 5)], True)
     """
+    if decouple == 'auto' and disturbance is not None:
+        # Exact decoupling where it is possible and its LMI feasible;
+        # attenuation otherwise.
+        kw = dict(decay=decay, outputs=outputs, lipschitz=lipschitz,
+                  active=active, state_scale=state_scale,
+                  output_scale=output_scale, projection=projection,
+                  max_rate=max_rate, disturbance=disturbance,
+                  residual_scale=residual_scale,
+                  attenuation_weight=attenuation_weight, solver=solver,
+                  name=name, **options)
+        try:
+            return lipschitz_observer(model, decouple=True, **kw)
+        except InfeasibleDesignError as exc:
+            res = lipschitz_observer(model, decouple=False, **kw)
+            res.info['decoupling'] = f"not used: {exc}"
+            return res
     alpha = float(decay)
     if not np.isfinite(alpha) or alpha <= 0:
         raise ValueError(f"'decay' must be positive, got {decay!r}")
@@ -244,23 +273,50 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
     # Scaled coordinates xs = Sx^-1 x; the reduced state is z = T xs.
     Sx, Sxi = np.diag(sx), np.diag(1 / sx)
     Syi = np.diag(1 / sy)
-    A = [T @ Sxi @ a @ Sx @ T.T for a in v.A]
-    C = [Syi @ c[rows] @ Sx @ T.T for c in v.C]
-    mu = v.lipschitz
-    # The nonlinear terms in the solved coordinates: they enter through
-    # T Sx^-1 and read x = Sx T' z, so scaling loses nothing (a plain
-    # ||g~|| <= mu ||e|| would cost the factor max(s_x) / min(s_x)).
-    maps = [v.lipschitz_terms(i, T @ Sxi, Sx @ T.T) for i in range(v.nrules)]
-
-    title = name or "Theorem 2, eq. (32) (Lipschitz observer)"
-    check_decay(list(zip(v.names, A, C)), alpha, title)
-    perf = None
+    Dm = None
     if disturbance is not None:
         Dm = np.asarray(disturbance, dtype=float)
         Dm = Dm[:, None] if Dm.ndim == 1 else Dm
         if Dm.ndim != 2 or Dm.shape[0] != n or not np.all(np.isfinite(Dm)):
             raise ValueError(f"'disturbance' must be a finite matrix with {n} "
                              f"rows, got shape {np.shape(disturbance)}")
+    if decouple not in ('auto', True, False):
+        raise ValueError(f"'decouple' must be 'auto', True or False, got "
+                         f"{decouple!r}")
+    # Unknown-input decoupling (scaled coordinates): H_u = D (C D)^+.
+    Tu = np.eye(n)
+    Hu = None
+    if Dm is not None and decouple is True:
+        Cs, Ds = Syi @ v.C[0][rows] @ Sx, Sxi @ Dm
+        CD = Cs @ Ds
+        rank = np.linalg.matrix_rank
+        why = None
+        if projection is not None:
+            why = "the observer estimates only part of the state"
+        elif not all(np.allclose(c, v.C[0]) for c in v.C):
+            why = "the rules' output matrices differ"
+        elif rank(CD, tol=1e-9 * max(np.abs(CD).max(), 1e-300)) != rank(Ds):
+            why = (f"rank(C D) = {rank(CD)} < rank(D) = {rank(Ds)}: the used "
+                   f"outputs do not see the disturbance")
+        if why:
+            raise StructuralInfeasibilityError(
+                name or "Theorem 2 (Lipschitz observer)",
+                f"no unknown-input decoupling: {why}")
+        Hu = Ds @ np.linalg.pinv(CD)
+        Tu = np.eye(n) - Hu @ Cs
+    A = [T @ Tu @ Sxi @ a @ Sx @ T.T for a in v.A]
+    C = [Syi @ c[rows] @ Sx @ T.T for c in v.C]
+    mu = v.lipschitz
+    # The nonlinear terms in the solved coordinates: they enter through
+    # T Sx^-1 and read x = Sx T' z, so scaling loses nothing (a plain
+    # ||g~|| <= mu ||e|| would cost the factor max(s_x) / min(s_x)).
+    maps = [v.lipschitz_terms(i, T @ Tu @ Sxi, Sx @ T.T)
+            for i in range(v.nrules)]
+
+    title = name or "Theorem 2, eq. (32) (Lipschitz observer)"
+    check_decay(list(zip(v.names, A, C)), alpha, title)
+    perf = None
+    if Dm is not None and Hu is None:
         sz = _scales(output_scale if residual_scale is None else
                      residual_scale, p, 'residual_scale')[rows]
         # The error xhat - x is driven by -D d; z is the residual of the
@@ -279,8 +335,11 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
         Hs = [np.linalg.inv(x['P']) @ x[f"Y{i}"] for i in range(v.nrules)]
         if projection is None:
             # Full state: x = Sx xs, residual in original units.
-            return {'H': [Sx @ h @ Syi for h in Hs], 'H_solved': Hs}, \
-                {'projection': np.eye(n), 'reconstruction': np.eye(n)}
+            info = {'projection': np.eye(n), 'reconstruction': np.eye(n)}
+            if Hu is not None:
+                info.update(input_gain=Sx @ Hu @ Syi,
+                            input_transform=Sx @ Tu @ Sxi)
+            return {'H': [Sx @ h @ Syi for h in Hs], 'H_solved': Hs}, info
         return {'H': [h @ Syi for h in Hs], 'H_solved': Hs}, \
             {'projection': T @ Sxi, 'reconstruction': Sx @ T.T}
 
@@ -297,6 +356,14 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
     if perf is not None:
         g = float(np.asarray(res.variables['g']).reshape(-1)[0])
         res.info['attenuation'] = float(np.sqrt(max(g, 0.0)))
+    if Hu is not None:
+        # Exact decoupling, checked: T D = 0 in the model's units.
+        TD = res.info['input_transform'] @ Dm
+        worst = float(np.max(np.abs(Sxi @ TD)))
+        res.checks.append(Check("T D = 0 (disturbance decoupled)", 'all',
+                                worst, False, worst <= 1e-9 * max(
+                                    1.0, float(np.abs(Sxi @ Dm).max()))))
+        res.info['attenuation'] = 0.0
     return res.require_ok()
 
 

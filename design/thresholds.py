@@ -35,7 +35,7 @@ from .models import vertices
 from .result import DesignResult
 
 __all__ = ['Threshold', 'threshold', 'ResidualBound', 'residual_bound',
-           'peak_gain']
+           'peak_gain', 'fault_sensitivity']
 
 
 @dataclass(frozen=True)
@@ -355,31 +355,128 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
         raise ValueError(f"'evaluation' must be 'rms', 'lowpass' or 'raw', "
                          f"got {evaluation!r}")
     dist, noise, werr = (np.zeros(len(rows)) for _ in range(3))
+    # An unknown-input observer (xhat = z + H_u y, dz = T f + H e) has
+    # error dynamics T A_i + H_i C, no d, and reads the noise through H_u.
+    Tu = observer.info.get('input_transform', np.eye(n))
+    Hu = observer.info.get('input_gain', np.zeros((n, len(rows))))
+    PiT = Pi @ Tu
     hidden = np.eye(n) - R @ Pi              # I - R Pi: what z does not see
     xu = np.abs(hidden) @ xb                 # bound on |x_u|
     for vv in vs:
         for i in range(vv.nrules):
             C = vv.C[i]
-            A_cl = Pi @ vv.A[i] @ R + H[i] @ C[rows] @ R
+            A_cl = PiT @ vv.A[i] @ R + H[i] @ C[rows] @ R
             Cr = C[rows] @ R
-            if d_bound and np.any(D):
+            into_d = PiT @ D
+            if d_bound and np.any(np.abs(into_d) > 1e-12 * np.abs(D).max()):
                 dist = np.maximum(dist, d_bound * peak_gain(
-                    A_cl, Pi @ D, Cr))
+                    A_cl, into_d, Cr))
             g = np.zeros(len(rows))
             for k in np.flatnonzero(w):
-                g += w[k] * peak_gain(A_cl, Pi[:, k:k + 1], Cr)
+                g += w[k] * peak_gain(A_cl, PiT[:, k:k + 1], Cr)
             if np.any(xu > 0) and np.any(np.abs(hidden) > 1e-12):
-                into = Pi @ vv.A[i]
+                into = PiT @ vv.A[i]
                 for k in np.flatnonzero(xu):
                     if np.any(into[:, k]):
                         g += xu[k] * peak_gain(A_cl, into[:, k:k + 1], Cr)
                 g += np.abs(C[rows]) @ xu
             werr = np.maximum(werr, g)
             if np.any(sd[rows]):
-                Bn = H[i] * sd[rows]
+                # eps = z - Pi T x: d eps = A_cl eps + (A_cl H_u - H) n,
+                # r = C R eps - (I - C H_u) n.
+                Bn = (A_cl @ Pi @ Hu - H[i]) * sd[rows]
                 X = la.solve_continuous_lyapunov(
                     A_cl, -(Bn @ Bn.T) * noise_sample)
                 filt = np.sqrt(np.maximum(np.diag(Cr @ X @ Cr.T), 0.0))
-                noise = np.maximum(noise, filt + sd[rows])
+                direct = (np.eye(len(rows)) - C[rows] @ Hu) * sd[rows]
+                noise = np.maximum(noise, filt + np.sqrt(
+                    (direct ** 2).sum(axis=1)))
     return ResidualBound(tuple(rows), dist, noise, werr, factor,
                          float(margin))
+
+
+def fault_sensitivity(observer, model, thresholds, fault_scale,
+                      band=(0.0, 2.0), active=(0.0, 1.0), points=41):
+    """How surely a sensor fault lifts an observer's residual over its
+    thresholds: the observer's row of the fault signature, with numbers.
+
+    A fault f on a used sensor j enters the observer as a measurement
+    error: from the error equation of `residual_bound`, its transfer to
+    the residual is ``G_j(s) = C R (sI - A_cl)^-1 (A_cl Pi H_u - H_i) e_j
+    - (I - C H_u) e_j``.  Per sensor, the value is
+
+        min over the band and the frozen rules of
+        max over channels k of |G_kj(i w)| * fault_scale_j / J_k,
+
+    the ratio of the residual that the smallest fault of interest keeps up
+    at the least favourable frequency, on the best channel, to that
+    channel's threshold.  Above 1 the observer fires on such a fault
+    whatever its frequency in the band; below 1 it may absorb it (an
+    observer whose gains track the sensor turns its fault into a state
+    error the residual no longer shows).  Ignored sensors get 0.
+
+    Parameters
+    ----------
+    observer : DesignResult
+        A `lipschitz_observer` result.
+    model : IT2TSSystem or sequence of local models
+    thresholds : ResidualBound or array_like
+        The observer's thresholds over its used outputs.
+    fault_scale : array_like, shape (p,)
+        Smallest fault of interest per sensor.
+    band : (float, float), optional
+        Frequencies of the faults (rad/s); 0 is a bias.
+    active : sequence of float, optional
+        Structure activations to cover.
+    points : int, optional
+        Frequencies sampled in the band.
+
+    Returns
+    -------
+    ndarray, shape (p,)
+
+    Examples
+    --------
+    >>> model = ftc.examples.four_sensor_model()
+    >>> obs = design.lipschitz_observer(model, decay=0.3, active=0.0)
+    >>> s = design.fault_sensitivity(obs, model, [0.05] * 4, [0.5] * 4,
+    ...                              active=[0.0])
+    >>> s.shape, bool(np.all(s > 0))
+    ((4,), True)
+    """
+    acts = [float(a) for a in np.atleast_1d(active)]
+    vs = [vertices(model, a) for a in acts]
+    n, p = vs[0].nstates, vs[0].noutputs
+    rows = list(observer.info.get('outputs', range(p)))
+    J = thresholds.threshold if isinstance(thresholds, ResidualBound) \
+        else np.asarray(thresholds, dtype=float).reshape(-1)
+    fs = np.asarray(fault_scale, dtype=float).reshape(-1)
+    if J.size != len(rows) or np.any(J <= 0):
+        raise ValueError(f"'thresholds' must be {len(rows)} positive numbers")
+    if fs.size != p or np.any(fs <= 0):
+        raise ValueError(f"'fault_scale' must be {p} positive numbers")
+    lo, hi = (float(b) for b in band)
+    if not 0 <= lo <= hi:
+        raise ValueError(f"'band' must satisfy 0 <= low <= high, got {band}")
+    w = np.linspace(lo, hi, max(int(points), 2))
+    Pi = observer.info.get('projection', np.eye(n))
+    R = observer.info.get('reconstruction', np.eye(n))
+    Tu = observer.info.get('input_transform', np.eye(n))
+    Hu = observer.info.get('input_gain', np.zeros((n, len(rows))))
+    out = np.full(len(rows), np.inf)
+    for vv in vs:
+        for i in range(vv.nrules):
+            C = vv.C[i][rows]
+            H = observer.gains['H'][i]
+            A_cl = Pi @ Tu @ vv.A[i] @ R + H @ C @ R
+            B = A_cl @ Pi @ Hu - H
+            Dd = -(np.eye(len(rows)) - C @ Hu)
+            k = A_cl.shape[0]
+            for wk in w:
+                G = C @ R @ np.linalg.solve(1j * wk * np.eye(k) - A_cl, B) \
+                    + Dd
+                ratio = np.max(np.abs(G) / J[:, None], axis=0) * fs[rows]
+                out = np.minimum(out, ratio)
+    full = np.zeros(p)
+    full[rows] = out
+    return full

@@ -92,7 +92,9 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
     Returns
     -------
     control.NonlinearIOSystem
-        States ``<prefix>_xhat_<state>``, the evaluation filter (if any)
+        States ``<prefix>_xhat_<state>`` (``<prefix>_z_<state>``, with
+        ``xhat = z + H_u y``, for an unknown-input observer), the
+        evaluation filter (if any)
         and ``<prefix>_alarmed`` (time spent in alarm);
         inputs: the model's inputs, then the measurements.
 
@@ -157,12 +159,19 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
     measured = _premise_source(model, premise)
 
     Hflat = H.reshape(H.shape[0], -1)
+    # An unknown-input observer (`design.lipschitz_observer` decoupled the
+    # disturbance): state z, xhat = z + H_u y, dz = T f_TS(xhat) + H e.
+    Hu = observer.info.get('input_gain')
+    Tu = observer.info.get('input_transform')
+
+    def estimate(x, y):
+        return x[:n] if Hu is None else x[:n] + Hu @ y
 
     def _residual(t, x, u):
-        xhat = x[:n]
+        xhat = estimate(x, u[nu:])
         h = model.grades(u[nu:] if measured else xhat)
         yhat = model._output(t, xhat, u[:nu], None, h=h)
-        return h, yhat - u[nu:]
+        return h, yhat - u[nu:], xhat
 
     memo = residual_memo(_residual, model, nu)
 
@@ -175,9 +184,9 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
         return rev, Jt, rev > Jt
 
     def upd(t, x, u, params):
-        h, e = residual(t, x, u, params)
-        dx = model._dynamics(t, x[:n], u[:nu], params, h=h) + \
-            (h @ Hflat).reshape(n, p) @ e
+        h, e, xhat = residual(t, x, u, params)
+        f = model._dynamics(t, xhat, u[:nu], params, h=h)
+        dx = (f if Tu is None else Tu @ f) + (h @ Hflat).reshape(n, p) @ e
         c = components(e)
         parts = [dx, ev.derivative(x[n:n + nev], c)]
         # Time spent in alarm: zero until the first alarm, then latched.
@@ -185,10 +194,10 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
         return np.concatenate(parts)
 
     def out(t, x, u, params):
-        _, e = residual(t, x, u, params)
+        _, e, xhat = residual(t, x, u, params)
         rev, Jt, on = alarm(t, x, components(e))
         return np.concatenate([[math.sqrt(e @ e), rev, Jt, 1.0 if on else
-                                0.0, 1.0 if x[-1] > 0 else 0.0], x[:n]])
+                                0.0, 1.0 if x[-1] > 0 else 0.0], xhat])
 
     Cc = model._C_common
 
@@ -197,16 +206,18 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
         if Cc is None:
             return np.stack([out(t, X[:, j], U[:, j], params)
                              for j, t in enumerate(T)], axis=1)
-        e = Cc @ X[:n] - U[nu:nu + p]
+        Xh = X[:n] if Hu is None else X[:n] + Hu @ U[nu:nu + p]
+        e = Cc @ Xh - U[nu:nu + p]
         r = np.sqrt((e * e).sum(axis=0))
         rev = ratio(ev.value(X[n:n + nev], components(e)))
         # A Threshold takes arrays; a constant one returns its value.
         Jt = np.broadcast_to(np.asarray(J(np.asarray(T, float)), float),
                              np.shape(T))
         return np.vstack([r, rev, Jt, (rev > Jt).astype(float),
-                          (X[-1] > 0).astype(float), X[:n]])
+                          (X[-1] > 0).astype(float), Xh])
 
-    states = [f"{prefix}_xhat_{s}" for s in model.state_labels] + \
+    kind = 'xhat' if Hu is None else 'z'
+    states = [f"{prefix}_{kind}_{s}" for s in model.state_labels] + \
         ([f"{prefix}_filter"] if nev == 1 else
          [f"{prefix}_filter[{j}]" for j in range(nev)]) + \
         [f"{prefix}_alarmed"]
@@ -224,7 +235,11 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
     blk._feedthrough = set(meas) | (set(model.input_labels) if has_d
                                     else set())
     blk.state_count = n
-    # Started at the plant's state, as in the paper (r(0) = 0).
-    blk.initial = lambda x0: np.concatenate([np.asarray(x0, float),
-                                             np.zeros(nev + 1)])
+    def initial(x0):
+        """Started at the plant's state x0, as in the paper (r(0) = 0)."""
+        x0 = np.asarray(x0, dtype=float)
+        z0 = x0 if Hu is None else \
+            x0 - Hu @ model.output(0.0, x0, np.zeros(nu))
+        return np.concatenate([z0, np.zeros(nev + 1)])
+    blk.initial = initial
     return blk

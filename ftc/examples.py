@@ -56,7 +56,8 @@ def four_sensor_model():
 
 
 def four_sensor_example(ftc=True, noise_std=0.01, epsilon=None,
-                        evaluation='rms', tau=0.5, solver='clarabel'):
+                        evaluation='rms', tau=0.5, noise_sample=0.1,
+                        solver='clarabel'):
     """Designs, blocks and the assembled loop of the example.
 
     Parameters
@@ -71,6 +72,9 @@ def four_sensor_example(ftc=True, noise_std=0.01, epsilon=None,
         fault-free bound (`design.residual_bound`).
     evaluation, tau : optional
         Residual evaluation.
+    noise_sample : float, optional
+        Sample time of the noise signal the loop will be simulated with
+        (for the thresholds' noise bound).
     solver : str, optional
 
     Returns
@@ -109,7 +113,7 @@ def four_sensor_example(ftc=True, noise_std=0.01, epsilon=None,
     if epsilon is None:
         det_J, iso_J = md.residual_bounds(
             model, D, d_bound=0.2, noise_std=[noise_std] * 4,
-            noise_sample=0.01, evaluation=evaluation, tau=tau, active=[0.0])
+            noise_sample=noise_sample, evaluation=evaluation, tau=tau, active=[0.0])
     else:
         det_J, iso_J = design.threshold(det_design, epsilon=epsilon), epsilon
     det = create_detection_iosystem(model, det_design, det_J,

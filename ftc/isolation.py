@@ -35,9 +35,10 @@ input rose (the detector's alarm):
   that every fired observer can see (each fired observer keeps at least
   one sensor of the set: the minimal hitting sets of the fired
   observers' kept sensors);
-* the smallest candidates are kept, and among them those that fewest
-  quiet observers contradict (a quiet observer that keeps a sensor of the
-  set should have fired);
+* the smallest candidates are kept, and among them those that the quiet
+  observers contradict least: a quiet observer that keeps a sensor of
+  the set counts by how surely it would have fired on that sensor's
+  fault (`design.fault_sensitivity`, capped at 1; 1 without it);
 * one candidate left: it is decided.  Several: their common sensors are
   decided and the status says the rest is ambiguous.  None: more sensors
   are faulty than the bank's hypothesis.
@@ -71,7 +72,7 @@ STATUS = {0: 'waiting', 1: 'decided',
           3: 'ambiguous'}
 
 
-def structure_decision(fired, kept, ready, nfaults):
+def structure_decision(fired, kept, ready, nfaults, expected=None):
     """The decided set from the firing pattern, over a time axis.
 
     Parameters
@@ -84,6 +85,11 @@ def structure_decision(fired, kept, ready, nfaults):
         Whether a decision may be taken (the alarm has lasted `hold`).
     nfaults : int
         The bank's hypothesis: at most this many faulty sensors.
+    expected : array_like, shape (M, p), optional
+        How surely observer m fires on a fault of sensor j, in [0, 1]
+        (`design.fault_sensitivity`, capped at 1); `kept` by default.  A
+        quiet observer contradicts a candidate set by its largest
+        expectation over the set's sensors.
 
     Returns
     -------
@@ -116,14 +122,18 @@ def structure_decision(fired, kept, ready, nfaults):
     size = member.sum(axis=1)
     masks = member @ (1 << np.arange(p))
     sees = (member.astype(int) @ kept.T.astype(int)) > 0        # C, M
+    expect = kept.astype(float) if expected is None else np.clip(
+        np.asarray(expected, dtype=float), 0.0, 1.0) * kept
     # Consistent: every fired observer sees the set.
     consistent = np.all(sees[:, :, None] | ~fired[None], axis=1)  # C, T
-    # Contradictions: quiet observers that see the set.
-    against = (sees[:, :, None] & ~fired[None]).sum(axis=1)      # C, T
-    big = len(sets) * (M + 1) + M + 1
-    rank = np.where(consistent, size[:, None] * (M + 1) + against, big)
+    # Contradictions: quiet observers that should have fired, weighed by
+    # how surely they would have.
+    weight = np.max(member[:, None, :] * expect[None], axis=2)   # C, M
+    against = weight @ (~fired).astype(float)                    # C, T
+    big = float(len(sets) * (M + 1) + M + 1)
+    rank = np.where(consistent, size[:, None] * (M + 1.0) + against, big)
     best = rank.min(axis=0)
-    chosen = rank == best[None]                                  # C, T
+    chosen = rank <= best[None] + 1e-9                           # C, T
     common = np.bitwise_and.reduce(
         np.where(chosen, masks[:, None], (1 << p) - 1), axis=0)
     count = chosen.sum(axis=0)
@@ -176,7 +186,8 @@ def _thresholds(bank, observers, thresholds, p):
 
 def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
                               tau=1.0, hold=1.0, measurements=None,
-                              premise='estimate', enable=None, prefix='iso',
+                              premise='estimate', enable=None,
+                              signatures=None, prefix='iso',
                               name='isolation'):
     """Isolation bank block: residuals, thresholds and the set decision.
 
@@ -206,6 +217,12 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         accumulates only while it is above 0.5, so the bank decides after
         a detected fault, not on a model-error transient before any
         alarm.  Without it the bank is always enabled.
+    signatures : mapping, optional
+        Faulty set -> per-sensor fault sensitivity of that observer
+        (`design.MethodDesign.fault_signatures`): how surely it fires on
+        the smallest fault of each sensor.  It weighs the quiet observers'
+        contradictions in the decision; without it every kept sensor
+        counts fully.
     prefix : str, optional
         Outputs ``<prefix>_r[m]`` (largest evaluated residual over
         threshold of observer m), ``<prefix>_fired[m]``, ``<prefix>_set``
@@ -252,12 +269,28 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
                              f"{len(obs.result.gains['H'])} gains, 'model' "
                              f"has {r} rules")
     J, per_channel = _thresholds(bank, observers, thresholds, p)
+    expected = None
+    if signatures is not None:
+        keyed = {tuple(sorted(int(k) for k in key)): np.asarray(
+            val, dtype=float).reshape(-1) for key, val in signatures.items()}
+        expected = np.zeros((M, p))
+        for m, obs in enumerate(observers):
+            val = keyed.get(obs.faulty)
+            if val is None or val.size != p or not np.all(np.isfinite(val)) \
+                    or np.any(val < 0):
+                raise ValueError(f"'signatures' must give {p} nonnegative "
+                                 f"numbers for the observer {obs.name}")
+            expected[m] = val
     Q = J.shape[1]
     if not (np.isfinite(hold) and hold > 0):
         raise ValueError(f"'hold' must be positive, got {hold}")
     Pi = np.zeros((M, n, n))
     R = np.zeros((M, n, n))
     H = np.zeros((M, r, n, p))
+    # Unknown-input observers: xhat = R z + H_u y, dz = Pi T f + H e
+    # (T = I, H_u = 0 for the others).
+    Tu = np.broadcast_to(np.eye(n), (M, n, n)).copy()
+    Hu = np.zeros((M, n, p))
     kept = np.zeros((M, p), dtype=bool)
     for m, obs in enumerate(observers):
         res = obs.result
@@ -269,6 +302,11 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         kept[m, cols] = True
         for i, Hi in enumerate(res.gains['H']):
             H[m, i, :k][:, cols] = Hi
+        if 'input_gain' in res.info:
+            Tu[m] = res.info['input_transform']
+            Hu[m][:, cols] = res.info['input_gain']
+    decoupled = bool(np.any(Hu))
+    PiT = np.matmul(Pi, Tu)
     meas = _measurements(model, measurements)
     measured = _premise_source(model, premise)
     ev = evaluation if isinstance(evaluation, Evaluation) else \
@@ -279,25 +317,33 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     # Composite per-observer, per-rule matrices on w_m = [z_m; u; 1]:
     # dz_m = sum_i h_mi (Pi_m [A_i R_m | B_i | a_i] w_m + H_mi K_m E_m) and
     # E_m = sum_i h_mi [C_i R_m | D_i | c_i] w_m - y_f (K_m: kept sensors).
+    # With decoupling, f_TS(xhat) also reads y through A_i H_u y: the
+    # matrices P1y, Qy (and PiAsHu) on y.
     W = n + nu + 1
     P1 = np.zeros((M, r, n, W))
     Qc = np.zeros((M, r, p, W))
+    P1y = np.zeros((M, r, n, p))
+    Qy = np.zeros((M, r, p, p))
     for i in range(r):
         Mi, Ni = model._M[i], model._N[i]
         P1[:, i] = np.concatenate([
-            np.matmul(Pi, np.matmul(Mi[:, :n], R)),
-            np.broadcast_to(np.matmul(Pi, Mi[:, n:]), (M, n, nu + 1))],
+            np.matmul(PiT, np.matmul(Mi[:, :n], R)),
+            np.broadcast_to(np.matmul(PiT, Mi[:, n:]), (M, n, nu + 1))],
             axis=2)
         Qc[:, i] = np.concatenate([
             np.matmul(Ni[:, :n], R),
             np.broadcast_to(Ni[:, n:], (M, p, nu + 1))], axis=2)
+        P1y[:, i] = np.matmul(PiT, np.matmul(Mi[:, :n], Hu))
+        Qy[:, i] = np.matmul(Ni[:, :n], Hu)
     HK = H * kept[:, None, None, :]
     P1f, Qf = P1.reshape(M, r, n * W), Qc.reshape(M, r, p * W)
+    P1yf, Qyf = P1y.reshape(M, r, n * p), Qy.reshape(M, r, p * p)
     HKf = HK.reshape(M, r, n * p)
     if model.structure is not None:
-        PiAsR = np.matmul(Pi, np.matmul(model._A_s, R))
-        PiBs = np.matmul(Pi, model._B_s)
-        Pias = Pi @ model.structure.a_s
+        PiAsR = np.matmul(PiT, np.matmul(model._A_s, R))
+        PiAsHu = np.matmul(PiT, np.matmul(model._A_s, Hu))
+        PiBs = np.matmul(PiT, model._B_s)
+        Pias = PiT @ model.structure.a_s
 
     def components(E):
         # Residual components per observer, any trailing axes: the kept
@@ -315,15 +361,15 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
                                 val / J[:, :, None], 0.0), axis=1)   # M, T
         fired = evidence >= hold
         mask, status = structure_decision(fired, kept, enabled >= hold,
-                                          bank.nfaults)
+                                          bank.nfaults, expected)
         return ratio, fired, mask, status
 
     Cc = model._C_common
 
     def _errors(t, x, u):
         Z = x[:M * n].reshape(M, n)
-        X = np.matmul(R, Z[:, :, None])[:, :, 0]
         y = u[nu:]
+        X = np.matmul(R, Z[:, :, None])[:, :, 0] + Hu @ y
         if measured:
             h = model.grades(np.where(kept, y, X))
         else:
@@ -336,6 +382,8 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
                 np.concatenate([u[:nu], [1.0]]), (M, nu + 1))], axis=1)
             Qb = np.matmul(h[:, None, :], Qf).reshape(M, p, W)
             E = np.matmul(Qb, w[:, :, None])[:, :, 0] - y
+            if decoupled:
+                E = E + np.matmul(h[:, None, :], Qyf).reshape(M, p, p) @ y
         return Z, X, h, E, components(E[:, :, None])[:, :, 0]
 
     memo = residual_memo(_errors, model, nu)
@@ -354,17 +402,20 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         HKb = np.matmul(h[:, None, :], HKf).reshape(M, n, p)
         dZ = np.matmul(P1b, w[:, :, None])[:, :, 0] + \
             np.matmul(HKb, E[:, :, None])[:, :, 0]
+        y = u[nu:ny]
+        if decoupled:
+            dZ = dZ + np.matmul(h[:, None, :], P1yf).reshape(M, n, p) @ y
         if model.structure is not None:
             s = model._activation(t, u, params)
             if s:
                 dZ = dZ + s * (np.matmul(PiAsR, w[:, :n, None])[:, :, 0] +
-                               PiBs @ u[:nu] + Pias)
+                               PiAsHu @ y + PiBs @ u[:nu] + Pias)
         for i, g in model._g:
             gv = np.asarray(g(X, t), dtype=float)
             if gv.shape != X.shape:
                 gv = np.stack([np.asarray(g(xm, t), dtype=float)
                                for xm in X])
-            dZ = dZ + h[:, i:i + 1] * np.matmul(Pi, gv[:, :, None])[:, :, 0]
+            dZ = dZ + h[:, i:i + 1] * np.matmul(PiT, gv[:, :, None])[:, :, 0]
         on = enable is None or u[ny] > 0.5
         parts = [dZ.reshape(-1)]
         if nev:
@@ -392,8 +443,9 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
             return np.stack([out(t, Xs[:, j], Us[:, j], params)
                              for j, t in enumerate(T)], axis=1)
         Z = Xs[:M * n].reshape(M, n, -1)
-        E = np.einsum('ij,mjt->mit', Cc, np.einsum('mab,mbt->mat', R, Z)) \
-            - Us[None, nu:nu + p]
+        Y = Us[nu:nu + p]
+        X = np.einsum('mab,mbt->mat', R, Z) + np.einsum('map,pt->mat', Hu, Y)
+        E = np.einsum('ij,mjt->mit', Cc, X) - Y[None]
         ratio, fired, mask, status = law(
             components(E), Xs[M * n:base].reshape(M, Q, -1) if nev else None,
             Xs[base:base + M], Xs[-1])
@@ -421,8 +473,12 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     blk.state_count = M * n
     blk.sensor_labels = bank.labels
     blk.thresholds = J
-    blk.initial = lambda x0: np.concatenate([
-        np.einsum('mab,b->ma', Pi, np.asarray(x0, float)).reshape(-1),
-        np.zeros(nev + M + 1)])
+    def initial(x0):
+        """Observers started at the plant's state x0 (r(0) = 0)."""
+        x0 = np.asarray(x0, dtype=float)
+        y0 = model.output(0.0, x0, np.zeros(nu))
+        z0 = np.einsum('mab,mb->ma', Pi, x0[None] - Hu @ y0)
+        return np.concatenate([z0.reshape(-1), np.zeros(nev + M + 1)])
+    blk.initial = initial
     blk.hold = hold
     return blk

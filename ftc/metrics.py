@@ -110,6 +110,7 @@ def isolation_timeline(resp, labels, code='iso_set'):
     Parameters
     ----------
     resp : control.TimeResponseData
+        Response of an assembled loop.
     labels : sequence of str
         Sensor names, in the order of the set codes' bits.
     code : str, optional
@@ -145,17 +146,10 @@ def isolation_decision(resp, labels, code='iso_set'):
     ----------
     resp : control.TimeResponseData
         Response of an assembled loop.
-    faulty_sets : sequence of tuple of int
-        Faulty output set of each observer index (the isolation block's
-        ``faulty_sets``).
     labels : sequence of str
-        Sensor names of the outputs.
-    index : str, optional
-        Name of the observer-index output.
-    after : float, optional
-        Earliest time considered.
-    hold : float, optional
-        Seconds an index must be kept to count as the decision.
+        Sensor names, in the order of the set codes' bits.
+    code : str, optional
+        The output carrying the decided set's code (`ftc.set_mask`).
 
     Returns
     -------

@@ -149,6 +149,13 @@ def parse_spec(data, source='campaign'):
     ``[uncertainty]`` (``mode``: ``none``, ``corners`` or ``uniform``;
     ``box``: a number or a table per parameter, default 0.1).
 
+    Parameters
+    ----------
+    data : dict
+        The spec table (as read from TOML).
+    source : str, optional
+        Where it came from, for its default name.
+
     Examples
     --------
     >>> spec = hfv.campaign.parse_spec({'base': 'paper', 'cases': 4})
@@ -280,6 +287,11 @@ def load_spec(name_or_path):
     """Read and check a campaign spec: a shipped name or a TOML path.
 
     A dict is checked by `parse_spec` (which accepts its own output).
+
+    Parameters
+    ----------
+    name_or_path : str, path or dict
+        A shipped spec's name, a TOML file or a spec table.
 
     Examples
     --------
@@ -811,6 +823,11 @@ def load(out):
     (``detection.alarm_time``, ``isolation.sensors``,
     ``estimation.fault_rmse.V``, ``tracking.ftc.V_rmse``, ...).  Rows are
     sorted by index, whatever order the cases finished in.
+
+    Parameters
+    ----------
+    out : str or path
+        The campaign's output directory.
     """
     import pandas as pd
     path = Path(out) / 'cases.jsonl'
@@ -1028,6 +1045,12 @@ def mdf(spec, sensor, kind='bias', delay=1.0, fraction=0.95, seeds=10,
         sensor, and its highest, doubled until detected, at most 4 times).
     rtol : float
         Stop when ``high - low <= rtol * high``.
+    max_steps : int, optional
+        Most bisection steps.
+    workers, scheduler : optional
+        As in `run`.
+    runner, designer : callable, optional
+        Replace the case runner and the design step (tests and stubs).
     **fault
         Other fault keys (``omega``, ``tau``, ...).
 

@@ -33,6 +33,13 @@ _Z95 = 1.959963984540054
 def wilson(k, n, z=_Z95):
     """Wilson score interval of a proportion k/n (95 % by default).
 
+    Parameters
+    ----------
+    k, n : int
+        Successes and trials.
+    z : float, optional
+        Standard normal quantile of the interval.
+
     Examples
     --------
     >>> lo, hi = hfv.campaign_report.wilson(0, 20)
@@ -50,6 +57,10 @@ def wilson(k, n, z=_Z95):
 
 def set_label(sensors):
     """``'V+h'`` for a set of sensors, ``'none'`` for none.
+
+    Parameters
+    ----------
+    sensors : sequence of str or None
 
     Examples
     --------

@@ -218,7 +218,7 @@ def _thresholds(sc, md, plain, D, acts):
     if diag['thresholds'] == 'paper':
         return dict(detector=design.threshold(md.detection, diag['epsilon'],
                                               diag['beta']),
-                    bank=diag['epsilon'], bounds=None)
+                    bank=diag['epsilon'], signatures=None, bounds=None)
     noise = np.abs(np.array(sc['noise']['gain'])) * sc['noise']['std']
     # The run's state envelope (deviations): the commanded change plus a
     # typical size of each signal for the transients.
@@ -230,10 +230,16 @@ def _thresholds(sc, md, plain, D, acts):
         noise_std=noise, noise_sample=sc['noise']['sample'],
         evaluation=diag['evaluation'], tau=diag['tau'], active=acts,
         false_alarm=diag['false_alarm'], margin=diag['margin'])
-    return dict(detector=det, bank=bank, bounds=dict(
-        detector=det.to_dict(), bank={
-            design.set_name(k, md.labels): b.to_dict()
-            for k, b in bank.items()}))
+    # The bank's fault signature with numbers: how surely each observer
+    # fires on the smallest fault of each sensor, biases to the fastest
+    # sinusoid of interest.
+    signatures = md.fault_signatures(plain, bank, diag['fault_scale'],
+                                     band=(0.0, 2.0), active=acts)
+    return dict(detector=det, bank=bank, signatures=signatures,
+                bounds=dict(detector=det.to_dict(), bank={
+                    design.set_name(k, md.labels): dict(
+                        b.to_dict(), sensitivity=signatures[k].tolist())
+                    for k, b in bank.items()}))
 
 
 def build_case(sc, solver='clarabel', progress=None, designs=None):
@@ -309,7 +315,8 @@ def build_case(sc, solver='clarabel', progress=None, designs=None):
                 plain, bank, designs.thresholds['bank'],
                 evaluation=diag['evaluation'], tau=diag['tau'],
                 hold=diag['hold'], premise='measurement',
-                enable='det_latch'),
+                enable='det_latch',
+                signatures=designs.thresholds['signatures']),
             estimator=create_augmented_observer_iosystem(
                 model, md.estimators, select='iso_set', sensors=sensors,
                 premise='measurement', standby=gate),

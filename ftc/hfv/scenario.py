@@ -364,6 +364,11 @@ def scenario_table(name_or_path):
 def load_scenario(name_or_path):
     """Read and check a scenario: a shipped name or a path to a TOML file.
 
+    Parameters
+    ----------
+    name_or_path : str or path
+        A shipped scenario's name (`shipped_scenarios`) or a TOML file.
+
     Examples
     --------
     >>> sc = hfv.load_scenario('paper')
