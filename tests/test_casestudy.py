@@ -43,9 +43,15 @@ def test_alarm_within_a_second_of_the_first_fault(paper_run):
 
 
 def test_isolation_names_v_and_h(paper_run):
-    results, _ = paper_run
-    assert results['isolation']['sensors'] == ['V', 'h']
-    assert results['isolation']['decision_time'] > 20.0
+    iso = paper_run[0]['isolation']
+    assert iso['sensors'] == ['V', 'h'] and iso['status'] == 'decided'
+    # V alone first, h only once its own fault (from 25 s) made observers
+    # fire: right for the right reason.
+    first, last = iso['timeline'][0], iso['timeline'][-1]
+    assert first['sensors'] == ['V'] and 20.0 < first['time'] < 22.0
+    assert last['sensors'] == ['V', 'h'] and 25.0 < last['time'] < 27.0
+    assert iso['decision_time'] == last['time']
+    assert iso['named_before_onset'] == []
 
 
 def test_fault_estimates_within_ten_percent(paper_run):
@@ -71,7 +77,12 @@ def test_results_have_the_required_keys(paper_run):
     for key in ('scenario', 'plant', 'seed', 'design', 'detection',
                 'isolation', 'estimation', 'tracking', 'timing'):
         assert key in results
-    assert set(results['detection']) == {'alarm_time', 'false_alarms'}
+    assert set(results['detection']) == {'alarm_time', 'false_alarms',
+                                         'delay'}
+    assert set(results['isolation']) >= {'sensors', 'decision_time',
+                                         'timeline', 'status'}
+    # Thresholds from bounds, one per observer and sensor, in the record.
+    assert len(results['thresholds']['bank']) == 10
     assert set(results['timing']) == {'design_s', 'simulation_s'}
     assert np.isfinite(results['timing']['simulation_s'])
 
@@ -150,7 +161,9 @@ def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(
     assert res['detection']['false_alarms'] == 0
     assert 20.0 <= res['detection']['alarm_time'] <= 20.1
     assert res['isolation']['sensors'] == ['V', 'h']
-    assert 20.0 < res['isolation']['decision_time'] <= 22.0
+    assert res['isolation']['timeline'][0]['sensors'] == ['V']
+    assert 25.0 < res['isolation']['decision_time'] <= 27.0
+    assert res['isolation']['named_before_onset'] == []
     est = res['estimation']
     # V and h are dead-reckoned on the T-S model (the other sensors barely
     # see them); its curvature terms keep the climb's model error small.
@@ -179,7 +192,8 @@ def test_uncertain_fault_free_run_raises_no_alarm():
     assert not sc['faults'] and all(abs(v) == 0.1 for v in
                                     sc['uncertainty'].values())
     res, case = hfv.run_case(sc)
-    assert res['detection'] == {'alarm_time': None, 'false_alarms': 0}
+    assert res['detection'] == {'alarm_time': None, 'false_alarms': 0,
+                                'delay': None}
     assert res['isolation']['sensors'] is None
     # The threshold keeps a margin over the largest evaluated residual.
     reval = case.responses['ftc'].outputs[

@@ -130,9 +130,13 @@ def test_thresholds_must_be_positive(example):
     with pytest.raises(ValueError, match="'threshold' must be positive"):
         ftc.create_detection_iosystem(example.model,
                                       example.designs.detection, 0.0)
-    with pytest.raises(ValueError, match="'epsilon' must be positive"):
+    with pytest.raises(ValueError, match="'thresholds' must be positive"):
         ftc.create_isolation_iosystem(example.model, example.designs.bank,
-                                      epsilon=-1.0)
+                                      thresholds=-1.0)
+    with pytest.raises(ValueError, match="'threshold' must be 4 positive"):
+        ftc.create_detection_iosystem(example.model,
+                                      example.designs.detection,
+                                      [1.0, 1.0, 0.0, 1.0])
 
 
 def test_gains_that_do_not_fit_the_plant(example):
@@ -206,6 +210,8 @@ def test_evaluations():
 def test_bank_update_matches_its_equations_after_a_primed_memo(example):
     # The fused path evaluates the bank's outputs before the control input
     # is known; the state update must still use the actual input.
+    # Observers that decouple the disturbance read xhat = z + H_u y and
+    # update dz = T f(xhat) + H e.
     iso, model = example.isolation, example.model
     M, n, p, nu = len(iso.observers), 4, 4, 2
     rng = np.random.default_rng(0)
@@ -213,9 +219,17 @@ def test_bank_update_matches_its_equations_after_a_primed_memo(example):
     iso._out(1.0, x, np.concatenate([np.zeros(nu), u[nu:]]))
     got = iso._rhs(1.0, x, u)[:M * n].reshape(M, n)
     Z = x[:M * n].reshape(M, n)
-    h = model.grades(Z)
-    want = model.batch_dynamics(1.0, Z, u[:nu], {}, h=h)
-    E = model.batch_output(Z, u[:nu], h=h) - u[nu:]
+    y = u[nu:nu + p]
+    X, T = Z.copy(), np.stack([np.eye(n)] * M)
+    for m, obs in enumerate(iso.observers):
+        if 'input_gain' in obs.result.info:
+            X[m] += obs.result.info['input_gain'] @ y[list(obs.kept)]
+            T[m] = obs.result.info['input_transform']
+    assert any('input_gain' in o.result.info for o in iso.observers)
+    h = model.grades(X)
+    f = model.batch_dynamics(1.0, X, u[:nu], {}, h=h)
+    want = np.einsum('mab,mb->ma', T, f)
+    E = model.batch_output(X, u[:nu], h=h) - y
     for m, obs in enumerate(iso.observers):
         gain = np.zeros((n, p))
         gain[:, list(obs.kept)] = sum(h[m, i] * obs.result.gains['H'][i]
@@ -243,7 +257,7 @@ def test_filtered_reference_is_smooth_and_reaches_each_value():
 def test_isolation_evidence_waits_for_the_enable_input():
     ex = four_sensor_example()
     model, bank = ex.model, ex.designs.bank
-    iso = ftc.create_isolation_iosystem(model, bank, epsilon=0.3,
+    iso = ftc.create_isolation_iosystem(model, bank, thresholds=0.3,
                                         evaluation='raw', enable='det_latch')
     assert iso.input_labels[-1] == 'det_latch'
     x0 = np.array([0.2, -0.1, 0.3, 0.0])
@@ -251,11 +265,16 @@ def test_isolation_evidence_waits_for_the_enable_input():
     y = x0 + np.array([2.0, 0.0, 2.0, 0.0])
     X = iso.initial(x0)
     k = iso.faulty_sets.index((0, 2))
+    M = len(iso.faulty_sets)
     for gate, expect in ((0.0, 0.0), (1.0, 1.0)):
         u = np.concatenate([[0.0, 0.0], y, [gate]])
-        evidence = iso.updfcn(0.0, X, u, iso.params)[-len(iso.faulty_sets):]
-        assert evidence[k] == expect
-        assert evidence.sum() == expect
+        dX = iso.updfcn(0.0, X, u, iso.params)
+        evidence, enabled = dX[-M - 1:-1], dX[-1]
+        assert enabled == expect
+        # Only the observer ignoring both faulty sensors stays under its
+        # threshold; every other one gathers evidence once enabled.
+        assert evidence[k] == 0.0
+        assert evidence.sum() == expect * (M - 1)
 
 
 def test_detector_latches_its_first_alarm():

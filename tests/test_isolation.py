@@ -1,0 +1,131 @@
+"""The bank's structure decision and its block: the decided set follows the
+firing pattern for the right reason, and bad thresholds are refused."""
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import design
+import ftc
+from ftc.examples import four_sensor_model
+
+
+def _bank(p, m):
+    sets = list(itertools.combinations(range(p), m))
+    kept = np.ones((len(sets), p), dtype=bool)
+    for row, s in enumerate(sets):
+        kept[row, list(s)] = False
+    return sets, kept
+
+
+@given(p=st.integers(3, 6), m=st.integers(1, 2), data=st.data())
+def test_an_ideal_signature_decides_exactly_the_faulty_set(p, m, data):
+    if m >= p - 1:
+        m = 1
+    sets, kept = _bank(p, m)
+    size = data.draw(st.integers(1, m))
+    faulty = data.draw(st.lists(st.integers(0, p - 1), min_size=size,
+                                max_size=size, unique=True))
+    # An observer fires exactly when it keeps a faulty sensor.
+    fired = kept[:, faulty].any(axis=1)[:, None]
+    mask, status = ftc.structure_decision(fired, kept, [True], m)
+    assert status[0] == 1
+    assert ftc.mask_set(mask[0]) == tuple(sorted(faulty))
+
+
+def test_a_sensor_is_named_only_once_its_observers_fire():
+    # Bank of pairs over 5 sensors; V (0) fails first, h (2) later.
+    sets, kept = _bank(5, 2)
+    v_only = kept[:, [0]].any(axis=1)
+    both = kept[:, [0, 2]].any(axis=1)
+    fired = np.stack([np.zeros(len(sets), bool), v_only, both], axis=1)
+    mask, status = ftc.structure_decision(fired, kept,
+                                          [True, True, True], 2)
+    assert status.tolist() == [0, 1, 1]
+    assert [ftc.mask_set(k) for k in mask] == [(), (0,), (0, 2)]
+
+
+def test_no_decision_before_ready_and_too_many_faults_are_said():
+    sets, kept = _bank(5, 2)
+    fired = kept[:, [0, 2, 4]].any(axis=1)[:, None]
+    assert fired.all()            # three faults: every observer fires
+    mask, status = ftc.structure_decision(fired, kept, [True], 2)
+    assert status[0] == 2 and mask[0] == 0
+    mask, status = ftc.structure_decision(fired, kept, [False], 2)
+    assert status[0] == 0 and mask[0] == 0
+
+
+def test_quiet_observers_weigh_by_how_surely_they_would_fire():
+    # Three sensors, one fault, observers ignoring {0}, {1}, {2}.  Only the
+    # observer ignoring sensor 2 fires: sensor 0 or 1.  The observer
+    # ignoring 1 keeps sensor 0 and would surely fire on it (1.0); the one
+    # ignoring 0 would hardly fire on sensor 1 (0.1): so sensor 1.
+    kept = ~np.eye(3, dtype=bool)
+    fired = np.array([[False], [False], [True]])
+    mask, status = ftc.structure_decision(fired, kept, [True], 1)
+    assert status[0] == 3 and mask[0] == 0          # ambiguous, nothing
+    expected = np.array([[0, 0.1, 1], [1.0, 0, 1], [1, 1, 0]])
+    mask, status = ftc.structure_decision(fired, kept, [True], 1, expected)
+    assert status[0] == 1 and ftc.mask_set(mask[0]) == (1,)
+
+
+@pytest.fixture(scope='module')
+def bank():
+    model = four_sensor_model()
+    return model, design.isolation_bank(model, faults=2, decay=0.3,
+                                        active=0.0)
+
+
+def test_thresholds_must_cover_every_observer(bank):
+    model, b = bank
+    full = {o.faulty: np.ones(len(o.kept)) for o in b if o.isolable}
+    iso = ftc.create_isolation_iosystem(model, b, full)
+    assert iso.thresholds.shape == (6, 4)
+    assert np.all(np.isinf(iso.thresholds[0, [0, 1]]))     # ignored
+    missing = dict(full)
+    missing.pop((0, 1))
+    with pytest.raises(ValueError, match="no entry for the observer"):
+        ftc.create_isolation_iosystem(model, b, missing)
+    wrong = {**full, (0, 1): [1.0]}
+    with pytest.raises(ValueError, match=r"must be 2 positive numbers"):
+        ftc.create_isolation_iosystem(model, b, wrong)
+    with pytest.raises(ValueError, match="'thresholds' must be positive"):
+        ftc.create_isolation_iosystem(model, b, -1.0)
+    with pytest.raises(TypeError, match="'thresholds' must be a number"):
+        ftc.create_isolation_iosystem(model, b, [1.0, 2.0])
+    with pytest.raises(ValueError, match="'signatures' must give 4"):
+        ftc.create_isolation_iosystem(model, b, full, signatures={
+            o.faulty: [1.0] for o in b})
+
+
+def test_decoupled_observers_do_not_see_the_disturbance():
+    # The 4-sensor plant's disturbance enters x4: observers keeping x4
+    # remove it exactly; the others attenuate it.
+    model = four_sensor_model()
+    D = np.array([0.0, 0.0, 0.0, 1.0])
+    b = design.isolation_bank(model, faults=2, decay=0.3, active=0.0,
+                              disturbance=D)
+    iso = ftc.create_isolation_iosystem(model, b, 1.0, evaluation='raw')
+    x = np.array([0.3, -0.2, 0.1, 0.4])
+    X = iso.initial(x)
+    # One Euler step of plant and bank under a large disturbance, from
+    # matched states: the decoupled observers' errors do not move.
+    dt, d = 1e-3, 5.0
+    for _ in range(200):
+        y = x.copy()
+        u = np.concatenate([[0.0, 0.0], y])
+        dX = iso.updfcn(0.0, X, u, iso.params)
+        dx = model._dynamics(0.0, x, np.zeros(2), {}) + D * d
+        X, x = X + dt * dX, x + dt * dx
+    out = iso.outfcn(0.0, X, np.concatenate([[0.0, 0.0], x]), iso.params)
+    ratio = out[:len(iso.observers)]
+    for m, obs in enumerate(iso.observers):
+        if 3 in obs.kept:
+            assert 'input_gain' in obs.result.info
+            assert ratio[m] < 1e-9, obs.name
+        else:
+            assert 'input_gain' not in obs.result.info
+            assert ratio[m] > 1e-3, obs.name

@@ -1,0 +1,120 @@
+"""Thresholds from bounds: peak gains against hand-derived values, the
+residual bound against a simulated worst case, unknown-input decoupling,
+and the fault sensitivity of a scalar observer by hand."""
+
+import numpy as np
+import pytest
+import scipy.linalg as la
+
+import design
+import fuzzyt2
+
+
+def test_peak_gain_of_a_double_pole_is_one_over_a_squared():
+    # 1 / (s + a)^2: impulse response t e^{-a t} >= 0, L1 norm 1 / a^2.
+    a = 3.0
+    A = np.array([[-a, 1.0], [0.0, -a]])
+    g = design.peak_gain(A, [[0.0], [1.0]], [[1.0, 0.0]])
+    assert g[0] == pytest.approx(1 / a ** 2, rel=1e-3)
+
+
+def test_peak_gain_refuses_an_unstable_matrix():
+    with pytest.raises(ValueError, match="'A' must be Hurwitz"):
+        design.peak_gain([[0.1]], [[1.0]], [[1.0]])
+
+
+def _one_rule_model():
+    A = np.array([[-1.0, 1.0, 0.0], [0.0, -1.0, 1.0], [1.0, 0.0, -1.5]])
+    rule = fuzzyt2.Rule({}, A, np.eye(3)[:, :1], np.eye(3), name='R1')
+    return fuzzyt2.it2ts([rule], states=['x1', 'x2', 'x3'], inputs=['u'],
+                         outputs=['y1', 'y2', 'y3'])
+
+
+def test_the_disturbance_bound_holds_for_the_worst_bounded_signal():
+    model = _one_rule_model()
+    D = np.array([0.0, 0.0, 1.0])
+    obs = design.lipschitz_observer(model, decay=0.3, active=0.0,
+                                    outputs=[0, 1], disturbance=D)
+    b = design.residual_bound(obs, model, D, d_bound=0.5, active=[0.0],
+                              margin=1.0)
+    assert b.outputs == (0, 1) and np.all(b.noise == 0)
+    # Error dynamics e' = A_cl e - D d, r = C e.  The signal that attains
+    # the peak of channel 0 at time T is d = -0.5 sign(C0 e^{A(T-t)} D).
+    A_cl = model.rules[0].A + obs.gains['H'][0] @ np.eye(3)[[0, 1]]
+    T, dt = 40.0, 1e-3
+    Phi, x, kernel = la.expm(A_cl * dt), -D, []
+    for _ in range(int(T / dt)):
+        kernel.append(x[0])
+        x = Phi @ x
+    kernel = np.array(kernel)
+    worst = abs(np.sum(kernel * -0.5 * np.sign(kernel)) * dt)
+    assert worst <= b.disturbance[0] * (1 + 1e-3)
+    assert worst >= 0.95 * b.disturbance[0]
+
+
+def test_noise_bound_matches_the_stationary_deviation():
+    model = _one_rule_model()
+    obs = design.lipschitz_observer(model, decay=0.3, active=0.0)
+    sd = np.array([0.1, 0.0, 0.2])
+    b = design.residual_bound(obs, model, noise_std=sd, noise_sample=0.01,
+                              active=[0.0], evaluation='raw', margin=1.0)
+    # With held noise of sample 0.01, the residual r = C e - n of a channel
+    # without noise is the filtered part alone.
+    A_cl = model.rules[0].A + obs.gains['H'][0]
+    Bn = -obs.gains['H'][0] * sd
+    X = la.solve_continuous_lyapunov(A_cl, -(Bn @ Bn.T) * 0.01)
+    assert b.noise[1] == pytest.approx(np.sqrt(X[1, 1]), rel=1e-9)
+    assert b.noise[0] > sd[0]            # the direct term and the filter
+    assert b.threshold[0] == pytest.approx(b.noise_factor * b.noise[0])
+
+
+def test_unknown_input_decoupling_removes_the_disturbance():
+    model = _one_rule_model()
+    D = np.array([0.0, 0.0, 1.0])
+    obs = design.lipschitz_observer(model, decay=0.3, active=0.0,
+                                    disturbance=D)
+    T, Hu = obs.info['input_transform'], obs.info['input_gain']
+    np.testing.assert_allclose(T @ D, 0.0, atol=1e-12)
+    np.testing.assert_allclose(T + Hu @ np.eye(3), np.eye(3), atol=1e-12)
+    assert any(c.condition.startswith('T D = 0') and c.ok
+               for c in obs.checks)
+    b = design.residual_bound(obs, model, D, d_bound=10.0, active=[0.0])
+    assert np.all(b.disturbance == 0.0)
+    # Without the disturbance's sensor, decoupling is impossible: said.
+    with pytest.raises(design.StructuralInfeasibilityError,
+                       match=r"rank\(C D\) = 0 < rank\(D\) = 1"):
+        design.lipschitz_observer(model, decay=0.3, active=0.0,
+                                  outputs=[0, 1], disturbance=D,
+                                  decouple=True)
+    auto = design.lipschitz_observer(model, decay=0.3, active=0.0,
+                                     outputs=[0, 1], disturbance=D)
+    assert 'input_gain' not in auto.info and 'rank' in \
+        auto.info['decoupling'] and auto.info['attenuation'] > 0
+
+
+def test_fault_sensitivity_of_a_scalar_observer():
+    # x' = -x, y = x, observer gain H = -k: A_cl = -1 - k.  A bias f on
+    # y leaves r(0) = -f/(1 + k) at DC: |G(0)| = 1/(1 + k).
+    model = fuzzyt2.it2ts([fuzzyt2.Rule({}, [[-1.0]], [[1.0]], [[1.0]])])
+    k = 3.0
+    obs = design.DesignResult('demo', {'H': [np.array([[-k]])]}, {}, 'ok',
+                              'none', 0.0, info=dict(outputs=[0]))
+    s = design.fault_sensitivity(obs, model, [0.1], [2.0], band=(0.0, 0.0),
+                                 active=[0.0])
+    assert s[0] == pytest.approx(2.0 / (1 + k) / 0.1)
+    with pytest.raises(ValueError, match="'fault_scale' must be 1"):
+        design.fault_sensitivity(obs, model, [0.1], [2.0, 1.0])
+
+
+@pytest.mark.parametrize('kw, match', [
+    (dict(d_bound=-1.0), "'d_bound' must be >= 0"),
+    (dict(noise_std=[1.0]), "'noise_std' must be 3 nonnegative"),
+    (dict(margin=0.5), "'margin' must be >= 1"),
+    (dict(evaluation='max'), "'evaluation' must be 'rms'"),
+    (dict(false_alarm=0.7), "'false_alarm' must be in"),
+])
+def test_residual_bound_refuses_bad_options(kw, match):
+    model = _one_rule_model()
+    obs = design.lipschitz_observer(model, decay=0.3, active=0.0)
+    with pytest.raises(ValueError, match=match):
+        design.residual_bound(obs, model, active=[0.0], **kw)
