@@ -1,0 +1,78 @@
+"""The method's design set, keyed by faulty set: an estimator block follows
+the decided set's own design, whatever failed before it."""
+
+import numpy as np
+import pytest
+
+import design
+import ftc
+from ftc.examples import four_sensor_model
+
+STATES = ['x1', 'x2', 'x3', 'x4']
+
+
+@pytest.fixture(scope='module')
+def method():
+    # The disturbance enters x1, so no estimator separates it from a
+    # fault on sensor x1: the first sets, (0,) and (0, k), have none.
+    model = four_sensor_model()
+    md = design.method_designs(
+        model, [1.0, 0.0, 0.0, 0.0], faults=2,
+        nominal_options=dict(active=0.0),
+        detection_options=dict(decay=0.3, active=0.0),
+        bank_options=dict(decay=0.3, active=0.0),
+        estimator_options=dict(decay=0.2), pi_options=dict(decay=0.2),
+        ftc_options=dict(active=0.0), labels=STATES)
+    return model, md
+
+
+def test_every_set_is_recorded_under_its_name(method):
+    _, md = method
+    assert md.sets[0] == (0,) and len(md.sets) == 10
+    assert md.estimators[(0,)] is None
+    assert not md.record['theorem3[x1]']['feasible']
+    assert 'error' in md.record['theorem3[x1]']
+    assert md.record['theorem3[x2]']['feasible']
+    assert md.estimators[md.key(['x3', 'x2'])].info['faulty'] == (1, 2)
+    with pytest.raises(ValueError, match="unknown sensor 'x9'"):
+        md.key(['x9'])
+
+
+def test_a_decision_runs_the_design_of_the_decided_set(method):
+    # Regression: designs passed by position made a decision for (1,) run
+    # the design built for (0,) once (0,) had none.
+    model, md = method
+    blk = ftc.create_augmented_observer_iosystem(model, md.estimators,
+                                                 select='iso_set')
+    assert (0,) not in blk.faulty_sets
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=blk.nstates)
+    y = rng.normal(size=4)
+    nu, n = model.ninputs, model.nstates
+    for key in [(1,), (2, 3), (1, 3)]:
+        u = np.concatenate([np.zeros(nu), y, [ftc.set_mask(key)]])
+        out = blk.outfcn(0.0, x, u, blk.params)
+        res = md.estimators[key]
+        k = blk.faulty_sets.index(key)
+        N = max(d.gains['M'][0].shape[0] for d in blk.designs)
+        per = N + 1 + 4 + 1                   # xi, dhat, w, ddhat_f
+        own = res.gains['M'][0].shape[0]
+        xi = x[k * per:k * per + own]
+        xau = xi + res.gains['V'] @ y
+        np.testing.assert_allclose(out[:n], xau[:n], atol=1e-12)
+        np.testing.assert_allclose(out[n:n + 4],
+                                   res.gains['C_au'][:, n:] @ xau[n:],
+                                   atol=1e-12)
+    # A set without a design gives no estimates.
+    u = np.concatenate([np.zeros(nu), y, [ftc.set_mask((0,))]])
+    assert not np.any(blk.outfcn(0.0, x, u, blk.params))
+
+
+def test_bad_sets_and_fault_counts_are_refused():
+    model = four_sensor_model()
+    with pytest.raises(ValueError, match="'faults' must be an integer"):
+        design.method_designs(model, [1.0, 0, 0, 0], faults=2.5)
+    with pytest.raises(ValueError, match="'faulty' must be distinct"):
+        design.method_designs(model, [1.0, 0, 0, 0], sets=[(0, 0)])
+    with pytest.raises(ValueError, match="'labels' must be 4 distinct"):
+        design.method_designs(model, [1.0, 0, 0, 0], labels=['a', 'a'])
