@@ -178,12 +178,19 @@ def design_case(sc, solver='clarabel', progress=None):
     residual = dict(decay=diag['decay'], active=act,
                     max_rate=diag['max_rate'], state_scale=scale,
                     output_scale=RESIDUAL_SCALE)
+    bank_options = dict(residual)
     if diag['attenuation']:
-        residual.update(disturbance=D, residual_scale=diag['fault_scale'])
+        bank_options.update(disturbance=D,
+                            residual_scale=diag['fault_scale'])
+    # The paper's epsilon is sized for the paper's detector (Theorem 2
+    # without the disturbance); with thresholds from bounds the detector
+    # treats d as the bank does.
+    detection_options = bank_options if diag['thresholds'] == 'bounds' \
+        else residual
     md = design.method_designs(
         model, D, faults=2, detection_model=plain,
-        nominal_options=dict(active=act), detection_options=residual,
-        bank_options=residual,
+        nominal_options=dict(active=act),
+        detection_options=detection_options, bank_options=bank_options,
         # Scaled coordinates first (unit-free rank verdicts); the model's
         # units where the scaled problem is numerically harder.
         estimator_options=[

@@ -8,8 +8,9 @@ disturbance, the output noise, the variable-structure switch, parameter
 uncertainties, the residual evaluation and its thresholds (``diagnosis.
 thresholds = "bounds"``: a threshold per observer and sensor from its
 fault-free bound, with ``margin`` and ``false_alarm``; ``"paper"``: the
-paper's epsilon on residual norms), the observers' decay rates and whether
-they attenuate the disturbance (``diagnosis.attenuation``, weighted by
+paper's epsilon on residual norms, with the paper's detector), the
+observers' decay rates and whether the residual generators decouple or
+attenuate the disturbance (``diagnosis.attenuation``, weighted by
 ``diagnosis.fault_scale``),
 an optional command filter (``command.tau``: 0 gives the paper's step
 commands) and the integrator's tolerances (``integration.rtol``,
