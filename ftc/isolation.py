@@ -61,7 +61,6 @@ import numpy as np
 import design as _design
 
 from .detection import _check_model, _measurements, _premise_source
-from .estimation import set_mask
 from .residuals import Evaluation, residual_memo
 
 __all__ = ['create_isolation_iosystem', 'STATUS', 'structure_decision']

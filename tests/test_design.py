@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import design
-import ftc
 from ftc import hfv
 import fuzzyt2
 from design import InfeasibleDesignError

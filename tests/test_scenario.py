@@ -6,7 +6,6 @@ import sys
 
 import pytest
 
-import ftc
 from ftc import hfv
 from ftc.hfv.cli import main
 from ftc.hfv.scenario import ScenarioError

@@ -36,7 +36,6 @@ import signal
 import sys
 import threading
 import time
-import tomllib
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from importlib import resources
@@ -45,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ..sources import FAULT_KINDS
-from .scenario import (SENSORS, ScenarioError, parse_scenario,
+from .scenario import (SENSORS, ScenarioError, parse_scenario, read_toml,
                        scenario_table)
 
 __all__ = ['CampaignError', 'parse_spec', 'load_spec', 'shipped_specs',
@@ -301,22 +300,8 @@ def load_spec(name_or_path):
     """
     if isinstance(name_or_path, dict):
         return parse_spec(name_or_path)
-    text = str(name_or_path)
-    path = Path(text)
-    if not path.suffix and text in shipped_specs():
-        raw = (resources.files('ftc.hfv') / 'campaigns' /
-               f"{text}.toml").read_text()
-        source = text
-    elif path.is_file():
-        raw, source = path.read_text(), path
-    else:
-        raise CampaignError(f"campaign: {text!r} is neither a shipped spec "
-                            f"({', '.join(shipped_specs())}) nor a file")
-    try:
-        data = tomllib.loads(raw)
-    except tomllib.TOMLDecodeError as exc:
-        raise CampaignError(f"campaign: {source} is not valid TOML "
-                            f"({exc})") from exc
+    data, source = read_toml(name_or_path, 'campaigns', shipped_specs(),
+                             CampaignError, 'campaign')
     return parse_spec(data, source)
 
 

@@ -343,23 +343,46 @@ def scenario_table(name_or_path):
     >>> table['faults'][0]['sensor'], source
     ('V', 'paper')
     """
+    return read_toml(name_or_path, 'scenarios', shipped_scenarios(),
+                     ScenarioError, 'scenario')
+
+
+def read_toml(name_or_path, folder, shipped, error, what):
+    """The table of a shipped TOML file of `folder` or of a path.
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        A name in `shipped` or the path of a TOML file.
+    folder : str
+        The package folder of the shipped files (``'scenarios'``).
+    shipped : sequence of str
+        The shipped names.
+    error : type
+        The exception to raise (a `ValueError` subclass).
+    what : str
+        What the file is, for the one-line message.
+
+    Returns
+    -------
+    table : dict
+    source : str or pathlib.Path
+    """
     text = str(name_or_path)
     path = Path(text)
-    if not path.suffix and text in shipped_scenarios():
-        raw = (resources.files('ftc.hfv') / 'scenarios' /
+    if not path.suffix and text in shipped:
+        raw = (resources.files('ftc.hfv') / folder /
                f"{text}.toml").read_text()
         source = text
     elif path.is_file():
         raw, source = path.read_text(), path
     else:
-        raise ScenarioError(
-            f"scenario: {text!r} is neither a shipped scenario "
-            f"({', '.join(shipped_scenarios())}) nor a file")
+        raise error(f"{what}: {text!r} is neither a shipped {what} "
+                    f"({', '.join(shipped)}) nor a file")
     try:
         return tomllib.loads(raw), source
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario: {source} is not valid TOML "
-                            f"({exc})") from exc
+        raise error(f"{what}: {source} is not valid TOML ({exc})") from exc
 
 
 def load_scenario(name_or_path):
