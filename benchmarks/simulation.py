@@ -64,7 +64,8 @@ def build():
     ref = ftc.create_reference_iosystem(yd, [f"yd_{s}" for s in SENSORS])
     thr = design.threshold(det_d, epsilon=0.05)
     det = ftc.create_detection_iosystem(model, det_d, thr, 'rms', 0.5)
-    iso = ftc.create_isolation_iosystem(model, bank, epsilon=0.05, tau=0.5)
+    iso = ftc.create_isolation_iosystem(model, bank, thresholds=0.05,
+                                        tau=0.5)
     est = ftc.create_augmented_observer_iosystem(model, est_d)
     ctrl = ftc.create_fuzzy_controller_iosystem(model, nom, ftc=True, D=D)
     loop = ftc.create_ftc_loop(plant, sens, ctrl, disturbance=dist,
@@ -111,9 +112,10 @@ def handwritten(b):
     tau = 0.05
     # Detection: estimate, RMS filter, time in alarm.
     sl = dict(x=slice(0, 5), det=slice(5, 12), iso=slice(12, 12 + M * n),
-              isof=slice(12 + M * n, 12 + M * n + 2 * M),
-              isoe=slice(12 + M * n + 2 * M, 12 + M * n + 3 * M))
-    e0 = sl['isoe'].stop
+              isof=slice(12 + M * n, 12 + M * n + M),
+              isoe=slice(12 + M * n + M, 12 + M * n + 2 * M),
+              ison=12 + M * n + 2 * M)
+    e0 = sl['ison'] + 1
     sl.update(est=slice(e0, e0 + Nau + 1 + 5 + 1),
               ctrl=slice(e0 + Nau + 7, e0 + Nau + 7 + 10))
 
@@ -171,16 +173,13 @@ def handwritten(b):
         dZ = np.einsum('mab,mb->ma', Pi, F_) + \
             np.einsum('mr,mrap,mp->ma', hb, Hb, E * kept)
         dz[sl['iso']] = dZ.reshape(-1)
-        raw = np.concatenate([np.linalg.norm(E, axis=1),
-                              np.linalg.norm(E * kept, axis=1)])
+        # The paper's epsilon on each reduced residual norm: time above it
+        # (evidence) and time since enabled (always, without a gate).
+        raw = np.linalg.norm(E * kept, axis=1)
         filt = z[sl['isof']]
         dz[sl['isof']] = (raw ** 2 - filt) / tau_ev
-        val = np.sqrt(np.maximum(filt, 0))
-        match = (val[M:] <= 0.05) & (val[:M] > 0.05)
-        ev = np.zeros(M)
-        if match.sum() == 1:
-            ev[np.argmax(match)] = 1.0
-        dz[sl['isoe']] = ev
+        dz[sl['isoe']] = np.sqrt(np.maximum(filt, 0)) > 0.05
+        dz[sl['ison']] = 1.0
         # Augmented observer (PD law, rho = 0).
         he = grades(xau[1])
         Mt = np.einsum('r,rab->ab', he, Me)
@@ -235,12 +234,11 @@ def bulk_outputs(b, parts, T, W, states):
     M = R.shape[0]
     Z = states[sl['iso']].reshape(M, n, -1)
     E = np.einsum('mab,mbt->mat', R, Z) - ym[None]
-    r_bank = np.linalg.norm(E, axis=1)
     rr_bank = np.linalg.norm(E * kept[:, :, None], axis=1)
     Nau = V.shape[0]
     xau = states[sl['est']][:Nau] + V @ ym
     xfw = Cau[:, n:] @ xau[n:]
-    return dict(ym=ym, r_det=r_det, r_bank=r_bank, rr_bank=rr_bank,
+    return dict(ym=ym, r_det=r_det, rr_bank=rr_bank,
                 xfw=xfw)
 
 

@@ -52,6 +52,7 @@ that ignore V but keep h fire as well, and the decision refines to
 nothing is decided) and ``<prefix>_status`` one of `STATUS`.
 """
 
+import functools
 import itertools
 from collections.abc import Mapping
 
@@ -69,6 +70,25 @@ __all__ = ['create_isolation_iosystem', 'STATUS', 'structure_decision']
 STATUS = {0: 'waiting', 1: 'decided',
           2: "more faulty sensors than the bank's hypothesis",
           3: 'ambiguous'}
+
+
+@functools.lru_cache(maxsize=32)
+def _candidates(kept, shape, nfaults, expect):
+    """The candidate sets of a bank, built once per signature (the block
+    calls the decision at every output evaluation): their sizes, codes,
+    which observers see them, and each quiet observer's weight against
+    them.  Arguments are bytes, so that they can key the cache."""
+    kept = np.frombuffer(kept, dtype=bool).reshape(shape)
+    expect = np.frombuffer(expect, dtype=float).reshape(shape)
+    p = shape[1]
+    sets = [c for m in range(1, nfaults + 1)
+            for c in itertools.combinations(range(p), m)]
+    member = np.zeros((len(sets), p), dtype=bool)
+    for c, s in enumerate(sets):
+        member[c, list(s)] = True
+    sees = (member.astype(int) @ kept.T.astype(int)) > 0        # C, M
+    weight = np.max(member[:, None, :] * expect[None], axis=2)   # C, M
+    return member.sum(axis=1), member @ (1 << np.arange(p)), sees, weight
 
 
 def structure_decision(fired, kept, ready, nfaults, expected=None):
@@ -113,23 +133,16 @@ def structure_decision(fired, kept, ready, nfaults, expected=None):
     kept = np.asarray(kept, dtype=bool)
     ready = np.asarray(ready, dtype=bool).reshape(-1)
     M, p = kept.shape
-    sets = [c for m in range(1, int(nfaults) + 1)
-            for c in itertools.combinations(range(p), m)]
-    member = np.zeros((len(sets), p), dtype=bool)
-    for c, s in enumerate(sets):
-        member[c, list(s)] = True
-    size = member.sum(axis=1)
-    masks = member @ (1 << np.arange(p))
-    sees = (member.astype(int) @ kept.T.astype(int)) > 0        # C, M
     expect = kept.astype(float) if expected is None else np.clip(
         np.asarray(expected, dtype=float), 0.0, 1.0) * kept
+    size, masks, sees, weight = _candidates(
+        kept.tobytes(), kept.shape, int(nfaults), expect.tobytes())
     # Consistent: every fired observer sees the set.
     consistent = np.all(sees[:, :, None] | ~fired[None], axis=1)  # C, T
     # Contradictions: quiet observers that should have fired, weighed by
     # how surely they would have.
-    weight = np.max(member[:, None, :] * expect[None], axis=2)   # C, M
     against = weight @ (~fired).astype(float)                    # C, T
-    big = float(len(sets) * (M + 1) + M + 1)
+    big = float(len(size) * (M + 1) + M + 1)
     rank = np.where(consistent, size[:, None] * (M + 1.0) + against, big)
     best = rank.min(axis=0)
     chosen = rank <= best[None] + 1e-9                           # C, T
@@ -143,7 +156,7 @@ def structure_decision(fired, kept, ready, nfaults, expected=None):
     return mask.astype(int), status.astype(int)
 
 
-def _thresholds(bank, observers, thresholds, p):
+def _thresholds(observers, thresholds, p):
     """Per observer, its thresholds as an (M, Q) array; Q = p (per
     channel) or 1 (the paper's norm)."""
     if isinstance(thresholds, (int, float)) and not isinstance(
@@ -267,7 +280,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
             raise ValueError(f"observer {obs.name} has "
                              f"{len(obs.result.gains['H'])} gains, 'model' "
                              f"has {r} rules")
-    J, per_channel = _thresholds(bank, observers, thresholds, p)
+    J, per_channel = _thresholds(observers, thresholds, p)
     expected = None
     if signatures is not None:
         keyed = {tuple(sorted(int(k) for k in key)): np.asarray(
@@ -281,6 +294,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
                                  f"numbers for the observer {obs.name}")
             expected[m] = val
     Q = J.shape[1]
+    Jinv = np.where(np.isfinite(J), 1.0 / J, 0.0)    # ignored channels: 0
     if not (np.isfinite(hold) and hold > 0):
         raise ValueError(f"'hold' must be positive, got {hold}")
     Pi = np.zeros((M, n, n))
@@ -356,8 +370,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         # The block's output law over a trailing time axis: evaluated
         # residuals against thresholds, latched firing, the decision.
         val = ev.value(filt, raw) if nev else raw
-        ratio = np.max(np.where(np.isfinite(J)[:, :, None],
-                                val / J[:, :, None], 0.0), axis=1)   # M, T
+        ratio = np.max(val * Jinv[:, :, None], axis=1)              # M, T
         fired = evidence >= hold
         mask, status = structure_decision(fired, kept, enabled >= hold,
                                           bank.nfaults, expected)
