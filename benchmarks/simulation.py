@@ -114,7 +114,8 @@ def handwritten(b):
     sl = dict(x=slice(0, 5), det=slice(5, 12), iso=slice(12, 12 + M * n),
               isof=slice(12 + M * n, 12 + M * n + M),
               isoe=slice(12 + M * n + M, 12 + M * n + 2 * M),
-              ison=12 + M * n + 2 * M)
+              isoa=slice(12 + M * n + 2 * M, 12 + M * n + 3 * M),
+              ison=12 + M * n + 3 * M)
     e0 = sl['ison'] + 1
     sl.update(est=slice(e0, e0 + Nau + 1 + 5 + 1),
               ctrl=slice(e0 + Nau + 7, e0 + Nau + 7 + 10))
@@ -179,6 +180,7 @@ def handwritten(b):
         filt = z[sl['isof']]
         dz[sl['isof']] = (raw ** 2 - filt) / tau_ev
         dz[sl['isoe']] = np.sqrt(np.maximum(filt, 0)) > 0.05
+        dz[sl['isoa']] = z[sl['isoe']] >= 1.0   # time since fired (hold 1 s)
         dz[sl['ison']] = 1.0
         # Augmented observer (PD law, rho = 0).
         he = grades(xau[1])

@@ -396,24 +396,35 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
 
 
 def fault_sensitivity(observer, model, thresholds, fault_scale,
-                      band=(0.0, 2.0), active=(0.0, 1.0), points=41):
+                      band=(0.5, 2.0), bias=True, ramp=None,
+                      evaluation='rms', tau=1.0, hold=1.0,
+                      active=(0.0, 1.0), points=41):
     """How surely a sensor fault lifts an observer's residual over its
     thresholds: the observer's row of the fault signature, with numbers.
 
     A fault f on a used sensor j enters the observer as a measurement
     error: from the error equation of `residual_bound`, its transfer to
     the residual is ``G_j(s) = C R (sI - A_cl)^-1 (A_cl Pi H_u - H_i) e_j
-    - (I - C H_u) e_j``.  Per sensor, the value is
+    - (I - C H_u) e_j``.  For the smallest fault of interest of sensor j
+    (`fault_scale`), two kinds of fault are scored:
 
-        min over the band and the frozen rules of
-        max over channels k of |G_kj(i w)| * fault_scale_j / J_k,
+    * a sinusoid of any frequency in `band`: ``|G_kj(i w)| fault_scale_j
+      / J_k`` at the least favourable frequency, on the best channel k;
+    * a bias (`bias`): its residual steps by the direct term and then
+      settles at ``G_j(0)``, which is small for an observer whose gains
+      track sensor j (it absorbs the bias into its state estimate).  The
+      score is the DC ratio when that is above 1 (the residual stays
+      over the threshold), otherwise the time the evaluated step
+      response (`evaluation`, `tau`) spends over the threshold on any
+      channel, over `hold` (the block's firing rule): above 1, the
+      transient alone makes the observer fire;
+    * a ramp that reaches the fault scale in `ramp` seconds and stays
+      there, scored as the bias: an observer that absorbs a bias may
+      absorb a slow ramp altogether, with no transient to show.
 
-    the ratio of the residual that the smallest fault of interest keeps up
-    at the least favourable frequency, on the best channel, to that
-    channel's threshold.  Above 1 the observer fires on such a fault
-    whatever its frequency in the band; below 1 it may absorb it (an
-    observer whose gains track the sensor turns its fault into a state
-    error the residual no longer shows).  Ignored sensors get 0.
+    The value is the smallest score, the least favourable over the frozen
+    rules and activations.  Above 1 the observer fires on every such
+    fault; below 1 it may miss it.  Ignored sensors get 0.
 
     Parameters
     ----------
@@ -424,8 +435,18 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
         The observer's thresholds over its used outputs.
     fault_scale : array_like, shape (p,)
         Smallest fault of interest per sensor.
-    band : (float, float), optional
-        Frequencies of the faults (rad/s); 0 is a bias.
+    band : (float, float) or None, optional
+        Frequencies of the sinusoidal faults of interest (rad/s); None
+        for none.
+    bias : bool, optional
+        Whether biases are faults of interest.
+    ramp : float, optional
+        Rise time (s) of the ramp faults of interest; None for none.
+    evaluation : {'rms', 'lowpass', 'raw'}, optional
+    tau : float, optional
+        The residual evaluation of the block, for the bias transient.
+    hold : float, optional
+        The block's firing time (s).
     active : sequence of float, optional
         Structure activations to cover.
     points : int, optional
@@ -455,10 +476,24 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
         raise ValueError(f"'thresholds' must be {len(rows)} positive numbers")
     if fs.size != p or np.any(fs <= 0):
         raise ValueError(f"'fault_scale' must be {p} positive numbers")
-    lo, hi = (float(b) for b in band)
-    if not 0 <= lo <= hi:
-        raise ValueError(f"'band' must satisfy 0 <= low <= high, got {band}")
-    w = np.linspace(lo, hi, max(int(points), 2))
+    if band is None and not bias and ramp is None:
+        raise ValueError("no fault of interest: 'band' and 'ramp' are None "
+                         "and 'bias' is False")
+    if ramp is not None and not (np.isfinite(ramp) and ramp > 0):
+        raise ValueError(f"'ramp' must be positive, got {ramp}")
+    w = np.zeros(0)
+    if band is not None:
+        lo, hi = (float(b) for b in band)
+        if not 0 <= lo <= hi:
+            raise ValueError(f"'band' must satisfy 0 <= low <= high, got "
+                             f"{band}")
+        w = np.linspace(lo, hi, max(int(points), 2))
+    for label, val in (('tau', tau), ('hold', hold)):
+        if not (np.isfinite(val) and val > 0):
+            raise ValueError(f"'{label}' must be positive, got {val}")
+    if evaluation not in ('rms', 'lowpass', 'raw'):
+        raise ValueError(f"'evaluation' must be 'rms', 'lowpass' or 'raw', "
+                         f"got {evaluation!r}")
     Pi = observer.info.get('projection', np.eye(n))
     R = observer.info.get('reconstruction', np.eye(n))
     Tu = observer.info.get('input_transform', np.eye(n))
@@ -469,14 +504,56 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
             C = vv.C[i][rows]
             H = observer.gains['H'][i]
             A_cl = Pi @ Tu @ vv.A[i] @ R + H @ C @ R
-            B = A_cl @ Pi @ Hu - H
-            Dd = -(np.eye(len(rows)) - C @ Hu)
+            B = (A_cl @ Pi @ Hu - H) * fs[rows]
+            Dd = -(np.eye(len(rows)) - C @ Hu) * fs[rows]
             k = A_cl.shape[0]
             for wk in w:
                 G = C @ R @ np.linalg.solve(1j * wk * np.eye(k) - A_cl, B) \
                     + Dd
-                ratio = np.max(np.abs(G) / J[:, None], axis=0) * fs[rows]
-                out = np.minimum(out, ratio)
+                out = np.minimum(out, np.max(np.abs(G) / J[:, None], axis=0))
+            for rise in ([0.0] if bias else []) + \
+                    ([float(ramp)] if ramp is not None else []):
+                out = np.minimum(out, _step_score(A_cl, B, C @ R, Dd, J,
+                                                  rise, evaluation, tau,
+                                                  hold))
     full = np.zeros(p)
     full[rows] = out
     return full
+
+
+def _step_score(A, B, C, D, J, rise, evaluation, tau, hold):
+    """Per input column: for a step (`rise` 0) or a ramp rising to 1 in
+    `rise` seconds, the DC ratio of the response to the thresholds J when
+    it stays above them, otherwise the time the evaluated response spends
+    above them, over `hold`."""
+    dc = C @ np.linalg.solve(-A, B) + D
+    ratio = np.max(np.abs(dc) / J[:, None], axis=0)
+    if np.all(ratio >= 1):
+        return ratio
+    # Zero-order-hold steps of the error state, over long enough for the
+    # rise, the slowest mode and the filter to settle.
+    slow = max(-np.max(np.linalg.eigvals(A).real), 1e-6)
+    dt = min(tau, hold, rise or np.inf) / 20.0
+    steps = int(min(rise + max(10.0 / slow, 20.0 * tau, 10.0 * hold),
+                    rise + 600.0) / dt)
+    k = A.shape[0]
+    Phi = la.expm(A * dt)
+    Gam = np.linalg.solve(A, (Phi - np.eye(k)) @ B)
+    a = np.exp(-dt / tau)
+    e = np.zeros_like(B)
+    s = np.zeros((C.shape[0], B.shape[1]))
+    above = np.zeros(B.shape[1])
+    for step in range(steps):
+        level = min(1.0, (step + 0.5) * dt / rise) if rise else 1.0
+        r = np.abs(C @ e + D * level)
+        if evaluation == 'rms':
+            s = a * s + (1 - a) * r ** 2
+            val = np.sqrt(s)
+        elif evaluation == 'lowpass':
+            s = a * s + (1 - a) * r
+            val = s
+        else:
+            val = r
+        above += dt * np.any(val > J[:, None], axis=0)
+        e = Phi @ e + Gam * level
+    return np.maximum(ratio, above / hold)

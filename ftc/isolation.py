@@ -23,25 +23,28 @@ evaluated residual to threshold (unit-free: the observer fires above 1).
 observer whose reduced residual stays small while its full residual is
 large; with observers that each ignore two of five sensors a single fault
 leaves four observers quiet, and eq. (56) then has no unique answer.  The
-block reasons on the structure matrix instead.  Observer m *fires* once
-it has exceeded its threshold for `hold` seconds in total since the
-decision was enabled (``<prefix>_fired[m]``, latched).  A threshold from
-a fault-free bound makes firing reliable evidence, while staying quiet is
-weak evidence (a fault that the observer partly absorbs may not lift its
-residual above the bound).  So, from `hold` seconds after the enable
-input rose (the detector's alarm):
+block reasons on the structure matrix instead (`structure_decision`).
+Observer m *fires* once it has exceeded its threshold for `hold` seconds
+in total since the decision was enabled (``<prefix>_fired[m]``,
+latched).  A threshold from a fault-free bound makes firing reliable
+evidence; staying quiet is evidence only as far as the observer would
+surely have fired (`design.fault_sensitivity`: an observer whose gains
+track a sensor absorbs its bias, or a slow ramp).  So, from `hold`
+seconds after the enable input rose (the detector's alarm):
 
 * the candidate sets are those of at most the bank's number of faults
   that every fired observer can see (each fired observer keeps at least
-  one sensor of the set: the minimal hitting sets of the fired
-  observers' kept sensors);
-* the smallest candidates are kept, and among them those that the quiet
-  observers contradict least: a quiet observer that keeps a sensor of
-  the set counts by how surely it would have fired on that sensor's
-  fault (`design.fault_sensitivity`, capped at 1; 1 without it);
-* one candidate left: it is decided.  Several: their common sensors are
-  decided and the status says the rest is ambiguous.  None: more sensors
-  are faulty than the bank's hypothesis.
+  one sensor of the set);
+* a quiet observer that would surely have fired on a sensor (score at
+  least 1) rules out the candidates containing it, unless it rules out
+  all of them; the smallest candidates left win, ranked by the quiet
+  observers' capped scores, and the best must beat the next by
+  `decision_margin`, otherwise only their common sensors are named
+  (``ambiguous``);
+* for `settle` seconds after an observer fires, the quiet ones do not
+  count yet (the others may be about to fire on the same fault): only
+  the sensors every smallest explanation shares are named
+  (``confirming``).
 
 A V fault makes the observers that keep V fire; {V} is then the one
 smallest set they all see.  An h fault joining later makes the observers
@@ -69,7 +72,7 @@ __all__ = ['create_isolation_iosystem', 'STATUS', 'structure_decision']
 #: Values of ``<prefix>_status``.
 STATUS = {0: 'waiting', 1: 'decided',
           2: "more faulty sensors than the bank's hypothesis",
-          3: 'ambiguous'}
+          3: 'ambiguous', 4: 'confirming'}
 
 
 @functools.lru_cache(maxsize=32)
@@ -91,7 +94,8 @@ def _candidates(kept, shape, nfaults, expect):
     return member.sum(axis=1), member @ (1 << np.arange(p)), sees, weight
 
 
-def structure_decision(fired, kept, ready, nfaults, expected=None):
+def structure_decision(fired, kept, ready, nfaults, expected=None,
+                       settled=None, margin=0.25):
     """The decided set from the firing pattern, over a time axis.
 
     Parameters
@@ -109,6 +113,17 @@ def structure_decision(fired, kept, ready, nfaults, expected=None):
         (`design.fault_sensitivity`, capped at 1); `kept` by default.  A
         quiet observer contradicts a candidate set by its largest
         expectation over the set's sensors.
+    settled : array_like of bool, shape (M, T), optional
+        Whether observer m has been fired long enough for the others to
+        have reacted to the same fault (the block's `settle`); `fired` by
+        default.  While a fired observer has not settled, the quiet ones
+        are not yet evidence: only the sensors that every smallest
+        explanation of the firing shares are named (status
+        ``confirming``).
+    margin : float, optional
+        How much less contradicted (in observers' worth of evidence) the
+        chosen candidate must be than any other of its size; closer ones
+        are ambiguous, and only their common sensors are named.
 
     Returns
     -------
@@ -128,31 +143,69 @@ def structure_decision(fired, kept, ready, nfaults, expected=None):
     >>> mask, status = ftc.structure_decision(fired, kept, [True, True], 1)
     >>> mask.tolist(), status.tolist()
     ([1, 0], [1, 2])
+
+    The first pattern while the second observer has only just fired: the
+    two fired observers share only sensor 0, which is named, to be
+    confirmed; with only the third fired, sensors 0 and 1 both explain
+    it and nothing is named until the quiet observers count.
+
+    >>> settled = np.array([[0], [0], [1]], dtype=bool)
+    >>> mask, status = ftc.structure_decision(fired[:, :1], kept, [True],
+    ...                                       1, settled=settled)
+    >>> mask.tolist(), [ftc.STATUS[s] for s in status]
+    ([1], ['confirming'])
+    >>> mask, status = ftc.structure_decision(
+    ...     np.array([[0], [0], [1]], dtype=bool), kept, [True], 1,
+    ...     settled=np.zeros((3, 1), dtype=bool))
+    >>> mask.tolist(), [ftc.STATUS[s] for s in status]
+    ([0], ['confirming'])
     """
     fired = np.asarray(fired, dtype=bool)
     kept = np.asarray(kept, dtype=bool)
     ready = np.asarray(ready, dtype=bool).reshape(-1)
+    settled = fired if settled is None else \
+        np.asarray(settled, dtype=bool) & fired
     M, p = kept.shape
     expect = kept.astype(float) if expected is None else np.clip(
         np.asarray(expected, dtype=float), 0.0, 1.0) * kept
     size, masks, sees, weight = _candidates(
         kept.tobytes(), kept.shape, int(nfaults), expect.tobytes())
-    # Consistent: every fired observer sees the set.
+    big = float(nfaults + 1)
+    full = (1 << p) - 1
+
+    def common(chosen):
+        return np.bitwise_and.reduce(
+            np.where(chosen, masks[:, None], full), axis=0)
+
+    # Consistent: every fired observer sees the set; the smallest such
+    # sets explain the firing with the fewest faults.
     consistent = np.all(sees[:, :, None] | ~fired[None], axis=1)  # C, T
+    smallest = np.where(consistent, size[:, None], big).min(axis=0)
+    core = common(consistent & (size[:, None] == smallest[None]))
     # Contradictions: quiet observers that should have fired, weighed by
-    # how surely they would have.
-    against = weight @ (~fired).astype(float)                    # C, T
-    big = float(len(size) * (M + 1) + M + 1)
-    rank = np.where(consistent, size[:, None] * (M + 1.0) + against, big)
-    best = rank.min(axis=0)
-    chosen = rank <= best[None] + 1e-9                           # C, T
-    common = np.bitwise_and.reduce(
-        np.where(chosen, masks[:, None], (1 << p) - 1), axis=0)
-    count = chosen.sum(axis=0)
+    # how surely they would have.  One that surely would have (weight 1)
+    # rules a candidate out, unless it rules out all; a sum of unsure
+    # ones only ranks, so that a sensor no observer sees well is never
+    # preferred for being seen by none.
+    quiet = (~fired).astype(float)
+    against = weight @ quiet                                     # C, T
+    ruled_out = (weight >= 1.0 - 1e-9).astype(float) @ quiet > 0
+    pool = consistent & ~ruled_out
+    pool = np.where(pool.any(axis=0)[None], pool, consistent)
+    least = np.where(pool, size[:, None], big).min(axis=0)
+    pool &= size[:, None] == least[None]
+    best = np.where(pool, against, np.inf).min(axis=0)
+    chosen = pool & (against < best[None] + max(margin, 1e-9))
+    # While a fired observer has not settled, the quiet ones are not yet
+    # evidence: only what every smallest explanation shares is named.
+    pending = np.any(fired & ~settled, axis=0)
+    some = consistent.any(axis=0)
     status = np.where(~ready | ~fired.any(axis=0), 0,
-                      np.where(best == big, 2,
-                               np.where(count == 1, 1, 3)))
-    mask = np.where((status == 1) | (status == 3), common, 0)
+                      np.where(~some, 2, np.where(
+                          pending, 4,
+                          np.where(chosen.sum(axis=0) == 1, 1, 3))))
+    mask = np.where(status == 4, core, np.where(
+        (status == 1) | (status == 3), common(chosen), 0))
     return mask.astype(int), status.astype(int)
 
 
@@ -197,9 +250,9 @@ def _thresholds(observers, thresholds, p):
 
 
 def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
-                              tau=1.0, hold=1.0, measurements=None,
-                              premise='estimate', enable=None,
-                              signatures=None, prefix='iso',
+                              tau=1.0, hold=1.0, settle=None,
+                              decision_margin=0.25, measurements=None, premise='estimate',
+                              enable=None, signatures=None, prefix='iso',
                               name='isolation'):
     """Isolation bank block: residuals, thresholds and the set decision.
 
@@ -219,6 +272,14 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         Seconds above its threshold an observer needs to count as fired,
         and seconds after the enable input rises before the first
         decision (the residuals' time to react).
+    settle : float, optional
+        Seconds an observer must have been fired before the quiet ones
+        count against a candidate (`hold` by default): the observers that
+        keep the same faulty sensor react at different speeds, and one
+        that is about to fire is not yet evidence.  Until then only the
+        sensors common to every smallest explanation are named.
+    decision_margin : float, optional
+        `structure_decision`'s ``margin``.
     premise : {'estimate', 'measurement'}, optional
         Grades from each observer's estimate, or from the measurements
         (C = I); with measurements, each observer reads its kept sensors
@@ -247,7 +308,8 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         States: ``<prefix>_z<m>[j]`` (observer m, padded to n), the
         evaluation filters ``<prefix>_filter[k]`` (observer-major, one per
         residual component), ``<prefix>_evidence[m]`` (time above
-        threshold while enabled) and ``<prefix>_enabled`` (time since
+        threshold while enabled), ``<prefix>_age[m]`` (time since
+        observer m fired) and ``<prefix>_enabled`` (time since
         enabled).  Attributes ``observers`` (the isolable
         `design.IsolationObserver` list, in the order of the outputs),
         ``faulty_sets``, ``thresholds`` (M x Q) and ``hold``.
@@ -259,7 +321,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     ...                              lipschitz=0.01, active=0.0)
     >>> iso = ftc.create_isolation_iosystem(model, bank, thresholds=0.5)
     >>> iso.nstates, len(iso.faulty_sets), iso.output_labels[-2:]
-    (71, 10, ['iso_set', 'iso_status'])
+    (81, 10, ['iso_set', 'iso_status'])
     """
     _check_model(model)
     if enable is not None and not isinstance(enable, str):
@@ -297,6 +359,12 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     Jinv = np.where(np.isfinite(J), 1.0 / J, 0.0)    # ignored channels: 0
     if not (np.isfinite(hold) and hold > 0):
         raise ValueError(f"'hold' must be positive, got {hold}")
+    settle = float(hold if settle is None else settle)
+    if not (np.isfinite(settle) and settle >= 0):
+        raise ValueError(f"'settle' must be nonnegative, got {settle}")
+    if not (np.isfinite(decision_margin) and decision_margin >= 0):
+        raise ValueError(f"'decision_margin' must be nonnegative, got "
+                         f"{decision_margin}")
     Pi = np.zeros((M, n, n))
     R = np.zeros((M, n, n))
     H = np.zeros((M, r, n, p))
@@ -366,14 +434,15 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         k_ = kept.reshape(kept.shape + (1,) * (E.ndim - 2))
         return np.sqrt((E * E * k_).sum(axis=1, keepdims=True))
 
-    def law(raw, filt, evidence, enabled):
+    def law(raw, filt, evidence, age, enabled):
         # The block's output law over a trailing time axis: evaluated
         # residuals against thresholds, latched firing, the decision.
         val = ev.value(filt, raw) if nev else raw
         ratio = np.max(val * Jinv[:, :, None], axis=1)              # M, T
         fired = evidence >= hold
-        mask, status = structure_decision(fired, kept, enabled >= hold,
-                                          bank.nfaults, expected)
+        mask, status = structure_decision(
+            fired, kept, enabled >= hold, bank.nfaults, expected,
+            settled=fired & (age >= settle), margin=decision_margin)
         return ratio, fired, mask, status
 
     Cc = model._C_common
@@ -438,6 +507,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
             parts.append(above.astype(float))
         else:
             parts.append(np.zeros(M))
+        parts.append((x[base:base + M] >= hold).astype(float))
         parts.append([1.0 if on else 0.0])
         return np.concatenate(parts)
 
@@ -445,7 +515,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         raw = errors(t, x, u)[4]
         ratio, fired, mask, status = law(
             raw[:, :, None], x[M * n:base].reshape(M, Q, 1) if nev else None,
-            x[base:base + M, None], x[-1:])
+            x[base:base + M, None], x[base + M:base + 2 * M, None], x[-1:])
         return np.concatenate([ratio[:, 0], fired[:, 0].astype(float),
                                [float(mask[0]), float(status[0])]])
 
@@ -460,7 +530,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         E = np.einsum('ij,mjt->mit', Cc, X) - Y[None]
         ratio, fired, mask, status = law(
             components(E), Xs[M * n:base].reshape(M, Q, -1) if nev else None,
-            Xs[base:base + M], Xs[-1])
+            Xs[base:base + M], Xs[base + M:base + 2 * M], Xs[-1])
         return np.vstack([ratio, fired.astype(float), mask[None],
                           status[None]]).astype(float)
 
@@ -470,6 +540,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     states = [f"{prefix}_z{m}[{j}]" for m in range(M) for j in range(n)]
     states += [f"{prefix}_filter[{j}]" for j in range(nev)]
     states += [f"{prefix}_evidence[{m}]" for m in range(M)]
+    states += [f"{prefix}_age[{m}]" for m in range(M)]
     states += [f"{prefix}_enabled"]
     gate = [enable] if enable is not None else []
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas + gate,
@@ -490,7 +561,8 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         x0 = np.asarray(x0, dtype=float)
         y0 = model.output(0.0, x0, np.zeros(nu))
         z0 = np.einsum('mab,mb->ma', Pi, x0[None] - Hu @ y0)
-        return np.concatenate([z0.reshape(-1), np.zeros(nev + M + 1)])
+        return np.concatenate([z0.reshape(-1), np.zeros(nev + 2 * M + 1)])
     blk.initial = initial
     blk.hold = hold
+    blk.settle = settle
     return blk

@@ -49,7 +49,9 @@ def test_isolation_names_v_and_h(paper_run):
     # fire: right for the right reason.
     first, last = iso['timeline'][0], iso['timeline'][-1]
     assert first['sensors'] == ['V'] and 20.0 < first['time'] < 22.0
-    assert last['sensors'] == ['V', 'h'] and 25.0 < last['time'] < 27.0
+    # The h observers fire `hold` after 25 s; the decision then waits
+    # `settle` for the others to react before naming h.
+    assert last['sensors'] == ['V', 'h'] and 25.0 < last['time'] < 29.0
     assert iso['decision_time'] == last['time']
     assert iso['named_before_onset'] == []
 
@@ -162,7 +164,7 @@ def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(
     assert 20.0 <= res['detection']['alarm_time'] <= 20.1
     assert res['isolation']['sensors'] == ['V', 'h']
     assert res['isolation']['timeline'][0]['sensors'] == ['V']
-    assert 25.0 < res['isolation']['decision_time'] <= 27.0
+    assert 25.0 < res['isolation']['decision_time'] <= 29.0
     assert res['isolation']['named_before_onset'] == []
     est = res['estimation']
     # V and h are dead-reckoned on the T-S model (the other sensors barely

@@ -269,7 +269,8 @@ def test_isolation_evidence_waits_for_the_enable_input():
     for gate, expect in ((0.0, 0.0), (1.0, 1.0)):
         u = np.concatenate([[0.0, 0.0], y, [gate]])
         dX = iso.updfcn(0.0, X, u, iso.params)
-        evidence, enabled = dX[-M - 1:-1], dX[-1]
+        evidence, age, enabled = dX[-2 * M - 1:-M - 1], dX[-M - 1:-1], dX[-1]
+        assert not age.any()            # nothing has fired yet
         assert enabled == expect
         # Only the observer ignoring both faulty sensors stays under its
         # threshold; every other one gathers evidence once enabled.

@@ -99,9 +99,23 @@ def test_fault_sensitivity_of_a_scalar_observer():
     k = 3.0
     obs = design.DesignResult('demo', {'H': [np.array([[-k]])]}, {}, 'ok',
                               'none', 0.0, info=dict(outputs=[0]))
-    s = design.fault_sensitivity(obs, model, [0.1], [2.0], band=(0.0, 0.0),
+    s = design.fault_sensitivity(obs, model, [0.1], [2.0], band=None,
                                  active=[0.0])
     assert s[0] == pytest.approx(2.0 / (1 + k) / 0.1)
+    # A bias the observer absorbs: the residual steps to f and decays to
+    # f / (1 + k) with rate 1 + k, so |r| > J for t < ln((1 + k / (f / J
+    # - 1)) ...): scored by the time above J, computed here for the raw
+    # residual.  r(t) = f (1 + k e^{-(1+k) t}) / (1 + k) > J while
+    # e^{-(1+k) t} > ((1 + k) J / f - 1) / k.
+    f, J = 2.0, 0.9
+    T = -np.log(((1 + k) * J / f - 1) / k) / (1 + k)
+    s = design.fault_sensitivity(obs, model, [J], [f], band=None,
+                                 evaluation='raw', hold=0.1, active=[0.0])
+    assert s[0] == pytest.approx(T / 0.1, rel=0.03)
+    # As a sinusoid at 2 rad/s: |G(2i)| = |(2i + 1) / (2i + 4)|.
+    s = design.fault_sensitivity(obs, model, [J], [f], band=(2.0, 2.0),
+                                 bias=False, active=[0.0])
+    assert s[0] == pytest.approx(f * abs((2j + 1) / (2j + 4)) / J)
     with pytest.raises(ValueError, match="'fault_scale' must be 1"):
         design.fault_sensitivity(obs, model, [0.1], [2.0, 1.0])
 

@@ -118,7 +118,8 @@ def design_key(sc):
 #: act at run time).
 _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
                      'thresholds', 'margin', 'false_alarm', 'fault_scale',
-                     'attenuation', 'evaluation', 'tau')
+                     'fault_band', 'fault_ramp', 'hold', 'attenuation',
+                     'evaluation', 'tau')
 
 
 def design_case(sc, solver='clarabel', progress=None):
@@ -238,10 +239,13 @@ def _thresholds(sc, md, plain, D, acts):
         evaluation=diag['evaluation'], tau=diag['tau'], active=acts,
         false_alarm=diag['false_alarm'], margin=diag['margin'])
     # The bank's fault signature with numbers: how surely each observer
-    # fires on the smallest fault of each sensor, biases to the fastest
-    # sinusoid of interest.
-    signatures = md.fault_signatures(plain, bank, diag['fault_scale'],
-                                     band=(0.0, 2.0), active=acts)
+    # fires on the smallest fault of each sensor, of each kind of
+    # interest (bias, sinusoid in the band, ramp), through the block's
+    # own evaluation and firing rule.
+    signatures = md.fault_signatures(
+        plain, bank, diag['fault_scale'], band=tuple(diag['fault_band']),
+        bias=True, ramp=diag['fault_ramp'], evaluation=diag['evaluation'],
+        tau=diag['tau'], hold=diag['hold'], active=acts)
     return dict(detector=det, bank=bank, signatures=signatures,
                 bounds=dict(detector=det.to_dict(), bank={
                     design.set_name(k, md.labels): dict(
@@ -321,8 +325,8 @@ def build_case(sc, solver='clarabel', progress=None, designs=None):
             isolation=create_isolation_iosystem(
                 plain, bank, designs.thresholds['bank'],
                 evaluation=diag['evaluation'], tau=diag['tau'],
-                hold=diag['hold'], premise='measurement',
-                enable='det_latch',
+                hold=diag['hold'], settle=diag['settle'],
+                premise='measurement', enable='det_latch',
                 signatures=designs.thresholds['signatures']),
             estimator=create_augmented_observer_iosystem(
                 model, md.estimators, select='iso_set', sensors=sensors,

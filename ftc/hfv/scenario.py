@@ -268,6 +268,7 @@ def parse_scenario(data, source='scenario'):
                                'hold', 'decay', 'max_rate',
                                'estimator_decay', 'standby', 'thresholds',
                                'margin', 'false_alarm', 'fault_scale',
+                               'fault_band', 'fault_ramp', 'settle',
                                'attenuation'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
@@ -292,11 +293,23 @@ def parse_scenario(data, source='scenario'):
                             'diagnosis.false_alarm', positive=True),
         fault_scale=_vector(diag.get('fault_scale', list(FAULT_SCALE)),
                             'diagnosis.fault_scale', 5),
+        # The faults of interest besides biases: sinusoids in this band
+        # (rad/s) and ramps of this rise time (s); they set how surely
+        # each observer fires (its fault signature).
+        fault_band=_vector(diag.get('fault_band', [0.5, 2.0]),
+                           'diagnosis.fault_band', 2),
+        fault_ramp=_number(diag.get('fault_ramp', 10.0),
+                           'diagnosis.fault_ramp', positive=True),
+        settle=_number(diag.get('settle', 2.0), 'diagnosis.settle', 0.0),
         attenuation=_flag(diag.get('attenuation', True),
                           'diagnosis.attenuation'))
     if not out['diagnosis']['false_alarm'] < 0.5:
         raise ScenarioError("scenario: 'diagnosis.false_alarm' must be "
                             "below 0.5")
+    band = out['diagnosis']['fault_band']
+    if not 0 <= band[0] <= band[1]:
+        raise ScenarioError("scenario: 'diagnosis.fault_band' must be "
+                            "[low, high] with 0 <= low <= high")
     if min(out['diagnosis']['fault_scale']) <= 0:
         raise ScenarioError("scenario: 'diagnosis.fault_scale' must be "
                             "positive")
