@@ -74,6 +74,16 @@ def test_ftc_tracking_five_times_better(paper_run):
         assert tr['ftc'][f"{s}_rmse"] * 5 < tr['nominal'][f"{s}_rmse"]
 
 
+def test_ftc_tracks_within_one_and_a_half_of_the_fault_free_run(paper_run):
+    # The floor: the same scenario (noise, disturbance) without faults,
+    # which raises no alarm.
+    results = paper_run[0]
+    tr = results['tracking']
+    assert results['detection']['faultfree_alarm'] is None
+    for s in ('V', 'h'):
+        assert tr['ftc'][f"{s}_rmse"] < 1.5 * tr['faultfree'][f"{s}_rmse"]
+
+
 def test_results_have_the_required_keys(paper_run):
     results, _ = paper_run
     for key in ('scenario', 'plant', 'seed', 'design', 'detection',

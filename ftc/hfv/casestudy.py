@@ -253,7 +253,8 @@ def _thresholds(sc, md, plain, D, acts):
                     for k, b in bank.items()}))
 
 
-def build_case(sc, solver='clarabel', progress=None, designs=None):
+def build_case(sc, solver='clarabel', progress=None, designs=None,
+               faultfree=False):
     """Model, designs and both loops of a scenario.
 
     Parameters
@@ -267,12 +268,17 @@ def build_case(sc, solver='clarabel', progress=None, designs=None):
         A `design_case` result for a scenario with the same `design_key`
         (a campaign solves it once for all its cases); solved here when
         absent.
+    faultfree : bool, optional
+        Also build the fault-tolerant loop without the faults
+        (``loops['faultfree']``): the tracking a fault-free run of the
+        same scenario (noise, disturbance, uncertainty) achieves.
 
     Returns
     -------
     types.SimpleNamespace
         ``model``, ``info``, ``designs`` (record per design), ``method``
-        (the `design.MethodDesign`), ``loops`` (``nominal``, ``ftc``),
+        (the `design.MethodDesign`), ``loops`` (``nominal``, ``ftc`` and
+        with `faultfree` ``faultfree``),
         ``X0``, ``bank``, ``faulty_sets``, ``sensors``.
 
     Examples
@@ -310,11 +316,14 @@ def build_case(sc, solver='clarabel', progress=None, designs=None):
     yd = np.array(sc['desired'])
     gate = 'det_latch' if standby else None
     loops = {}
-    for tolerant in (False, True):
+    kinds = [('nominal', False, faults), ('ftc', True, faults)]
+    if faultfree:
+        kinds.append(('faultfree', True, {}))
+    for kind, tolerant, these in kinds:
         blocks = dict(
             plant=create_plant_iosystem(plant_model, D=D, sensors=sensors),
             sensors=create_sensor_iosystem(
-                sensors, faults, noise_gain=np.array(sc['noise']['gain'])),
+                sensors, these, noise_gain=np.array(sc['noise']['gain'])),
             disturbance=create_disturbance_iosystem(d),
             reference=create_reference_iosystem(
                 yd, [f"yd_{s}" for s in sensors], tau=sc['command']['tau'],
@@ -336,7 +345,7 @@ def build_case(sc, solver='clarabel', progress=None, designs=None):
                 premise='measurement', standby=gate),
             controller=create_fuzzy_controller_iosystem(
                 model, md.nominal, ftc=tolerant, D=D))
-        loops['ftc' if tolerant else 'nominal'] = create_ftc_loop(**blocks)
+        loops[kind] = create_ftc_loop(**blocks)
     yd0 = loops['ftc'].blocks['reference'].output(0.0, [], [])
     X0 = initial_state(loops['ftc'], np.array(sc['initial']), yd0)
     return SimpleNamespace(
@@ -347,7 +356,8 @@ def build_case(sc, solver='clarabel', progress=None, designs=None):
         faults=faults, scenario=sc)
 
 
-def run_case(sc, solver='clarabel', progress=None, designs=None):
+def run_case(sc, solver='clarabel', progress=None, designs=None,
+             faultfree=True):
     """Design, simulate and measure a scenario.
 
     Parameters
@@ -359,6 +369,12 @@ def run_case(sc, solver='clarabel', progress=None, designs=None):
     designs : types.SimpleNamespace, optional
         A `design_case` result to reuse (see `build_case`); its design
         time is then not counted in ``timing.design_s``.
+    faultfree : bool, optional
+        Also simulate the fault-tolerant loop without the faults: the
+        results then give its tracking (``tracking.faultfree``), the
+        floor that FTC is judged against, and whether it raised an alarm
+        (``detection.faultfree_alarm``).  Skipped (and None) for a
+        fault-free scenario, where it is the FTC run itself.
 
     Returns
     -------
@@ -370,7 +386,8 @@ def run_case(sc, solver='clarabel', progress=None, designs=None):
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
     reused = designs is not None
-    case = build_case(sc, solver, progress, designs)
+    faultfree = bool(faultfree and sc['faults'])
+    case = build_case(sc, solver, progress, designs, faultfree=faultfree)
     t_design = 0.0 if reused else time.perf_counter() - t0
     T = np.arange(0.0, sc['final_time'] + sc['output_step'] / 2,
                   sc['output_step'])
@@ -382,7 +399,7 @@ def run_case(sc, solver='clarabel', progress=None, designs=None):
     params = {'switch_time': sc['structure']['switch_time']}
     t1 = time.perf_counter()
     case.responses = {}
-    for kind in ('nominal', 'ftc'):
+    for kind in case.loops:
         say(f"simulating the {kind} loop")
         loop = case.loops[kind]
         case.responses[kind] = simulate(loop, T, case.X0, U=W,
@@ -416,7 +433,7 @@ def run_case(sc, solver='clarabel', progress=None, designs=None):
     tracking = {kind: {f"{s}_rmse": rmse(case.responses[kind], f"y_{s}",
                                          yd[case.sensors.index(s)],
                                          after=after) for s in ('V', 'h')}
-                for kind in ('ftc', 'nominal')}
+                for kind in case.responses}
     settle = first + 5.0 if np.isfinite(first) else 0.0
     record = dict(case.designs)
     tag = design.set_name(decided, case.sensors) if decided else None
@@ -434,6 +451,9 @@ def run_case(sc, solver='clarabel', progress=None, designs=None):
         design=record,
         detection=dict(alarm_time=alarm,
                        false_alarms=false_alarms(resp, first),
+                       faultfree_alarm=alarm_time(
+                           case.responses['faultfree'])
+                       if faultfree else None,
                        delay=alarm - first if alarm is not None and
                        np.isfinite(first) and alarm >= first else None),
         isolation=dict(sensors=iso_set, decision_time=iso_t,
