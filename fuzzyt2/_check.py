@@ -69,3 +69,54 @@ def finite_scalar(value, argname, owner=None, positive=False,
         raise ValueError(
             f"{_where(owner)}'{argname}' must lie in [0, 1], got {val}")
     return val
+
+
+def integer(value, argname, owner=None, minimum=None, maximum=None):
+    """Return `value` as an int, refusing non-integral numbers and bools.
+
+    ``2.0`` is accepted as 2; ``2.5``, ``True`` and ``'2'`` are not.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+            value, (int, np.integer, float, np.floating)):
+        raise TypeError(f"{_where(owner)}'{argname}' must be an integer, "
+                        f"got {value!r}")
+    if not np.isfinite(value) or int(value) != value:
+        raise ValueError(f"{_where(owner)}'{argname}' must be an integer, "
+                         f"got {value!r}")
+    val = int(value)
+    if minimum is not None and val < minimum:
+        raise ValueError(f"{_where(owner)}'{argname}' must be >= "
+                         f"{minimum}, got {val}")
+    if maximum is not None and val > maximum:
+        raise ValueError(f"{_where(owner)}'{argname}' must be <= "
+                         f"{maximum}, got {val}")
+    return val
+
+
+def unique_names(names, argname, owner=None, what='name'):
+    """Raise ValueError naming the first repeated entry of `names`."""
+    seen = {}
+    for k, nm in enumerate(names):
+        if nm in seen:
+            raise ValueError(
+                f"{_where(owner)}'{argname}': {what} {nm!r} is given twice "
+                f"(entries {seen[nm]} and {k}); names must be unique")
+        seen[nm] = k
+    return list(names)
+
+
+def vector_length(value, size, argname, owner=None):
+    """`value` as a float array whose last axis has `size` entries.
+
+    Only the shape is checked (cheap enough for a simulation's inner
+    loop); ``None`` entries become NaN, which the callers report.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{_where(owner)}'{argname}' must be a numeric "
+                        f"array, got {value!r}") from exc
+    if arr.ndim == 0 or arr.shape[-1] != size:
+        raise ValueError(f"{_where(owner)}'{argname}' must have {size} "
+                         f"entries (last axis), got shape {arr.shape}")
+    return arr

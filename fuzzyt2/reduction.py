@@ -25,6 +25,10 @@ __all__ = ['weighted_grades', 'nie_tan_grades', 'bmm_grades', 'km_bounds']
 
 def _no_rule_fires(total):
     bad = ~(total > 0)
+    if np.any(np.isnan(total)):
+        raise ValueError(
+            "grades are NaN: the state (or a premise value) contains NaN "
+            "or None; a premise must be evaluated at finite values")
     if np.any(bad):
         raise ValueError(
             "no rule fires: the sum of firing strengths is zero (the point "

@@ -64,6 +64,9 @@ class Rule:
     def __init__(self, premise, A, B, C, D=None, a=None, c=None, g=None,
                  lipschitz=None, lipschitz_map=None, name=None):
         self.name = 'rule' if name is None else str(name)
+        # Whether the name was given (an unnamed rule may be renamed by
+        # its system, on a copy; given names must be unique there).
+        self._named = name is not None
         owner = f"rule '{self.name}'"
         self.premise = self._premise(premise, owner)
         self.A = finite_matrix(A, 'A', owner)

@@ -305,6 +305,12 @@ class Trapezoidal(IT2Set):
             raise ValueError(
                 f"{owner}: '{label}' breakpoints must be ordered "
                 f"a <= b <= c <= d, got {tuple(pts)}")
+        if label == 'upper' and pts[0] == pts[3]:
+            # (A lower shape may be degenerate: an empty lower membership
+            # function is a valid IT2 set; an empty upper one is not.)
+            raise ValueError(
+                f"{owner}: '{label}' has zero support (a = d = {pts[0]:g}): "
+                f"the set would fire at a single point only; give a < d")
         if np.isinf(pts[1]) and pts[1] > 0 or np.isinf(pts[2]) and pts[2] < 0:
             raise ValueError(
                 f"{owner}: '{label}' must reach its height at a finite "

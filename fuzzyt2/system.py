@@ -13,11 +13,13 @@ simulates with `control.input_output_response` and connects by signal
 names with `control.interconnect`.
 """
 
+import copy
 from collections import namedtuple
 
 import control as ct
 import numpy as np
 
+from ._check import finite_scalar, unique_names, vector_length
 from .reduction import bmm_grades, km_bounds, weighted_grades
 from .rules import Rule
 from .sets import Complement
@@ -61,7 +63,7 @@ def _labels(spec, count, default, argname):
             raise ValueError(
                 f"'{argname}': signal name {nm!r} must be a string without "
                 f"'.'")
-    return names
+    return unique_names(names, argname, what='signal name')
 
 
 class IT2TSSystem(ct.NonlinearIOSystem):
@@ -102,10 +104,8 @@ outputs, name, params
                 f"'reduction' must be one of {_REDUCTIONS}, got "
                 f"{reduction!r}")
         self.reduction = reduction
-        if not 0 <= bmm_weight <= 1:
-            raise ValueError(
-                f"'bmm_weight' must lie in [0, 1], got {bmm_weight}")
-        self.bmm_weight = float(bmm_weight)
+        self.bmm_weight = finite_scalar(bmm_weight, 'bmm_weight',
+                                        unit_interval=True)
         self._weights = self._check_weights(weights)
 
         if structure is not None:
@@ -130,6 +130,7 @@ outputs, name, params
 
         self._premise = [self._resolve_premise(rule, state_names)
                          for rule in self.rules]
+        self._probe_premises(n)
         self._plan = self._grade_plan()
         # Stacked [A_i | B_i | a_i] and [C_i | D_i | c_i]: one product per
         # evaluation instead of one per rule.
@@ -172,11 +173,20 @@ outputs, name, params
                 raise TypeError(
                     f"'rules'[{k}] must be a Rule, got {type(rule).__name__}")
         names = [r.name for r in rules]
+        for k, rule in enumerate(rules):
+            if getattr(rule, '_named', True) and names.count(rule.name) > 1:
+                first = names.index(rule.name)
+                raise ValueError(
+                    f"'rules': rule name {rule.name!r} is given to rules "
+                    f"{first} and {names.index(rule.name, first + 1)}; "
+                    f"rule names must be unique")
         if len(set(names)) != len(names):
-            # Unnamed rules get their position as name.
+            # Unnamed rules get their position as name, on copies: the
+            # caller's Rule objects keep theirs.
             for k, rule in enumerate(rules):
                 if names.count(rule.name) > 1:
-                    rule.name = f"{rule.name}{k + 1}"
+                    rules[k] = copy.copy(rule)
+                    rules[k].name = f"{rule.name}{k + 1}"
         first = rules[0]
         for rule in rules[1:]:
             for attr, size in (('nstates', 'states'), ('ninputs', 'inputs'),
@@ -244,6 +254,51 @@ outputs, name, params
                 resolved.append((var, fset))
         return resolved
 
+    def _probe_premises(self, n):
+        """Call every premise function once, on zero states, and refuse a
+        wrong result shape here rather than deep in a simulation."""
+        for rule, premise in zip(self.rules, self._premise):
+            for var, _ in premise:
+                if isinstance(var, int):
+                    continue
+                for x in (np.zeros(n), np.zeros((2, n))):
+                    try:
+                        with np.errstate(all='ignore'):
+                            z = var(x)
+                    except Exception:       # noqa: BLE001 - judged later
+                        break
+                    self._check_premise_value(rule, var, z, x.shape[:-1])
+
+    @staticmethod
+    def _check_premise_value(rule, var, z, shape):
+        got = np.shape(z)
+        if got != shape and not (shape == () and got in ((1,), (1, 1))):
+            name = getattr(var, '__name__', repr(var))
+            raise ValueError(
+                f"rule '{rule.name}': premise function {name} returns shape "
+                f"{got} for states of shape {shape + (None,)}; it must "
+                f"return one value per state, shape {shape}")
+
+    def _checked_x(self, x, argname='x'):
+        return vector_length(x, self.nstates, argname,
+                             owner=f"system '{self.name}'")
+
+    def _checked_u(self, u, argname='u'):
+        return vector_length(u, self.ninputs, argname,
+                             owner=f"system '{self.name}'").reshape(-1)
+
+    def dynamics(self, t, x, u, params=None):
+        """State derivative at (t, x, u); x and u are checked against the
+        model's sizes (see `control.NonlinearIOSystem.dynamics`)."""
+        x = self._checked_x(np.reshape(x, -1) if np.ndim(x) > 1 else x)
+        return super().dynamics(t, x, self._checked_u(u), params)
+
+    def output(self, t, x, u, params=None):
+        """Outputs at (t, x, u); x and u are checked against the model's
+        sizes (see `control.NonlinearIOSystem.output`)."""
+        x = self._checked_x(np.reshape(x, -1) if np.ndim(x) > 1 else x)
+        return super().output(t, x, self._checked_u(u), params)
+
     # -- grades ---------------------------------------------------------------
     def firing(self, x):
         """Lower and upper firing strengths (product t-norm, eq. 6).
@@ -256,14 +311,18 @@ outputs, name, params
         -------
         w_low, w_up : ndarray, shape (r,) or (..., r)
         """
-        x = np.asarray(x, dtype=float)
+        x = self._checked_x(x)
         shape = x.shape[:-1]
         lows, ups = [], []
-        for premise in self._premise:
+        for rule, premise in zip(self.rules, self._premise):
             w_low = np.ones(shape)
             w_up = np.ones(shape)
             for var, fset in premise:
-                z = x[..., var] if isinstance(var, int) else var(x)
+                if isinstance(var, int):
+                    z = x[..., var]
+                else:
+                    z = var(x)
+                    self._check_premise_value(rule, var, z, shape)
                 lo, up = fset(z)
                 w_low = w_low * lo
                 w_up = w_up * up
@@ -395,7 +454,7 @@ outputs, name, params
         >>> np.round(h, 6)
         array([1., 0.])
         """
-        x = np.asarray(x, dtype=float)
+        x = self._checked_x(x)
         if x.ndim == 1:
             return self._fast_grades(x)
         if x.ndim == 2 and self.reduction != 'bmm' and (
@@ -451,7 +510,7 @@ outputs, name, params
         >>> bool(np.allclose(batch[1], sys.dynamics(25.0, X[1], u)))
         True
         """
-        X = np.asarray(X, dtype=float)
+        X = self._checked_x(X, 'X')
         params = self._current_params if params is None else params
         h = self.grades(X) if h is None else h
         uu = np.asarray(u, dtype=float)
@@ -475,7 +534,7 @@ outputs, name, params
 
     def batch_output(self, X, u, h=None):
         """Outputs at many states X (N, n) for one input u."""
-        X = np.asarray(X, dtype=float)
+        X = self._checked_x(X, 'X')
         h = self.grades(X) if h is None else h
         z = np.concatenate([np.asarray(u, dtype=float)[:self._nu], [1.0]])
         blend = (h @ self._Nflat).reshape((X.shape[0],) + self._Nshape)
@@ -500,6 +559,11 @@ outputs, name, params
         BlendedModel
             Named tuple (A, B, C, D, a, c); g_i terms are not included.
         """
+        x = self._checked_x(x)
+        if x.ndim != 1:
+            raise ValueError(f"system '{self.name}': 'x' must be one state "
+                             f"of {self.nstates} entries, got shape "
+                             f"{x.shape}")
         h = self.grades(x, t)
         n, m = self.nstates, self._nu
         M = np.tensordot(h, self._M, axes=1)
@@ -567,8 +631,9 @@ outputs, name, params
         -------
         y_l, y_r : ndarray, shape (p,)
         """
-        x = np.asarray(x, dtype=float)
-        u = np.zeros(self._nu) if u is None else np.asarray(u, dtype=float)
+        x = self._checked_x(x)
+        u = np.zeros(self._nu) if u is None else vector_length(
+            u, self._nu, 'u', owner=f"system '{self.name}'")
         z = np.concatenate([x, u[:self._nu], [1.0]])
         y_rules = (self._N @ z).T          # (p, r)
         w_low, w_up = self.firing(x)

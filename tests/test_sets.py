@@ -117,6 +117,11 @@ def test_gaussian_bounds_are_ordered(mean, s1, s2, h):
        grow=st.floats(0, 2), h=st.floats(0.05, 1.0))
 def test_trapezoid_bounds_are_ordered(pts, grow, h):
     a, b, c, d = np.sort(pts)
+    if a - grow == d + grow:
+        # A zero-support upper shape fires nowhere: refused.
+        with pytest.raises(ValueError, match="'upper' has zero support"):
+            Trapezoidal((a, b, c, d), (a - grow, b, c, d + grow), h, 1.0)
+        return
     fset = Trapezoidal((a, b, c, d), (a - grow, b, c, d + grow), h, 1.0)
     lower, upper = fset(np.linspace(-8, 8, 401))
     assert np.all(lower >= 0) and np.all(upper <= 1)
