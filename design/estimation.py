@@ -57,6 +57,7 @@ the scale.  The full condition is then checked with numpy at every vertex.
 import numpy as np
 
 from .algebra import NUMPY_ALGEBRA
+from ._options import number
 from .lmi import LMIProblem, lipschitz_block, observer_lmi
 from .models import vertices
 import scipy.linalg as la
@@ -239,8 +240,8 @@ def _setup(model, D, F, decay, lipschitz, active, state_scale=None,
            output_scale=None):
     """Checked arguments and the augmented matrices both designs share,
     in the coordinates of the design (`_Scaling`)."""
-    alpha = float(decay)
-    if not np.isfinite(alpha) or alpha <= 0:
+    alpha = number(decay, 'decay')
+    if alpha <= 0:
         raise ValueError(f"'decay' must be positive, got {decay!r}")
     acts = _activations(model, active)
     base = vertices(model, 0.0, lipschitz=lipschitz)

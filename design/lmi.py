@@ -14,7 +14,9 @@ import numpy as np
 import picos
 
 from .algebra import NUMPY_ALGEBRA, PICOS_ALGEBRA
-from .result import Check, DesignResult, InfeasibleDesignError
+from ._options import number, solve_options
+from .result import (LIMIT_STATUSES, Check, DesignResult,
+                     InfeasibleDesignError, SolverLimitError)
 from .solver import solver_options
 
 __all__ = ['LMIProblem', 'lipschitz_block', 'observer_lmi']
@@ -84,7 +86,7 @@ def lipschitz_block(alg, x, top, PG, mu, size, arg=None):
 
 def _check_tolerances(strict_margin, tol):
     for label, val in (('strict_margin', strict_margin), ('tol', tol)):
-        if not (np.isfinite(val) and val > 0):
+        if not number(val, label) > 0:
             raise ValueError(f"'{label}' must be positive, got {val}")
 
 
@@ -271,9 +273,12 @@ class LMIProblem:
         InfeasibleDesignError
         """
         _check_tolerances(strict_margin, tol)
+        solve_options(options)
         solution, values, status, stime = self._run(
             self._conditions, solver, strict_margin, options)
         if values is None:
+            if status in LIMIT_STATUSES:
+                raise SolverLimitError(self.design, status)
             self._raise_infeasible(status, solver, strict_margin, options,
                                    diagnose)
         checks = self.verify(values, tol)
@@ -320,7 +325,7 @@ class LMIProblem:
                 own = [c for c in self._conditions if c.rule == rule]
                 _, vals, sub_status, _ = self._run(
                     common + own, solver, strict_margin, options)
-                if vals is None:
+                if vals is None and sub_status not in LIMIT_STATUSES:
                     names = ', '.join(dict.fromkeys(c.name for c in own))
                     raise InfeasibleDesignError(
                         self.design, status, names, rule,

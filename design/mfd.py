@@ -33,6 +33,7 @@ import numpy as np
 
 import fuzzyt2
 
+from ._options import number
 from .lmi import LMIProblem
 from .models import vertices
 
@@ -169,8 +170,8 @@ infeasible: condition G_ii < 0 of rule rule2...
     >>> bool(res.margin < 0)
     True
     """
-    alpha = float(decay_rate)
-    if not np.isfinite(alpha) or alpha < 0:
+    alpha = number(decay_rate, 'decay_rate')
+    if alpha < 0:
         raise ValueError(f"'decay_rate' must be nonnegative, got "
                          f"{decay_rate!r}")
     lo, hi = grade_bounds(sys, region, cells, samples, uncertain_weights)

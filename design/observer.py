@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as la
 
+from ._options import count, number
 from .lmi import observer_lmi
 from .models import vertices
 from .result import Check, InfeasibleDesignError, StructuralInfeasibilityError
@@ -248,8 +249,8 @@ def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
             res = lipschitz_observer(model, decouple=False, **kw)
             res.info['decoupling'] = f"not used: {exc}"
             return res
-    alpha = float(decay)
-    if not np.isfinite(alpha) or alpha <= 0:
+    alpha = number(decay, 'decay')
+    if alpha <= 0:
         raise ValueError(f"'decay' must be positive, got {decay!r}")
     v = vertices(model, active, lipschitz=lipschitz)
     if v.C[0] is None:
@@ -524,7 +525,7 @@ def isolation_bank(model, faults=2, decay=0.1, lipschitz=None, active=1.0,
     if v.C[0] is None:
         raise ValueError("'model' has no output matrices C_i")
     p, n = v.noutputs, v.nstates
-    m = int(faults)
+    m = count(faults, 'faults')
     if not 1 <= m < p:
         raise ValueError(
             f"'faults' must satisfy 1 <= m < p = {p}, got {faults!r}")

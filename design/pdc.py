@@ -25,6 +25,7 @@ import warnings
 
 import numpy as np
 
+from ._options import number
 from .lmi import LMIProblem
 from .models import vertices
 from .result import Check
@@ -35,8 +36,8 @@ _METHODS = ('basic', 'relaxed')
 
 
 def _nonneg(value, argname):
-    val = float(value)
-    if not np.isfinite(val) or val < 0:
+    val = number(value, argname)
+    if val < 0:
         raise ValueError(f"'{argname}' must be a nonnegative number, got "
                          f"{value!r}")
     return val

@@ -13,7 +13,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ['DesignResult', 'Check', 'InfeasibleDesignError',
-           'StructuralInfeasibilityError']
+           'StructuralInfeasibilityError', 'SolverLimitError']
+
+#: Solver statuses that mean "stopped early", not "infeasible".
+LIMIT_STATUSES = ('MaxTime', 'MaxIterations')
 
 
 class InfeasibleDesignError(ValueError):
@@ -86,6 +89,41 @@ class StructuralInfeasibilityError(InfeasibleDesignError):
         self.design, self.status = design, 'structural'
         self.condition, self.rule, self.margin = None, rule, margin
         ValueError.__init__(self, message)
+
+
+class SolverLimitError(InfeasibleDesignError):
+    """The solver stopped at a limit before it could decide feasibility.
+
+    Raised where a design ends with Clarabel's ``MaxTime`` or
+    ``MaxIterations``: the design is *not* shown infeasible.  It derives
+    from `InfeasibleDesignError` so that the routines that record failed
+    designs (`design.method_designs`) record it too, with this message.
+
+    Parameters
+    ----------
+    design : str
+        Name of the design routine.
+    status : str
+        The solver's status.
+
+    Examples
+    --------
+    >>> err = design.SolverLimitError('demo', 'MaxTime')
+    >>> str(err)  # doctest: +NORMALIZE_WHITESPACE
+    "demo was not solved: the solver stopped at its time limit (status
+    MaxTime) before deciding feasibility; raise 'timelimit' (a PICOS
+    option) or remove it"
+    """
+
+    def __init__(self, design, status):
+        self.design, self.status = design, status
+        self.condition = self.rule = self.margin = None
+        what, opt = ('time limit', 'timelimit') if status == 'MaxTime' \
+            else ('iteration limit', 'max_iterations')
+        ValueError.__init__(
+            self, f"{design} was not solved: the solver stopped at its "
+            f"{what} (status {status}) before deciding feasibility; raise "
+            f"'{opt}' (a PICOS option) or remove it")
 
 
 @dataclass

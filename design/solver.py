@@ -97,6 +97,65 @@ def _svec_to_matrix(z, n):
     return mat
 
 
+def _check_setting(key, value):
+    """Refuse an unknown Clarabel setting, a value of the wrong type or
+    one out of range, naming the setting."""
+    import clarabel
+    defaults = clarabel.DefaultSettings()
+    if not hasattr(defaults, key) or key.startswith('_') or \
+            key == 'default':
+        raise ValueError(f"unknown Clarabel setting {key!r}")
+    current = getattr(defaults, key)
+    if isinstance(current, bool):
+        if not isinstance(value, (bool, np.bool_)):
+            raise TypeError(f"Clarabel setting {key!r} must be true or "
+                            f"false, got {value!r}")
+        return
+    if isinstance(current, (int, float)):
+        if isinstance(value, (bool, np.bool_)) or not isinstance(
+                value, (int, float, np.integer, np.floating)):
+            raise TypeError(f"Clarabel setting {key!r} must be a number, "
+                            f"got {value!r}")
+        if isinstance(current, int) and int(value) != value:
+            raise TypeError(f"Clarabel setting {key!r} must be an integer, "
+                            f"got {value!r}")
+        if math.isnan(value) or (math.isinf(value) and key != 'time_limit'):
+            raise ValueError(f"Clarabel setting {key!r} must be finite, got "
+                             f"{value!r}")
+        positive = key != 'max_threads' and key.startswith(
+            ('tol_', 'reduced_tol_', 'max_', 'time_limit', 'equilibrate_max',
+             'iterative_refinement_', 'linesearch_', 'min_'))
+        if positive and not value > 0:
+            raise ValueError(f"Clarabel setting {key!r} must be positive, "
+                             f"got {value!r}")
+        if key in ('max_step_fraction', 'linesearch_backtrack_step') and \
+                value > 1:
+            raise ValueError(f"Clarabel setting {key!r} must lie in (0, 1], "
+                             f"got {value!r}")
+    try:
+        setattr(defaults, key, value)
+    except Exception as exc:            # noqa: BLE001 - pyo3 conversions
+        raise TypeError(f"Clarabel setting {key!r}: {value!r} is not "
+                        f"accepted ({exc})") from exc
+
+
+def _probe_settings(settings):
+    """Build a one-variable Clarabel problem with `settings`: Clarabel
+    checks some values (``direct_solve_method``) only there."""
+    import clarabel
+    st = clarabel.DefaultSettings()
+    for key, value in settings.items():
+        setattr(st, key, value)
+    st.verbose = False
+    try:
+        clarabel.DefaultSolver(
+            sp.csc_matrix((1, 1)), np.ones(1), sp.csc_matrix(-np.ones((1, 1))),
+            np.zeros(1), [clarabel.NonnegativeConeT(1)], st)
+    except Exception as exc:            # noqa: BLE001 - Clarabel's own
+        raise ValueError(f"Clarabel settings {settings} are refused by "
+                         f"Clarabel: {exc}") from exc
+
+
 class ClarabelSolver(Solver):
     """PICOS interface to the Clarabel interior-point conic solver.
 
@@ -145,12 +204,10 @@ class ClarabelSolver(Solver):
         >>> Quiet.settings
         {'max_iter': 50}
         """
-        import clarabel
-        defaults = clarabel.DefaultSettings()
-        for key in settings:
-            if not hasattr(defaults, key):
-                raise ValueError(f"unknown Clarabel setting {key!r}")
+        for key, value in settings.items():
+            _check_setting(key, value)
         merged = dict(cls.settings, **settings)
+        _probe_settings(merged)
         return type(cls.__name__, (cls,), {'settings': merged})
 
     @classmethod

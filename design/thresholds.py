@@ -31,6 +31,7 @@ import numpy as np
 import scipy.linalg as la
 from scipy import stats
 
+from ._options import number
 from .models import vertices
 from .result import DesignResult
 
@@ -103,8 +104,8 @@ def threshold(observer, epsilon, beta=1.0, r0=0.0):
     for label, val, low, strict in (('epsilon', epsilon, 0.0, True),
                                     ('beta', beta, 1.0, False),
                                     ('r0', r0, 0.0, False)):
-        val = float(val)
-        if not np.isfinite(val) or val < low or (strict and val <= low):
+        val = number(val, label)
+        if val < low or (strict and val <= low):
             bound = 'positive' if strict else f">= {low:g}"
             raise ValueError(f"'{label}' must be {bound}, got {val}")
         vals[label] = val

@@ -1,0 +1,213 @@
+"""Bad input at the public boundaries (issue 15): every refusal early,
+with a `ValueError`/`TypeError` (or a project subclass) whose message
+names the offending argument, rule, sensor or key.
+
+One case per kind of bad input; the library cases use the small teaching
+models, the scenario cases `check` (never a full run).
+"""
+
+import numpy as np
+import pytest
+
+import design
+import fuzzyt2
+from fuzzyt2 import GaussianUncertainStd, Rule, Trapezoidal, it2ts
+from fuzzyt2.examples import paper_sets, paper_two_rule_system
+
+
+@pytest.fixture(scope='module')
+def paper():
+    return paper_two_rule_system()
+
+
+def _rules(names=('R1', 'R2')):
+    near, far = paper_sets()
+    A, B, C = -np.eye(5), np.ones((5, 2)), np.eye(5)
+    return [Rule({'gamma': near}, A, B, C, name=names[0]),
+            Rule({'gamma': far}, 2 * A, B, C, name=names[1])]
+
+
+STATES = ['V', 'gamma', 'h', 'alpha', 'q']
+
+
+# -- fuzzyt2: shapes and values of the system's public methods ------------
+@pytest.mark.parametrize("call, exc, match", [
+    (lambda s: s.grades([0.0, 0.0]), ValueError, "'x' must have 5 entries"),
+    (lambda s: s.grades(np.zeros((3, 4))), ValueError,
+     "'x' must have 5 entries"),
+    (lambda s: s.grades([0, np.nan, 0, 0, 0]), ValueError,
+     "NaN or None"),
+    (lambda s: s.grades([0, None, 0, 0, 0]), ValueError, "NaN or None"),
+    (lambda s: s.grades([[0, np.nan, 0, 0, 0]] * 3), ValueError,
+     "NaN or None"),
+    (lambda s: s.grades(['a'] * 5), TypeError, "'x' must be a numeric"),
+    (lambda s: s.dynamics(0.0, [0.0] * 3, [0.0, 0.0]), ValueError,
+     "'x' must have 5 entries"),
+    (lambda s: s.dynamics(0.0, [0.0] * 5, [0.0] * 3), ValueError,
+     "'u' must have 2 entries"),
+    (lambda s: s.dynamics(0.0, [0.0] * 5, [0.0]), ValueError,
+     "'u' must have 2 entries"),
+    (lambda s: s.output(0.0, [0.0] * 4, [0.0, 0.0]), ValueError,
+     "'x' must have 5 entries"),
+    (lambda s: s.firing([0.0]), ValueError, "'x' must have 5 entries"),
+    (lambda s: s.blended([0.0] * 6), ValueError, "'x' must have 5"),
+    (lambda s: s.output_bounds([0.0] * 5, [0.0]), ValueError,
+     "'u' must have 2 entries"),
+    (lambda s: s.batch_dynamics(0.0, np.zeros((2, 4)), [0, 0]), ValueError,
+     "'X' must have 5 entries"),
+])
+def test_system_vectors_checked(paper, call, exc, match):
+    with pytest.raises(exc, match=match):
+        call(paper)
+
+
+def test_system_good_vectors_still_work(paper):
+    x = [0.0, -0.5, 0.0, 0.0, 0.0]
+    assert paper.grades(x).shape == (2,)
+    assert paper.dynamics(0.0, x, [0.0, 0.0]).shape == (5,)
+    assert paper.output(0.0, np.array(x)[:, None], [0.0, 0.0]).shape == (5,)
+
+
+@pytest.mark.parametrize("kwargs, exc, match", [
+    (dict(states=['V', 'V', 'h', 'alpha', 'q']), ValueError,
+     "'states': signal name 'V' is given twice"),
+    (dict(states=STATES, outputs=['y', 'y', 'a', 'b', 'c']), ValueError,
+     "'outputs': signal name 'y' is given twice"),
+    (dict(states=STATES, inputs=['u', 'u']), ValueError,
+     "'inputs': signal name 'u' is given twice"),
+    (dict(states=STATES, bmm_weight='a'), TypeError, "'bmm_weight'"),
+    (dict(states=STATES, bmm_weight=1.5), ValueError, "'bmm_weight'"),
+    (dict(states=STATES, bmm_weight=np.nan), ValueError, "'bmm_weight'"),
+    (dict(states=STATES, reduction='fast'), ValueError, "'reduction'"),
+    (dict(states=STATES, weights='x'), TypeError, "'weights'"),
+])
+def test_system_options_checked(kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        it2ts(_rules(), **kwargs)
+
+
+def test_duplicate_rule_names_refused():
+    with pytest.raises(ValueError, match="rule name 'R' is given to rules "
+                       "0 and 1"):
+        it2ts(_rules(('R', 'R')), states=STATES)
+
+
+def test_unnamed_rules_not_renamed_in_place():
+    near, far = paper_sets()
+    A, B, C = -np.eye(5), np.ones((5, 2)), np.eye(5)
+    rules = [Rule({'gamma': near}, A, B, C), Rule({'gamma': far}, A, B, C)]
+    sys = it2ts(rules, states=STATES)
+    assert [r.name for r in rules] == ['rule', 'rule']
+    assert [r.name for r in sys.rules] == ['rule1', 'rule2']
+
+
+@pytest.mark.parametrize("premise, match", [
+    (lambda x: np.stack([x[..., 1], x[..., 1]], axis=-1),
+     r"premise function .* returns shape \(5, 2\)|returns shape \(2,\)"),
+    (lambda x: np.zeros(3), r"returns shape \(3,\)"),
+])
+def test_premise_function_shape_checked(premise, match):
+    near = paper_sets()[0]
+    rule = Rule([(premise, near)], -np.eye(5), np.ones((5, 2)), np.eye(5),
+                name='Rz')
+    with pytest.raises(ValueError, match="rule 'Rz'.*" + match):
+        it2ts([rule], states=STATES)
+
+
+def test_premise_function_checked_at_grades():
+    """A premise function that fails on zero states is judged where it is
+    evaluated: its wrong shape is still named there."""
+    near = paper_sets()[0]
+
+    def z(x):
+        x = np.asarray(x)
+        if not np.any(x):
+            raise ZeroDivisionError
+        return np.zeros(x.shape[:-1] + (2,))
+    rule = Rule([(z, near)], -np.eye(5), np.ones((5, 2)), np.eye(5),
+                name='Rz')
+    sys = it2ts([rule], states=STATES)
+    with pytest.raises(ValueError, match="rule 'Rz': premise function z"):
+        sys.firing(np.ones(5))
+
+
+@pytest.mark.parametrize("build, exc, match", [
+    (lambda: Trapezoidal((0, 0, 0, 0), (0, 0, 0, 0), name='t'), ValueError,
+     "set 't': 'upper' has zero support"),
+    (lambda: fuzzyt2.Triangular((1, 1, 1), (1, 1, 1), name='tri'),
+     ValueError, "set 'tri': 'upper' has zero support"),
+    (lambda: GaussianUncertainStd('x', 0.1, 0.2, name='g'), TypeError,
+     "set 'g': 'mean'"),
+])
+def test_sets_checked(build, exc, match):
+    with pytest.raises(exc, match=match):
+        build()
+
+
+def test_degenerate_lower_shape_still_allowed():
+    s = Trapezoidal((0, 0, 0, 0), (-1, 0, 0, 1))
+    assert float(s.upper(0.5)) == 0.5
+
+
+# -- design: option types and ranges, solver limits and settings -----------
+@pytest.mark.parametrize("call, exc, match", [
+    (lambda s: design.pdc(s, decay_rate='fast'), TypeError, "'decay_rate'"),
+    (lambda s: design.pdc(s, decay_rate=-1.0), ValueError, "'decay_rate'"),
+    (lambda s: design.pdc(s, timelimit=-1.0), ValueError, "'timelimit'"),
+    (lambda s: design.pdc(s, timelimit='x'), TypeError, "'timelimit'"),
+    (lambda s: design.pdc(s, max_iterations=0), ValueError,
+     "'max_iterations'"),
+    (lambda s: design.pdc(s, max_iterations=2.5), ValueError,
+     "'max_iterations'"),
+    (lambda s: design.pdc(s, strict_margin='x'), TypeError,
+     "'strict_margin'"),
+    (lambda s: design.mfd_pdc(s, {1: (-1, 1)}, decay_rate='fast'),
+     TypeError, "'decay_rate'"),
+    (lambda s: design.lipschitz_observer(s, decay='fast'), TypeError,
+     "'decay'"),
+    (lambda s: design.isolation_bank(s, faults=2.5), ValueError,
+     "'faults' must be an integer, got 2.5"),
+    (lambda s: design.isolation_bank(s, faults=True), TypeError,
+     "'faults' must be an integer"),
+    (lambda s: design.method_designs(s, np.zeros(5), faults=2.5),
+     ValueError, "'faults'"),
+])
+def test_design_options_checked(paper, call, exc, match):
+    with pytest.raises(exc, match=match):
+        call(paper)
+
+
+@pytest.mark.parametrize("epsilon, exc", [('x', TypeError),
+                                          (0.0, ValueError),
+                                          (np.nan, ValueError)])
+def test_threshold_epsilon_checked(paper, epsilon, exc):
+    obs = design.lipschitz_observer(paper, decay=0.2, active=0.0)
+    with pytest.raises(exc, match="'epsilon'"):
+        design.threshold(obs, epsilon=epsilon)
+
+
+@pytest.mark.parametrize("option, status", [
+    (dict(max_iterations=1), 'MaxIterations'),
+    (dict(timelimit=1e-9), 'MaxTime')])
+def test_solver_limit_is_not_infeasibility(paper, option, status):
+    with pytest.raises(design.SolverLimitError) as info:
+        design.pdc(paper, **option)
+    msg = str(info.value)
+    assert 'infeasible' not in msg and status in msg
+    assert f"'{next(iter(option))}'" in msg
+
+
+@pytest.mark.parametrize("settings, exc, match", [
+    (dict(max_iter='x'), TypeError, "'max_iter'"),
+    (dict(max_iter=2.5), TypeError, "'max_iter'"),
+    (dict(max_iter=0), ValueError, "'max_iter'"),
+    (dict(tol_gap_abs=-1.0), ValueError, "'tol_gap_abs'"),
+    (dict(tol_feas=np.nan), ValueError, "'tol_feas'"),
+    (dict(verbose=1), TypeError, "'verbose'"),
+    (dict(max_step_fraction=2.0), ValueError, "'max_step_fraction'"),
+    (dict(direct_solve_method='foo'), ValueError, "direct_solve_method"),
+    (dict(no_such=1), ValueError, "'no_such'"),
+])
+def test_clarabel_settings_checked(settings, exc, match):
+    with pytest.raises(exc, match=match):
+        design.ClarabelSolver.configured(**settings)
