@@ -10,6 +10,7 @@ import control as ct
 import numpy as np
 
 import fuzzyt2
+from fuzzyt2._check import unique_names
 
 __all__ = ['create_plant_iosystem', 'create_deviation_iosystem']
 
@@ -128,6 +129,7 @@ def create_plant_iosystem(sys, D=None, sensors=None, disturbances=('d',),
         s[2:] if s.startswith('y_') else s for s in sys.output_labels]
     if len(sensors) != sys.noutputs:
         raise ValueError(f"'sensors' must name the {sys.noutputs} outputs")
+    unique_names(sensors, 'sensors', what='sensor')
 
     # The block is created with the model's parameters, so `params` (the
     # block's current ones) already holds them, merged with the loop's.

@@ -20,9 +20,57 @@ import control as ct
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from fuzzyt2._check import finite_matrix, finite_scalar
+
 from .sources import event_times
 
-__all__ = ['simulate', 'FusedLoop', 'loop_events']
+__all__ = ['simulate', 'FusedLoop', 'loop_events', 'SimulationError']
+
+#: Largest state magnitude a run may reach before it is stopped as
+#: diverging (`simulate`'s ``bound``).
+DIVERGENCE_BOUND = 1e10
+
+
+class SimulationError(RuntimeError):
+    """A simulation that diverged or that the integrator could not
+    continue; the one-line message names the time, the largest state and
+    the likely cause."""
+
+
+def _diverged(loop, t, x, reason):
+    x = np.asarray(x, dtype=float)
+    finite = np.where(np.isfinite(x), np.abs(x), np.inf)
+    k = int(np.argmax(finite)) if x.size else 0
+    name = loop.state_labels[k] if x.size else '-'
+    size = f"{finite[k]:.3g}" if x.size else 'n/a'
+    faults = [(abs(f.magnitude), s, f) for blk in loop.syslist
+              for s, items in (getattr(blk, 'faults', None) or {}).items()
+              for f in items]
+    largest = ""
+    if faults:
+        mag, sensor, f = max(faults, key=lambda item: item[0])
+        largest = (f"; the largest fault is the {f.kind} on {sensor!r} of "
+                   f"magnitude {f.magnitude:.3g} from t = {f.onset:g} s")
+    return SimulationError(
+        f"simulation stopped at t = {t:.6g} s: {reason}; the largest state "
+        f"is {name!r} at |x| = {size}{largest}. Likely cause: the loop "
+        f"diverges or a signal jumps far beyond what the design allows (a "
+        f"fault magnitude, disturbance, initial state or gain too large)")
+
+
+def _check_times(T):
+    try:
+        T = np.asarray(T, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TypeError("'T' must be an array of times") from exc
+    if T.ndim != 1 or T.size < 2:
+        raise ValueError(f"'T' must be a 1-D time grid of at least 2 "
+                         f"points, got shape {T.shape}")
+    if not np.all(np.isfinite(T)):
+        raise ValueError("'T' contains NaN or Inf times")
+    if np.any(np.diff(T) <= 0):
+        raise ValueError("'T' must be strictly increasing")
+    return T
 
 
 def _direct(sys, fn):
@@ -224,7 +272,8 @@ def _segments(T, events):
 
 
 def simulate(loop, T, X0, U=None, params=None, method='interconnect',
-             rtol=1e-6, atol=1e-8, max_step=np.inf, events=None):
+             rtol=1e-6, atol=1e-8, max_step=np.inf, events=None,
+             bound=DIVERGENCE_BOUND):
     """Simulate an assembled loop, split at its events.
 
     Parameters
@@ -243,10 +292,22 @@ def simulate(loop, T, X0, U=None, params=None, method='interconnect',
         Integrator settings (RK45).
     events : list of float, optional
         Split times; by default those of the blocks.
+    bound : float, optional
+        Largest state magnitude before the run is stopped as diverging
+        (``method='fused'``: at once; ``'interconnect'``: checked per
+        segment).
 
     Returns
     -------
     control.TimeResponseData
+
+    Raises
+    ------
+    ValueError, TypeError
+        For a time grid, initial state, input or option that is malformed
+        (NaN times or states, wrong sizes), before any integration.
+    SimulationError
+        When the loop diverges (beyond `bound`) or the integrator fails.
 
     Examples
     --------
@@ -265,17 +326,41 @@ def simulate(loop, T, X0, U=None, params=None, method='interconnect',
     if method not in ('interconnect', 'fused'):
         raise ValueError(f"'method' must be 'interconnect' or 'fused', got "
                          f"{method!r}")
-    T = np.asarray(T, dtype=float)
-    if T.ndim != 1 or T.size < 2 or np.any(np.diff(T) <= 0):
-        raise ValueError("'T' must be an increasing time grid")
-    X0 = np.asarray(X0, dtype=float)
+    if not isinstance(loop, ct.InterconnectedSystem):
+        raise TypeError("'loop' must be a control.InterconnectedSystem "
+                        "(ftc.create_ftc_loop)")
+    T = _check_times(T)
+    X0 = finite_matrix(X0, 'X0', ndim=1).reshape(-1)
     if X0.size != loop.nstates:
         raise ValueError(f"'X0' has {X0.size} entries, the loop has "
                          f"{loop.nstates} states")
     nin = loop.ninputs
-    U = np.zeros((nin, T.size)) if U is None else np.asarray(U, float)
-    U = U.reshape(nin, T.size)
-    events = loop_events(loop, T[-1]) if events is None else sorted(events)
+    if U is None:
+        U = np.zeros((nin, T.size))
+    else:
+        U = finite_matrix(U, 'U', ndim=2 if np.ndim(U) > 1 else 1)
+        if U.size != nin * T.size:
+            raise ValueError(f"'U' has shape {U.shape}, expected ({nin}, "
+                             f"{T.size}): one row per loop input, one "
+                             f"column per time")
+        U = U.reshape(nin, T.size)
+    for label, val in (('rtol', rtol), ('atol', atol)):
+        finite_scalar(val, label, positive=True)
+    if not (isinstance(max_step, (int, float, np.number)) and
+            not isinstance(max_step, bool) and max_step > 0):
+        raise ValueError(f"'max_step' must be a positive number, got "
+                         f"{max_step!r}")
+    if not (isinstance(bound, (int, float, np.number)) and bound > 0):
+        raise ValueError(f"'bound' must be a positive number, got "
+                         f"{bound!r}")
+    if events is None:
+        events = loop_events(loop, T[-1])
+    else:
+        events = sorted(finite_matrix(events, 'events', ndim=1).tolist()) \
+            if len(events) else []
+    if params is not None and not isinstance(params, dict):
+        raise TypeError(f"'params' must be a dict, got "
+                        f"{type(params).__name__}")
     loop._update_params(params)
     kwargs = dict(rtol=rtol, atol=atol, max_step=max_step)
 
@@ -292,23 +377,43 @@ def simulate(loop, T, X0, U=None, params=None, method='interconnect',
     outputs = np.zeros((loop.noutputs, T.size))
     x = X0.copy()
     fused = FusedLoop(loop) if method == 'fused' else None
+
+    def too_large(t, z):
+        return bound - np.max(np.abs(z))
+    too_large.terminal = True
     for a, b in _segments(T, events):
         inside = (T >= a) & ((T < b) | (b == T[-1]))
         grid = np.unique(np.concatenate([[a], T[inside], [b]]))
         if method == 'interconnect':
             Useg = np.stack([u_at(t) for t in grid], axis=1) if nin else \
                 np.zeros((0, grid.size))
-            resp = ct.input_output_response(
-                loop, grid, Useg, X0=x, params=params,
-                solve_ivp_kwargs=dict(kwargs, method='RK45'))
+            try:
+                resp = ct.input_output_response(
+                    loop, grid, Useg, X0=x, params=params,
+                    solve_ivp_kwargs=dict(kwargs, method='RK45'))
+            except RuntimeError as exc:
+                raise _diverged(loop, a, x, f"integration failed "
+                                f"({exc})") from exc
             seg_x, seg_y = resp.states, resp.outputs
+            if not np.all(np.abs(seg_x) < bound):
+                bad = int(np.argmax(~np.all(np.abs(seg_x) < bound,
+                                            axis=0)))
+                raise _diverged(loop, grid[bad], seg_x[:, bad],
+                                f"a state left the bound {bound:g}")
             seg_x = seg_x.reshape(loop.nstates, -1)
             seg_y = seg_y.reshape(loop.noutputs, -1)
         else:
             sol = solve_ivp(lambda t, z: fused.rhs(t, z, u_at(t)), (a, b), x,
-                            t_eval=grid, method='RK45', **kwargs)
+                            t_eval=grid, method='RK45', events=too_large,
+                            **kwargs)
+            if sol.status == 1:
+                raise _diverged(loop, sol.t_events[0][0],
+                                sol.y_events[0][0],
+                                f"a state left the bound {bound:g}")
             if not sol.success:
-                raise RuntimeError(f"integration failed: {sol.message}")
+                raise _diverged(loop, sol.t[-1] if sol.t.size else a,
+                                sol.y[:, -1] if sol.t.size else x,
+                                f"integration failed ({sol.message})")
             seg_x = sol.y
             Useg = np.stack([u_at(t) for t in grid], axis=1) if nin else \
                 np.zeros((0, grid.size))

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
+from fuzzyt2._check import unique_names
+
 __all__ = ['SensorFault', 'create_sensor_iosystem',
            'create_disturbance_iosystem', 'create_reference_iosystem',
            'noise_signal', 'event_times', 'FAULT_KINDS']
@@ -203,7 +205,8 @@ def create_sensor_iosystem(sensors, faults=None, noise_gain=None,
     >>> sens.output(25.0, [], [3850.0, 34500.0])
     array([ 3880., 34500.])
     """
-    sensors = list(sensors)
+    sensors = unique_names([str(s) for s in sensors], 'sensors',
+                           what='sensor')
     p = len(sensors)
     table = _fault_table(sensors, faults)
     if noise_gain is None:
@@ -220,6 +223,9 @@ def create_sensor_iosystem(sensors, faults=None, noise_gain=None,
     if len(inputs) != p or len(outputs) != p or len(noise_inputs) != q:
         raise ValueError("'inputs', 'outputs' and 'noise_inputs' must match "
                          "the sensors and the noise gain")
+    unique_names(list(inputs) + list(noise_inputs), 'inputs',
+                 what='signal name')
+    unique_names(outputs, 'outputs', what='signal name')
 
     def out(t, x, u, params):
         y = u[:p]

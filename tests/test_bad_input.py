@@ -211,3 +211,98 @@ def test_solver_limit_is_not_infeasibility(paper, option, status):
 def test_clarabel_settings_checked(settings, exc, match):
     with pytest.raises(exc, match=match):
         design.ClarabelSolver.configured(**settings)
+
+
+# -- ftc: blocks and simulate ------------------------------------------------
+import control as ct  # noqa: E402
+
+import ftc  # noqa: E402
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: ftc.create_sensor_iosystem(['a', 'a', 'b']),
+     "'sensors': sensor 'a' is given twice"),
+    (lambda: ftc.create_sensor_iosystem(['a', 'b'], outputs=['m', 'm']),
+     "'outputs': signal name 'm' is given twice"),
+    (lambda: ftc.create_plant_iosystem(ftc.examples.four_sensor_model(),
+                                       sensors=['a', 'a', 'b', 'c']),
+     "'sensors': sensor 'a' is given twice"),
+    (lambda: ftc.create_sensor_iosystem(
+        ['a', 'b'], {'c': ftc.SensorFault('bias', 1.0, 1.0)}),
+     "unknown sensor 'c'"),
+])
+def test_sensor_names_checked(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+@pytest.mark.parametrize("kwargs, exc, match", [
+    (dict(kind='bias', onset='x', magnitude=1.0), TypeError, "'onset'"),
+    (dict(kind='intermittent', onset=1.0, magnitude=1.0, duty=0.0),
+     ValueError, "'duty'"),
+    (dict(kind='bias', onset=1.0, magnitude=1.0, end=1.0), ValueError,
+     "'end'"),
+    (dict(kind='nope', onset=1.0, magnitude=1.0), ValueError, "kind"),
+])
+def test_sensor_fault_checked(kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        ftc.SensorFault(**kwargs)
+
+
+def test_detector_from_another_models_design(paper):
+    obs = design.lipschitz_observer(paper, decay=0.2, active=0.0)
+    with pytest.raises(ValueError, match="'observer' must use all outputs "
+                       "of 'model'"):
+        ftc.create_detection_iosystem(ftc.examples.four_sensor_model(), obs,
+                                      0.5)
+
+
+def test_controller_from_another_models_design(paper):
+    nom = design.nominal_controller(paper, active=0.0)
+    with pytest.raises(ValueError, match="'nominal' gains have shape"):
+        ftc.create_fuzzy_controller_iosystem(
+            ftc.examples.four_sensor_model(), nom)
+
+
+def _loop(a=-1.0):
+    P = ct.ss([[a]], [[1.0]], [[1.0]], 0, inputs='u', outputs='y',
+              name='P')
+    K = ct.nlsys(None, lambda t, x, u, p: [0.0], inputs=0, outputs='u',
+                 name='K')
+    return ct.interconnect([P, K], inplist=[], outlist='y')
+
+
+T = np.linspace(0.0, 1.0, 11)
+
+
+@pytest.mark.parametrize("kwargs, exc, match", [
+    (dict(T=[0.0, np.nan, 1.0]), ValueError, "'T' contains NaN"),
+    (dict(T=[0.0, 2.0, 1.0]), ValueError, "'T' must be strictly"),
+    (dict(T=[0.0]), ValueError, "'T' must be a 1-D time grid"),
+    (dict(T=['a', 'b']), TypeError, "'T'"),
+    (dict(X0=[np.nan]), ValueError, "'X0' contains NaN"),
+    (dict(X0=[None]), ValueError, "'X0' contains NaN"),
+    (dict(X0=[0.0, 1.0]), ValueError, "'X0' has 2 entries"),
+    (dict(U=np.zeros((2, 11))), ValueError, "'U' has shape"),
+    (dict(rtol='x'), TypeError, "'rtol'"),
+    (dict(atol=-1.0), ValueError, "'atol'"),
+    (dict(max_step=0.0), ValueError, "'max_step'"),
+    (dict(events=[np.nan]), ValueError, "'events' contains NaN"),
+    (dict(method='euler'), ValueError, "'method'"),
+    (dict(params=3), TypeError, "'params'"),
+])
+def test_simulate_arguments_checked(kwargs, exc, match):
+    args = dict(T=T, X0=[0.0])
+    args.update(kwargs)
+    with pytest.raises(exc, match=match):
+        ftc.simulate(_loop(), args.pop('T'), args.pop('X0'), **args)
+
+
+@pytest.mark.parametrize("method", ['fused', 'interconnect'])
+def test_diverging_simulation_stopped(method):
+    loop = _loop(a=2.0)
+    with pytest.raises(ftc.SimulationError) as info:
+        ftc.simulate(loop, np.linspace(0, 30, 31), [1.0], method=method)
+    msg = str(info.value)
+    assert "\n" not in msg and "Likely cause: the loop diverges" in msg
+    assert "'P_x[0]'" in msg or "P" in msg
