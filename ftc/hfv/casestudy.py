@@ -207,9 +207,11 @@ def design_case(sc, solver='clarabel', progress=None):
         labels=info['sensors'], solver=solver, progress=say)
     for key in ('theorem1', 'theorem2'):
         if not md.record[key]['feasible']:
-            raise design.InfeasibleDesignError(
+            err = design.InfeasibleDesignError(
                 f"the case study's {key}", 'infeasible',
                 detail=md.record[key]['error'])
+            err.record = md.record      # for the command line's record
+            raise err
     say("thresholds of the residual generators")
     thresholds = _thresholds(sc, md, plain, D, acts)
     return SimpleNamespace(model=model, plain=plain, info=info, method=md,

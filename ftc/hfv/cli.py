@@ -24,19 +24,35 @@ design
     Theorem 3, the PI baseline and the FTC conditions) for the two-rule
     teaching model and write ``results.json`` and ``report.txt``.
 
-A user error (a bad option or value) prints one line and exits with code
-2; a design that turns out infeasible is reported in the results.
+A user error (a bad option or value, a scenario that cannot run, an
+output directory that cannot be used, a run that diverges) prints one line
+and exits with code 2; a design that turns out infeasible is reported in
+the results (``run`` still writes its design record, then exits with 2).
+An internal error prints one line that says so and where to report it,
+and exits with code 3.
+
+Output safety (``run`` and ``design``): ``--out`` is checked before any
+work; an existing non-empty directory is refused unless ``--force`` (and
+even then only one that holds this tool's outputs, of the same command);
+the files are written into a temporary sibling directory and moved into
+place at the end, so a failure leaves the previous results intact.
+``run`` and ``check`` estimate the run's size first (`run_cost`) and
+refuse it above ``--max-steps`` / ``--max-events``.
 """
 
 import argparse
 import json
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 __all__ = ['main']
+
+#: Where internal errors are to be reported.
+REPORT_TO = "the project's issue tracker (issues new), with the command line"
 
 
 class UsageError(Exception):
@@ -70,11 +86,15 @@ def _parser():
                      help="set a dotted scenario key to a TOML value, e.g. "
                      "diagnosis.epsilon=0.6 or faults[0].magnitude=20 "
                      "(repeatable)")
+    _force(run)
+    _limits(run)
     chk = sub.add_parser('check', help="check a scenario file")
     chk.add_argument('scenario', help="shipped name (e.g. paper) or path")
+    _limits(chk)
     des = sub.add_parser('design', help="solve the paper's design set for "
                          "the two-rule teaching model")
     des.add_argument('--out', required=True, help="output directory")
+    _force(des)
     des.add_argument('--solver', default='clarabel',
                      help="'clarabel' (default) or a PICOS solver name")
     des.add_argument('--faults', type=int, default=2,
@@ -104,6 +124,45 @@ def _parser():
     camp.add_argument('--no-progress', action='store_true',
                       help="no progress bar")
     return parser
+
+
+def _force(parser):
+    parser.add_argument('--force', action='store_true',
+                        help="replace the contents of a non-empty --out "
+                        "that holds this command's earlier outputs")
+
+
+def _limits(parser):
+    from .scenario import LIMITS
+    parser.add_argument('--max-steps', type=int, default=LIMITS['steps'],
+                        help="refuse runs estimated above this many "
+                        f"integration steps (default {LIMITS['steps']})")
+    parser.add_argument('--max-events', type=int, default=LIMITS['events'],
+                        help="refuse runs with more events (fault onsets, "
+                        "intermittent switchings; default "
+                        f"{LIMITS['events']})")
+
+
+def _positive_limits(args):
+    for flag, val in (('--max-steps', args.max_steps),
+                      ('--max-events', args.max_events)):
+        if val < 1:
+            raise UsageError(f"{flag} must be at least 1, got {val}")
+
+
+def _scenario(load):
+    """Load a scenario, turning its warnings into one stderr line each."""
+    from .scenario import ScenarioWarning
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always', ScenarioWarning)
+        sc = load()
+    for w in caught:
+        if issubclass(w.category, ScenarioWarning):
+            print(f"python -m ftc: warning: {w.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename,
+                                   w.lineno)
+    return sc
 
 
 def _mdf_parser():
@@ -169,6 +228,13 @@ def _campaign(args):
 def _mdf(argv):
     from .campaign import mdf
     args = _mdf_parser().parse_args(argv)
+    if args.out:
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--out {out} is an existing file, not a "
+                             f"directory")
+        from ._output import _creatable
+        _creatable(out.absolute())
     res = mdf(_mdf_spec(args.base), args.sensor, args.kind, args.delay,
               args.fraction, args.seeds, onset=args.onset, low=args.low,
               high=args.high, rtol=args.rtol, workers=args.workers,
@@ -186,7 +252,24 @@ def _mdf(argv):
 
 
 def run_design(out, solver='clarabel', faults=2, progress=print):
-    """Solve the design set of the teaching model; return the record."""
+    """Solve the design set of the teaching model; return the record.
+
+    Parameters
+    ----------
+    out : str or path-like
+        Directory for ``results.json`` and ``report.txt`` (created).
+    solver : str, optional
+        ``'clarabel'`` or a PICOS solver name.
+    faults : int, optional
+        Simultaneous sensor faults m of the isolation bank.
+    progress : callable, optional
+        Called with one message per design.
+
+    Returns
+    -------
+    dict
+        The design record (every design, feasible or not).
+    """
     import design
     import fuzzyt2
 
@@ -224,102 +307,171 @@ def run_design(out, solver='clarabel', faults=2, progress=print):
     return record
 
 
+def _run(args):
+    from design import InfeasibleDesignError
+
+    from ..simulation import SimulationError
+    from ._output import Staging, prepare
+    from .casestudy import run_case
+    from .report import write_outputs
+    from .scenario import (ScenarioError, apply_setting, check_cost,
+                           parse_scenario, scenario_table)
+    _positive_limits(args)
+
+    def load():
+        table, source = scenario_table(args.scenario)
+        for setting in args.settings:
+            apply_setting(table, setting)
+        if args.seed is not None:
+            table['seed'] = args.seed
+        if args.plant:
+            table['plant'] = args.plant
+        return parse_scenario(table, source)
+    try:
+        sc = _scenario(load)
+        check_cost(sc, args.max_steps, args.max_events)
+    except ScenarioError as exc:
+        raise UsageError(str(exc)) from exc
+    out = prepare(args.out, 'run', args.force)
+    start = time.perf_counter()
+
+    def say(msg):
+        print(f"[{time.perf_counter() - start:6.1f} s] {msg}",
+              file=sys.stderr, flush=True)
+    info = dict(scenario=sc['name'], plant=sc['plant'])
+    try:
+        results, case = run_case(sc, progress=say)
+    except InfeasibleDesignError as exc:
+        # The design record is promised even when a design fails.
+        with Staging(out, 'run', info) as tmp:
+            (tmp / 'results.json').write_text(json.dumps(dict(
+                scenario=sc['name'], plant=sc['plant'], seed=sc['seed'],
+                error=str(exc), design=getattr(exc, 'record', None)),
+                indent=2, default=_json_default))
+        raise UsageError(f"{exc} (design record in "
+                         f"{out / 'results.json'})") from exc
+    except SimulationError as exc:
+        raise UsageError(str(exc)) from exc
+    say("writing results.json, figures and report.html")
+    with Staging(out, 'run', info) as tmp:
+        write_outputs(results, case, tmp)
+    iso, alarm = results['isolation'], results['detection']['alarm_time']
+    said = f"alarm at {alarm:g} s" if alarm is not None else "no alarm"
+    said += (f", isolated {iso['sensors']} at {iso['decision_time']:g} s"
+             if iso['sensors'] else ", nothing isolated")
+    print(f"{sc['name']}: {said}; report in {out / 'report.html'}")
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)
+
+
+def _check(args):
+    from .scenario import ScenarioError, check_cost, load_scenario
+    _positive_limits(args)
+    try:
+        sc = _scenario(lambda: load_scenario(args.scenario))
+        cost = check_cost(sc, args.max_steps, args.max_events)
+    except ScenarioError as exc:
+        raise UsageError(str(exc)) from exc
+    faults = ", ".join(f"{f['kind']} on {f['sensor']} from "
+                       f"{f['onset']:g} s" for f in sc['faults'])
+    m = sc['model']
+    terms = (f", g_i: alpha-curvature saturated at {m['curvature']:g} rad"
+             if m['curvature'] else "")
+    print(f"{sc['name']}: {sc['plant']} plant, {sc['final_time']:g} s, "
+          f"faults: {faults or 'none'}; structure {sc['structure']['kind']} "
+          f"from {sc['structure']['switch_time']:g} s; T-S model premise "
+          f"{m['premise']}{terms}; about {cost['steps']} steps, "
+          f"{cost['events']} events")
+
+
+def _design(args):
+    from ._output import Staging, prepare
+    if not 1 <= args.faults < 5:
+        raise UsageError(f"--faults must be between 1 and 4, got "
+                         f"{args.faults}")
+    if args.solver != 'clarabel':
+        import picos
+        if args.solver not in picos.available_solvers():
+            raise UsageError(f"--solver: unknown solver {args.solver!r}")
+    out = prepare(args.out, 'design', args.force)
+    with Staging(out, 'design', dict(solver=args.solver)) as tmp:
+        record = run_design(tmp, args.solver, args.faults,
+                            progress=lambda m: print(f"[design] {m}",
+                                                     file=sys.stderr))
+    ok = sum(1 for r in record.values() if r['feasible'])
+    print(f"{ok}/{len(record)} designs feasible; results in "
+          f"{out / 'results.json'}")
+
+
+def _dispatch(argv):
+    from .scenario import ScenarioError
+    if argv[:2] == ['campaign', 'mdf']:
+        from .campaign import CampaignError
+        try:
+            _mdf(argv[2:])
+        except (CampaignError, ScenarioError) as exc:
+            raise UsageError(str(exc)) from exc
+        return
+    args = _parser().parse_args(argv)
+    if args.command == 'campaign':
+        from .campaign import CampaignError
+        try:
+            _campaign(args)
+        except (CampaignError, ScenarioError) as exc:
+            raise UsageError(str(exc)) from exc
+    elif args.command == 'run':
+        _run(args)
+    elif args.command == 'check':
+        _check(args)
+    elif args.command == 'design':
+        _design(args)
+
+
 def main(argv=None):
     """Entry point; returns the process exit code.
+
+    0: done; 2: a user error (one line on stderr, no traceback); 3: an
+    internal error (one line that says so and where to report it); 130:
+    interrupted.
 
     Parameters
     ----------
     argv : list of str, optional
         Command-line arguments (default ``sys.argv[1:]``).
     """
-    from design import InfeasibleDesignError
-
-    from .scenario import (ScenarioError, apply_setting, load_scenario,
-                           parse_scenario, scenario_table)
+    from ._output import OutputError
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        if argv[:2] == ['campaign', 'mdf']:
-            from .campaign import CampaignError
-            try:
-                _mdf(argv[2:])
-            except (CampaignError, ScenarioError) as exc:
-                raise UsageError(str(exc)) from exc
-            return 0
-        args = _parser().parse_args(argv)
-        if args.command == 'campaign':
-            from .campaign import CampaignError
-            try:
-                _campaign(args)
-            except (CampaignError, ScenarioError) as exc:
-                raise UsageError(str(exc)) from exc
-            return 0
-        if args.command == 'run':
-            from .casestudy import run_case
-            from .report import write_outputs
-            try:
-                table, source = scenario_table(args.scenario)
-                for setting in args.settings:
-                    apply_setting(table, setting)
-                if args.seed is not None:
-                    table['seed'] = args.seed
-                sc = parse_scenario(table, source)
-            except ScenarioError as exc:
-                raise UsageError(str(exc)) from exc
-            if args.plant:
-                sc['plant'] = args.plant
-            start = time.perf_counter()
-
-            def say(msg):
-                print(f"[{time.perf_counter() - start:6.1f} s] {msg}",
-                      file=sys.stderr, flush=True)
-            try:
-                results, case = run_case(sc, progress=say)
-            except InfeasibleDesignError as exc:
-                raise UsageError(str(exc)) from exc
-            say("writing results.json, figures and report.html")
-            paths = write_outputs(results, case, args.out)
-            iso, alarm = results['isolation'], \
-                results['detection']['alarm_time']
-            said = f"alarm at {alarm:g} s" if alarm is not None else \
-                "no alarm"
-            said += (f", isolated {iso['sensors']} at "
-                     f"{iso['decision_time']:g} s" if iso['sensors']
-                     else ", nothing isolated")
-            print(f"{sc['name']}: {said}; report in {paths['report']}")
-            return 0
-        if args.command == 'check':
-            try:
-                sc = load_scenario(args.scenario)
-            except ScenarioError as exc:
-                raise UsageError(str(exc)) from exc
-            faults = ", ".join(f"{f['kind']} on {f['sensor']} from "
-                               f"{f['onset']:g} s" for f in sc['faults'])
-            m = sc['model']
-            terms = (f", g_i: alpha-curvature saturated at "
-                     f"{m['curvature']:g} rad" if m['curvature'] else "")
-            print(f"{sc['name']}: {sc['plant']} plant, {sc['final_time']:g} "
-                  f"s, faults: {faults or 'none'}; structure "
-                  f"{sc['structure']['kind']} from "
-                  f"{sc['structure']['switch_time']:g} s; T-S model premise "
-                  f"{m['premise']}{terms}")
-            return 0
-        if args.command == 'design':
-            if not 1 <= args.faults < 5:
-                raise UsageError(f"--faults must be between 1 and 4, got "
-                                 f"{args.faults}")
-            if args.solver != 'clarabel':
-                import picos
-                if args.solver not in picos.available_solvers():
-                    raise UsageError(f"--solver: unknown solver "
-                                     f"{args.solver!r}")
-            record = run_design(args.out, args.solver, args.faults,
-                                progress=lambda m: print(f"[design] {m}",
-                                                         file=sys.stderr))
-            ok = sum(1 for r in record.values() if r['feasible'])
-            print(f"{ok}/{len(record)} designs feasible; results in "
-                  f"{Path(args.out) / 'results.json'}")
-            return 0
-    except UsageError as exc:
-        print(f"python -m ftc: error: {exc}", file=sys.stderr)
+        _dispatch(argv)
+    except (UsageError, OutputError) as exc:
+        print(f"python -m ftc: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("python -m ftc: interrupted; an output directory being "
+              "written is left as it was", file=sys.stderr)
+        return 130
+    except SystemExit as exc:           # argparse's --help and --version
+        return exc.code if isinstance(exc.code, int) else 0
+    except Exception as exc:            # noqa: BLE001 - the last resort
+        where = ''
+        tb = exc.__traceback__
+        while tb is not None and tb.tb_next is not None:
+            tb = tb.tb_next
+        if tb is not None:
+            code = tb.tb_frame.f_code
+            where = f" at {Path(code.co_filename).name}:{tb.tb_lineno}"
+        print(f"python -m ftc: internal error{where}: "
+              f"{type(exc).__name__}: {_one_line(exc)}; this is a bug, "
+              f"please report it to {REPORT_TO}", file=sys.stderr)
+        return 3
     return 0
+
+
+def _one_line(exc):
+    return " ".join(str(exc).split()) or type(exc).__name__

@@ -22,11 +22,20 @@ paper), ``nonlinear`` (the same on the nonlinear winged cone) and
 Every key is checked against the schema below: an unknown key, a wrong
 type, a fault on an unknown sensor or a negative time raises
 `ScenarioError`, a `ValueError` whose one-line message names the key.
+The semantics are checked too, so that `check` refuses what `run` could
+not do: times inside the run and its metrics window, fault parameters
+that belong to the fault's kind, the model's points inside the vehicle's
+envelope and the run's size (`run_cost`, bounded by `check_cost`).  What
+can run but not as one might expect (the same sensor faulted twice, more
+faulty sensors than the isolation bank assumes, an enormous fault) gives
+a `ScenarioWarning` that names the consequence.
 """
 
 import copy
+import math
 import re
 import tomllib
+import warnings
 from importlib import resources
 from pathlib import Path
 
@@ -34,9 +43,10 @@ import numpy as np
 
 from ..sources import FAULT_KINDS
 
-__all__ = ['ScenarioError', 'load_scenario', 'parse_scenario',
-           'shipped_scenarios', 'scenario_table', 'apply_setting',
-           'SENSORS']
+__all__ = ['ScenarioError', 'ScenarioWarning', 'load_scenario',
+           'parse_scenario', 'shipped_scenarios', 'scenario_table',
+           'apply_setting', 'run_cost', 'check_cost', 'SENSORS',
+           'ENVELOPE', 'LIMITS']
 
 SENSORS = ('V', 'gamma', 'h', 'alpha', 'q')
 
@@ -45,8 +55,39 @@ SENSORS = ('V', 'gamma', 'h', 'alpha', 'q')
 FAULT_SCALE = (10.0, 0.002, 50.0, 0.005, 0.005)
 
 
+#: The case study measures a fault's estimate from this long after its
+#: onset (`run_case`'s fault RMSE): a fault must start this much before
+#: the final time.
+METRICS_DELAY = 5.0
+
+#: Simultaneous sensor faults the case study's isolation bank assumes.
+BANK_FAULTS = 2
+
+#: Speed (m/s) and altitude (m) range of the winged-cone model's
+#: aerodynamic fits (Mach 8-20 cruise about 30 km): the model's points
+#: must lie inside it.
+ENVELOPE = {'V': (2400.0, 6000.0), 'h': (24000.0, 45000.0)}
+
+#: Default bounds of a run's size (`check_cost`); the command line's
+#: ``--max-steps`` and ``--max-events`` raise the first two.
+LIMITS = dict(steps=200_000, events=10_000, memory=4 * 2 ** 30)
+
+#: Signals (states and outputs) per simulated loop, for the memory estimate.
+_SIGNALS = 400
+
+#: Fault parameters and the kinds that use them.
+_KIND_PARAMS = {'omega': ('sinusoid',), 'phase': ('sinusoid',),
+                'tau': ('drift',), 'period': ('intermittent',),
+                'duty': ('intermittent',)}
+
+
 class ScenarioError(ValueError):
     """A malformed scenario: the message names the offending key."""
+
+
+class ScenarioWarning(UserWarning):
+    """A scenario that runs, but not as its author may expect: the
+    message names the keys and the consequence."""
 
 
 def _number(value, key, minimum=None, positive=False):
@@ -130,9 +171,9 @@ def parse_scenario(data, source='scenario'):
 
     Examples
     --------
-    >>> sc = hfv.parse_scenario({'plant': 'fuzzy', 'final_time': 10.0})
+    >>> sc = hfv.parse_scenario({'plant': 'fuzzy', 'final_time': 30.0})
     >>> sc['plant'], sc['final_time'], sc['faults']
-    ('fuzzy', 10.0, [])
+    ('fuzzy', 30.0, [])
     >>> hfv.parse_scenario({'final_tme': 10.0})
     Traceback (most recent call last):
     ...
@@ -227,10 +268,24 @@ def parse_scenario(data, source='scenario'):
         for opt in ('tau', 'period'):
             if opt in fault:
                 item[opt] = _number(fault[opt], f"{key}.{opt}", positive=True)
+        for opt, kinds in _KIND_PARAMS.items():
+            if opt in fault and item['kind'] not in kinds:
+                raise ScenarioError(
+                    f"scenario: '{key}.{opt}' does not apply to a "
+                    f"{item['kind']} fault (only to: {', '.join(kinds)}); "
+                    f"remove it")
         if 'duty' in fault:
-            item['duty'] = _number(fault['duty'], f"{key}.duty", 0.0)
+            item['duty'] = _number(fault['duty'], f"{key}.duty",
+                                   positive=True)
+            if item['duty'] > 1:
+                raise ScenarioError(f"scenario: '{key}.duty' must lie in "
+                                    f"(0, 1], got {item['duty']}")
         if 'end' in fault:
             item['end'] = _number(fault['end'], f"{key}.end", item['onset'])
+            if item['end'] <= item['onset']:
+                raise ScenarioError(
+                    f"scenario: '{key}.end' ({item['end']:g} s) must come "
+                    f"after '{key}.onset' ({item['onset']:g} s)")
         out['faults'].append(item)
 
     dist = _table(data.get('disturbance', {}), 'disturbance')
@@ -303,7 +358,166 @@ def parse_scenario(data, source='scenario'):
     if out['diagnosis']['max_rate'] <= out['diagnosis']['decay']:
         raise ScenarioError("scenario: 'diagnosis.max_rate' must exceed "
                             "'diagnosis.decay'")
+    _semantics(out)
     return out
+
+
+def _semantics(sc):
+    """What the schema alone cannot see: times against the run, points
+    against the envelope, the faults against the isolation bank."""
+    tf = sc['final_time']
+    for k, f in enumerate(sc['faults']):
+        key = f"faults[{k}].onset"
+        if f['onset'] >= tf:
+            raise ScenarioError(
+                f"scenario: '{key}' ({f['onset']:g} s) is not before "
+                f"'final_time' ({tf:g} s): the fault would never act")
+        if f['onset'] + METRICS_DELAY > tf:
+            raise ScenarioError(
+                f"scenario: '{key}' ({f['onset']:g} s) is too close to "
+                f"'final_time' ({tf:g} s): the fault estimate is measured "
+                f"from {METRICS_DELAY:g} s after the onset; start it by "
+                f"{tf - METRICS_DELAY:g} s or lengthen the run")
+    st = sc['structure']
+    if st['kind'] != 'none' and st['switch_time'] >= tf:
+        warnings.warn(ScenarioWarning(
+            f"scenario: 'structure.switch_time' ({st['switch_time']:g} s) is "
+            f"not before 'final_time' ({tf:g} s): the variable structure "
+            f"never switches during this run (set structure.kind = 'none' "
+            f"to say so)"), stacklevel=3)
+    m = sc['model']
+    for key, (V, h) in [('model.reference', m['reference'])] + [
+            (f"model.points[{k}]", p) for k, p in enumerate(m['points'])]:
+        for name, val in (('V', V), ('h', h)):
+            lo, hi = ENVELOPE[name]
+            if not lo <= val <= hi:
+                unit = 'm/s' if name == 'V' else 'm'
+                raise ScenarioError(
+                    f"scenario: '{key}' {name} = {val:g} {unit} is outside "
+                    f"the winged-cone model's envelope ({lo:g}-{hi:g} "
+                    f"{unit})")
+    seen = {}
+    for k, f in enumerate(sc['faults']):
+        seen.setdefault(f['sensor'], []).append(k)
+    for sensor, idx in seen.items():
+        if len(idx) > 1:
+            keys = ' and '.join(f"faults[{k}]" for k in idx)
+            warnings.warn(ScenarioWarning(
+                f"scenario: {keys} all act on sensor {sensor!r}: their "
+                f"values add up, and the diagnosis sees one fault on "
+                f"{sensor!r} (its estimate is compared with the sum)"),
+                stacklevel=3)
+    if len(seen) > BANK_FAULTS:
+        warnings.warn(ScenarioWarning(
+            f"scenario: 'faults' puts faults on {len(seen)} sensors "
+            f"({', '.join(seen)}), the isolation bank assumes at most "
+            f"{BANK_FAULTS}: no observer ignores all of them, so the "
+            f"isolation cannot name the faulty set (expect no decision or "
+            f"a wrong one)"), stacklevel=3)
+    for k, f in enumerate(sc['faults']):
+        scale = FAULT_SCALE[SENSORS.index(f['sensor'])]
+        if abs(f['magnitude']) > 1e4 * scale:
+            warnings.warn(ScenarioWarning(
+                f"scenario: 'faults[{k}].magnitude' ({f['magnitude']:g}) is "
+                f"{abs(f['magnitude']) / scale:.3g} times the smallest "
+                f"fault of interest on {f['sensor']!r} ({scale:g}): the "
+                f"loop will probably diverge and the run be stopped"),
+                stacklevel=3)
+
+
+def run_cost(sc):
+    """Estimated size of a checked scenario's run, before it starts.
+
+    Parameters
+    ----------
+    sc : dict
+        A checked scenario (`parse_scenario`).
+
+    Returns
+    -------
+    dict
+        ``steps``: output samples and noise samples the integrator must
+        meet (``final_time`` over the finer of ``output_step`` and
+        ``noise.sample``); ``events``: abrupt changes that split the
+        simulation (fault onsets and ends, an intermittent fault's
+        switchings, the structure switch); ``memory``: bytes of the two
+        simulated loops' stored trajectories (an estimate).
+
+    Examples
+    --------
+    >>> cost = hfv.run_cost(hfv.load_scenario('paper'))
+    >>> cost['steps'], cost['events']
+    (6000, 3)
+    """
+    tf = sc['final_time']
+    step = min(sc['output_step'], sc['noise']['sample'])
+    steps = int(math.ceil(tf / step - 1e-9))
+    events = 1 if sc['structure']['kind'] != 'none' and \
+        sc['structure']['switch_time'] < tf else 0
+    for f in sc['faults']:
+        stop = min(f.get('end', math.inf), tf)
+        events += 1 + (f.get('end', math.inf) <= tf)
+        if f['kind'] == 'intermittent':
+            events += 2 * int(math.ceil((stop - f['onset']) /
+                                        f.get('period', 1.0)))
+    samples = tf / sc['output_step'] + 1
+    memory = int(2 * samples * _SIGNALS * 8)
+    return dict(steps=steps, events=events, memory=memory)
+
+
+def check_cost(sc, max_steps=None, max_events=None, max_memory=None):
+    """Refuse a run whose estimated size (`run_cost`) exceeds a limit.
+
+    Parameters
+    ----------
+    sc : dict
+        A checked scenario.
+    max_steps, max_events, max_memory : int, optional
+        Limits; by default those of `LIMITS`.
+
+    Returns
+    -------
+    dict
+        The estimate.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the estimate, the keys that drive it and the limit.
+
+    Examples
+    --------
+    >>> sc = hfv.parse_scenario({'final_time': 1e4})
+    >>> hfv.check_cost(sc)
+    Traceback (most recent call last):
+    ...
+    ftc.hfv.scenario.ScenarioError: scenario: the run needs about 1000000 integration steps ('final_time' 10000 s / 'output_step' or 'noise.sample' 0.01 s), above the limit 200000 (raise it with --max-steps)
+    """
+    cost = run_cost(sc)
+    lim = dict(LIMITS)
+    for key, val in (('steps', max_steps), ('events', max_events),
+                     ('memory', max_memory)):
+        if val is not None:
+            lim[key] = val
+    step = min(sc['output_step'], sc['noise']['sample'])
+    if cost['steps'] > lim['steps']:
+        raise ScenarioError(
+            f"scenario: the run needs about {cost['steps']} integration "
+            f"steps ('final_time' {sc['final_time']:g} s / 'output_step' or "
+            f"'noise.sample' {step:g} s), above the limit {lim['steps']} "
+            f"(raise it with --max-steps)")
+    if cost['events'] > lim['events']:
+        raise ScenarioError(
+            f"scenario: the run has about {cost['events']} events (fault "
+            f"onsets and ends, intermittent faults' 'period'), above the "
+            f"limit {lim['events']} (raise it with --max-events)")
+    if cost['memory'] > lim['memory']:
+        raise ScenarioError(
+            f"scenario: the run would store about "
+            f"{cost['memory'] / 2 ** 30:.3g} GiB of trajectories "
+            f"('final_time' / 'output_step'), above the limit "
+            f"{lim['memory'] / 2 ** 30:.3g} GiB")
+    return cost
 
 
 def shipped_scenarios():
@@ -375,14 +589,29 @@ def read_toml(name_or_path, folder, shipped, error, what):
                f"{text}.toml").read_text()
         source = text
     elif path.is_file():
-        raw, source = path.read_text(), path
+        try:
+            raw = path.read_bytes()
+        except OSError as exc:
+            raise error(f"{what}: {path} cannot be read "
+                        f"({exc.strerror or exc})") from None
+        try:
+            raw = raw.decode('utf-8')
+        except UnicodeDecodeError:
+            raise error(f"{what}: {path} is not a text file (not UTF-8); "
+                        f"give a TOML file") from None
+        source = path
     else:
         raise error(f"{what}: {text!r} is neither a shipped {what} "
                     f"({', '.join(shipped)}) nor a file")
     try:
-        return tomllib.loads(raw), source
+        table = tomllib.loads(raw)
     except tomllib.TOMLDecodeError as exc:
-        raise error(f"{what}: {source} is not valid TOML ({exc})") from exc
+        raise error(f"{what}: {source} is not valid TOML ({exc})") from None
+    if not table:
+        raise error(f"{what}: {source} is empty: it sets no key (the "
+                    f"defaults alone are not a {what}; see the shipped "
+                    f"ones)")
+    return table, source
 
 
 def load_scenario(name_or_path):
