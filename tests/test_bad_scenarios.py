@@ -241,3 +241,37 @@ def test_random_text_files_give_one_line(tmp_path_factory, text):
             hfv.load_scenario(path)
     except ScenarioError as exc:
         assert '\n' not in str(exc)
+
+
+# -- campaign specs ---------------------------------------------------------
+@pytest.mark.parametrize("text, message", [
+    ("", "campaign: .* is empty"),
+    ("base = 'paper'\n[faults]\nonset = [50.0, 58.0]\n",
+     r"case 0: scenario: 'faults\[0\].onset' \(5\d.\d+ s\) is too close"),
+    ("base = 'paper'\n[faults]\nkinds = ['intermittent']\n"
+     "period = [1e-3, 2e-3]\n", "case 0: scenario: the run has about .* "
+     "events"),
+    ("base = 'paper'\n[scenario]\nfinal_time = 1e9\n",
+     "integration steps"),
+    ("base = 'paper'\n[scenario.model]\nreference = [1.0, 2.0]\n",
+     "outside the winged-cone model's envelope"),
+])
+def test_campaign_specs_checked_before_work(tmp_path, text, message,
+                                            capsys):
+    from ftc.hfv import campaign
+    path = tmp_path / 'spec.toml'
+    path.write_text(text)
+    with pytest.raises(campaign.CampaignError, match=message):
+        campaign.cases_of(campaign.load_spec(path))
+    assert main(['campaign', str(path), '--out', str(tmp_path / 'o')]) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and 'Traceback' not in err
+    assert not (tmp_path / 'o').exists()
+
+
+def test_binary_campaign_spec(tmp_path):
+    from ftc.hfv import campaign
+    path = tmp_path / 'spec.toml'
+    path.write_bytes(b"\xff\xfe\x00binary")
+    with pytest.raises(campaign.CampaignError, match="not a text file"):
+        campaign.load_spec(path)

@@ -36,6 +36,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from importlib import resources
@@ -44,8 +45,8 @@ from pathlib import Path
 import numpy as np
 
 from ..sources import FAULT_KINDS
-from .scenario import (SENSORS, ScenarioError, parse_scenario, read_toml,
-                       scenario_table)
+from .scenario import (SENSORS, ScenarioError, ScenarioWarning, check_cost,
+                       parse_scenario, read_toml, scenario_table)
 
 __all__ = ['CampaignError', 'parse_spec', 'load_spec', 'shipped_specs',
            'cases_of', 'run', 'load', 'mdf', 'MAGNITUDES']
@@ -323,8 +324,15 @@ def _base_table(spec):
     _merge(table, spec['scenario'])
     if spec['plant']:
         table['plant'] = spec['plant']
+    checked = table
+    if spec['faults']['mode'] != 'base':
+        # The cases draw their own faults: the base's are not part of any
+        # case, so their times are not held against a shorter final time.
+        checked = dict(table, faults=[])
     try:
-        parse_scenario(table, source)
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore', ScenarioWarning)
+            parse_scenario(checked, source)
     except ScenarioError as exc:
         raise CampaignError(f"campaign: 'scenario': {exc}") from None
     return table
@@ -495,6 +503,8 @@ def cases_of(spec, start=0, stop=None):
         table, params = _case(spec, base, k)
         try:
             sc = parse_scenario(table, table['name'])
+            # Each case's size, bounded as a single run's (before any work).
+            check_cost(sc)
         except ScenarioError as exc:
             raise CampaignError(f"campaign: case {k}: {exc}") from None
         out.append(dict(index=k, scenario=sc, params=params,

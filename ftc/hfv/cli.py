@@ -156,9 +156,13 @@ def _scenario(load):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter('always', ScenarioWarning)
         sc = load()
+    said = set()
     for w in caught:
         if issubclass(w.category, ScenarioWarning):
-            print(f"python -m ftc: warning: {w.message}", file=sys.stderr)
+            if str(w.message) not in said:
+                said.add(str(w.message))
+                print(f"python -m ftc: warning: {w.message}",
+                      file=sys.stderr)
         else:
             warnings.warn_explicit(w.message, w.category, w.filename,
                                    w.lineno)
@@ -422,7 +426,7 @@ def _dispatch(argv):
     if args.command == 'campaign':
         from .campaign import CampaignError
         try:
-            _campaign(args)
+            _scenario(lambda: _campaign(args))
         except (CampaignError, ScenarioError) as exc:
             raise UsageError(str(exc)) from exc
     elif args.command == 'run':
