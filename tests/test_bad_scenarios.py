@@ -56,6 +56,9 @@ FAULT = "{sensor = 'V', kind = 'bias', onset = 20.0, magnitude = 30.0}"
      r"375 m/s is outside the winged-cone model's envelope"),
     (dict(model__points="[[3750.0, 33500.0], [3850.0, 345000.0]]"),
      r"'model.points\[1\]' h = 345000 m is outside"),
+    (dict(initial__V=1e6), r"'initial.V' takes V to 1.00375e\+06 m/s"),
+    (dict(desired__h=-30000.0), r"'desired.h' takes h to 3500 m"),
+    (dict(initial__gamma=2.0), r"'initial.gamma' \(2 rad\) must lie"),
 ])
 def test_semantics_refused_by_check(changes, message):
     with pytest.raises(ScenarioError, match=message):

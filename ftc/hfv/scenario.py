@@ -396,6 +396,22 @@ def _semantics(sc):
                     f"scenario: '{key}' {name} = {val:g} {unit} is outside "
                     f"the winged-cone model's envelope ({lo:g}-{hi:g} "
                     f"{unit})")
+    V0, h0 = m['reference']
+    for part in ('initial', 'desired'):
+        for name, ref, col in (('V', V0, 0), ('h', h0, 2)):
+            val = ref + sc[part][col]
+            lo, hi = ENVELOPE[name]
+            if not lo <= val <= hi:
+                unit = 'm/s' if name == 'V' else 'm'
+                raise ScenarioError(
+                    f"scenario: '{part}.{name}' takes {name} to {val:g} "
+                    f"{unit} ('model.reference' + deviation), outside the "
+                    f"winged-cone model's envelope ({lo:g}-{hi:g} {unit})")
+        for name, col in (('gamma', 1), ('alpha', 3)):
+            if abs(sc[part][col]) >= math.pi / 2:
+                raise ScenarioError(
+                    f"scenario: '{part}.{name}' ({sc[part][col]:g} rad) must "
+                    f"lie within +-pi/2")
     seen = {}
     for k, f in enumerate(sc['faults']):
         seen.setdefault(f['sensor'], []).append(k)
