@@ -82,6 +82,10 @@ def create_fuzzy_controller_iosystem(model, nominal, ftc=False, P=None,
                          for rule in model.rules):
         raise ValueError("the fuzzy controller needs outputs that measure "
                          "the full state (C = I)")
+    if len(nominal.gains['K']) != r:
+        raise ValueError(f"'nominal' has {len(nominal.gains['K'])} gains, "
+                         f"'model' has {r} rules: it was designed for "
+                         f"another model")
     K = np.stack(nominal.gains['K'])
     if K.shape != (r, m, n):
         raise ValueError(f"'nominal' gains have shape {K.shape[1:]}, "

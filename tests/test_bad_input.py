@@ -306,3 +306,46 @@ def test_diverging_simulation_stopped(method):
     msg = str(info.value)
     assert "\n" not in msg and "Likely cause: the loop diverges" in msg
     assert "'P_x[0]'" in msg or "P" in msg
+
+
+@pytest.fixture(scope='module')
+def other_designs():
+    """Quick designs for the 4-sensor model, and a 3-rule model of the
+    same sizes to misuse them with."""
+    four = ftc.examples.four_sensor_model()
+    F = np.eye(4)[:, [0]]
+    D = np.array([0.0, 0.0, 0.0, 1.0])
+    near = GaussianUncertainStd(0.0, 0.8, 1.2, name='near')
+    three = it2ts([Rule({'x1': near}, -np.eye(4), np.ones((4, 2)),
+                        np.eye(4), name=f"R{k}") for k in range(3)],
+                  states=['x1', 'x2', 'x3', 'x4'], name='three')
+    return dict(
+        three=three,
+        est=design.augmented_observer(four, D, F=F, decay=0.2, active=0.0),
+        pi=design.pi_observer(four, D, F=F, decay=0.2),
+        obs=design.lipschitz_observer(four, decay=0.2, active=0.0),
+        bank=design.isolation_bank(four, faults=1, decay=0.2, active=0.0),
+        nom=design.nominal_controller(four, active=0.0))
+
+
+@pytest.mark.parametrize("build, match", [
+    (lambda d, m: ftc.create_augmented_observer_iosystem(m, {(0,): d['est']}),
+     r"'designs'\[\(0,\)\] (has 2 rules, 'model' has 3|is for 4 outputs, "
+     r"'model' has 5)"),
+    (lambda d, m: ftc.create_pi_observer_iosystem(m, {(0,): d['pi']}),
+     r"'designs'\[\(0,\)\] (has 2 rules, 'model' has 3|is for 4 outputs, "
+     r"'model' has 5)"),
+    (lambda d, m: ftc.create_detection_iosystem(m, d['obs'], 0.5),
+     r"'observer' (has 2 gains, 'model' has 3 rules|must use all outputs)"),
+    (lambda d, m: ftc.create_isolation_iosystem(m, d['bank'], 0.5),
+     r"(has 2 gains, 'model' has 3 rules|'bank' was designed for 4 "
+     r"outputs, 'model' has 5)"),
+    (lambda d, m: ftc.create_fuzzy_controller_iosystem(m, d['nom']),
+     r"'nominal' (has 2 gains, 'model' has 3 rules|gains have shape)"),
+])
+@pytest.mark.parametrize("which", ['three', 'paper'])
+def test_blocks_from_another_models_design(other_designs, paper, build,
+                                           match, which):
+    model = other_designs['three'] if which == 'three' else paper
+    with pytest.raises(ValueError, match=match):
+        build(other_designs, model)
