@@ -280,6 +280,14 @@ outputs, name, params
                 f"return one value per state, shape {shape}")
 
     def _checked_x(self, x, argname='x'):
+        # The blocks call grades at every evaluation: the common case
+        # costs one conversion and one comparison; messages only on error.
+        try:
+            arr = np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is not None and arr.ndim and arr.shape[-1] == self.nstates:
+            return arr
         return vector_length(x, self.nstates, argname,
                              owner=f"system '{self.name}'")
 
