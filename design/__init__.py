@@ -17,6 +17,9 @@ models
     Rule matrices from a fuzzy system.
 pdc
     Quadratic stability, PDC (basic, relaxed, decay rate) and H-infinity.
+analysis
+    `diagnosability`: which sensor faults a bank can detect, isolate and
+    estimate, before any synthesis, with unit-free numbers.
 """
 
 from .solver import *        # noqa: F401,F403
@@ -31,3 +34,4 @@ from .compensation import *  # noqa: F401,F403
 from .thresholds import *    # noqa: F401,F403
 from .mfd import *           # noqa: F401,F403
 from .method import *        # noqa: F401,F403
+from .analysis import *      # noqa: F401,F403

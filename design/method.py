@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .analysis import diagnosability
 from .compensation import ftc_conditions
 from .estimation import augmented_observer, pi_observer
 from .models import vertices
@@ -98,6 +99,9 @@ class MethodDesign:
         (``error`` when infeasible); names ``theorem1``, ``theorem2``,
         ``isolation_bank``, ``theorem3[V&h]``, ``pi_observer[V&h]``,
         ``ftc[V&h]``.
+    analysis : DiagnosabilityReport or None
+        What the residual generators' model lets a bank detect, isolate
+        and estimate (`diagnosability`), computed before the designs.
     """
     nominal: object
     detection: object
@@ -107,6 +111,7 @@ class MethodDesign:
     ftc: dict = field(default_factory=dict)
     labels: list = field(default_factory=list)
     record: dict = field(default_factory=dict)
+    analysis: object = None
 
     @property
     def sets(self):
@@ -212,8 +217,8 @@ def _recorded(record, key, fn, variants=None):
 def method_designs(model, D, faults=2, sets=None, detection_model=None,
                    nominal_options=None, detection_options=None,
                    bank_options=None, estimator_options=None,
-                   pi_options=None, ftc_options=None, labels=None,
-                   solver='clarabel', progress=None):
+                   pi_options=None, ftc_options=None, analysis_options=None,
+                   labels=None, solver='clarabel', progress=None):
     """Solve the method's design set for a fuzzy model.
 
     Parameters
@@ -240,6 +245,9 @@ pi_options, ftc_options : dict, optional
         be a list of dicts, variants tried in order per faulty set until
         one is feasible (for example scaled coordinates first, then the
         model's units); the record names the variant used.
+    analysis_options : dict, optional
+        Keyword arguments of `diagnosability` (its scaling above all),
+        run on the residual generators' model before any design.
     labels : sequence of str, optional
         Sensor names of the outputs, for the record's keys (the model's
         output labels by default).
@@ -297,6 +305,10 @@ pi_options, ftc_options : dict, optional
                 for name, val in (('estimator', estimator_options),
                                   ('pi', pi_options))}
     record = {}
+    say("detectability, isolability and estimability")
+    analysis = diagnosability(
+        residual_model, faults=faults, labels=labels,
+        **dict(analysis_options or {}))
     say("Theorem 1 (nominal controller)")
     nominal = _recorded(record, 'theorem1', lambda: nominal_controller(
         model, solver=solver, **opts['nominal']))
@@ -313,7 +325,8 @@ pi_options, ftc_options : dict, optional
         margin=max((o.result.margin for o in bank if o.isolable),
                    default=None),
         observers={o.name: o.method for o in bank})
-    md = MethodDesign(nominal, detection, bank, labels=labels, record=record)
+    md = MethodDesign(nominal, detection, bank, labels=labels, record=record,
+                      analysis=analysis)
     say(f"Theorem 3, PI observer and FTC for {len(keys)} faulty sets")
     for key in keys:
         tag = set_name(key, labels)

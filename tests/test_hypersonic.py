@@ -163,6 +163,29 @@ def test_fuzzy_model_bad_input():
         hfv.hfv_fuzzy_model(structure='guess')
 
 
+def test_the_analysis_of_the_winged_cone_in_scaled_units():
+    # In scaled units every sensor's faults are detectable and every set
+    # of one or two sensors isolable and estimable, except V&h: without V
+    # and h the V-h mode is unobservable (its observer is reduced) and an
+    # h bias equals an altitude offset, so V&h is estimable only by dead
+    # reckoning from a known start.
+    model, _ = hfv.hfv_fuzzy_model(structure='derived')
+    scale = np.array([100.0, 0.01, 1000.0, 0.01, 0.01])
+    rep = design.diagnosability(model, faults=2, state_scale=scale,
+                                output_scale=scale, active=[0.0, 1.0],
+                                labels=['V', 'gamma', 'h', 'alpha', 'q'])
+    assert all(v.possible for v in rep.detectable.values())
+    assert all(v.possible for v in rep.isolable.values())
+    assert [rep.name(k) for k, v in rep.observer.items()
+            if not v.possible] == ['V&h']
+    assert [rep.name(k) for k, v in rep.estimable.items()
+            if not v.possible] == ['V&h']
+    # Weak but present: the slowest estimable sets are an order of
+    # magnitude below the best conditioned.
+    margins = [v.margin for v in rep.estimable.values() if v.possible]
+    assert min(margins) < 0.1 * max(margins)
+
+
 def test_every_pair_of_the_winged_cone_is_isolable():
     # departure D23: without V and h the V-h mode is unobservable, so that
     # observer is built on the observable part; the nine others are full.

@@ -205,6 +205,8 @@ def design_case(sc, solver='clarabel', progress=None):
             dict(decay=diag['estimator_decay'], active=acts,
                  standby=standby)],
         ftc_options=dict(active=act, state_scale=scale),
+        analysis_options=dict(state_scale=scale, output_scale=scale,
+                              band=tuple(diag['fault_band']), active=acts),
         labels=info['sensors'], solver=solver, progress=say)
     for key in ('theorem1', 'theorem2'):
         if not md.record[key]['feasible']:
@@ -464,6 +466,7 @@ def run_case(sc, solver='clarabel', progress=None, designs=None,
                        isolable=len(case.bank.isolable) ==
                        len(case.bank.observers)),
         thresholds=case.thresholds,
+        analysis=case.method.analysis.to_dict(),
         estimation=dict(
             fault_rmse=fault_rmse,
             disturbance_rmse=rmse(resp, 'est_dhat', case.disturbance,
