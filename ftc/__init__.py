@@ -27,6 +27,9 @@ assembly, simulation
     the fused single-pass path), split at events.
 metrics
     Detection, isolation, estimation and tracking figures.
+plotting
+    Figures of a response as matplotlib Figures, without pyplot
+    (`plot_diagnosis`); matplotlib is imported on first use.
 examples
     A 4-sensor loop that can be checked by hand.
 hfv
@@ -45,4 +48,5 @@ from .controllers import *    # noqa: F401,F403
 from .assembly import *       # noqa: F401,F403
 from .simulation import *     # noqa: F401,F403
 from .metrics import *        # noqa: F401,F403
+from .plotting import *       # noqa: F401,F403
 from . import examples        # noqa: F401

@@ -107,7 +107,13 @@ def test_outputs_are_written_and_the_report_escapes(paper_run, tmp_path):
     case = copy.copy(case)
     case.scenario = dict(case.scenario,
                          description='<script>alert("x")</script> & co')
+    import matplotlib
+    import matplotlib.pyplot as plt
+    backend, open_figures = matplotlib.get_backend(), plt.get_fignums()
     paths = hfv.write_outputs(results, case, tmp_path)
+    # The library leaves the caller's backend and pyplot state alone.
+    assert matplotlib.get_backend() == backend
+    assert plt.get_fignums() == open_figures
     for name in ('fig3_detection', 'fig4_isolation', 'fig5_faults',
                  'fig6_disturbance', 'fig7_tracking'):
         assert paths[name].read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'

@@ -29,43 +29,68 @@ def _json_default(obj):
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
+#: Units of the five sensors (the case study's SI units).
+UNITS = dict(V='m/s', gamma='rad', h='m', alpha='rad', q='rad/s')
+
+#: Resolution of the PNG figures (print quality).
+DPI = 200
+
+
 def make_figures(case):
-    """The five figures (name -> matplotlib Figure).
+    """The five figures of the paper's Figs 3-7 (name -> Figure).
+
+    The figures are `matplotlib.figure.Figure` objects made without
+    pyplot: the caller's backend and pyplot state are left alone (in a
+    notebook they display inline; save them with ``fig.savefig``).
 
     Parameters
     ----------
     case : types.SimpleNamespace
         A `ftc.hfv.run_case` case (with its ``responses``).
+
+    Returns
+    -------
+    dict
+        ``fig3_detection``, ``fig4_isolation``, ``fig5_faults``,
+        ``fig6_disturbance``, ``fig7_tracking``.
     """
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
     from ..metrics import signal
+    from ..plotting import mark_onsets, new_figure
 
     resp, nom = case.responses['ftc'], case.responses['nominal']
     t = np.asarray(resp.time)
     x_ref = case.info['x_ref']
     onsets = sorted({f.onset for items in case.faults.values()
                      for f in items})
+    switch = case.scenario['structure']['switch_time'] \
+        if case.scenario['structure']['kind'] != 'none' else None
     figs = {}
 
-    def marks(ax):
-        for on in onsets:
-            ax.axvline(on, color='0.6', lw=0.8, ls=':')
+    def finish(ax, legend=True):
+        mark_onsets(ax, onsets)
+        if switch is not None and switch <= t[-1]:
+            ax.axvline(switch, color='C7', lw=0.9, ls='-.',
+                       label='structure switch')
         ax.set_xlabel('t [s]')
         ax.grid(alpha=0.3)
+        if legend:
+            ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0),
+                      fontsize=8, borderaxespad=0.0)
 
-    fig, ax = plt.subplots(figsize=(7, 3))
+    fig, ax = new_figure(8, 3)
+    bounds = case.scenario['diagnosis']['thresholds'] == 'bounds'
     ax.plot(t, np.maximum(signal(resp, 'det_reval'), 1e-4),
-            label='evaluated residual (per-sensor: largest over threshold)')
+            label='evaluated residual:\nlargest ratio to its\nsensor\'s '
+            'threshold' if bounds else 'evaluated residual norm')
     ax.plot(t, signal(resp, 'det_J'), 'k--', label='threshold J')
     ax.set_yscale('log')
-    ax.legend()
-    marks(ax)
-    ax.set_title('Fig 3: detection residual and threshold')
+    ax.set_ylabel('residual / threshold' if bounds else
+                  'residual norm (sensor units)')
+    finish(ax)
+    ax.set_title('Fig 3: detection residual and threshold', fontsize=10)
     figs['fig3_detection'] = fig
 
-    fig, ax = plt.subplots(figsize=(10, 3.6))
+    fig, ax = new_figure(8, 3.6)
     observers = case.loops['ftc'].blocks['isolation'].observers
     for m, obs in enumerate(observers):
         name = "not " + "&".join(case.sensors[k] for k in obs.faulty)
@@ -74,52 +99,55 @@ def make_figures(case):
     ax.axhline(1.0, color='k', ls='--', lw=0.9, label='threshold')
     ax.set_yscale('log')
     ax.set_ylabel('residual / threshold')
-    ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize=7)
-    marks(ax)
+    finish(ax)
     ax.set_title('Fig 4: isolation observers (largest channel over its '
-                 'threshold)')
+                 'threshold; fired above 1)', fontsize=10)
     figs['fig4_isolation'] = fig
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3))
+    fig, axes = new_figure(8, 5, nrows=2, sharex=True)
     for ax, s in zip(axes, ('V', 'h')):
-        truth = np.array([sum(f.value(tk, 0.0) for f in case.faults.get(
-            s, [])) for tk in t])
+        y = signal(resp, f"y_{s}")
+        truth = np.array([sum(f.value(tk, yk) for f in case.faults.get(
+            s, [])) for tk, yk in zip(t, y)])
         ax.plot(t, signal(resp, f"est_xfw_{s}"), label=f"estimate of f_{s}")
-        ax.plot(t, truth, 'k--', label='fault')
-        ax.set_title(f"Fig 5: fault on {s}")
-        ax.legend()
-        marks(ax)
+        ax.plot(t, truth, 'k--', lw=1.0, label=f"true fault f_{s}")
+        ax.set_ylabel(f"fault on {s} [{UNITS[s]}]")
+        finish(ax)
+    axes[0].set_xlabel('')
+    axes[0].set_title('Fig 5: sensor fault estimates', fontsize=10)
     figs['fig5_faults'] = fig
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3))
+    fig, axes = new_figure(8, 5, nrows=2, sharex=True)
     for ax, (name, label) in zip(axes, (('pi_dhat', 'PI observer'),
                                         ('est_dhat', 'adaptive observer'))):
-        ax.plot(t, case.disturbance(t), 'k--', label='d(t)')
-        ax.plot(t, signal(resp, name), label=label)
-        ax.set_title(f"Fig 6: disturbance, {label}")
-        ax.legend()
-        marks(ax)
+        ax.plot(t, case.disturbance(t), 'k--', lw=1.0, label='true d(t)')
+        ax.plot(t, signal(resp, name), label=f"estimate, {label}")
+        ax.set_ylabel('disturbance d')
+        finish(ax)
+    axes[0].set_xlabel('')
+    axes[0].set_title('Fig 6: disturbance estimates (PI observer, top; '
+                      'adaptive observer, bottom)', fontsize=10)
     figs['fig6_disturbance'] = fig
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3))
+    fig, axes = new_figure(8, 5, nrows=2, sharex=True)
     yd = case.scenario['desired']
     for ax, s, k in zip(axes, ('V', 'h'), (0, 2)):
         ax.plot(t, x_ref[k] + signal(nom, f"y_{s}"), label='nominal control')
         ax.plot(t, x_ref[k] + signal(resp, f"y_{s}"), label='FTC')
         ax.axhline(x_ref[k] + yd[k], color='k', ls='--', lw=0.8,
                    label='command')
-        ax.set_title(f"Fig 7: {s} ({'m/s' if s == 'V' else 'm'})")
-        ax.legend()
-        marks(ax)
+        ax.set_ylabel(f"{s} [{UNITS[s]}]")
+        finish(ax)
+    axes[0].set_xlabel('')
+    axes[0].set_title('Fig 7: tracking of V and h, nominal control and FTC',
+                      fontsize=10)
     figs['fig7_tracking'] = fig
-    for f in figs.values():
-        f.tight_layout()
     return figs
 
 
 def _png(fig):
     buf = io.BytesIO()
-    fig.savefig(buf, format='png', dpi=110)
+    fig.savefig(buf, format='png', dpi=DPI)
     return buf.getvalue()
 
 
@@ -154,7 +182,6 @@ def write_outputs(results, case, out):
     dict
         Paths of the written files.
     """
-    import matplotlib.pyplot as plt
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = {'results': out / 'results.json'}
@@ -167,7 +194,6 @@ def write_outputs(results, case, out):
         (out / f"{name}.png").write_bytes(data)
         paths[name] = out / f"{name}.png"
         images[name] = base64.b64encode(data).decode('ascii')
-        plt.close(fig)
     model = case.model
     nominal = case.method.nominal
     eigs = []
