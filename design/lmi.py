@@ -235,11 +235,14 @@ class LMIProblem:
             mat = np.atleast_2d(np.asarray(
                 cond.build(NUMPY_ALGEBRA, values), dtype=float))
             sym = 0.5 * (mat + mat.T)
-            margin = float(np.linalg.eigvalsh(sym)[-1])
+            eigs = np.linalg.eigvalsh(sym)
+            margin = float(eigs[-1])
             scale = max(1.0, float(np.max(np.abs(sym))))
             ok = margin < 0 if cond.strict else margin <= tol * scale
+            # The matrix's size, for the relative margin of the report.
+            size = float(max(abs(eigs[0]), abs(eigs[-1])))
             checks.append(Check(cond.name, cond.rule, margin, cond.strict,
-                                bool(ok)))
+                                bool(ok), size))
         return checks
 
     def solve(self, solver='clarabel', strict_margin=1e-7, tol=1e-7,

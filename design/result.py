@@ -108,12 +108,32 @@ class Check:
         Whether the inequality is strict.
     ok : bool
         Whether the condition holds at the returned values.
+    scale : float or None
+        Largest absolute eigenvalue of the matrix, where evaluated (the
+        LMI checks of `design.LMIProblem`); `relative` divides by it.
     """
     condition: str
     rule: object
     margin: float
     strict: bool
     ok: bool
+    scale: float = None
+
+    @property
+    def relative(self):
+        """The margin over the matrix's size (None without `scale`).
+
+        An LMI at -1e-7 on a matrix of size 1e-7 is met by as much as one
+        at -1 on a matrix of size 1: the relative margin says which.
+
+        Examples
+        --------
+        >>> design.Check('F < 0', 'R1', -2e-7, True, True, scale=4e-7).relative
+        -0.5
+        """
+        if self.scale is None or not self.scale > 0:
+            return None
+        return self.margin / self.scale
 
     def __str__(self):
         where = f" [{self.rule}]" if self.rule is not None else ""
@@ -165,6 +185,14 @@ class DesignResult:
         strict = [c.margin for c in self.checks if c.strict]
         return max(strict or [c.margin for c in self.checks],
                    default=-np.inf)
+
+    @property
+    def relative_margin(self):
+        """Largest relative margin (`Check.relative`) over the strict
+        conditions that have one, or None."""
+        rel = [c.relative for c in self.checks
+               if c.strict and c.relative is not None]
+        return max(rel) if rel else None
 
     @property
     def feasible(self):

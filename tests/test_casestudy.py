@@ -12,6 +12,8 @@ estimate beats the PI observer by more than 2x; FTC tracking of V and h is
 more than 5x better than nominal control.
 """
 
+import re
+
 import numpy as np
 import pytest
 
@@ -127,6 +129,44 @@ def test_outputs_are_written_and_the_report_escapes(paper_run, tmp_path):
     html.parser.HTMLParser().feed(page)
 
 
+#: What a Python repr looks like in a page's text: list or dict literals of
+#: strings, complex numbers, booleans and None, numpy reprs.
+PYTHON_REPR = re.compile(
+    r"\[\s*'|'\s*\]|\{\s*'|\(-?[\d.e]*[+-][\d.e]*j\)|(?<![\w.])(?<![−+±] )[\d.]+j\b|"
+    r"\b(True|False|None)\b|array\(|<Figure|\bnan\b|\binf\b")
+
+
+def _page_text(html_text):
+    import html.parser
+
+    class Text(html.parser.HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.parts, self.skip = [], 0
+
+        def handle_starttag(self, tag, attrs):
+            self.skip += tag in ('style', 'script')
+
+        def handle_endtag(self, tag):
+            self.skip -= tag in ('style', 'script')
+
+        def handle_data(self, data):
+            if not self.skip:
+                self.parts.append(data)
+    parser = Text()
+    parser.feed(html_text)
+    return ' '.join(parser.parts)
+
+
+def test_the_repr_pattern_sees_reprs():
+    for leak in ("['V', 'h']", "[(-0+0j), 0j]", "feasible False", "None",
+                 "{'a': 1}", "array([1.])"):
+        assert PYTHON_REPR.search(leak), leak
+    for fine in ("V, h", "0, 0", "-1 − 2j", "R1@0,rho=0", "eq. (15)",
+                 "2.3e-07", "verified"):
+        assert not PYTHON_REPR.search(fine), fine
+
+
 def test_report_renders_in_headless_chromium(paper_run, tmp_path):
     import shutil
     import subprocess
@@ -135,16 +175,31 @@ def test_report_renders_in_headless_chromium(paper_run, tmp_path):
         pytest.skip("Chromium is not installed")
     results, case = paper_run
     paths = hfv.write_outputs(results, case, tmp_path)
-    shot = tmp_path / 'shot.png'
-    subprocess.run([browser, '--headless', '--no-sandbox', '--disable-gpu',
-                    '--disable-background-networking', '--no-first-run',
-                    '--disable-component-update', '--disable-sync',
-                    '--disable-quic',
-                    f'--user-data-dir={tmp_path / "profile"}',
-                    f'--screenshot={shot}', '--window-size=1200,2000',
-                    paths['report'].as_uri()], check=True, timeout=120,
-                   capture_output=True)
-    assert shot.stat().st_size > 10_000
+    flags = [browser, '--headless', '--no-sandbox', '--disable-gpu',
+             '--disable-background-networking', '--no-first-run',
+             '--disable-component-update', '--disable-sync',
+             '--disable-quic', f'--user-data-dir={tmp_path / "profile"}']
+    # As a colleague reads it: a wide screen and a narrow one.
+    for width in (1400, 700):
+        shot = tmp_path / f'shot{width}.png'
+        subprocess.run(flags + [f'--screenshot={shot}',
+                                f'--window-size={width},2000',
+                                paths['report'].as_uri()], check=True,
+                       timeout=120, capture_output=True)
+        assert shot.stat().st_size > 10_000
+    dom = subprocess.run(flags + ['--dump-dom', paths['report'].as_uri()],
+                         check=True, timeout=120, capture_output=True,
+                         text=True).stdout
+    text = _page_text(dom)
+    for needle in ('Provenance', 'PLoS ONE', 'python-control', 'PICOS',
+                   'Clarabel', 'relative margin', 'structural', 'R1@0',
+                   'Thresholds and detectability', '[[faults]]',
+                   'closed-loop eigenvalues', 'after the switch',
+                   'bank decides'):
+        assert needle in text, needle
+    leaks = [text[max(0, m.start() - 40):m.end() + 40]
+             for m in PYTHON_REPR.finditer(text)]
+    assert not leaks, "Python reprs in the report:\n" + "\n".join(leaks)
 
 
 def test_run_command_errors_are_one_line(tmp_path, capsys):

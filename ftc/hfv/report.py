@@ -1,22 +1,35 @@
 """Outputs of a case-study run: results.json, figures, report.html.
 
-`write_outputs` writes the figures matching the paper's Figs 3-7 as PNG,
-the metrics as ``results.json`` and a self-contained ``report.html``
-(figures embedded) rendered by jinja2 with autoescaping: the model and its
-operating points, each LMI with status, margin and time, the gains, the
-closed-loop eigenvalues of each rule, the FDI timeline, the metrics and
-the scenario.
+`write_outputs` writes the figures matching the paper's Figs 3-7 as PNG
+(200 dpi), the metrics as ``results.json``, the scenario that ran as
+``scenario.toml`` and a self-contained ``report.html`` (figures embedded)
+rendered by jinja2 with autoescaping, for a colleague who did not run it:
+provenance (date, versions, commit, the paper's citation), the model and
+its operating points, each design with its conditions, status, relative
+margin and why it failed (a structural verdict of the analysis or the
+solver), the gains, the thresholds of every observer and sensor, the
+eigenvalues of the observers and of the closed loop of each rule before
+and after the structure switch, the bank's detectability table, the
+decision timeline, the metrics with their units and the scenario.
+
+Numbers, lists, booleans and complex numbers are formatted for reading
+(`fmt`): no Python representation reaches the page.
 """
 
 import base64
+import datetime
 import io
 import json
+import platform
+import re
+import subprocess
 from pathlib import Path
 
 import jinja2
 import numpy as np
 
-__all__ = ['write_outputs', 'make_figures']
+__all__ = ['write_outputs', 'make_figures', 'provenance', 'scenario_toml',
+           'fmt', 'CITATION']
 
 
 def _json_default(obj):
@@ -151,22 +164,430 @@ def _png(fig):
     return buf.getvalue()
 
 
+#: The paper whose method and case study the toolbox implements.
+CITATION = ("Fuzzy adaptive fault diagnosis and compensation for variable "
+            "structure hypersonic vehicle with multiple faults. PLoS ONE, "
+            "2021.")
+
+#: Distributions whose versions the report records.
+VERSIONED = ('fuzzyftc', 'control', 'picos', 'clarabel', 'numpy', 'scipy',
+             'matplotlib')
+
+
+def _git_commit():
+    """The checkout's commit (with ``+dirty``), or None outside a checkout."""
+    root = Path(__file__).resolve().parents[2]
+    if not (root / '.git').exists():
+        return None
+    try:
+        head = subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=root,
+                              capture_output=True, text=True, timeout=10,
+                              check=True).stdout.strip()
+        dirty = subprocess.run(['git', 'status', '--porcelain',
+                                '--untracked-files=no'], cwd=root,
+                               capture_output=True, text=True, timeout=10,
+                               check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ('+dirty' if dirty else '') if head else None
+
+
+def provenance(solver='clarabel'):
+    """When, with what and from which commit a report was made.
+
+    Parameters
+    ----------
+    solver : str, optional
+        The LMI solver of the run.
+
+    Returns
+    -------
+    dict
+        ``date`` (UTC, ISO 8601), ``python``, ``platform``, ``versions``
+        (distribution -> version, None when not installed), ``commit``
+        (None outside a git checkout), ``solver``, ``citation``.
+
+    Examples
+    --------
+    >>> prov = hfv.report.provenance()
+    >>> sorted(prov['versions'])[:3], 'PLoS ONE' in prov['citation']
+    (['clarabel', 'control', 'fuzzyftc'], True)
+    """
+    from importlib import metadata
+    versions = {}
+    for name in VERSIONED:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return dict(
+        date=datetime.datetime.now(datetime.timezone.utc).strftime(
+            '%Y-%m-%d %H:%M:%S UTC'),
+        python=platform.python_version(),
+        platform=f"{platform.system()} {platform.machine()}",
+        versions=versions, commit=_git_commit(), solver=solver,
+        citation=CITATION)
+
+
+def _toml_value(value):
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        if np.isnan(value):
+            return 'nan'
+        if np.isinf(value):
+            return 'inf' if value > 0 else '-inf'
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return '[' + ', '.join(_toml_value(v) for v in value) + ']'
+    raise TypeError(f"no TOML form for {type(value).__name__}")
+
+
+def scenario_toml(sc):
+    """A checked scenario as TOML text that `parse_scenario` reads back.
+
+    Every key the run used is written, defaults included; ``initial`` and
+    ``desired`` as per-sensor tables, faults as ``[[faults]]`` tables.
+    Keys whose value is None (not set) are left out.
+
+    Parameters
+    ----------
+    sc : dict
+        A checked scenario (`load_scenario`).
+
+    Examples
+    --------
+    >>> import tomllib
+    >>> sc = hfv.load_scenario('paper')
+    >>> text = hfv.report.scenario_toml(sc)
+    >>> hfv.parse_scenario(tomllib.loads(text)) == sc
+    True
+    """
+    from .scenario import SENSORS
+    top, tables, arrays = [], [], []
+    for key, value in sc.items():
+        if value is None:
+            continue
+        if key in ('initial', 'desired') and len(value) == len(SENSORS):
+            value = dict(zip(SENSORS, value))
+        if isinstance(value, dict):
+            lines = [f"[{key}]"] + [f"{k} = {_toml_value(v)}"
+                                    for k, v in value.items()
+                                    if v is not None]
+            tables.append("\n".join(lines))
+        elif isinstance(value, list) and value and \
+                all(isinstance(v, dict) for v in value):
+            for item in value:
+                lines = [f"[[{key}]]"] + [f"{k} = {_toml_value(v)}"
+                                          for k, v in item.items()
+                                          if v is not None]
+                arrays.append("\n".join(lines))
+        elif isinstance(value, list) and not value:
+            # An empty array of tables: TOML writes it as an empty array.
+            top.append(f"{key} = []")
+        else:
+            top.append(f"{key} = {_toml_value(value)}")
+    return "\n\n".join(["\n".join(top)] + tables + arrays) + "\n"
+
+
+def _complex(z, spec='.4g'):
+    z = complex(z)
+    re_, im = z.real + 0.0, z.imag + 0.0          # no signed zeros
+    if abs(im) <= 1e-12 * max(1.0, abs(re_)):
+        return format(re_, spec)
+    sign = '−' if im < 0 else '+'
+    return f"{format(re_, spec)} {sign} {format(abs(im), spec)}j"
+
+
+def fmt(value, spec='.4g'):
+    """A value as text for the report: never a Python representation.
+
+    None -> an em dash; booleans -> yes/no; complex -> ``a + bj`` (no
+    signed zeros); sequences -> comma-separated; dicts -> ``k: v``;
+    numpy scalars and arrays as numbers.
+
+    Parameters
+    ----------
+    value : object
+    spec : str, optional
+        Format of the real numbers.
+
+    Examples
+    --------
+    >>> fmt = hfv.report.fmt
+    >>> fmt(['V', 'h']), fmt([complex(-0.0, 0.0), 0j]), fmt(True), fmt(None)
+    ('V, h', '0, 0', 'yes', '—')
+    >>> fmt(complex(-1, -2)), fmt({'V': 0.5, 'h': 2}), fmt(np.float64(1/3))
+    ('-1 − 2j', 'V: 0.5, h: 2', '0.3333')
+    """
+    if value is None:
+        return '—'
+    if isinstance(value, (bool, np.bool_)):
+        return 'yes' if value else 'no'
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return format(value + 0.0, spec) if np.isfinite(value) else \
+            ('∞' if value > 0 else '−∞' if value < 0 else 'n/a')
+    if isinstance(value, (complex, np.complexfloating)):
+        return _complex(value, spec)
+    if isinstance(value, str):
+        return _clean(value)
+    if isinstance(value, dict):
+        return ', '.join(f"{k}: {fmt(v, spec)}" for k, v in value.items())
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple, set)):
+        return ', '.join(fmt(v, spec) for v in value)
+    return _clean(str(value))
+
+
+_COMPLEX_LIST = re.compile(r'\[([^\[\]]*j[^\[\]]*)\]')
+
+
+def _clean(text):
+    """Python lists of complex numbers in a message, as readable text.
+
+    The design routines' messages quote eigenvalues as Python reprs
+    (``[0j, (-0+0j)]``); they become ``0 (2 modes)``.
+    """
+    def repl(match):
+        try:
+            items = [complex(x.strip().strip('()'))
+                     for x in match.group(1).split(',')]
+        except ValueError:
+            return match.group(0)
+        counts = {}
+        for z in items:
+            key = _complex(complex(round(z.real, 10), round(z.imag, 10)))
+            counts[key] = counts.get(key, 0) + 1
+        return ", ".join(f"{k} ({n} modes)" if n > 1 else k
+                         for k, n in counts.items())
+    return _COMPLEX_LIST.sub(repl, text)
+
+
+#: What each family of designs is, in the paper's terms.
+DESIGN_KINDS = {
+    'theorem1': ("nominal controller", "Theorem 1, eq. (15): gains K_i "
+                 "with a common P_c so that every rule's closed loop "
+                 "(A_i - B_i K_i, with and without the structure terms) "
+                 "decays"),
+    'theorem2': ("detection observer", "Theorem 2, eq. (32): Lipschitz "
+                 "observer gains H_i with a common P; the residual is "
+                 "y - C x_hat"),
+    'isolation_bank': ("isolation bank", "eq. (51): one observer per "
+                       "hypothesis of m faulty sensors, each ignoring its "
+                       "set (an observer of the observable part where the "
+                       "kept sensors leave a mode unobservable)"),
+    'theorem3': ("adaptive augmented observer", "Theorem 3, eqs. (57)-(70): "
+                 "estimates the state, the decided set's sensor faults and "
+                 "the disturbance"),
+    'pi_observer': ("PI observer", "the constant-disturbance baseline the "
+                    "adaptive observer is compared with"),
+    'ftc': ("fault-tolerant controller", "eqs. (99), (102), (104): the "
+            "closed loop with the compensated faults and the estimation "
+            "error"),
+}
+
+_SOLVER_STATUS = re.compile(r'solver status: ([\w-]+)')
+
+
+def _verdict(rec):
+    """('verified' | 'structural' | 'solver' | 'verification', status)."""
+    if rec.get('feasible'):
+        return 'verified', 'verified'
+    status = rec.get('status')
+    error = rec.get('error', '') or ''
+    # With several variants, the verdict of the last one tried.
+    last = error.split(' | ')[-1]
+    if status is None:
+        found = _SOLVER_STATUS.findall(last)
+        status = found[-1] if found else 'structural'
+    if status == 'structural':
+        return 'structural', status
+    if status == 'verification':
+        return 'verification', status
+    return 'solver', status
+
+
+def _result_of(md, key, labels):
+    """The `DesignResult` (or list of them) behind a record key."""
+    import design
+    if key == 'theorem1':
+        return md.nominal
+    if key == 'theorem2':
+        return md.detection
+    if key == 'isolation_bank':
+        return [o.result for o in md.bank.observers
+                if o.result is not None] if md.bank is not None else None
+    m = re.fullmatch(r'(\w+)\[(.+)\]', key)
+    if not m:
+        return None
+    table = dict(theorem3=md.estimators, pi_observer=md.pi_observers,
+                 ftc=md.ftc).get(m.group(1), {})
+    for faulty, res in table.items():
+        if design.set_name(faulty, labels) == m.group(2):
+            return res
+    return None
+
+
+def _checks(res):
+    if res is None:
+        return []
+    if isinstance(res, list):
+        return [c for r in res for c in r.checks]
+    return list(res.checks)
+
+
+def _variables(res):
+    if res is None or isinstance(res, list):
+        return ''
+    out = []
+    for name, val in res.variables.items():
+        shape = np.shape(val)
+        out.append(name + (f" ({'×'.join(str(n) for n in shape)})"
+                           if len(shape) > 0 and np.size(val) > 1 else ''))
+    return ', '.join(out)
+
+
 def _design_rows(case):
+    md = case.method
+    labels = list(md.labels)
     rows = []
     for key, rec in case.designs.items():
-        rows.append(dict(name=key, feasible=rec['feasible'],
-                         margin=rec.get('margin'), time=rec['solve_time_s'],
-                         error=rec.get('error', '')))
+        family = key.split('[')[0]
+        kind, explanation = DESIGN_KINDS.get(family, (family, ''))
+        faulty = key[len(family) + 1:-1] if '[' in key else None
+        res = _result_of(md, key, labels)
+        checks = _checks(res)
+        strict = [c for c in checks if c.strict]
+        rel = [c.relative for c in strict if c.relative is not None]
+        worst = max(strict, key=lambda c: c.margin, default=None)
+        verdict, status = _verdict(rec)
+        note = rec.get('error', '')
+        if rec.get('rejected'):
+            note = (f"variant {rec['variant']} kept; rejected before it: "
+                    + " | ".join(rec['rejected']))
+        rows.append(dict(
+            name=key, kind=kind + (f" for the faulty set {{{faulty.replace('&', ', ')}}}"
+                                   if faulty else ''),
+            explanation=explanation, verdict=verdict, status=status,
+            margin=rec.get('margin'), relative=max(rel) if rel else None,
+            worst=(f"{worst.condition}" + (f" [{worst.rule}]"
+                                           if worst.rule is not None
+                                           else '')) if worst else '',
+            nchecks=len(checks), time=rec['solve_time_s'],
+            variables=_variables(res), note=_clean(note)))
     return rows
 
 
+def _matrix(M, spec='.4g'):
+    """A matrix as rows of formatted numbers (for an HTML table)."""
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    return [[fmt(v, spec) for v in row] for row in M]
+
+
+def _eig_text(lam):
+    lam = np.asarray(lam, dtype=complex)
+    # Round-off around a zero eigenvalue reads as 0, not as 4e-14.
+    tiny = 1e-10 * max(1.0, float(np.max(np.abs(lam)))) if lam.size else 0
+    lam = np.where(np.abs(lam.real) < tiny, 1j * lam.imag, lam)
+    lam = np.where(np.abs(lam.imag) < tiny, lam.real + 0j, lam)
+    lam = sorted(lam, key=lambda z: (z.real, abs(z.imag)))
+    out, skip = [], set()
+    for k, z in enumerate(lam):
+        if k in skip:
+            continue
+        if abs(z.imag) > 1e-9 and k + 1 < len(lam) and \
+                abs(lam[k + 1] - np.conj(z)) < 1e-8 * max(1, abs(z)):
+            out.append(f"{fmt(z.real, '.3g')} ± {fmt(abs(z.imag), '.3g')}j")
+            skip.add(k + 1)
+        else:
+            out.append(_complex(z, '.3g'))
+    return ', '.join(out)
+
+
+def _eigenvalues(case, decided=None):
+    """Eigenvalues per rule, before and after the structure switch: the
+    nominal closed loop, the detection observer's error dynamics, the
+    decided set's augmented observer, and each bank observer's slowest."""
+    model, md = case.model, case.method
+    switched = case.scenario['structure']['kind'] != 'none'
+    phases = [(0.0, 'before the switch')] + \
+        ([(1.0, 'after the switch')] if switched else [])
+    rows = []
+    for active, when in phases:
+        local = model.local_models(active)
+        for rule, ss in zip(model.rules, local):
+            A, B, C = (np.asarray(m) for m in (ss.A, ss.B, ss.C))
+            i = model.rules.index(rule)
+            if md.nominal is not None:
+                K = md.nominal.gains['K'][i]
+                rows.append(dict(system='closed loop A_i - B_i K_i',
+                                 rule=rule.name, when=when,
+                                 eig=_eig_text(np.linalg.eigvals(A - B @ K))))
+            if md.detection is not None:
+                H = md.detection.gains['H'][i]
+                rows.append(dict(system='detection observer A_i + H_i C_i',
+                                 rule=rule.name, when=when,
+                                 eig=_eig_text(np.linalg.eigvals(A + H @ C))))
+    est = md.estimators.get(decided) if decided else None
+    if est is not None and 'M' in est.gains:
+        for active, when in phases:
+            for i, rule in enumerate(model.rules):
+                M = est.gains['M'][i] + active * est.gains.get('M_s', 0.0)
+                rows.append(dict(
+                    system='augmented observer M_i + s M_s (decided set)',
+                    rule=rule.name, when=when,
+                    eig=_eig_text(np.linalg.eigvals(M))))
+    bank = []
+    if md.bank is not None:
+        for o in md.bank.observers:
+            hurwitz = [c for c in (o.result.checks if o.result else [])
+                       if 'Hurwitz' in c.condition]
+            bank.append(dict(name=o.name.replace('y_', ''), method=o.method,
+                             slowest=', '.join(
+                                 f"{c.rule}: {fmt(c.margin, '.3g')}"
+                                 for c in hurwitz)))
+    return rows, bank
+
+
+def _thresholds(case, results):
+    """Per-observer thresholds per sensor (and the detector's)."""
+    sensors = list(case.sensors)
+    th = results.get('thresholds') or {}
+    rows = []
+    det = th.get('detector')
+    if det:
+        rows.append(dict(observer='detector', values={
+            sensors[k]: v for k, v in zip(det['outputs'], det['threshold'])},
+            sensitivity={}))
+    for name, b in (th.get('bank') or {}).items():
+        rows.append(dict(observer='not ' + name, values={
+            sensors[k]: v for k, v in zip(b['outputs'], b['threshold'])},
+            sensitivity=dict(zip(sensors, b.get('sensitivity', [])))))
+    return sensors, rows
+
+
 def _number(value, spec='.4g'):
-    """Template filter: a number, or 'n/a' for a figure not measured."""
-    return 'n/a' if value is None else format(value, spec)
+    """Template filter: a number, or an em dash for a figure not measured."""
+    return fmt(value, spec)
 
 
-def write_outputs(results, case, out):
-    """Write results.json, the PNG figures and report.html to `out`.
+def _units(case):
+    d_unit = 'as d(t)'
+    return dict(V='m/s', gamma='rad', h='m', alpha='rad', q='rad/s',
+                d=d_unit)
+
+
+def write_outputs(results, case, out, solver='clarabel'):
+    """Write results.json, the figures, scenario.toml and report.html.
 
     Parameters
     ----------
@@ -176,6 +597,8 @@ def write_outputs(results, case, out):
         Its case (with its ``responses``).
     out : str or path-like
         Output directory (created when missing).
+    solver : str, optional
+        The LMI solver of the run (for the provenance block).
 
     Returns
     -------
@@ -187,6 +610,9 @@ def write_outputs(results, case, out):
     paths = {'results': out / 'results.json'}
     paths['results'].write_text(json.dumps(results, indent=2,
                                            default=_json_default))
+    toml_text = scenario_toml(case.scenario)
+    paths['scenario'] = out / 'scenario.toml'
+    paths['scenario'].write_text(toml_text)
     figs = make_figures(case)
     images = {}
     for name, fig in figs.items():
@@ -195,30 +621,49 @@ def write_outputs(results, case, out):
         paths[name] = out / f"{name}.png"
         images[name] = base64.b64encode(data).decode('ascii')
     model = case.model
-    nominal = case.method.nominal
-    eigs = []
+    md = case.method
+    nominal = md.nominal
+    decided = tuple(sorted(case.sensors.index(s)
+                           for s in results['isolation']['sensors'] or []))
+    eigs, bank_eigs = _eigenvalues(case, decided or None)
+    sensors, thresholds = _thresholds(case, results)
+    gains = []
     if nominal is not None:
-        for rule, K in zip(model.rules, nominal.gains['K']):
-            lam = np.linalg.eigvals(rule.A - rule.B @ K)
-            eigs.append(dict(rule=rule.name, eig=", ".join(
-                f"{z.real:.3g}{z.imag:+.3g}j" for z in lam)))
+        gains += [dict(name=f"K of rule {r.name} (Theorem 1; u = -K x)",
+                       rows=_matrix(K), cols=list(model.state_labels),
+                       index=list(model.input_labels[:len(K)]))
+                  for r, K in zip(model.rules, nominal.gains['K'])]
+    if md.detection is not None:
+        gains += [dict(name=f"H of rule {r.name} (detection observer)",
+                       rows=_matrix(H), index=list(model.state_labels),
+                       cols=list(case.sensors))
+                  for r, H in zip(model.rules, md.detection.gains['H'])]
+    structure = None
+    if md.bank is not None:
+        S = np.asarray(md.bank.structure_matrix())
+        structure = dict(cols=list(case.sensors), rows=[
+            dict(name=o.name.replace('y_', ''), cells=[fmt(int(v)) for v in r])
+            for o, r in zip(md.bank.observers, S)])
+    iso = results['isolation']
+    timeline = [dict(time=e['time'], sensors=fmt(e['sensors']) or 'none')
+                for e in iso.get('timeline', [])]
     env = jinja2.Environment(
         loader=jinja2.PackageLoader('ftc.hfv', 'templates'),
         autoescape=jinja2.select_autoescape(['html']))
     env.filters['num'] = _number
+    env.filters['fmt'] = fmt
     html = env.get_template('report.html').render(
         results=results, scenario=case.scenario, designs=_design_rows(case),
-        images=images, eigs=eigs,
-        gains=[dict(rule=r.name, K=np.array2string(K, precision=4))
-               for r, K in zip(model.rules, nominal.gains['K'])]
-        if nominal is not None else [],
+        images=images, eigs=eigs, bank_eigs=bank_eigs, gains=gains,
+        sensors=sensors, thresholds=thresholds, structure=structure,
+        timeline=timeline, units=_units(case), prov=provenance(solver),
         points=[dict(V=x[0], h=x[2], alpha=x[3], de=u[0], dT=u[1],
                      mu=rule.lipschitz)
                 for (x, u), rule in zip(case.info['points'], model.rules)],
-        observers=[dict(name=o.name, method=o.method, reason=o.reason)
-                   for o in case.bank],
-        scenario_json=json.dumps(case.scenario, indent=2,
-                                 default=_json_default))
+        observers=[dict(name=o.name.replace('y_', ''), method=o.method,
+                        reason=o.reason) for o in case.bank],
+        scenario_toml=toml_text)
     paths['report'] = out / 'report.html'
     paths['report'].write_text(html)
     return paths
+
