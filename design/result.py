@@ -6,9 +6,15 @@ inequality, whose margin is the largest eigenvalue of the matrix that must
 be negative (definite for strict conditions), evaluated with numpy at the
 returned values.  A routine never returns a result whose solver did not
 report success or whose checks fail: it raises `InfeasibleDesignError`.
+
+`DesignResult.save` writes the gains, decision matrices and array-valued
+figures to a ``.npz`` file (with the status, checks and scalar figures
+as JSON inside it) and `DesignResult.load` reads them back.
 """
 
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -230,6 +236,99 @@ class DesignResult:
                 lines.append(f"  {key} = {val}")
         return "\n".join(lines)
 
+    def arrays(self):
+        """The result's matrices as a flat ``name -> ndarray`` dict.
+
+        Names are ``gains/K/0`` (rule 0 of a list of per-rule gains),
+        ``gains/M_s``, ``variables/P``, ``info/projection``; scalars of
+        the decision variables are 0-d arrays.  Values that are neither
+        arrays, numbers nor lists of arrays (dicts, strings) are left out
+        (`to_dict` and `save` keep the scalar and string figures).
+
+        Examples
+        --------
+        >>> res = design.pdc(fuzzyt2.examples.paper_two_rule_system())
+        >>> sorted(k for k in res.arrays() if k.startswith('gains/'))
+        ['gains/K/0', 'gains/K/1']
+        """
+        out = {}
+        for group in ('gains', 'variables', 'info'):
+            for name, value in getattr(self, group).items():
+                _flatten(out, f"{group}/{name}", value,
+                         scalars=group != 'info')
+        return out
+
+    def save(self, path):
+        """Write the matrices and the verification to a ``.npz`` file.
+
+        Parameters
+        ----------
+        path : str or path-like
+            File name (numpy adds ``.npz`` when missing).
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> res = design.pdc(fuzzyt2.examples.paper_two_rule_system())
+        >>> path = res.save(pathlib.Path(tempfile.mkdtemp()) / 'pdc')
+        >>> back = design.DesignResult.load(path)
+        >>> np.allclose(back.gains['K'][1], res.gains['K'][1]), back.feasible
+        (True, True)
+        """
+        path = Path(path)
+        if path.suffix != '.npz':
+            path = path.with_name(path.name + '.npz')
+        meta = dict(self.to_dict(), info={
+            k: v for k, v in self.info.items()
+            if isinstance(v, (str, bool, int, float, np.number))},
+            lists=_list_names(self))
+        meta['checks'] = [dict(c, strict=bool(chk.strict), scale=chk.scale)
+                          for c, chk in zip(meta['checks'], self.checks)]
+        np.savez_compressed(path, __meta__=np.array(json.dumps(
+            meta, default=float)), **self.arrays())
+        return path
+
+    @classmethod
+    def load(cls, path):
+        """Read a result written by `save`.
+
+        Parameters
+        ----------
+        path : str or path-like
+
+        Returns
+        -------
+        DesignResult
+            With the gains, decision matrices and array-valued info of the
+            saved result (per-rule lists as lists), its status, solver,
+            time, checks and scalar info.
+        """
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data['__meta__']))
+            arrays = {k: data[k] for k in data.files if k != '__meta__'}
+        groups = dict(gains={}, variables={}, info=dict(meta['info']))
+        lists = set(meta.get('lists', []))
+        for key in sorted(arrays, key=_natural):
+            group, name, *index = key.split('/')
+            value = arrays[key]
+            if value.ndim == 0 and group != 'info':
+                value = value.item()
+            if f"{group}/{name}" in lists:
+                groups[group].setdefault(name, []).append(value)
+            else:
+                groups[group][name] = value
+        checks = [Check(c['condition'], c['rule'], c['margin'], c['strict'],
+                        c['ok'], c.get('scale')) for c in meta['checks']]
+        return cls(design=meta['design'], gains=groups['gains'],
+                   variables=groups['variables'], status=meta['status'],
+                   solver=meta['solver'], solve_time=meta['solve_time_s'],
+                   checks=checks, info=groups['info'])
+
     def to_dict(self):
         """JSON-ready summary (no matrices)."""
         return {"design": self.design, "feasible": self.feasible,
@@ -239,3 +338,39 @@ class DesignResult:
                                 rule=None if c.rule is None else str(c.rule),
                                 margin=float(c.margin), ok=bool(c.ok))
                            for c in self.checks]}
+
+
+def _is_matrix(value):
+    return isinstance(value, np.ndarray) or (
+        isinstance(value, (int, float, np.number))
+        and not isinstance(value, bool))
+
+
+def _flatten(out, key, value, scalars=True):
+    """Add `value` (an array, a number or a list of arrays) under `key`."""
+    if isinstance(value, np.ndarray):
+        if value.dtype != object:
+            out[key] = value
+    elif isinstance(value, (list, tuple)) and value and \
+            all(isinstance(v, np.ndarray) and v.dtype != object
+                for v in value):
+        for k, v in enumerate(value):
+            out[f"{key}/{k}"] = v
+    elif scalars and _is_matrix(value):
+        out[key] = np.asarray(value)
+
+
+def _list_names(res):
+    """``group/name`` of the per-rule lists (so that `load` rebuilds them)."""
+    names = []
+    for group in ('gains', 'variables', 'info'):
+        for name, value in getattr(res, group).items():
+            if isinstance(value, (list, tuple)) and value and all(
+                    isinstance(v, np.ndarray) and v.dtype != object
+                    for v in value):
+                names.append(f"{group}/{name}")
+    return names
+
+
+def _natural(key):
+    return [int(p) if p.isdigit() else p for p in key.split('/')]

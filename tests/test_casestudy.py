@@ -129,6 +129,39 @@ def test_outputs_are_written_and_the_report_escapes(paper_run, tmp_path):
     html.parser.HTMLParser().feed(page)
 
 
+def test_exports_load_back(paper_run, tmp_path):
+    import json
+    import tomllib
+
+    import pandas as pd
+    results, case = paper_run
+    paths = hfv.write_outputs(results, case, tmp_path)
+    index = json.loads(paths['index'].read_text())
+    with np.load(paths['designs']) as data:
+        assert set(data.files) == set(index['arrays'])
+        for name, entry in index['arrays'].items():
+            assert list(data[name].shape) == entry['shape'], name
+            assert entry['unit'] and entry['what']
+        for k, K in enumerate(case.method.nominal.gains['K']):
+            np.testing.assert_array_equal(data[f"theorem1/gains/K/{k}"], K)
+        np.testing.assert_array_equal(
+            data['theorem3[V&h]/gains/M/0'],
+            case.method.estimators[(0, 2)].gains['M'][0])
+        bank = results['thresholds']['bank']['V&h']
+        row = data['thresholds/bank/not V&h']
+        np.testing.assert_allclose(row[bank['outputs']], bank['threshold'])
+        assert np.isnan(row[[0, 2]]).all()
+    assert index['rules'] == ['R1', 'R2'] and index['units']['h'] == 'm'
+    series = pd.read_parquet(paths['timeseries'])
+    resp = case.responses['ftc']
+    assert len(series) == len(resp.time)
+    np.testing.assert_array_equal(series['ftc/y_V'], ftc.signal(resp, 'y_V'))
+    assert 'nominal/y_h' in series and 'ftc/iso_set' in series
+    # The scenario as run reads back as the same scenario.
+    assert hfv.parse_scenario(tomllib.loads(
+        paths['scenario'].read_text())) == case.scenario
+
+
 #: What a Python repr looks like in a page's text: list or dict literals of
 #: strings, complex numbers, booleans and None, numpy reprs.
 PYTHON_REPR = re.compile(

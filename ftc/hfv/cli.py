@@ -5,8 +5,10 @@ Commands
 run
     The case study: ``python -m ftc run SCENARIO --out DIR`` builds the
     models, solves every LMI, simulates the loop under nominal control and
-    under FTC, and writes ``results.json``, the figures (PNG) and
-    ``report.html`` to DIR; ``--plant fuzzy|nonlinear`` overrides the
+    under FTC, and writes ``results.json``, the figures (PNG),
+    ``report.html``, the scenario as run (``scenario.toml``), every gain
+    and threshold (``designs.npz``, indexed by ``designs.json``) and the
+    time series of both loops (``timeseries.parquet``) to DIR; ``--plant fuzzy|nonlinear`` overrides the
     scenario's plant, ``--seed S`` its noise seed and ``--set KEY=VALUE``
     (repeatable) any dotted scenario key, checked by the same schema.
 campaign
@@ -276,7 +278,8 @@ def main(argv=None):
                 results, case = run_case(sc, progress=say)
             except InfeasibleDesignError as exc:
                 raise UsageError(str(exc)) from exc
-            say("writing results.json, figures and report.html")
+            say("writing results.json, figures, report.html and the "
+                "exports (designs.npz, timeseries.parquet)")
             paths = write_outputs(results, case, args.out)
             iso, alarm = results['isolation'], \
                 results['detection']['alarm_time']

@@ -14,6 +14,11 @@ decision timeline, the metrics with their units and the scenario.
 
 Numbers, lists, booleans and complex numbers are formatted for reading
 (`fmt`): no Python representation reaches the page.
+
+`write_exports` (called by `write_outputs`) writes what a colleague loads
+back: ``designs.npz`` (every gain, decision matrix and threshold, by
+name), ``designs.json`` (their index: shape, unit, what) and
+``timeseries.parquet`` (time, inputs and outputs of both loops).
 """
 
 import base64
@@ -28,8 +33,8 @@ from pathlib import Path
 import jinja2
 import numpy as np
 
-__all__ = ['write_outputs', 'make_figures', 'provenance', 'scenario_toml',
-           'fmt', 'CITATION']
+__all__ = ['write_outputs', 'write_exports', 'make_figures', 'provenance',
+           'scenario_toml', 'fmt', 'CITATION']
 
 
 def _json_default(obj):
@@ -586,8 +591,121 @@ def _units(case):
                 d=d_unit)
 
 
+def _unit_of(key, case):
+    """Unit and meaning of an exported array, from its name."""
+    parts = key.split('/')
+    if parts[0] == 'thresholds':
+        return ('sensor units: ' + ', '.join(
+            f"{s} [{UNITS.get(s, '-')}]" for s in case.sensors),
+            "threshold per sensor (NaN: the observer does not use it)")
+    if 'gains' in parts:
+        name = parts[parts.index('gains') + 1]
+        if parts[0] == 'theorem1' and name == 'K':
+            return ("input units per state unit (u = -K_i x, deviations)",
+                    f"Theorem 1 gain of rule {_rule(parts, case)}")
+        if name == 'H':
+            return ("state units per output unit",
+                    f"observer gain of rule {_rule(parts, case)}")
+        if name.endswith('_solved'):
+            return ("solver's (scaled) coordinates", f"gain {name}")
+        return ("model units (deviations)", f"gain {name}")
+    if 'variables' in parts:
+        return ("solver's (scaled) coordinates",
+                "decision variable " + parts[parts.index('variables') + 1])
+    return ("model units (deviations)", "derived matrix " + parts[-1]
+            if not parts[-1].isdigit() else "derived matrix " + parts[-2])
+
+
+def _rule(parts, case):
+    try:
+        return case.model.rules[int(parts[-1])].name
+    except (ValueError, IndexError):
+        return 'all'
+
+
+def write_exports(results, case, out):
+    """Write designs.npz, designs.json and timeseries.parquet to `out`.
+
+    ``designs.npz`` holds every array of every verified design under
+    ``<design>/<group>/<name>[/<rule index>]`` (for example
+    ``theorem1/gains/K/0``, ``isolation_bank/not V&h/gains/H/1``,
+    ``theorem3[V&h]/gains/M/0``), and the thresholds under
+    ``thresholds/detector`` and ``thresholds/bank/not V&h``;
+    ``designs.json`` indexes them (shape, unit, meaning) with the rule,
+    state, input and sensor names. ``timeseries.parquet`` has one row
+    per output time: ``time`` and ``<loop>/<signal>`` for the inputs and
+    outputs of the ``ftc`` and ``nominal`` loops.
+
+    Parameters
+    ----------
+    results : dict
+        Figures of merit of `ftc.hfv.run_case`.
+    case : types.SimpleNamespace
+        Its case (with its ``responses``).
+    out : str or path-like
+        Output directory (created when missing).
+
+    Returns
+    -------
+    dict
+        Paths of the written files (``designs``, ``index``,
+        ``timeseries``).
+    """
+    import pandas as pd
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    md = case.method
+    labels = list(md.labels)
+    arrays = {}
+    for key in case.designs:
+        res = _result_of(md, key, labels)
+        if key == 'isolation_bank' and md.bank is not None:
+            for o in md.bank.observers:
+                if o.result is not None:
+                    name = o.name.replace('y_', '')
+                    for k, v in o.result.arrays().items():
+                        arrays[f"{key}/{name}/{k}"] = v
+        elif res is not None and not isinstance(res, list):
+            for k, v in res.arrays().items():
+                arrays[f"{key}/{k}"] = v
+    _, rows = _thresholds(case, results)
+    for row in rows:
+        vec = np.array([row['values'].get(s, np.nan) for s in case.sensors],
+                       dtype=float)
+        name = 'detector' if row['observer'] == 'detector' else \
+            f"bank/{row['observer']}"
+        arrays[f"thresholds/{name}"] = vec
+    paths = dict(designs=out / 'designs.npz', index=out / 'designs.json',
+                 timeseries=out / 'timeseries.parquet')
+    np.savez_compressed(paths['designs'], **arrays)
+    index = dict(
+        file='designs.npz', load="numpy.load('designs.npz')[name]",
+        rules=[r.name for r in case.model.rules],
+        states=list(case.model.state_labels),
+        inputs=list(case.model.input_labels),
+        sensors=list(case.sensors),
+        units={s: UNITS.get(s) for s in case.sensors},
+        arrays={k: dict(shape=list(v.shape), dtype=str(v.dtype),
+                        unit=_unit_of(k, case)[0],
+                        what=_unit_of(k, case)[1])
+                for k, v in arrays.items()})
+    paths['index'].write_text(json.dumps(index, indent=1))
+    columns = {}
+    for kind, resp in case.responses.items():
+        t = np.asarray(resp.time, dtype=float)
+        columns.setdefault('time', t)
+        for group in ('inputs', 'outputs'):
+            names = list(getattr(resp, f"{group[:-1]}_labels"))
+            data = np.asarray(getattr(resp, group)).reshape(len(names), -1)
+            for name, row in zip(names, data):
+                columns[f"{kind}/{name}"] = row
+    pd.DataFrame(columns).to_parquet(paths['timeseries'], index=False)
+    return paths
+
+
 def write_outputs(results, case, out, solver='clarabel'):
-    """Write results.json, the figures, scenario.toml and report.html.
+    """Write results.json, the figures, scenario.toml, report.html and the
+    exports of `write_exports`.
 
     Parameters
     ----------
@@ -665,5 +783,6 @@ def write_outputs(results, case, out, solver='clarabel'):
         scenario_toml=toml_text)
     paths['report'] = out / 'report.html'
     paths['report'].write_text(html)
+    paths.update(write_exports(results, case, out))
     return paths
 
