@@ -19,7 +19,7 @@ DOCS = ROOT / 'docs'
 DEPARTURES = DOCS / 'departures.md'
 PAPER_MAP = DOCS / 'paper_map.md'
 SUFFIXES = ('.py', '.toml', '.ipynb', '.md', '.html')
-SKIP_DIRS = {'.git', '.venv', 'venv', 'build', 'dist', 'out',
+SKIP_DIRS = {'.git', '.venv', 'venv', 'build', '_build', 'dist', 'out',
              '__pycache__', '.pytest_cache', '.hypothesis'}
 
 

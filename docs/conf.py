@@ -1,0 +1,78 @@
+"""Sphinx configuration of the fuzzyftc documentation.
+
+Build: ``python -m sphinx -W -b html docs docs/_build/html`` (the ``docs``
+extra brings Sphinx, numpydoc and myst-parser; ``tests/test_sphinx.py``
+builds it with warnings as errors).  The notebooks are not executed here.
+"""
+
+from importlib import metadata
+
+project = 'fuzzyftc'
+author = 'fuzzyftc developers'
+copyright = '2026, fuzzyftc developers; GPL-3.0-or-later'
+try:
+    release = metadata.version('fuzzyftc')
+except metadata.PackageNotFoundError:          # pragma: no cover
+    release = 'unknown'
+version = release
+
+extensions = [
+    'sphinx.ext.autodoc',
+    'sphinx.ext.viewcode',
+    'numpydoc',
+    'myst_parser',
+]
+source_suffix = {'.rst': 'restructuredtext', '.md': 'markdown'}
+root_doc = 'index'
+exclude_patterns = ['_build']
+
+# Explicit anchors (<a id="d7"></a>) and heading anchors of the Markdown
+# pages, so that links such as departures.md#d7 resolve.
+myst_enable_extensions = ['html_image']
+myst_heading_anchors = 3
+
+autodoc_member_order = 'bysource'
+autodoc_default_options = {'members': True, 'show-inheritance': False}
+numpydoc_show_class_members = False
+numpydoc_class_members_toctree = False
+numpydoc_xref_param_type = False
+
+html_theme = 'alabaster'
+html_title = f"fuzzyftc {release}"
+html_static_path = []
+
+
+# The docstrings write math as plain text: |x| for a norm or an absolute
+# value and [[A, B], [*, C]] for a symmetric block matrix.  In
+# reStructuredText |x| is a substitution and a lone * starts emphasis, so
+# both are escaped outside ``literals`` and doctest lines.
+import re                                                   # noqa: E402
+
+_LITERAL = re.compile(r'(``.*?``)')
+_BAR = re.compile(r'(?<!\\)\|')
+_STAR = re.compile(r'(?<=[\[,(] )\*(?=[,\]\s])|(?<=\[)\*(?=[,\]])')
+
+
+def _escape_math(app, what, name, obj, options, lines):
+    for k, line in enumerate(lines):
+        if line.lstrip().startswith(('>>>', '... ')):
+            continue
+        parts = _LITERAL.split(line)
+        for j in range(0, len(parts), 2):
+            parts[j] = _STAR.sub(r'\\*', _BAR.sub(r'\\|', parts[j]))
+        lines[k] = ''.join(parts)
+
+
+# departures.md marks its entries with raw HTML anchors (<a id="d7"></a>,
+# which tests/test_docs.py reads); for Sphinx they become MyST targets, so
+# that links such as departures.md#d7 resolve without a warning.
+_ANCHOR = re.compile(r'^<a id="(d\d+)"></a>$', re.MULTILINE)
+
+
+def _anchors_as_targets(app, docname, source):
+    source[0] = _ANCHOR.sub(r'(\1)=', source[0])
+
+
+def setup(app):
+    app.connect('autodoc-process-docstring', _escape_math, priority=600)
+    app.connect('source-read', _anchors_as_targets)

@@ -1,0 +1,35 @@
+"""The documentation site builds without a warning.
+
+``python -m sphinx -W -b html docs DIR``: the API reference of fuzzyt2,
+design, ftc and ftc.hfv from the numpydoc docstrings, the guide, the paper
+map and the departures (Markdown through myst-parser).  Sphinx, numpydoc
+and myst-parser come with the ``docs`` extra (part of ``test``); the
+notebooks are not executed by the build.
+"""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_docs_build_with_warnings_as_errors(tmp_path):
+    for name in ('sphinx', 'numpydoc', 'myst_parser'):
+        pytest.importorskip(name)
+    out = tmp_path / 'html'
+    proc = subprocess.run(
+        [sys.executable, '-m', 'sphinx', '-W', '--keep-going', '-E', '-q',
+         '-b', 'html', str(ROOT / 'docs'), str(out)],
+        capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-5000:]
+    for page in ('index', 'start', 'paper_map', 'departures', 'api/fuzzyt2',
+                 'api/design', 'api/ftc', 'api/hfv'):
+        assert (out / f"{page}.html").is_file(), page
+    api = (out / 'api' / 'ftc.html').read_text()
+    assert 'plot_diagnosis' in api and 'create_ftc_loop' in api
+    # The departures' anchors survive as link targets.
+    assert 'id="d7"' in (out / 'departures.html').read_text()
+    assert 'departures.html#d7' in (out / 'paper_map.html').read_text()
