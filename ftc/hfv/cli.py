@@ -26,6 +26,9 @@ design
     Theorem 3, the PI baseline and the FTC conditions) for the two-rule
     teaching model and write ``results.json`` and ``report.txt``.
 
+``python -m ftc --help`` lists the shipped scenarios (with where their
+files are, to copy one) and ``--version`` prints the package's version.
+
 A user error (a bad option or value) prints one line and exits with code
 2; a design that turns out infeasible is reported in the results.
 """
@@ -55,12 +58,45 @@ def _specs():
     return ', '.join(shipped_specs())
 
 
+def _version():
+    from importlib import metadata
+    try:
+        return metadata.version('fuzzyftc')
+    except metadata.PackageNotFoundError:
+        return 'unknown'
+
+
+def _scenarios():
+    """The shipped scenarios with their descriptions, for ``--help``."""
+    from importlib import resources
+
+    from .scenario import ScenarioError, scenario_table, shipped_scenarios
+    lines = []
+    for name in shipped_scenarios():
+        try:
+            desc = scenario_table(name)[0].get('description', '')
+        except ScenarioError:
+            desc = ''
+        lines.append(f"  {name:12s}{desc}")
+    folder = resources.files('ftc.hfv') / 'scenarios'
+    return ("shipped scenarios (python -m ftc run NAME --out DIR):\n"
+            + "\n".join(lines) + f"\n\nTo write your own, copy one of "
+            f"{folder}/*.toml\nand run it by path; or change one key with "
+            "--set KEY=VALUE.")
+
+
 def _parser():
     parser = _Parser(prog='python -m ftc',
                      description="IT2 T-S fuzzy fault diagnosis and "
-                     "fault-tolerant control toolbox")
+                     "fault-tolerant control toolbox",
+                     epilog=_scenarios(),
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--version', action='version',
+                        version=f"fuzzyftc {_version()}")
     sub = parser.add_subparsers(dest='command', required=True)
-    run = sub.add_parser('run', help="run a case-study scenario")
+    run = sub.add_parser('run', help="run a case-study scenario",
+                         epilog=_scenarios(),
+                         formatter_class=argparse.RawDescriptionHelpFormatter)
     run.add_argument('scenario', help="shipped name (e.g. paper) or path")
     run.add_argument('--out', required=True, help="output directory")
     run.add_argument('--plant', choices=('fuzzy', 'nonlinear'),
