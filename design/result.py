@@ -236,7 +236,7 @@ class DesignResult:
                 lines.append(f"  {key} = {val}")
         return "\n".join(lines)
 
-    def arrays(self):
+    def arrays(self) -> 'dict[str, np.ndarray]':
         """The result's matrices as a flat ``name -> ndarray`` dict.
 
         Names are ``gains/K/0`` (rule 0 of a list of per-rule gains),
@@ -258,7 +258,7 @@ class DesignResult:
                          scalars=group != 'info')
         return out
 
-    def save(self, path):
+    def save(self, path: 'str | Path') -> Path:
         """Write the matrices and the verification to a ``.npz`` file.
 
         Parameters
@@ -294,7 +294,7 @@ class DesignResult:
         return path
 
     @classmethod
-    def load(cls, path):
+    def load(cls, path: 'str | Path') -> 'DesignResult':
         """Read a result written by `save`.
 
         Parameters

@@ -12,14 +12,22 @@ right, so that they never hide data.  The figures display in Jupyter as
 a cell's value even when no pyplot call has loaded the inline backend.
 """
 
+from collections.abc import Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from .metrics import signal
 
+if TYPE_CHECKING:                       # matplotlib is imported lazily
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
 __all__ = ['new_figure', 'mark_onsets', 'plot_diagnosis']
 
 
-def new_figure(width=8.0, height=3.0, nrows=1, ncols=1, **kwargs):
+def new_figure(width: float = 8.0, height: float = 3.0, nrows: int = 1,
+               ncols: int = 1, **kwargs: Any) -> 'tuple[Figure, Any]':
     """A pyplot-free figure and its axes (constrained layout).
 
     Parameters
@@ -50,7 +58,8 @@ def new_figure(width=8.0, height=3.0, nrows=1, ncols=1, **kwargs):
     return fig, axes
 
 
-def mark_onsets(ax, onsets, label='fault onset'):
+def mark_onsets(ax: 'Axes', onsets: Iterable[float],
+                label: str = 'fault onset') -> None:
     """Dotted vertical lines at the fault onsets, with one legend entry.
 
     Parameters
@@ -97,8 +106,12 @@ def _truth(t, faults, y=None):
                      for tk, yk in zip(t, y)], dtype=float)
 
 
-def plot_diagnosis(resp, labels=None, faults=None, units=None,
-                   observers=None, estimates=True, floor=1e-4, width=8.0):
+def plot_diagnosis(resp: Any, labels: Sequence[str] | None = None,
+                   faults: Mapping[str, Any] | None = None,
+                   units: Mapping[str, str] | None = None,
+                   observers: Sequence[str] | None = None,
+                   estimates: bool = True, floor: float = 1e-4,
+                   width: float = 8.0) -> 'Figure':
     """One figure of a loop's diagnosis: residuals, decisions, estimates.
 
     Panels, top to bottom, for the signals the response carries:

@@ -284,7 +284,7 @@ def test_nonlinear_report_names_the_plant_and_the_g_terms(nonlinear_run,
     mus = [r.lipschitz for r in case.model.rules]
     assert all(25 < mu < 35 for mu in mus)
     for mu in mus:
-        assert f"<td>{mu:.3g}</td>" in page
+        assert f"<td class=\"num\">{mu:.3g}</td>" in page
     assert 'curvature of\ndV/dt in alpha' in page
 
 

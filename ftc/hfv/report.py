@@ -29,6 +29,7 @@ import platform
 import re
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import jinja2
 import numpy as np
@@ -54,7 +55,7 @@ UNITS = dict(V='m/s', gamma='rad', h='m', alpha='rad', q='rad/s')
 DPI = 200
 
 
-def make_figures(case):
+def make_figures(case: Any) -> dict:
     """The five figures of the paper's Figs 3-7 (name -> Figure).
 
     The figures are `matplotlib.figure.Figure` objects made without
@@ -197,7 +198,7 @@ def _git_commit():
     return head + ('+dirty' if dirty else '') if head else None
 
 
-def provenance(solver='clarabel'):
+def provenance(solver: str = 'clarabel') -> dict:
     """When, with what and from which commit a report was made.
 
     Parameters
@@ -253,7 +254,7 @@ def _toml_value(value):
     raise TypeError(f"no TOML form for {type(value).__name__}")
 
 
-def scenario_toml(sc):
+def scenario_toml(sc: dict) -> str:
     """A checked scenario as TOML text that `parse_scenario` reads back.
 
     Every key the run used is written, defaults included; ``initial`` and
@@ -309,7 +310,7 @@ def _complex(z, spec='.4g'):
     return f"{format(re_, spec)} {sign} {format(abs(im), spec)}j"
 
 
-def fmt(value, spec='.4g'):
+def fmt(value: object, spec: str = '.4g') -> str:
     """A value as text for the report: never a Python representation.
 
     None -> an em dash; booleans -> yes/no; complex -> ``a + bj`` (no
@@ -479,7 +480,19 @@ def _design_rows(case):
         if rec.get('rejected'):
             note = (f"variant {rec['variant']} kept; rejected before it: "
                     + " | ".join(rec['rejected']))
+        groups = {}
+        for c in checks:
+            g = groups.setdefault(c.condition, dict(
+                condition=c.condition, strict=c.strict, rules=[],
+                margin=-np.inf, relative=None))
+            if c.rule is not None and str(c.rule) not in g['rules']:
+                g['rules'].append(str(c.rule))
+            g['margin'] = max(g['margin'], c.margin)
+            if c.relative is not None:
+                g['relative'] = c.relative if g['relative'] is None else \
+                    max(g['relative'], c.relative)
         rows.append(dict(
+            conditions=list(groups.values()),
             name=key, kind=kind + (f" for the faulty set {{{faulty.replace('&', ', ')}}}"
                                    if faulty else ''),
             explanation=explanation, verdict=verdict, status=status,
@@ -623,7 +636,7 @@ def _rule(parts, case):
         return 'all'
 
 
-def write_exports(results, case, out):
+def write_exports(results: dict, case: Any, out: 'str | Path') -> dict:
     """Write designs.npz, designs.json and timeseries.parquet to `out`.
 
     ``designs.npz`` holds every array of every verified design under
@@ -703,7 +716,8 @@ def write_exports(results, case, out):
     return paths
 
 
-def write_outputs(results, case, out, solver='clarabel'):
+def write_outputs(results: dict, case: Any, out: 'str | Path',
+                  solver: str = 'clarabel') -> dict:
     """Write results.json, the figures, scenario.toml, report.html and the
     exports of `write_exports`.
 
@@ -756,6 +770,39 @@ def write_outputs(results, case, out, solver='clarabel'):
                        rows=_matrix(H), index=list(model.state_labels),
                        cols=list(case.sensors))
                   for r, H in zip(model.rules, md.detection.gains['H'])]
+    more = []
+    if md.bank is not None:
+        for o in md.bank.observers:
+            if o.result is None:
+                continue
+            kept = [case.sensors[k] for k in o.kept]
+            for r, H in zip(model.rules, o.result.gains['H']):
+                H = np.atleast_2d(H)
+                more.append(dict(
+                    name=f"H of rule {r.name}, observer "
+                    f"{o.name.replace('y_', '')}" + (
+                        " (on its observable part)"
+                        if H.shape[0] != model.nstates else ""),
+                    rows=_matrix(H), cols=kept[:H.shape[1]],
+                    index=(list(model.state_labels)
+                           if H.shape[0] == model.nstates else
+                           [f"z{k + 1}" for k in range(H.shape[0])])))
+    for label, table in (('augmented observer (Theorem 3)', md.estimators),
+                         ('PI observer', md.pi_observers)):
+        res = table.get(decided) if decided else None
+        if res is None:
+            continue
+        for gname, value in res.gains.items():
+            mats = value if isinstance(value, list) else [value]
+            for k, M in enumerate(mats):
+                M = np.atleast_2d(np.asarray(M, dtype=float))
+                where = f" of rule {model.rules[k].name}" \
+                    if isinstance(value, list) else ""
+                more.append(dict(
+                    name=f"{gname}{where}, {label} of the decided set",
+                    rows=_matrix(M), cols=[str(j + 1)
+                                           for j in range(M.shape[1])],
+                    index=[str(i + 1) for i in range(M.shape[0])]))
     structure = None
     if md.bank is not None:
         S = np.asarray(md.bank.structure_matrix())
@@ -773,6 +820,7 @@ def write_outputs(results, case, out, solver='clarabel'):
     html = env.get_template('report.html').render(
         results=results, scenario=case.scenario, designs=_design_rows(case),
         images=images, eigs=eigs, bank_eigs=bank_eigs, gains=gains,
+        more_gains=more,
         sensors=sensors, thresholds=thresholds, structure=structure,
         timeline=timeline, units=_units(case), prov=provenance(solver),
         points=[dict(V=x[0], h=x[2], alpha=x[3], de=u[0], dT=u[1],
