@@ -1,9 +1,15 @@
 """Sphinx configuration of the fuzzyftc documentation.
 
 Build: ``python -m sphinx -W -b html docs docs/_build/html`` (the ``docs``
-extra brings Sphinx, numpydoc and myst-parser; ``tests/test_sphinx.py``
-builds it with warnings as errors).  The notebooks are not executed here.
+extra brings Sphinx, numpydoc and myst-nb; ``tests/test_sphinx.py`` builds
+it with warnings as errors).  The classroom notebooks are copied from
+``notebooks/`` into ``docs/_notebooks/`` (generated, ignored by git) and
+rendered without being executed: they are stored without outputs, and
+the test suite executes them (``tests/test_notebooks.py``).
 """
+
+import shutil
+from pathlib import Path
 
 from importlib import metadata
 
@@ -20,9 +26,11 @@ extensions = [
     'sphinx.ext.autodoc',
     'sphinx.ext.viewcode',
     'numpydoc',
-    'myst_parser',
+    'myst_nb',                  # Markdown (MyST) pages and the notebooks
 ]
-source_suffix = {'.rst': 'restructuredtext', '.md': 'markdown'}
+source_suffix = {'.rst': 'restructuredtext', '.md': 'myst-nb',
+                 '.ipynb': 'myst-nb'}
+nb_execution_mode = 'off'
 root_doc = 'index'
 exclude_patterns = ['_build']
 
@@ -71,6 +79,21 @@ _ANCHOR = re.compile(r'^<a id="(d\d+)"></a>$', re.MULTILINE)
 
 def _anchors_as_targets(app, docname, source):
     source[0] = _ANCHOR.sub(r'(\1)=', source[0])
+
+
+DOCS = Path(__file__).resolve().parent
+
+
+def _copy_notebooks():
+    target = DOCS / '_notebooks'
+    target.mkdir(exist_ok=True)
+    for nb in sorted((DOCS.parent / 'notebooks').glob('*.ipynb')):
+        if not (target / nb.name).exists() or \
+                (target / nb.name).read_bytes() != nb.read_bytes():
+            shutil.copyfile(nb, target / nb.name)
+
+
+_copy_notebooks()
 
 
 def setup(app):

@@ -19,8 +19,8 @@ DOCS = ROOT / 'docs'
 DEPARTURES = DOCS / 'departures.md'
 PAPER_MAP = DOCS / 'paper_map.md'
 SUFFIXES = ('.py', '.toml', '.ipynb', '.md', '.html')
-SKIP_DIRS = {'.git', '.venv', 'venv', 'build', '_build', 'dist', 'out',
-             '__pycache__', '.pytest_cache', '.hypothesis'}
+SKIP_DIRS = {'.git', '.venv', 'venv', 'build', '_build', '_notebooks', 'dist',
+             'out', '__pycache__', '.pytest_cache', '.hypothesis'}
 
 
 OUTSIDE = re.compile('err' + 'ata|' + 'shared/' + 'reference', re.IGNORECASE)

@@ -2,9 +2,9 @@
 
 ``python -m sphinx -W -b html docs DIR``: the API reference of fuzzyt2,
 design, ftc and ftc.hfv from the numpydoc docstrings, the guide, the paper
-map and the departures (Markdown through myst-parser).  Sphinx, numpydoc
-and myst-parser come with the ``docs`` extra (part of ``test``); the
-notebooks are not executed by the build.
+map and the departures (Markdown through MyST), and the classroom
+notebooks (rendered by myst-nb without execution).  Sphinx, numpydoc and
+myst-nb come with the ``docs`` extra (part of ``test``).
 """
 
 import subprocess
@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_docs_build_with_warnings_as_errors(tmp_path):
-    for name in ('sphinx', 'numpydoc', 'myst_parser'):
+    for name in ('sphinx', 'numpydoc', 'myst_nb'):
         pytest.importorskip(name)
     out = tmp_path / 'html'
     proc = subprocess.run(
@@ -28,6 +28,8 @@ def test_docs_build_with_warnings_as_errors(tmp_path):
     for page in ('index', 'start', 'paper_map', 'departures', 'api/fuzzyt2',
                  'api/design', 'api/ftc', 'api/hfv'):
         assert (out / f"{page}.html").is_file(), page
+    for nb in sorted((ROOT / 'notebooks').glob('*.ipynb')):
+        assert (out / '_notebooks' / f"{nb.stem}.html").is_file(), nb.name
     api = (out / 'api' / 'ftc.html').read_text()
     assert 'plot_diagnosis' in api and 'create_ftc_loop' in api
     # The departures' anchors survive as link targets.
