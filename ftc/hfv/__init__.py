@@ -15,7 +15,8 @@ casestudy
     Models, the method's design set and both loops of a scenario, their
     simulation and figures of merit.
 report
-    ``results.json``, the figures and ``report.html`` of a run.
+    ``results.json``, the figures, ``report.html`` and the exports
+    (``designs.npz``, ``designs.json``, ``timeseries.parquet``) of a run.
 campaign
     Monte Carlo campaigns: case distributions (TOML specs), designs solved
     once, parallel and resumable runs on a process pool or Dask, the
@@ -39,7 +40,7 @@ from .casestudy import *      # noqa: F401,F403
 
 def __getattr__(name):
     # The report needs jinja2 and matplotlib: imported on first use only.
-    if name in ('write_outputs', 'make_figures'):
+    if name in ('write_outputs', 'write_exports', 'make_figures'):
         from . import report
         return getattr(report, name)
     # Campaigns need pandas, tqdm and (for Dask) distributed: on first use.

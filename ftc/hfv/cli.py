@@ -321,7 +321,7 @@ def main(argv=None):
                 results['detection']['alarm_time']
             said = f"alarm at {alarm:g} s" if alarm is not None else \
                 "no alarm"
-            said += (f", isolated {iso['sensors']} at "
+            said += (f", isolated {', '.join(iso['sensors'])} at "
                      f"{iso['decision_time']:g} s" if iso['sensors']
                      else ", nothing isolated")
             print(f"{sc['name']}: {said}; report in {paths['report']}")
