@@ -469,8 +469,11 @@ def _design_rows(case):
     for key, rec in case.designs.items():
         family = key.split('[')[0]
         kind, explanation = DESIGN_KINDS.get(family, (family, ''))
-        faulty = key[len(family) + 1:-1] if '[' in key else None
-        res = _result_of(md, key, labels)
+        faulty = key[len(family) + 1:-1] if '[' in key else \
+            rec.get('decided') if key == 'ftc' else None
+        # The record's 'ftc' is the decided set's FTC design.
+        res = _result_of(md, f"ftc[{rec['decided']}]" if key == 'ftc' and
+                         rec.get('decided') else key, labels)
         checks = _checks(res)
         strict = [c for c in checks if c.strict]
         rel = [c.relative for c in strict if c.relative is not None]
@@ -817,8 +820,13 @@ def write_outputs(results: dict, case: Any, out: 'str | Path',
         autoescape=jinja2.select_autoescape(['html']))
     env.filters['num'] = _number
     env.filters['fmt'] = fmt
+    rows = _design_rows(case)
+    counts = {}
+    for row in rows:
+        counts[row['verdict']] = counts.get(row['verdict'], 0) + 1
     html = env.get_template('report.html').render(
-        results=results, scenario=case.scenario, designs=_design_rows(case),
+        verdicts=counts,
+        results=results, scenario=case.scenario, designs=rows,
         images=images, eigs=eigs, bank_eigs=bank_eigs, gains=gains,
         more_gains=more,
         sensors=sensors, thresholds=thresholds, structure=structure,
