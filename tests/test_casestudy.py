@@ -12,6 +12,8 @@ estimate beats the PI observer by more than 2x; FTC tracking of V and h is
 more than 5x better than nominal control.
 """
 
+import re
+
 import numpy as np
 import pytest
 
@@ -119,7 +121,13 @@ def test_outputs_are_written_and_the_report_escapes(paper_run, tmp_path):
     case = copy.copy(case)
     case.scenario = dict(case.scenario,
                          description='<script>alert("x")</script> & co')
+    import matplotlib
+    import matplotlib.pyplot as plt
+    backend, open_figures = matplotlib.get_backend(), plt.get_fignums()
     paths = hfv.write_outputs(results, case, tmp_path)
+    # The library leaves the caller's backend and pyplot state alone.
+    assert matplotlib.get_backend() == backend
+    assert plt.get_fignums() == open_figures
     for name in ('fig3_detection', 'fig4_isolation', 'fig5_faults',
                  'fig6_disturbance', 'fig7_tracking'):
         assert paths[name].read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
@@ -133,6 +141,77 @@ def test_outputs_are_written_and_the_report_escapes(paper_run, tmp_path):
     html.parser.HTMLParser().feed(page)
 
 
+def test_exports_load_back(paper_run, tmp_path):
+    import json
+    import tomllib
+
+    import pandas as pd
+    results, case = paper_run
+    paths = hfv.write_outputs(results, case, tmp_path)
+    index = json.loads(paths['index'].read_text())
+    with np.load(paths['designs']) as data:
+        assert set(data.files) == set(index['arrays'])
+        for name, entry in index['arrays'].items():
+            assert list(data[name].shape) == entry['shape'], name
+            assert entry['unit'] and entry['what']
+        for k, K in enumerate(case.method.nominal.gains['K']):
+            np.testing.assert_array_equal(data[f"theorem1/gains/K/{k}"], K)
+        np.testing.assert_array_equal(
+            data['theorem3[V&h]/gains/M/0'],
+            case.method.estimators[(0, 2)].gains['M'][0])
+        bank = results['thresholds']['bank']['V&h']
+        row = data['thresholds/bank/not V&h']
+        np.testing.assert_allclose(row[bank['outputs']], bank['threshold'])
+        assert np.isnan(row[[0, 2]]).all()
+    assert index['rules'] == ['R1', 'R2'] and index['units']['h'] == 'm'
+    series = pd.read_parquet(paths['timeseries'])
+    resp = case.responses['ftc']
+    assert len(series) == len(resp.time)
+    np.testing.assert_array_equal(series['ftc/y_V'], ftc.signal(resp, 'y_V'))
+    assert 'nominal/y_h' in series and 'ftc/iso_set' in series
+    # The scenario as run reads back as the same scenario.
+    assert hfv.parse_scenario(tomllib.loads(
+        paths['scenario'].read_text())) == case.scenario
+
+
+#: What a Python repr looks like in a page's text: list or dict literals of
+#: strings, complex numbers, booleans and None, numpy reprs.
+PYTHON_REPR = re.compile(
+    r"\[\s*'|'\s*\]|\{\s*'|\(-?[\d.e]*[+-][\d.e]*j\)|(?<![\w.])(?<![−+±] )[\d.]+j\b|"
+    r"\b(True|False|None)\b|array\(|<Figure|\bnan\b|\binf\b")
+
+
+def _page_text(html_text):
+    import html.parser
+
+    class Text(html.parser.HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.parts, self.skip = [], 0
+
+        def handle_starttag(self, tag, attrs):
+            self.skip += tag in ('style', 'script')
+
+        def handle_endtag(self, tag):
+            self.skip -= tag in ('style', 'script')
+
+        def handle_data(self, data):
+            if not self.skip:
+                self.parts.append(data)
+    parser = Text()
+    parser.feed(html_text)
+    return ' '.join(parser.parts)
+
+
+def test_the_repr_pattern_sees_reprs():
+    for leak in ("['V', 'h']", "[(-0+0j), 0j]", "feasible False", "None",
+                 "{'a': 1}", "array([1.])"):
+        assert PYTHON_REPR.search(leak), leak
+    for fine in ("V, h", "0, 0", "-1 − 2j", "R1@0,rho=0", "eq. (15)",
+                 "2.3e-07", "verified"):
+        assert not PYTHON_REPR.search(fine), fine
+
+
 def test_report_renders_in_headless_chromium(paper_run, tmp_path):
     import shutil
     import subprocess
@@ -141,16 +220,31 @@ def test_report_renders_in_headless_chromium(paper_run, tmp_path):
         pytest.skip("Chromium is not installed")
     results, case = paper_run
     paths = hfv.write_outputs(results, case, tmp_path)
-    shot = tmp_path / 'shot.png'
-    subprocess.run([browser, '--headless', '--no-sandbox', '--disable-gpu',
-                    '--disable-background-networking', '--no-first-run',
-                    '--disable-component-update', '--disable-sync',
-                    '--disable-quic',
-                    f'--user-data-dir={tmp_path / "profile"}',
-                    f'--screenshot={shot}', '--window-size=1200,2000',
-                    paths['report'].as_uri()], check=True, timeout=120,
-                   capture_output=True)
-    assert shot.stat().st_size > 10_000
+    flags = [browser, '--headless', '--no-sandbox', '--disable-gpu',
+             '--disable-background-networking', '--no-first-run',
+             '--disable-component-update', '--disable-sync',
+             '--disable-quic', f'--user-data-dir={tmp_path / "profile"}']
+    # As a colleague reads it: a wide screen and a narrow one.
+    for width in (1400, 700):
+        shot = tmp_path / f'shot{width}.png'
+        subprocess.run(flags + [f'--screenshot={shot}',
+                                f'--window-size={width},2000',
+                                paths['report'].as_uri()], check=True,
+                       timeout=120, capture_output=True)
+        assert shot.stat().st_size > 10_000
+    dom = subprocess.run(flags + ['--dump-dom', paths['report'].as_uri()],
+                         check=True, timeout=120, capture_output=True,
+                         text=True).stdout
+    text = _page_text(dom)
+    for needle in ('Provenance', 'PLoS ONE', 'python-control', 'PICOS',
+                   'Clarabel', 'relative margin', 'structural', 'R1@0',
+                   'Thresholds and detectability', '[[faults]]',
+                   'closed-loop eigenvalues', 'after the switch',
+                   'bank decides'):
+        assert needle in text, needle
+    leaks = [text[max(0, m.start() - 40):m.end() + 40]
+             for m in PYTHON_REPR.finditer(text)]
+    assert not leaks, "Python reprs in the report:\n" + "\n".join(leaks)
 
 
 def test_run_command_errors_are_one_line(tmp_path, capsys):
@@ -202,7 +296,7 @@ def test_nonlinear_report_names_the_plant_and_the_g_terms(nonlinear_run,
     mus = [r.lipschitz for r in case.model.rules]
     assert all(25 < mu < 35 for mu in mus)
     for mu in mus:
-        assert f"<td>{mu:.3g}</td>" in page
+        assert f"<td class=\"num\">{mu:.3g}</td>" in page
     assert 'curvature of\ndV/dt in alpha' in page
 
 
