@@ -321,8 +321,11 @@ def test_summary_statistics():
     assert fa['cases'] == [1, 2] and fa['rate'] == pytest.approx(2 / 3)
     lo, hi = R.wilson(2, 3)
     assert fa['wilson95'] == [lo, hi] and lo < 2 / 3 < hi
+    # A sensor that never fails, named at any time, is named before its
+    # own fault's onset.
     assert s['early_decisions']['cases'] == [
-        dict(index=0, time=24.0, sensors=['h'])]
+        dict(index=0, time=24.0, sensors=['h']),
+        dict(index=1, time=23.0, sensors=['alpha'])]
     assert s['estimation']['per_sensor']['V']['median'] == 0.1
     assert s['estimation']['per_set']['V+h']['max'] == 0.1
     assert s['tracking']['nominal_V']['median'] == 0.25

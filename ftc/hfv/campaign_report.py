@@ -180,9 +180,9 @@ def summarise(table):
             t, named = entry.get('time'), entry.get('sensors') or []
             if t is None:
                 continue
-            # Named before its own fault's onset, or before any fault.
-            bad = [s for s in named if t < onsets.get(s, math.inf)
-                   and (s in onsets or t < first)]
+            # Named before its own fault's onset: a sensor that never
+            # fails is named before its (absent) onset at any time.
+            bad = [s for s in named if t < onsets.get(s, math.inf)]
             if bad:
                 early.append(dict(index=int(r['index']), time=t,
                                   sensors=sorted(bad)))
