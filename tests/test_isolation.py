@@ -72,6 +72,43 @@ def test_quiet_observers_weigh_by_how_surely_they_would_fire():
     assert status[0] == 1 and ftc.mask_set(mask[0]) == (1,)
 
 
+def test_only_a_sure_contradiction_rules_a_set_out():
+    # Only the observer ignoring sensor 2 fired: sensor 0 or 1.
+    kept = ~np.eye(3, dtype=bool)
+    fired = np.array([[False], [False], [True]])
+    # Two unsure contradictions of 0.6 each, one against each candidate:
+    # within the margin of each other, so nothing is named.
+    unsure = np.array([[0, 0.6, 1], [0.6, 0, 1], [1, 1, 0]])
+    mask, status = ftc.structure_decision(fired, kept, [True], 1, unsure)
+    assert ftc.STATUS[status[0]] == 'ambiguous' and mask[0] == 0
+    # The observer ignoring 1 would surely have fired on sensor 0 (1.0)
+    # and stayed quiet: sensor 0 is ruled out, whatever the sums.
+    sure = np.array([[0, 0.9, 1], [1.0, 0, 1], [1, 1, 0]])
+    mask, status = ftc.structure_decision(fired, kept, [True], 1, sure)
+    assert status[0] == 1 and ftc.mask_set(mask[0]) == (1,)
+
+
+def test_quiet_observers_count_only_once_the_fired_ones_settle():
+    # Pairs of 5 sensors, a fault on sensor 3: every observer that keeps
+    # it fired, one of them only just.  Until it settles the quiet ones
+    # are not evidence, and only what every smallest explanation shares
+    # (here sensor 3) is named.
+    sets, kept = _bank(5, 2)
+    fired = kept[:, 3][:, None].copy()
+    settled = fired.copy()
+    settled[np.flatnonzero(fired[:, 0])[0], 0] = False
+    mask, status = ftc.structure_decision(fired, kept, [True], 2,
+                                          settled=settled)
+    assert ftc.STATUS[status[0]] == 'confirming'
+    assert ftc.mask_set(mask[0]) == (3,)
+    # Before anything settles, one fired observer alone names nothing.
+    first = np.zeros_like(fired)
+    first[np.flatnonzero(fired[:, 0])[0], 0] = True
+    mask, status = ftc.structure_decision(first, kept, [True], 2,
+                                          settled=np.zeros_like(first))
+    assert ftc.STATUS[status[0]] == 'confirming' and mask[0] == 0
+
+
 @pytest.fixture(scope='module')
 def bank():
     model = four_sensor_model()

@@ -634,9 +634,15 @@ class _Executor:
             raise CampaignError("campaign: 'scheduler' needs Dask: pip "
                                 "install 'fuzzyftc[campaign]'") from None
         if scheduler == 'dask-local':
-            self.cluster = distributed.LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True,
-                dashboard_address=None)
+            import dask
+            # The workers' statistical profiler samples every task's stack
+            # every 10 ms while holding the GIL: a few percent of every
+            # case, for a profile nobody reads without a dashboard.
+            with dask.config.set({'distributed.worker.profile.enabled':
+                                  False}):
+                self.cluster = distributed.LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True,
+                    dashboard_address=None)
             self.client = distributed.Client(self.cluster)
             return
         try:

@@ -596,6 +596,25 @@ def _thresholds(case, results):
     return sensors, rows
 
 
+def _analysis(results):
+    """The diagnosability verdicts of results.json as table rows."""
+    an = results.get('analysis')
+    if not an:
+        return None
+    rows = []
+    for table, question in (('detectable', 'detectable'),
+                            ('observer', 'observer ignoring it observes '
+                             'the state'),
+                            ('isolable', 'isolable'),
+                            ('estimable', 'estimable')):
+        for key, v in an.get(table, {}).items():
+            rows.append(dict(question=question, key=key.replace('&', ' & '),
+                             possible=v['possible'], margin=v['margin'],
+                             reason=v['reason']))
+    return dict(state_scale=an['state_scale'],
+                output_scale=an['output_scale'], tol=an['tol'], rows=rows)
+
+
 def _number(value, spec='.4g'):
     """Template filter: a number, or an em dash for a figure not measured."""
     return fmt(value, spec)
@@ -830,6 +849,7 @@ def write_outputs(results: dict, case: Any, out: 'str | Path',
         images=images, eigs=eigs, bank_eigs=bank_eigs, gains=gains,
         more_gains=more,
         sensors=sensors, thresholds=thresholds, structure=structure,
+        analysis=_analysis(results),
         timeline=timeline, units=_units(case), prov=provenance(solver),
         points=[dict(V=x[0], h=x[2], alpha=x[3], de=u[0], dT=u[1],
                      mu=rule.lipschitz)
