@@ -26,9 +26,11 @@ estimator of that set slow, and it is reported, not hidden.
   sensor's bias or sinusoids) differs from every other candidate's; the
   number is how many observers tell it from the nearest other candidate.
 * **estimable** (per candidate set): the state and a constant fault of
-  every sensor of the set can be reconstructed from all the sensors: the
-  augmented pair ``([[A, 0], [0, 0]], [C, E_S])`` is observable (PBH at
-  s = 0 and at every eigenvalue of A).
+  every sensor of the set (and, given a disturbance direction D, a
+  constant disturbance too, which the method's estimators estimate with
+  the faults) can be reconstructed from all the sensors: the augmented
+  pair ``([[A, 0, D], [0, 0, 0], [0, 0, 0]], [C, E_S, 0])`` is observable
+  (PBH at s = 0 and at every eigenvalue of A).
 
 Examples
 --------
@@ -149,8 +151,8 @@ def _scaled(vs, sx, sy):
 
 
 def diagnosability(model, faults=2, state_scale=None, output_scale=None,
-                   band=(0.5, 2.0), active=(0.0, 1.0), labels=None,
-                   tol=1e-9, points=5):
+                   disturbance=None, band=(0.5, 2.0), active=(0.0, 1.0),
+                   labels=None, tol=1e-9, points=5):
     """What a bank of observers can detect, isolate and estimate.
 
     Parameters
@@ -162,6 +164,8 @@ def diagnosability(model, faults=2, state_scale=None, output_scale=None,
     state_scale, output_scale : array_like, optional
         Typical sizes of the states and outputs (ones by default); the
         verdicts are computed for the scaled model.
+    disturbance : array_like, shape (n,) or (n, q), optional
+        D, for the estimability of each set together with d.
     band : (float, float) or None, optional
         Frequencies of the sinusoidal faults of interest (rad/s).
     active : sequence of float, optional
@@ -212,20 +216,26 @@ def diagnosability(model, faults=2, state_scale=None, output_scale=None,
     labels = [str(s) for s in labels]
     if len(labels) != p:
         raise ValueError(f"'labels' must name the {p} outputs")
+    Dd = np.zeros((n, 0)) if disturbance is None else \
+        np.asarray(disturbance, dtype=float).reshape(n, -1) / sx[:, None]
+    if not np.all(np.isfinite(Dd)):
+        raise ValueError("'disturbance' must be finite")
     freqs = [] if band is None else list(np.linspace(
         float(band[0]), float(band[1]), max(int(points), 1)))
     rules = list(_scaled(vs, sx, sy))
     I = np.eye(n)
 
-    def fault_margin(cols, rows, s):
-        # [[A - s I, 0], [C_rows, E_cols]]: a fault on `cols` at frequency
-        # s (0: bias) seen through the sensors `rows`.
+    def fault_margin(cols, rows, s, d=np.zeros((n, 0))):
+        # [[A - s I, 0, D], [C_rows, E_cols, 0]]: a fault on `cols` at
+        # frequency s (0: bias), with the unknown input d, seen through the
+        # sensors `rows`.
         worst = np.inf
+        q = d.shape[1]
         for A, C in rules:
             E = np.zeros((p, len(cols)))
             E[list(cols), range(len(cols))] = 1.0
-            M = np.block([[A - s * I, np.zeros((n, len(cols)))],
-                          [C[rows], E[rows]]])
+            M = np.block([[A - s * I, np.zeros((n, len(cols))), d],
+                          [C[rows], E[rows], np.zeros((len(rows), q))]])
             worst = min(worst, _relative_smallest(M))
         return worst
 
@@ -272,13 +282,15 @@ def diagnosability(model, faults=2, state_scale=None, output_scale=None,
             apart > 0 and bool(sigs[c].any()), float(apart),
             "observers whose firing tells the set from the nearest other "
             "candidate")
+    with_d = " and the disturbance" if Dd.shape[1] else ""
     for c in candidates:
-        worst = fault_margin(c, every, 0.0)
+        worst = fault_margin(c, every, 0.0, Dd)
         for A, C in rules:
             for lam in np.linalg.eigvals(A):
                 worst = min(worst, _relative_smallest(
                     np.vstack([A - lam * I, C])))
         rep.estimable[c] = Verdict(
             worst > tol, worst, "relative sigma_min of the PBH matrices of "
-            "the state with a constant fault of each sensor of the set")
+            "the state with a constant fault of each sensor of the set"
+            + with_d)
     return rep

@@ -308,7 +308,7 @@ pi_options, ftc_options : dict, optional
     say("detectability, isolability and estimability")
     analysis = diagnosability(
         residual_model, faults=faults, labels=labels,
-        **dict(analysis_options or {}))
+        **dict(dict(disturbance=D), **dict(analysis_options or {})))
     say("Theorem 1 (nominal controller)")
     nominal = _recorded(record, 'theorem1', lambda: nominal_controller(
         model, solver=solver, **opts['nominal']))

@@ -180,6 +180,15 @@ def test_the_analysis_of_the_winged_cone_in_scaled_units():
             if not v.possible] == ['V&h']
     assert [rep.name(k) for k, v in rep.estimable.items()
             if not v.possible] == ['V&h']
+    # With the pitch disturbance estimated as well, the sets with q stay
+    # estimable: where Theorem 3 fails for them, the LMI fails, not the
+    # model.
+    withd = design.diagnosability(
+        model, faults=2, state_scale=scale, output_scale=scale,
+        disturbance=[0, 0, 0, 0, np.pi / 60], active=[0.0, 1.0],
+        labels=['V', 'gamma', 'h', 'alpha', 'q'])
+    assert withd.estimable[(4,)].possible and withd.estimable[(3, 4)].possible
+    assert not withd.estimable[(0, 2)].possible
     # Weak but present: the slowest estimable sets are an order of
     # magnitude below the best conditioned.
     margins = [v.margin for v in rep.estimable.values() if v.possible]
