@@ -399,27 +399,24 @@ def _semantics(sc):
             f"never switches during this run (set structure.kind = 'none' "
             f"to say so)"), stacklevel=3)
     m = sc['model']
+
+    def inside(name, val, what):
+        lo, hi = ENVELOPE[name]
+        if not lo <= val <= hi:
+            unit = 'm/s' if name == 'V' else 'm'
+            raise ScenarioError(
+                f"scenario: {what.format(val=f'{val:g} {unit}')} outside "
+                f"the winged-cone model's envelope ({lo:g}-{hi:g} {unit})")
     for key, (V, h) in [('model.reference', m['reference'])] + [
             (f"model.points[{k}]", p) for k, p in enumerate(m['points'])]:
         for name, val in (('V', V), ('h', h)):
-            lo, hi = ENVELOPE[name]
-            if not lo <= val <= hi:
-                unit = 'm/s' if name == 'V' else 'm'
-                raise ScenarioError(
-                    f"scenario: '{key}' {name} = {val:g} {unit} is outside "
-                    f"the winged-cone model's envelope ({lo:g}-{hi:g} "
-                    f"{unit})")
+            inside(name, val, f"'{key}' {name} = {{val}} is")
     V0, h0 = m['reference']
     for part in ('initial', 'desired'):
         for name, ref, col in (('V', V0, 0), ('h', h0, 2)):
-            val = ref + sc[part][col]
-            lo, hi = ENVELOPE[name]
-            if not lo <= val <= hi:
-                unit = 'm/s' if name == 'V' else 'm'
-                raise ScenarioError(
-                    f"scenario: '{part}.{name}' takes {name} to {val:g} "
-                    f"{unit} ('model.reference' + deviation), outside the "
-                    f"winged-cone model's envelope ({lo:g}-{hi:g} {unit})")
+            inside(name, ref + sc[part][col],
+                   f"'{part}.{name}' takes {name} to {{val}} "
+                   f"('model.reference' + deviation),")
         for name, col in (('gamma', 1), ('alpha', 3)):
             if abs(sc[part][col]) >= math.pi / 2:
                 raise ScenarioError(
