@@ -92,7 +92,7 @@ def test_results_have_the_required_keys(paper_run):
                 'isolation', 'estimation', 'tracking', 'timing'):
         assert key in results
     assert set(results['detection']) == {'alarm_time', 'false_alarms',
-                                         'delay'}
+                                         'faultfree_alarm', 'delay'}
     assert set(results['isolation']) >= {'sensors', 'decision_time',
                                          'timeline', 'status'}
     # Thresholds from bounds, one per observer and sensor, in the record.
@@ -305,8 +305,10 @@ def test_uncertain_fault_free_run_raises_no_alarm():
     assert not sc['faults'] and all(abs(v) == 0.1 for v in
                                     sc['uncertainty'].values())
     res, case = hfv.run_case(sc)
+    # A fault-free scenario is its own fault-free reference.
     assert res['detection'] == {'alarm_time': None, 'false_alarms': 0,
-                                'delay': None}
+                                'faultfree_alarm': None, 'delay': None}
+    assert 'faultfree' not in res['tracking']
     assert res['isolation']['sensors'] is None
     # The threshold keeps a margin over the largest evaluated residual.
     reval = case.responses['ftc'].outputs[

@@ -8,9 +8,7 @@ from ftc.hfv.cli import main
 
 
 def test_version(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(['--version'])
-    assert exc.value.code == 0
+    assert main(['--version']) == 0
     from importlib import metadata
     assert capsys.readouterr().out.strip() == \
         f"fuzzyftc {metadata.version('fuzzyftc')}"
@@ -18,9 +16,7 @@ def test_version(capsys):
 
 @pytest.mark.parametrize('argv', [['--help'], ['run', '--help']])
 def test_help_lists_the_shipped_scenarios(argv, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 0
+    assert main(argv) == 0
     out = capsys.readouterr().out
     for name in hfv.shipped_scenarios():
         assert f"  {name} " in out, name
