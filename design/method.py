@@ -306,9 +306,8 @@ pi_options, ftc_options : dict, optional
                                   ('pi', pi_options))}
     record = {}
     say("detectability, isolability and estimability")
-    analysis = diagnosability(
-        residual_model, faults=faults, labels=labels,
-        **dict(dict(disturbance=D), **dict(analysis_options or {})))
+    analysis = diagnosability(residual_model, faults=faults, labels=labels,
+                              **{'disturbance': D, **(analysis_options or {})})
     say("Theorem 1 (nominal controller)")
     nominal = _recorded(record, 'theorem1', lambda: nominal_controller(
         model, solver=solver, **opts['nominal']))
