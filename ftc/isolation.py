@@ -434,15 +434,28 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         k_ = kept.reshape(kept.shape + (1,) * (E.ndim - 2))
         return np.sqrt((E * E * k_).sum(axis=1, keepdims=True))
 
+    decided = {}
+
     def law(raw, filt, evidence, age, enabled):
         # The block's output law over a trailing time axis: evaluated
         # residuals against thresholds, latched firing, the decision.
         val = ev.value(filt, raw) if nev else raw
         ratio = np.max(val * Jinv[:, :, None], axis=1)              # M, T
         fired = evidence >= hold
+        settled, ready = fired & (age >= settle), enabled >= hold
+        if fired.shape[1] == 1:
+            # One instant (every output call of a simulation): the
+            # decision depends only on these patterns, which change a few
+            # times per run, so each is decided once.
+            key = (fired.tobytes(), settled.tobytes(), ready.tobytes())
+            if key not in decided:
+                decided[key] = structure_decision(
+                    fired, kept, ready, bank.nfaults, expected,
+                    settled=settled, margin=decision_margin)
+            return (ratio, fired) + decided[key]
         mask, status = structure_decision(
-            fired, kept, enabled >= hold, bank.nfaults, expected,
-            settled=fired & (age >= settle), margin=decision_margin)
+            fired, kept, ready, bank.nfaults, expected, settled=settled,
+            margin=decision_margin)
         return ratio, fired, mask, status
 
     Cc = model._C_common
