@@ -24,6 +24,7 @@ the estimator must dominate the tracking loop.
 """
 
 import numpy as np
+import scipy.linalg as la
 
 from .lmi import LMIProblem, lipschitz_block
 from .models import vertices
@@ -63,7 +64,10 @@ def ftc_conditions(model, nominal, estimator, Gamma3=None, Gamma4=None,
     Returns
     -------
     DesignResult
-        ``variables``: ``P_f1``, ``P_f2``, ``kappa_f2``; ``info``:
+        ``variables``: ``P_f1``, ``P_f2`` (on the estimation error in the
+        coordinates the estimator was solved in, ``e_au = diag(s) e_s``
+        with ``s = estimator.info['scaling']``, and on its observable
+        part when the estimator is reduced), ``kappa_f2``; ``info``:
         ``varsigma`` and ``delta`` per rule, ``h`` (eq. 104); the
         sub-designs' checks are included.
 
@@ -108,11 +112,21 @@ def ftc_conditions(model, nominal, estimator, Gamma3=None, Gamma4=None,
         raise ValueError(f"'d0' must be a nonnegative number, got {d0}")
     mu = v.lipschitz
     Mt = [M[i] + active * Ms for i in range(r)]
+    # (99) and (104) are posed in the coordinates the estimator was solved
+    # in, e_au = T e_s: in the model's units the winged cone's M mixes
+    # 1e3 with 1e-5 and (99) fails numerically.
+    t = np.asarray(estimator.info.get('scaling', np.ones(N)), dtype=float)
+    T, Ti = np.diag(t), np.diag(1.0 / t)
+    Mt = [Ti @ m_ @ T for m_ in Mt]
+    U = Ti @ U
+    Xi = Xi @ T
+    Sel = np.eye(n, N) @ T             # the state part of e_au
     # A reduced estimator (Theorem 3 on the observable part) leaves the
     # unobservable directions at rest: (99) and (104) hold on e_o = T_o e.
     To = estimator.info.get('projection')
-    Sel = np.eye(n, N)                 # the state part of e_au
     if To is not None and To.shape[0] < N:
+        Tu = la.orth(Ti @ la.null_space(To))
+        To = la.null_space(Tu.T).T
         Mt = [To @ m_ @ To.T for m_ in Mt]
         U = To @ U
         Xi = Xi @ To.T

@@ -63,7 +63,8 @@ from .models import vertices
 import scipy.linalg as la
 
 from .observer import check_decay, observability
-from .result import Check, StructuralInfeasibilityError
+from .result import (Check, InfeasibleDesignError,
+                     StructuralInfeasibilityError)
 
 __all__ = ['augmented_observer', 'pi_observer', 'augmented_matrices']
 
@@ -358,6 +359,213 @@ def _adaptation_step(title, label, M, Ms, To, U, UD, Cau, Syi, mu, lip, acts,
     return lp2.solve(solver=solver, **options), xi
 
 
+_FORMS = ('auto', 'diagonal', 'coupled')
+
+
+def _form(form, rate_range, CG, UD):
+    """The form of Theorem 3 to solve (see `augmented_observer`)."""
+    if form not in _FORMS:
+        raise ValueError(f"'form' must be one of {', '.join(_FORMS)}, got "
+                         f"{form!r}")
+    fixed = tuple(float(r_) for r_ in rate_range) == (0.0, 0.0)
+    if form == 'coupled' and not fixed:
+        raise ValueError("'form'='coupled' needs rate_range=(0, 0): its "
+                         "Lyapunov function depends on the adaptation "
+                         "factor 1 + rho")
+    if form == 'coupled' or _seen_by_law(CG, UD):
+        return form if form != 'auto' else 'diagonal'
+    why = ("Theorem 3 (augmented observer): the disturbance does not reach "
+           "the derivative of the residual the PD law reads (C_au U D is "
+           "rank deficient), so eq. (70) with a block-diagonal P_e has no "
+           "solution")
+    if form == 'diagonal':
+        raise StructuralInfeasibilityError(
+            "Theorem 3 (augmented observer)",
+            f"{why}; form='coupled' solves it with a coupled Lyapunov "
+            f"function (departure D32)")
+    if not fixed:
+        raise StructuralInfeasibilityError(
+            "Theorem 3 (augmented observer)",
+            f"{why}, and the coupled form needs rate_range=(0, 0)")
+    return 'coupled'
+
+
+def _diagonal_design(titles, cases, C_full, To, U, UD, Cau, Syi, UA, UAs,
+                     mu, lip, acts, rhos, base, gamma_bound, alpha, terms1,
+                     terms2, solver, options):
+    """The paper's form in two LMI steps (step 1: R_i; step 2: eq. (70)
+    with ``P_e = diag(P_1, I)``).  Returns ``(result, R, Gamma_2, sigma,
+    variables, checks)``; raises `InfeasibleDesignError` when a step is
+    infeasible or fails its check."""
+    r = len(UA)
+    step1 = observer_lmi(
+        titles[0], [(lab, i, A, C_full @ To.T) for lab, i, A in cases],
+        To @ U, alpha, [mu[i] for _, i, _ in cases], 'Z', r,
+        maps=terms1).solve(solver=solver, **options)
+    P1i = np.linalg.inv(step1.variables['P'])
+    # No gain into the unobservable subspace: R = T_o' R~.
+    R = [To.T @ P1i @ step1.variables[f"Z{i}"] for i in range(r)]
+    M = [UA[i] - R[i] @ C_full for i in range(r)]
+    res, xi = _adaptation_step(
+        titles[1], 'eq. (70)/(84), consistent form', M, UAs, To, U, UD,
+        Cau, Syi, mu, lip, acts, rhos, base.names, gamma_bound, terms2,
+        solver, options)
+    res.checks = step1.checks + res.checks
+    res.require_ok()
+    q = UD.shape[1]
+    res.info['steps'] = [step1.to_dict()]
+    return (res, R, res.variables['L'] @ Syi,
+            _sigma(xi, res.variables, r, acts, rhos, base.names),
+            dict(P2=np.eye(q), S2=res.variables['tau'] * np.eye(q),
+                 step1_P1=step1.variables['P']), res.checks)
+
+
+def _coupled_design(title, cases, C_R, S, Syi, To, UD, Cz, r, alpha, mus,
+                    terms, gamma_bound, max_rate, solver, options):
+    """The coupled form (`_coupled_step`), its gains in the augmented
+    coordinates and its checks; same return as `_diagonal_design`."""
+    res, Rt, Gamma, xi = _coupled_step(
+        f"{title}, coupled form of eq. (70) (departure D32)",
+        'eq. (70), coupled Lyapunov function', cases, C_R, S, UD, Cz, r,
+        alpha, mus, terms, gamma_bound, max_rate, solver, options)
+    res.checks = res.checks + _coupled_checks(cases, Rt, C_R, S @ C_R, UD,
+                                              Gamma)
+    res.require_ok()
+    R = [To.T @ Rt[i] for i in range(r)]
+    # Gamma acts on C_G e = S_y^-1 e_y; the law reads e_y.
+    return (res, R, Gamma @ Syi, _coupled_sigma(xi, res.variables, cases, 0.0),
+            {}, res.checks)
+
+
+def _seen_by_law(CG, UD, tol=1e-9):
+    """Whether the PD law sees d directly: ``C_G U D`` of full column rank.
+
+    Otherwise the (2, 2) block of eq. (70) with ``P_e = diag(P_1, P_2)``
+    is ``He(-Gamma_2 C_G U D) + S_2``, which is not negative on the null
+    space of ``C_G U D`` whatever Gamma_2: the paper's form has no
+    solution (departure D32).  Relative to ``||C_G|| ||U D||``.
+    """
+    M = CG @ UD
+    scale = np.linalg.norm(CG, 2) * np.linalg.norm(UD, 2)
+    if scale == 0:
+        return False
+    sv = np.linalg.svd(M, compute_uv=False)
+    return bool(sv.size == UD.shape[1] and sv[-1] > tol * scale)
+
+
+def _coupled_step(title, label, cases, C_R, S, UD, Cz, nrules, alpha, mu,
+                  terms, gamma_bound, max_rate, solver, options):
+    """Theorem 3 with a full Lyapunov matrix, in two LMI stages (D32).
+
+    The law reads ``C_G e = S C_R e`` (``e``: the observable part of
+    ``e_au``).  With ``z = e_d + Gamma_2 C_G e`` the PD law's error is
+
+        de = (A_i - R'_i C_R) e + U D z + G g~,   R'_i = R_i + U D Gamma_2 S
+        dz = -Gamma_2 S C_R e + d-dot
+
+    the error of an observer of ``(Abar_i, Cbar) = ([[A_i, U D], [0, 0]],
+    [C_R, 0])`` with gain ``[R'_i; Gamma_2 S]``, whose bottom rows are
+    common to all rules.  Stage 1 solves that observer with free gains
+    (`observer_lmi`: decay alpha, the Lipschitz block, and the L2 gain from
+    d-dot to the fault-estimate error ``Cz e`` minimised with the gains'
+    norm).  Stage 2 keeps its P and finds the gains of the PD structure
+    nearest stage 1's with ``He(P (Abar_i - Lbar_i Cbar)) + 2 alpha P < 0``
+    and ``||Gamma_2|| <= bound``.  Returns stage 2's result, ``R_i``,
+    ``Gamma_2`` and the condition ``xi(alg, x, c, decay)``.
+    """
+    No, q = UD.shape
+    pr, p = C_R.shape[0], S.shape[0]
+    mu = np.asarray(mu, dtype=float)
+    lip = bool(np.any(mu > 0))
+    Cbar = np.hstack([C_R, np.zeros((pr, q))])
+    Abar = [np.block([[A, UD], [np.zeros((q, No + q))]]) for _, _, A in cases]
+    maps = [(np.vstack([GE, np.zeros((q, GE.shape[1]))]),
+             np.hstack([arg, np.zeros((arg.shape[0], q))]))
+            for GE, arg in terms]
+    brl = (np.vstack([np.zeros((No, q)), np.eye(q)]),
+           np.hstack([Cz, np.zeros((Cz.shape[0], q))]))
+    first = observer_lmi(
+        f"{title}, stage 1 (free gains)", [
+            (lab, j, Ab, Cbar) for (lab, j, _), Ab in zip(cases, Abar)],
+        maps[0][0], alpha, mu, 'Y', nrules, max_rate=max_rate,
+        maps=maps, disturbance=brl).solve(solver=solver, **options)
+    P = first.variables['P']
+    Pinv = np.linalg.inv(P)
+    free = [Pinv @ first.variables[f"Y{j}"] for j in range(nrules)]
+
+    lp = LMIProblem(f"{title}, stage 2 (common Gamma_2, P fixed)")
+    lp.scalar('t')
+    lp.matrix('Gamma', (q, p))
+    for j in range(nrules):
+        lp.matrix(f"R{j}", (No, pr))
+    if lip:
+        lp.scalar('kappa')
+        lp.positive('kappa > 0', lambda alg, x: alg.scale(x['kappa'],
+                                                          np.eye(1)))
+
+    def gain(alg, x, j):
+        return alg.block([[x[f"R{j}"]], [alg.mm(x['Gamma'], S)]])
+
+    def xi(alg, x, c, decay):
+        body = alg.he(alg.mm(P, Abar[c]) - alg.mm(
+            P, gain(alg, x, cases[c][1]), Cbar)) + 2 * decay * P
+        GE, arg = maps[c]
+        return lipschitz_block(alg, x, body, P @ GE, mu[c] if lip else None,
+                               GE.shape[1], arg)
+
+    for c, (lab, _, _) in enumerate(cases):
+        lp.negative(label, lambda alg, x, c=c: xi(alg, x, c, alpha), rule=lab)
+    for j in range(nrules):
+        lp.positive(f"||[R'_{j}; Gamma_2 S] - stage 1's gain|| <= t",
+                    lambda alg, x, j=j: alg.block([
+                        [alg.scale(x['t'], np.eye(pr)),
+                         (gain(alg, x, j) - free[j]).T],
+                        [gain(alg, x, j) - free[j],
+                         alg.scale(x['t'], np.eye(No + q))]]), strict=False)
+    lp.positive(f"||Gamma_2|| <= {gamma_bound:g}", lambda alg, x: alg.block([
+        [gamma_bound * np.eye(p), x['Gamma'].T],
+        [x['Gamma'], gamma_bound * np.eye(q)]]), strict=False)
+    lp.minimize(lambda alg, x: x['t'])
+    res = lp.solve(solver=solver, **options)
+    x = res.variables
+    x['P'] = P
+    Gamma2 = x['Gamma']
+    R = [x[f"R{j}"] - UD @ Gamma2 @ S for j in range(nrules)]
+    res.checks = first.checks + res.checks
+    res.info['steps'] = [first.to_dict()]
+    # Stage 1's L2 bound (stage 2 moves the gains by t).
+    res.info['attenuation'] = float(np.sqrt(max(first.variables['g'], 0.0)))
+    res.info['gain_change'] = float(x['t'])
+    return res, R, Gamma2, xi
+
+
+def _error_matrix(A, R, C_R, C_G, UD, Gamma2):
+    """The PD law's error matrix on ``[e; e_d]`` (eq. 78, rho = 0); the
+    law reads ``C_G e``."""
+    M = A - R @ C_R
+    G = Gamma2 @ C_G
+    return np.block([[M, UD], [-G @ (np.eye(M.shape[0]) + M), -G @ UD]])
+
+
+def _coupled_checks(cases, R, C_R, C_G, UD, Gamma2, tag=''):
+    """Independent check of a coupled design: the error matrix of the law
+    as the block runs it, Hurwitz at every case."""
+    checks = []
+    for lab, j, A in cases:
+        worst = float(np.max(np.linalg.eigvals(_error_matrix(
+            A, R[j], C_R, C_G, UD, Gamma2)).real))
+        checks.append(Check(f"{tag}PD error dynamics Hurwitz", lab, worst,
+                            True, worst < 0))
+    return checks
+
+
+def _coupled_sigma(xi, x, cases, rho_label):
+    """``lambda_min(-Xi)`` per case (Xi without the decay term)."""
+    return {f"{lab},rho={rho_label:g}": float(-np.linalg.eigvalsh(
+        (lambda m: 0.5 * (m + m.T))(xi(NUMPY_ALGEBRA, x, c, 0.0)))[-1])
+        for c, (lab, _, _) in enumerate(cases)}
+
+
 def _sigma(xi, x, nrules, acts, rhos, names):
     """``lambda_min(-Xi)`` per rule and vertex (Xi without its tau I)."""
     sigma = {}
@@ -386,7 +594,8 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
                        active=None, rate_range=(0.0, 0.0), gamma_bound=10.0,
                        d1=0.0, reduce=True, coupling_tol=1e-3,
                        output_scale=None, state_scale=None, standby=False,
-                       solver='clarabel', **options):
+                       form='auto', max_rate=None, solver='clarabel',
+                       **options):
     """Gains of the adaptive augmented observer (Theorem 3, eq. 70).
 
     Parameters
@@ -451,6 +660,25 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
         (``nonlinear`` scenario, 30 ms from onset to alarm) the V fault
         estimate's RMSE is 3.4 instead of 4.5 m/s at decay 0.1, but 15.7
         instead of 1.8 m/s at decay 0.5 with the curvature terms.
+    form : {'auto', 'diagonal', 'coupled'}, optional
+        Lyapunov function of eq. (70).  ``'diagonal'`` is the paper's
+        ``P_e = diag(P_1, P_2)``, solved in two steps (R_i, then Gamma_2
+        with M_i fixed).  It needs the disturbance in the derivative of
+        the residual the law reads (``C_au U D`` of full column rank);
+        where a faulty sensor hides it (a fault on the sensor of the
+        state d drives: q on the winged cone) it has no solution.
+        ``'coupled'`` solves R_i and Gamma_2 together in one LMI with the
+        coupled function ``V = e' P_1 e + z' Pi z`` on ``e - U D z`` and
+        ``z = e_d + Gamma_2 C_au e``, with the whole error decaying at
+        `decay` and the margin maximised (departure D32); it needs
+        ``rate_range = (0, 0)``.  ``'auto'`` (default) uses the diagonal
+        form where d reaches the law and falls back to the coupled one
+        when the diagonal form is infeasible (``info['form']`` says which
+        was solved, ``info['diagonal_infeasible']`` why).
+    max_rate : float, optional
+        Coupled form only: no mode of the frozen error dynamics faster
+        than ``-max_rate`` (an LMI region), so that maximising the margin
+        does not make the estimator stiff.
     solver : str, optional
     **options
         Passed to `LMIProblem.solve`.
@@ -493,6 +721,10 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
                          f"rho_max, got {rate_range!r}")
     if not gamma_bound > 0:
         raise ValueError(f"'gamma_bound' must be positive, got {gamma_bound}")
+    if max_rate is not None and not (np.isfinite(number(
+            max_rate, 'max_rate')) and max_rate > alpha):
+        raise ValueError(f"'max_rate' must exceed 'decay' ({alpha:g}), got "
+                         f"{max_rate!r}")
     mu = base.lipschitz
     UD = U @ D
     Syi = scl.law_Syi
@@ -505,86 +737,102 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
     check_decay([(lab, To @ A @ To.T, C @ To.T) for lab, A, C in pairs],
                 alpha, "Theorem 3 (augmented observer)")
 
-    # Step 1: R_i with Z_i = P1 R_i, robust over the activations, on the
-    # observable part (T_o = I when the augmented pair is observable).
     lip = bool(np.any(mu > 0))
     # g_i enters through U S_x^-1 and reads x = S_x [I 0] T_o' e_o.
     Sel = scl.Sx @ np.hstack([np.eye(n), np.zeros((n, N - n))])
     Ug = U @ scl.Sxi
-    lp1 = observer_lmi(
-        "Theorem 3 step 1 (e_au dynamics, Z_i = P_1 R_i)",
-        [(f"{nm}@{s:g}", i, To @ (UA[i] + s * UAs) @ To.T, Cau @ To.T)
-         for i, nm in enumerate(base.names) for s in acts], To @ U, alpha,
-        [mu[i] for i in range(r) for _ in acts], 'Z', r,
-        maps=[base.lipschitz_terms(i, To @ Ug, Sel @ To.T) for i in range(r)
-              for _ in acts])
-    step1 = lp1.solve(solver=solver, **options)
-    P1i = np.linalg.inv(step1.variables['P'])
-    # No gain into the unobservable subspace: R = T_o' R~.
-    R = [To.T @ P1i @ step1.variables[f"Z{i}"] for i in range(r)]
+    rhos = sorted({rho_lo, rho_hi})
+    labels = [(f"{nm}@{s:g}", i) for i, nm in enumerate(base.names)
+              for s in acts]
+    cases = [(lab, i, To @ (UA[i] + s * UAs) @ To.T)
+             for (lab, i), s in zip(labels, acts * r)]
+    terms = [base.lipschitz_terms(i, To @ Ug, Sel @ To.T) for _, i in labels]
+    CG = Syi @ Cau @ To.T
+    fallback = form == 'auto' and rhos == [0.0]
+    form = _form(form, rate_range, CG, To @ UD)
+    why = None
+    if form == 'diagonal':
+        try:
+            out = _diagonal_design(
+                ("Theorem 3 step 1 (e_au dynamics, Z_i = P_1 R_i)",
+                 "Theorem 3, eq. (70) consistent form (step 2)"), cases,
+                Cau, To, U, UD, Cau, Syi, UA, UAs, mu, lip, acts, rhos, base, gamma_bound, alpha, terms,
+                [base.lipschitz_terms(i, scl.Sxi, Sel @ To.T)
+                 for i in range(r)], solver, options)
+        except InfeasibleDesignError as exc:
+            if not fallback:
+                raise
+            # The paper's block-diagonal Lyapunov function is a sufficient
+            # condition only: try the coupled one before giving up.
+            why = str(exc)
+            form = 'coupled'
+    if form == 'coupled':
+        out = _coupled_design(
+            "Theorem 3", cases, Cau @ To.T, Syi, Syi, To, To @ UD,
+            _zero_fault_rows(n, N) @ To.T, r, alpha,
+            [mu[i] for _, i in labels], terms, gamma_bound, max_rate, solver,
+            options)
+    res, R, Gamma2, sigma, extra, checks = out
+    if form == 'coupled':
+        # d-dot enters z: V-dot <= -sigma |e|^2 + 2 |e| ||P [0; I]|| d1.
+        beta = float(np.linalg.norm(res.variables['P'][:, -q:], 2))
+        eta2 = float(2 * beta ** 2 * d1 ** 2 / min(sigma.values()))
+        bound = max(4 * beta ** 2 * d1 ** 2 / s_ ** 2
+                    for s_ in sigma.values())
+    else:
+        eta2 = float(d1 ** 2 / res.variables['tau'])
+        bound = max(eta2 / s_ for s_ in sigma.values())
     M = [UA[i] - R[i] @ Cau for i in range(r)]     # M_i (structure off)
     Ms = UAs
-
-    # Step 2: the full condition with M fixed, over rho and activations.
-    rhos = sorted({rho_lo, rho_hi})
-    res, xi = _adaptation_step(
-        "Theorem 3, eq. (70) consistent form (step 2)",
-        'eq. (70)/(84), consistent form', M, Ms, To, U, UD, Cau, Syi, mu,
-        lip, acts, rhos, base.names, gamma_bound,
-        [base.lipschitz_terms(i, scl.Sxi, Sel @ To.T) for i in range(r)],
-        solver, options)
-    Gamma2 = res.variables['L'] @ Syi
-    sigma = _sigma(xi, res.variables, r, acts, rhos, base.names)
-    tau = res.variables['tau']
-    S2 = tau * np.eye(q)
-    eta2 = float(d1 ** 2 / tau)
     res.gains.update(
         M=M, M_s=Ms, R=R, N=[R[i] + M[i] @ V for i in range(r)],
         N_s=Ms @ V, Gamma2=Gamma2, U=U, V=V, C_au=Cau, D=D)
-    res.variables.update(P2=np.eye(q), S2=S2, step1_P1=step1.variables['P'])
+    res.variables.update(extra)
     res.info.update(unobservable=dict(
         dimension=int(Tu.shape[1]),
         modes=[complex(m_) for m_ in modes]), projection=To,
-        sigma=sigma, eta2=eta2,
-                    bound=max(eta2 / s for s in sigma.values()),
-                    activations=acts, rate_range=(rho_lo, rho_hi),
-                    steps=[step1.to_dict()])
-    checks = step1.checks + res.checks
+        sigma=sigma, eta2=eta2, bound=bound, form=form,
+        activations=acts, rate_range=(rho_lo, rho_hi))
+    if why is not None:
+        res.info['diagonal_infeasible'] = why
     if standby:
         # Until the alarm every sensor corrects the estimate: the candidate
         # faults enter as the pseudo-measurement fbar = 0 (rows P_f).  U, V
         # and the state layout are the pair's, so xi, dhat and the filters
         # carry over when the block switches to the pair's gains.
         Cf = np.vstack([Cau, _zero_fault_rows(n, N)])
-        cases = [(f"{nm}@{s:g}", i, UA[i] + s * UAs, Cf)
-                 for i, nm in enumerate(base.names) for s in acts]
-        check_decay([(lab, A, C) for lab, _, A, C in cases], alpha,
+        check_decay([(lab, UA[i] + s * UAs, Cf)
+                     for (lab, i), s in zip(labels, acts * r)], alpha,
                     "Theorem 3 standby (all sensors)")
-        sb1 = observer_lmi(
-            "Theorem 3 standby, step 1 (all sensors, fbar = 0)", cases, U,
-            alpha, [mu[i] for i in range(r) for _ in acts], 'Z', r,
-            maps=[base.lipschitz_terms(i, Ug, Sel) for i in range(r)
-                  for _ in acts]).solve(solver=solver, **options)
-        Pi = np.linalg.inv(sb1.variables['P'])
-        R0 = [Pi @ sb1.variables[f"Z{i}"] for i in range(r)]
+        cases0 = [(lab, i, UA[i] + s * UAs)
+                  for (lab, i), s in zip(labels, acts * r)]
+        terms0 = [base.lipschitz_terms(i, Ug, Sel) for _, i in labels]
+        if form == 'diagonal':
+            sb, R0, G0, sigma0, _, checks0 = _diagonal_design(
+                ("Theorem 3 standby, step 1 (all sensors, fbar = 0)",
+                 "Theorem 3 standby, eq. (70) (step 2)"), cases0, Cf, np.eye(N), U, UD, Cau, Syi,
+                UA, UAs, mu, lip, acts, rhos, base, gamma_bound, alpha,
+                terms0, [base.lipschitz_terms(i, scl.Sxi, Sel)
+                         for i in range(r)], solver, options)
+        else:
+            sb, R0, G0, sigma0, _, checks0 = _coupled_design(
+                "Theorem 3 standby", cases0, Cf, np.hstack([
+                    Syi, np.zeros((p, N - n))]), Syi, np.eye(N), UD,
+                _zero_fault_rows(n, N), r, alpha, [mu[i] for _, i in labels],
+                terms0, gamma_bound, max_rate, solver, options)
         M0 = [UA[i] - R0[i] @ Cf for i in range(r)]
-        sb2, xi0 = _adaptation_step(
-            "Theorem 3 standby, eq. (70) (step 2)",
-            'eq. (70)/(84), consistent form', M0, Ms, np.eye(N), U, UD, Cau,
-            Syi, mu, lip, acts, rhos, base.names, gamma_bound,
-            [base.lipschitz_terms(i, scl.Sxi, Sel) for i in range(r)],
-            solver, options)
         res.gains['standby'] = dict(
             M=M0, N=[R0[i][:, :p] + M0[i] @ V for i in range(r)], R=R0,
-            Gamma2=sb2.variables['L'] @ Syi)
-        res.info['standby'] = dict(
-            sigma=_sigma(xi0, sb2.variables, r, acts, rhos, base.names),
-            steps=[sb1.to_dict(), sb2.to_dict()])
-        checks += _tagged(sb1.checks + sb2.checks, 'standby')
+            Gamma2=G0)
+        res.info['standby'] = dict(sigma=sigma0, steps=sb.info['steps'] + [
+            sb.to_dict()])
+        checks += _tagged(checks0, 'standby')
     res.checks = checks
     scl.physical(res.gains)
     res.gains['D'] = scl.Sx @ D
     res.info['projection'] = scl.projection(Tu, default=To)
+    # x_au = diag(scaling) x_au,s: the coordinates it was solved in.
+    res.info['scaling'] = np.diag(scl.T).copy()
     return res.require_ok()
 
 

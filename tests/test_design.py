@@ -8,7 +8,7 @@ import pytest
 import design
 from ftc import hfv
 import fuzzyt2
-from design import InfeasibleDesignError
+from design import InfeasibleDesignError, StructuralInfeasibilityError
 from fuzzyt2.examples import paper_two_rule_system
 
 cp = pytest.importorskip("cvxpy")
@@ -275,9 +275,44 @@ def test_literal_paper_augmentation_cannot_beat_open_loop_decay():
         design.augmented_observer(sys, [0, 0, 0, 0, 1.0], decay=0.1,
                                   reduce=False)
     # Reduced: with C_au = [C I] every state mode is unobservable; the
-    # disturbance then acts on unobservable states only and step 2 fails.
+    # disturbance then acts on unobservable states only: the paper's
+    # block-diagonal form fails in step 2, the coupled form in its first
+    # stage (no gain of any structure estimates d).
     with pytest.raises(InfeasibleDesignError, match="step 2"):
+        design.augmented_observer(sys, [0, 0, 0, 0, 1.0], decay=0.1,
+                                  form='diagonal')
+    with pytest.raises(InfeasibleDesignError, match="coupled form.*stage 1"):
         design.augmented_observer(sys, [0, 0, 0, 0, 1.0], decay=0.1)
+
+
+def test_a_hidden_disturbance_gets_the_coupled_form():
+    # A faulty q sensor: d drives q-dot, and its first effect on y_q is
+    # indistinguishable from the q fault's (C_au U D = 0).  The paper's
+    # block-diagonal form is refused as structural; the coupled form is
+    # solved and the law's own error matrix (eq. 78) is Hurwitz.
+    sys = paper_two_rule_system()
+    D = np.array([0, 0, 0, 0, np.pi / 60])
+    F = np.zeros((5, 1))
+    F[4, 0] = 1
+    with pytest.raises(StructuralInfeasibilityError, match="C_au U D"):
+        design.augmented_observer(sys, D, F=F, decay=0.02, lipschitz=0.01,
+                                  form='diagonal')
+    res = design.augmented_observer(sys, D, F=F, decay=0.02, lipschitz=0.01)
+    assert res.info['form'] == 'coupled'
+    g = res.gains
+    UD, C, G = g['U'] @ g['D'], g['C_au'], g['Gamma2']
+    np.testing.assert_allclose(C @ UD, 0, atol=1e-12)
+    assert np.linalg.norm(G) <= 10.0 * (1 + 1e-6)
+    for M in g['M']:
+        Ae = np.block([[M, UD], [-G @ C @ (np.eye(len(M)) + M), -G @ C @ UD]])
+        # The whole error decays at the requested rate.
+        assert np.linalg.eigvals(Ae).real.max() < -0.02
+    assert all(s > 0 for s in res.info['sigma'].values())
+    with pytest.raises(ValueError, match="needs rate_range"):
+        design.augmented_observer(sys, D, F=F, decay=0.02, lipschitz=0.01,
+                                  form='coupled', rate_range=(0.0, 1.0))
+    with pytest.raises(ValueError, match="'form' must be one of"):
+        design.augmented_observer(sys, D, F=F, form='full')
 
 
 def test_unstable_unobservable_modes_are_refused():
