@@ -13,15 +13,18 @@ STATES = ['x1', 'x2', 'x3', 'x4']
 
 @pytest.fixture(scope='module')
 def method():
-    # The disturbance enters x1, so no estimator separates it from a
-    # fault on sensor x1: the first sets, (0,) and (0, k), have none.
+    # The disturbance enters x1, so with the paper's block-diagonal form
+    # of Theorem 3 (form='diagonal') it cannot be told from a fault on
+    # sensor x1 in the derivative of the residual: the first sets, (0,)
+    # and (0, k), have no estimator (the coupled form, D32, has one).
     model = four_sensor_model()
     md = design.method_designs(
         model, [1.0, 0.0, 0.0, 0.0], faults=2,
         nominal_options=dict(active=0.0),
         detection_options=dict(decay=0.3, active=0.0),
         bank_options=dict(decay=0.3, active=0.0),
-        estimator_options=dict(decay=0.2), pi_options=dict(decay=0.2),
+        estimator_options=dict(decay=0.2, form='diagonal'),
+        pi_options=dict(decay=0.2),
         ftc_options=dict(active=0.0), labels=STATES)
     return model, md
 
