@@ -19,6 +19,13 @@ With an estimator designed on the observable part (Theorem 3 with
 unobservable marginal modes), (99) and (104) are posed on that part
 ``e_o = T_o e_au``: the unobservable error stays at rest.
 
+With an estimator of Theorem 3's coupled form (departure D32), whose
+``e_au`` is stable only together with the disturbance error, (99) and
+(104) are posed on ``[e_au; z]``, ``z = e_d + Gamma_2 C_au e_au``, with
+the law's error matrix ``[[M - U D Gamma_2 C_au, U D], [-Gamma_2 C_au,
+0]]``.  Both are solved in the coordinates the estimator was solved in
+(``estimator.info['scaling']``).
+
 ``h`` always exists once (99) and (102) hold; its value measures how much
 the estimator must dominate the tracking loop.
 """
@@ -112,18 +119,34 @@ def ftc_conditions(model, nominal, estimator, Gamma3=None, Gamma4=None,
         raise ValueError(f"'d0' must be a nonnegative number, got {d0}")
     mu = v.lipschitz
     Mt = [M[i] + active * Ms for i in range(r)]
+    t = np.asarray(estimator.info.get('scaling', np.ones(N)), dtype=float)
+    To = estimator.info.get('projection')
+    Sel = np.eye(n, N)                 # the state part of e_au
+    if estimator.info.get('form') == 'coupled':
+        # Theorem 3's coupled form (departure D32) stabilises e_au only
+        # together with the disturbance error: (99) is posed on [e_au; z],
+        # z = e_d + Gamma_2 C_au e_au, with the law's error matrix.
+        G2 = estimator.gains['Gamma2']
+        UD = U @ D
+        Mt = [np.block([[m_ - UD @ G2 @ Cau, UD],
+                        [-G2 @ Cau, np.zeros((q, q))]]) for m_ in Mt]
+        U = np.vstack([U, np.zeros((q, n))])
+        Xi = np.hstack([Xi, np.zeros((Xi.shape[0], q))])
+        Sel = np.hstack([Sel, np.zeros((n, q))])
+        t = np.concatenate([t, np.ones(q)])
+        if To is not None:
+            To = la.block_diag(To, np.eye(q))
+        N += q
     # (99) and (104) are posed in the coordinates the estimator was solved
     # in, e_au = T e_s: in the model's units the winged cone's M mixes
     # 1e3 with 1e-5 and (99) fails numerically.
-    t = np.asarray(estimator.info.get('scaling', np.ones(N)), dtype=float)
     T, Ti = np.diag(t), np.diag(1.0 / t)
     Mt = [Ti @ m_ @ T for m_ in Mt]
     U = Ti @ U
     Xi = Xi @ T
-    Sel = np.eye(n, N) @ T             # the state part of e_au
+    Sel = Sel @ T
     # A reduced estimator (Theorem 3 on the observable part) leaves the
     # unobservable directions at rest: (99) and (104) hold on e_o = T_o e.
-    To = estimator.info.get('projection')
     if To is not None and To.shape[0] < N:
         Tu = la.orth(Ti @ la.null_space(To))
         To = la.null_space(Tu.T).T

@@ -203,6 +203,8 @@ def _recorded(record, key, fn, variants=None):
             continue
         record[key] = dict(feasible=True, margin=float(res.margin),
                            solve_time_s=time.perf_counter() - start)
+        if 'form' in res.info:          # Theorem 3: which Lyapunov form
+            record[key]['form'] = res.info['form']
         if variants is not None and len(variants) > 1:
             record[key].update(variant=k, rejected=tried)
         return res

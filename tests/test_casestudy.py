@@ -38,6 +38,21 @@ def test_every_design_of_the_method_is_verified(paper_run):
     assert results['isolation']['isolable']
 
 
+def test_theorem3_and_ftc_for_the_sets_whose_q_fault_hides_the_disturbance(
+        paper_run):
+    d = paper_run[0]['design']
+    # The pitch disturbance drives q-dot: with the q sensor faulty the
+    # paper's block-diagonal form has no solution; the coupled one does.
+    for name in ('q', 'V&q', 'gamma&q', 'h&q', 'alpha&q'):
+        assert d[f'theorem3[{name}]']['feasible'], name
+        assert d[f'theorem3[{name}]']['form'] == 'coupled', name
+        assert d[f'ftc[{name}]']['feasible'], name
+    # Where d reaches the law the paper's form is kept.
+    for name in ('V&h', 'V', 'gamma&alpha'):
+        assert d[f'theorem3[{name}]']['form'] == 'diagonal', name
+        assert d[f'ftc[{name}]']['feasible'], name
+
+
 def test_alarm_within_a_second_of_the_first_fault(paper_run):
     det = paper_run[0]['detection']
     assert det['false_alarms'] == 0

@@ -308,6 +308,11 @@ def test_a_hidden_disturbance_gets_the_coupled_form():
         # The whole error decays at the requested rate.
         assert np.linalg.eigvals(Ae).real.max() < -0.02
     assert all(s > 0 for s in res.info['sigma'].values())
+    # The FTC conditions hold on the estimator's whole error [e_au; z].
+    nom = design.nominal_controller(sys, active=0.0)
+    ftc_ = design.ftc_conditions(sys, nom, res, lipschitz=0.01, active=0.0)
+    assert ftc_.variables['P_f2'].shape == (7, 7)
+    assert all(d > 0 for d in ftc_.info['delta']) and ftc_.info['h'] > 0
     with pytest.raises(ValueError, match="needs rate_range"):
         design.augmented_observer(sys, D, F=F, decay=0.02, lipschitz=0.01,
                                   form='coupled', rate_range=(0.0, 1.0))
