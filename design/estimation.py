@@ -838,8 +838,8 @@ def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
 
 def pi_observer(model, D, F=None, decay=0.1, lipschitz=None, active=None,
                 reduce=True, coupling_tol=1e-3, output_scale=None,
-                state_scale=None, standby=False, solver='clarabel',
-                **options):
+                state_scale=None, standby=False, attenuation=None,
+                solver='clarabel', **options):
     """Baseline PI observer: the augmented observer with a constant-d model.
 
     The disturbance estimate integrates the output error,
@@ -860,6 +860,13 @@ state_scale, standby, solver
         As in `augmented_observer`.
     decay : float, optional
         Decay rate alpha of the augmented error ``[e_au; e_d]``.
+    attenuation : float, optional
+        Weight w of a bounded-real block in the objective: the L2 gain
+        ``sqrt(g)`` from ``d-dot`` to the error of the disturbance
+        estimate is bounded and ``w g`` minimised with the gains' norm
+        (``info['attenuation']``).  Without it the baseline
+        has the smallest gains that meet `decay`, which on a disturbance
+        faster than `decay` estimates little of it.
     **options
         Passed to `LMIProblem.solve`.
 
@@ -888,6 +895,11 @@ state_scale, standby, solver
     n, p, r = base.nstates, base.noutputs, base.nrules
     q = D.shape[1]
     N = Cau.shape[1]
+    weight = None if attenuation is None else number(attenuation,
+                                                     'attenuation')
+    if weight is not None and not weight > 0:
+        raise ValueError(f"'attenuation' must be positive, got "
+                         f"{attenuation!r}")
     Abar = [np.block([[ua, U @ D], [np.zeros((q, N + q))]]) for ua in UA]
     Abar_s = np.block([[UAs, np.zeros((N, q))], [np.zeros((q, N + q))]])
     Cbar = np.hstack([Cau, np.zeros((p, q))])
@@ -910,8 +922,15 @@ state_scale, standby, solver
          for i, nm in enumerate(base.names) for s in acts], To @ Ubar, alpha,
         [mu[i] for i in range(r) for _ in acts], 'Y', r,
         maps=[base.lipschitz_terms(i, To @ Ubar @ scl.Sxi, Sel @ To.T)
-              for i in range(r) for _ in acts])
+              for i in range(r) for _ in acts],
+        disturbance=None if weight is None else (
+            To @ np.vstack([np.zeros((N, q)), np.eye(q)]),
+            np.hstack([np.zeros((q, N)), np.eye(q)]) @ To.T),
+        attenuation_weight=1.0 if weight is None else weight)
     res = lp.solve(solver=solver, **options)
+    if weight is not None:
+        res.info['attenuation'] = float(np.sqrt(max(res.variables['g'],
+                                                    0.0)))
     Pi = np.linalg.inv(res.variables['P'])
     Lbar = [To.T @ Pi @ res.variables[f"Y{i}"] @ Syi for i in range(r)]
     R = [lb[:N] for lb in Lbar]

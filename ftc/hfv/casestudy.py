@@ -119,7 +119,7 @@ def design_key(sc):
 _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
                      'thresholds', 'margin', 'false_alarm', 'fault_scale',
                      'fault_band', 'fault_ramp', 'hold', 'attenuation',
-                     'evaluation', 'tau')
+                     'pi_attenuation', 'evaluation', 'tau')
 
 
 def design_case(sc, solver='clarabel', progress=None):
@@ -199,11 +199,15 @@ def design_case(sc, solver='clarabel', progress=None):
                  output_scale=scale, state_scale=scale, standby=standby),
             dict(decay=diag['estimator_decay'], active=acts,
                  output_scale=scale, standby=standby)],
+        # diagnosis.pi_attenuation > 0: the PI baseline also bounds its
+        # gain from d-dot to its disturbance error.
         pi_options=[
             dict(decay=diag['estimator_decay'], active=acts,
-                 output_scale=scale, state_scale=scale, standby=standby),
+                 output_scale=scale, state_scale=scale, standby=standby,
+                 attenuation=diag['pi_attenuation'] or None),
             dict(decay=diag['estimator_decay'], active=acts,
-                 standby=standby)],
+                 standby=standby,
+                 attenuation=diag['pi_attenuation'] or None)],
         ftc_options=dict(active=act, state_scale=scale),
         analysis_options=dict(state_scale=scale, output_scale=scale,
                               band=tuple(diag['fault_band']), active=acts),

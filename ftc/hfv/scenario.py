@@ -324,7 +324,7 @@ def parse_scenario(data, source='scenario'):
                                'estimator_decay', 'standby', 'thresholds',
                                'margin', 'false_alarm', 'fault_scale',
                                'fault_band', 'fault_ramp', 'settle',
-                               'attenuation'))
+                               'attenuation', 'pi_attenuation'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
                            'diagnosis.evaluation', ('raw', 'lowpass', 'rms')),
@@ -357,7 +357,13 @@ def parse_scenario(data, source='scenario'):
                            'diagnosis.fault_ramp', positive=True),
         settle=_number(diag.get('settle', 2.0), 'diagnosis.settle', 0.0),
         attenuation=_flag(diag.get('attenuation', True),
-                          'diagnosis.attenuation'))
+                          'diagnosis.attenuation'),
+        # Weight of the PI baseline's bound on the gain from d-dot to its
+        # disturbance error (0, the default: the smallest gains that meet
+        # the decay; on `paper` a weight of 1 did not help, the V&h
+        # baseline is solved in the model's units).
+        pi_attenuation=_number(diag.get('pi_attenuation', 0.0),
+                               'diagnosis.pi_attenuation', 0.0))
     if not out['diagnosis']['false_alarm'] < 0.5:
         raise ScenarioError("scenario: 'diagnosis.false_alarm' must be "
                             "below 0.5")
