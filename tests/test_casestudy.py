@@ -212,18 +212,22 @@ def test_the_repr_pattern_sees_reprs():
         assert not PYTHON_REPR.search(fine), fine
 
 
-def test_report_renders_in_headless_chromium(paper_run, tmp_path):
+def _chromium(tmp_path):
     import shutil
-    import subprocess
     browser = shutil.which('chromium') or shutil.which('chromium-browser')
     if browser is None:
         pytest.skip("Chromium is not installed")
+    return [browser, '--headless', '--no-sandbox', '--disable-gpu',
+            '--disable-background-networking', '--no-first-run',
+            '--disable-component-update', '--disable-sync',
+            '--disable-quic', f'--user-data-dir={tmp_path / "profile"}']
+
+
+def test_report_renders_in_headless_chromium(paper_run, tmp_path):
+    import subprocess
+    flags = _chromium(tmp_path)
     results, case = paper_run
     paths = hfv.write_outputs(results, case, tmp_path)
-    flags = [browser, '--headless', '--no-sandbox', '--disable-gpu',
-             '--disable-background-networking', '--no-first-run',
-             '--disable-component-update', '--disable-sync',
-             '--disable-quic', f'--user-data-dir={tmp_path / "profile"}']
     # As a colleague reads it: a wide screen and a narrow one.
     for width in (1400, 700):
         shot = tmp_path / f'shot{width}.png'
@@ -245,6 +249,72 @@ def test_report_renders_in_headless_chromium(paper_run, tmp_path):
     leaks = [text[max(0, m.start() - 40):m.end() + 40]
              for m in PYTHON_REPR.finditer(text)]
     assert not leaks, "Python reprs in the report:\n" + "\n".join(leaks)
+
+
+class _MathText:
+    """The text of a rendered page outside KaTeX's MathML copies (whose
+    annotations keep the TeX source), and its KaTeX elements."""
+
+    def __init__(self, dom):
+        import html.parser
+        outer = self
+
+        class Parser(html.parser.HTMLParser):
+            def handle_starttag(self, tag, attrs):
+                classes = (dict(attrs).get('class') or '').split()
+                outer.skip += tag in ('style', 'script', 'math')
+                outer.katex += 'katex' in classes
+                outer.display += 'katex-display' in classes
+                outer.errors += 'katex-error' in classes
+
+            def handle_endtag(self, tag):
+                outer.skip -= tag in ('style', 'script', 'math')
+
+            def handle_data(self, data):
+                if not outer.skip:
+                    outer.parts.append(data)
+        self.parts, self.skip = [], 0
+        self.katex = self.display = self.errors = 0
+        Parser().feed(dom)
+        self.text = ' '.join(self.parts)
+
+
+def test_report_equations_are_rendered_offline(paper_run, tmp_path):
+    import subprocess
+    flags = _chromium(tmp_path)
+    results, case = paper_run
+    paths = hfv.write_outputs(results, case, tmp_path)
+    page = paths['report'].read_text()
+    # Self-contained: KaTeX and its fonts are inlined, nothing is fetched.
+    assert re.search(r'(src|href)\s*=\s*"(https?:)?//|url\((https?:)?//|'
+                     r'@import', page.split('<script id="katex-js">')[0]) \
+        is None
+    assert 'data:font/woff2;base64,' in page
+    source = _MathText(page)
+    # Before rendering: TeX between \[ \] (display) and \( \) (inline).
+    ndisplay = source.text.count('\\[')
+    ninline = source.text.count('\\(')
+    assert ndisplay >= 20 and ninline >= 40
+    for needle in (r'\hat G - 2X', r'2\alpha P', r'C_i^{ks}',
+                   r'-(1+\rho)\Gamma_2', r'P_{f2}', r'\varsigma',
+                   r'J(t) = \beta J_0(t) + \varepsilon',
+                   r'J_j = m\, \bar r_j'):
+        assert needle in source.text, needle
+    dom = subprocess.run(flags + ['--dump-dom', paths['report'].as_uri()],
+                         check=True, timeout=120, capture_output=True,
+                         text=True).stdout
+    shown = _MathText(dom)
+    # Every equation became KaTeX markup, none failed to parse, and no TeX
+    # or delimiter is left in the text a reader sees.
+    assert shown.errors == 0
+    assert shown.display == ndisplay
+    assert shown.katex == ndisplay + ninline
+    leftover = re.findall(r'\\[\[\]()]|\\[A-Za-z]+|\$', shown.text)
+    assert not leftover, leftover[:10]
+    for title in ('Theorem 1 (eq. 15)', 'Theorem 2 (eq. 32)',
+                  'Eq. (51): the isolation bank', 'Theorem 3',
+                  'The PI observer', 'FTC conditions', 'Thresholds: the rule'):
+        assert title in shown.text, title
 
 
 def test_run_command_errors_are_one_line(tmp_path, capsys):

@@ -5,7 +5,9 @@
 ``scenario.toml`` and a self-contained ``report.html`` (figures embedded)
 rendered by jinja2 with autoescaping, for a colleague who did not run it:
 provenance (date, versions, commit, the paper's citation), the model and
-its operating points, each design with its conditions, status, relative
+its operating points, each design with its conditions (as equations,
+rendered offline by the KaTeX copy in ``templates/katex``, inlined with
+its fonts: see `ftc.hfv._equations`), status, relative
 margin and why it failed (a structural verdict of the analysis or the
 solver), the gains, the thresholds of every observer and sensor, the
 eigenvalues of the observers and of the closed loop of each rule before
@@ -23,6 +25,7 @@ name), ``designs.json`` (their index: shape, unit, what) and
 
 import base64
 import datetime
+import functools
 import io
 import json
 import platform
@@ -32,10 +35,39 @@ from pathlib import Path
 from typing import Any
 
 import jinja2
+import markupsafe
 import numpy as np
+
+from ._equations import design_equations, threshold_equations
 
 __all__ = ['write_outputs', 'write_exports', 'make_figures', 'provenance',
            'scenario_toml', 'fmt', 'CITATION']
+
+
+#: Where the bundled KaTeX (MIT licence, version in its README) lives.
+_KATEX = Path(__file__).resolve().parent / 'templates' / 'katex'
+_FONT_SRC = re.compile(r'src:url\(fonts/([\w-]+)\.woff2\) format\("woff2"\)'
+                       r'(?:,url\([^)]*\) format\("[\w-]+"\))*')
+
+
+@functools.lru_cache(maxsize=1)
+def _katex():
+    """KaTeX's script, its auto-render extension and its style sheet with
+    the fonts inlined as data URIs: the report renders its equations
+    without a network."""
+    def font(match):
+        data = (_KATEX / 'fonts' / f"{match.group(1)}.woff2").read_bytes()
+        return ('src:url(data:font/woff2;base64,' +
+                base64.b64encode(data).decode('ascii') + ') format("woff2")')
+    css, n = _FONT_SRC.subn(font, (_KATEX / 'katex.min.css').read_text())
+    if n == 0 or 'url(fonts/' in css:
+        raise RuntimeError("the bundled KaTeX style sheet has an unexpected "
+                           "form: its fonts could not be inlined")
+    js = (_KATEX / 'katex.min.js').read_text()
+    auto = (_KATEX / 'auto-render.min.js').read_text()
+    if '</script' in js + auto or '</style' in css:
+        raise RuntimeError("the bundled KaTeX cannot be inlined")
+    return dict(css=css, js=js, autorender=auto)
 
 
 def _json_default(obj):
@@ -856,7 +888,9 @@ def write_outputs(results: dict, case: Any, out: 'str | Path',
                 for (x, u), rule in zip(case.info['points'], model.rules)],
         observers=[dict(name=o.name.replace('y_', ''), method=o.method,
                         reason=o.reason) for o in case.bank],
-        scenario_toml=toml_text)
+        scenario_toml=toml_text, equations=design_equations(case),
+        threshold_equations=threshold_equations(case),
+        katex={k: markupsafe.Markup(v) for k, v in _katex().items()})
     paths['report'] = out / 'report.html'
     paths['report'].write_text(html)
     paths.update(write_exports(results, case, out))
