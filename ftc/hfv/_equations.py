@@ -48,6 +48,13 @@ def _lipschitz(on: bool, P: str, G: str) -> tuple[str, str, str]:
     return (r" + \kappa \mu_i^2 W_i", P + G, r"-\kappa I")
 
 
+#: The nonlinear term and its Lipschitz bound (Lemma 1 of the paper).
+_G_SYMBOL = (r"g_i = E_i \varphi_i(G_i x),\ \mu_i, W_i",
+             r"the rule's nonlinear term: \(\varphi_i\) is "
+             r"\(\mu_i\)-Lipschitz; \(W_i = G_i^{\top} G_i\) in the "
+             r"condition's coordinates")
+
+
 def _block(top: str, col: str, corner: str) -> str:
     if not col:
         return top + r" \prec 0"
@@ -140,7 +147,7 @@ def design_equations(case: Any) -> list[Section]:
     # With unknown-input decoupling the gains are designed for T A_i.
     Ad = r"T" + As if det_mode == 'decoupled' else As
     top = (_HE + r"\big(P" + Ad + r" + Y_i C_i\big) + 2\alpha P")
-    lt, col, corner = _lipschitz(lip_res, 'P', '')
+    lt, col, corner = _lipschitz(lip_res, 'P E_i', '')
     obs_lmi = _block(top + lt, col, corner)
     common = [
         r"\begin{bmatrix} \rho I & Y_i^{\top} \\ Y_i & \rho I "
@@ -194,8 +201,7 @@ def design_equations(case: Any) -> list[Section]:
         (r"h_i", "the normalised firing grade of rule i"),
     ]
     if lip_res:
-        obs_symbols.append((r"\mu_i, W_i", "Lipschitz constant of g_i and "
-                            "the weight of the state it reads"))
+        obs_symbols.append(_G_SYMBOL)
     obs_symbols.append((r"D, f_{\min}", "the disturbance direction and the "
                         "smallest fault of interest per sensor"))
     blocks.append(dict(
@@ -244,7 +250,7 @@ def design_equations(case: Any) -> list[Section]:
         display=[
             _block(_HE + r"\big(P_m \bar A_i + Y_i^{ks} C_i^{ks}\big) + "
                    r"2\alpha P_m" + _lipschitz(lip_res, '', '')[0],
-                   _lipschitz(lip_res, 'P_m', '')[1],
+                   _lipschitz(lip_res, 'P_m E_i', '')[1],
                    _lipschitz(lip_res, '', '')[2])
             + r", \qquad \bar A_i = " + As + r" \text{ or, reduced, } "
             r"T" + As + r"T^{\top}, \qquad C_i^{ks} \to C_i^{ks} T^{\top}",
@@ -269,8 +275,8 @@ def design_equations(case: Any) -> list[Section]:
     rho_text = (r"the plain PD law (\(\rho = 0\))"
                 if rates in ([], [(0.0, 0.0)]) else
                 r"\(\rho\) at the vertices of its range")
-    lt, col, corner = _lipschitz(lip, 'P_1 U', '')
-    lt2, col2, corner2 = _lipschitz(lip, 'P_e B_e', '')
+    lt, col, corner = _lipschitz(lip, 'P_1 U E_i', '')
+    lt2, col2, corner2 = _lipschitz(lip, 'P_e B_e E_i', '')
     blocks.append(dict(
         key='theorem3',
         title="Theorem 3 (eqs. 57-70): the adaptive augmented observer",
@@ -316,7 +322,7 @@ def design_equations(case: Any) -> list[Section]:
             (r"\Gamma_2", r"the adaptation gain (\(L = P_2 \Gamma_2\) is "
              r"solved for, with \(P_2 = I\))"),
             (r"\tau", "the margin maximised in step 2"),
-        ],
+        ] + ([_G_SYMBOL] if lip else []),
         note=r"Decay rate \(\alpha\) of step 1: "
              f"{sc['diagnosis']['estimator_decay']:g} 1/s."))
 
@@ -332,15 +338,16 @@ def design_equations(case: Any) -> list[Section]:
             r" 0 & 0 \end{bmatrix}, \quad \bar C = [C_{au} \;\; 0], \qquad "
             + _block(_HE + r"(P \bar A_i - Y_i \bar C) + 2\alpha P"
                      + _lipschitz(lip, '', '')[0],
-                     _lipschitz(lip, r'P \bar U', '')[1],
+                     _lipschitz(lip, r'P \bar U E_i', '')[1],
                      _lipschitz(lip, '', '')[2])
             + r", \qquad \begin{bmatrix} R_i \\ \Gamma_{I,i} \end{bmatrix} "
             r"= P^{-1} Y_i",
         ],
-        symbols=[(r"\Gamma_I", "the integral gain on the output error")],
+        symbols=[(r"\Gamma_I", "the integral gain on the output error")]
+        + ([(r"\bar U", r"\([U; 0]\)")] if lip else []),
         note=''))
 
-    lt, col, corner = _lipschitz(lip, r'P_{f2} U', '')
+    lt, col, corner = _lipschitz(lip, r'P_{f2} U E_i', '')
     d0 = sorted({float(r.info.get('d0', 0.0)) for r in md.ftc.values()
                  if r is not None})
     d0_text = (r" (here \(d_0 = 0\): the scenarios set \(\Gamma_3 = \Gamma_4 "
