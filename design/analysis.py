@@ -40,12 +40,20 @@ Examples
 (['y_x1', 'y_x2', 'y_x3', 'y_x4'], True)
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
 import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .models import vertices
+
+from .models import Model
 
 __all__ = ['Verdict', 'DiagnosabilityReport', 'diagnosability']
 
@@ -67,7 +75,7 @@ class Verdict:
     margin: float
     reason: str
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         return dict(possible=self.possible, margin=self.margin,
                     reason=self.reason)
 
@@ -103,11 +111,11 @@ class DiagnosabilityReport:
     estimable: dict = field(default_factory=dict)
     tol: float = 1e-9
 
-    def name(self, key):
+    def name(self, key: Sequence[int]) -> str:
         """'V&h' for the set (0, 2) of sensors V, gamma, h, ..."""
         return '&'.join(self.labels[k] for k in key)
 
-    def summary(self):
+    def summary(self) -> str:
         """A plain-text table of every verdict with its number."""
         lines = [f"scaling: states {self.state_scale.tolist()}, outputs "
                  f"{self.output_scale.tolist()}; 'no' below {self.tol:g}"]
@@ -123,7 +131,7 @@ class DiagnosabilityReport:
                              f"{v.margin:10.3g}  {v.reason}")
         return '\n'.join(lines)
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """Plain types, sets named by their sensors."""
         return dict(
             faults=self.faults, tol=self.tol,
@@ -150,9 +158,14 @@ def _scaled(vs, sx, sy):
                 (C * sx[None, :]) / sy[:, None]
 
 
-def diagnosability(model, faults=2, state_scale=None, output_scale=None,
-                   disturbance=None, band=(0.5, 2.0), active=(0.0, 1.0),
-                   labels=None, tol=1e-9, points=5):
+def diagnosability(model: Model, faults: int = 2,
+                   state_scale: ArrayLike | None = None,
+                   output_scale: ArrayLike | None = None,
+                   disturbance: ArrayLike | None = None,
+                   band: tuple[float, float] = (0.5, 2.0),
+                   active: Sequence[float] = (0.0, 1.0),
+                   labels: Sequence[str] | None = None, tol: float = 1e-09,
+                   points: int = 5) -> DiagnosabilityReport:
     """What a bank of observers can detect, isolate and estimate.
 
     Parameters

@@ -23,19 +23,30 @@ unobservable marginal modes), (99) and (104) are posed on that part
 the estimator must dominate the tracking loop.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 import scipy.linalg as la
+from numpy.typing import ArrayLike
 
 from .lmi import LMIProblem, lipschitz_block
 from .models import vertices
 from .result import Check, DesignResult
 
+from .models import Model
+
 __all__ = ['ftc_conditions']
 
 
-def ftc_conditions(model, nominal, estimator, Gamma3=None, Gamma4=None,
-                   d0=0.0, lipschitz=None, active=1.0, state_scale=None,
-                   solver='clarabel', **options):
+def ftc_conditions(model: Model, nominal: DesignResult,
+                   estimator: DesignResult, Gamma3: ArrayLike | None = None,
+                   Gamma4: ArrayLike | None = None, d0: float = 0.0,
+                   lipschitz: float | Sequence[float] | None = None,
+                   active: float = 1.0, state_scale: ArrayLike | None = None,
+                   solver: str = 'clarabel', **options: Any) -> DesignResult:
     """Check and size the FTC loop: eqs. (99), (102) and (104).
 
     Parameters

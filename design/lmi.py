@@ -10,7 +10,13 @@ infeasibility and the conditions are tagged by rule, each rule's conditions
 are solved alone to name the rule that fails.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 import picos
 
 from .algebra import NUMPY_ALGEBRA, PICOS_ALGEBRA
@@ -18,6 +24,11 @@ from ._options import number, solve_options
 from .result import (LIMIT_STATUSES, Check, DesignResult,
                      InfeasibleDesignError, SolverLimitError)
 from .solver import solver_options
+
+#: A condition or objective: (algebra, decision variables) -> a matrix
+#: expression, a PICOS expression when solving and an ndarray when
+#: verifying (the algebras of `design.algebra`).
+Build = Callable[[Any, Mapping[str, Any]], Any]
 
 __all__ = ['LMIProblem', 'lipschitz_block', 'observer_lmi']
 
@@ -30,7 +41,9 @@ class _Condition:
             name, rule, build, strict
 
 
-def lipschitz_block(alg, x, top, PG, mu, size, arg=None):
+def lipschitz_block(alg: Any, x: Mapping[str, Any], top: Any, PG: Any,
+                    mu: float | None, size: int,
+                    arg: ArrayLike | None = None) -> Any:
     """Schur form of ``top + kappa mu^2 W + PG PG' / kappa``.
 
     ``[[top + kappa mu^2 W, PG], [PG', -kappa I]]`` bounds the cross term
@@ -113,7 +126,7 @@ class LMIProblem:
     ('Solved', True)
     """
 
-    def __init__(self, design):
+    def __init__(self, design: str) -> None:
         self.design = design
         self._vars = {}
         self._conditions = []
@@ -126,41 +139,43 @@ class LMIProblem:
             raise ValueError(f"variable {name!r} is declared twice")
         self._vars[name] = (kind, shape)
 
-    def symmetric(self, name, n):
+    def symmetric(self, name: str, n: int) -> None:
         """Declare a symmetric n x n decision matrix."""
         self._declare(name, 'sym', (int(n), int(n)))
 
-    def matrix(self, name, shape):
+    def matrix(self, name: str, shape: tuple[int, int]) -> None:
         """Declare a real decision matrix of the given shape."""
         self._declare(name, 'real', tuple(int(s) for s in shape))
 
-    def scalar(self, name):
+    def scalar(self, name: str) -> None:
         """Declare a real decision scalar (returned as a float)."""
         self._declare(name, 'scalar', (1, 1))
 
-    def negative(self, name, build, rule=None, strict=True):
+    def negative(self, name: str, build: Build, rule: object = None,
+                 strict: bool = True) -> None:
         """Add ``build(alg, v) < 0`` (``<= 0`` if not strict)."""
         self._conditions.append(_Condition(name, rule, build, strict))
 
-    def positive(self, name, build, rule=None, strict=True):
+    def positive(self, name: str, build: Build, rule: object = None,
+                 strict: bool = True) -> None:
         """Add ``build(alg, v) > 0`` (``>= 0`` if not strict)."""
         self._conditions.append(_Condition(
             name, rule, lambda alg, v: -1.0 * build(alg, v), strict))
 
-    def equal(self, name, build):
+    def equal(self, name: str, build: Build) -> None:
         """Add the affine equality ``build(alg, v) == 0``."""
         self._equalities.append((name, build))
 
-    def minimize(self, build):
+    def minimize(self, build: Build) -> None:
         """Minimise the scalar ``build(alg, v)``."""
         self._objective = ('min', build)
 
-    def maximize(self, build):
+    def maximize(self, build: Build) -> None:
         """Maximise the scalar ``build(alg, v)``."""
         self._objective = ('max', build)
 
     @property
-    def conditions(self):
+    def conditions(self) -> list[tuple[str, object]]:
         """Names and rules of the matrix inequalities, in order."""
         return [(c.name, c.rule) for c in self._conditions]
 
@@ -225,7 +240,8 @@ class LMIProblem:
         return solution, values, self._status(solution), \
             float(solution.searchTime or 0.0)
 
-    def verify(self, values, tol=1e-7):
+    def verify(self, values: Mapping[str, ArrayLike],
+               tol: float = 1e-07) -> list[Check]:
         """Evaluate every condition with numpy at `values`.
 
         Returns
@@ -247,8 +263,12 @@ class LMIProblem:
                                 bool(ok), size))
         return checks
 
-    def solve(self, solver='clarabel', strict_margin=1e-7, tol=1e-7,
-              diagnose=True, gains=None, info=None, **options):
+    def solve(self, solver: str | type[picos.solvers.Solver] = 'clarabel',
+              strict_margin: float = 1e-07, tol: float = 1e-07,
+              diagnose: bool = True,
+              gains: Callable[[dict[str, Any]], tuple[dict[str, Any], dict[str, Any]]] | None = None,
+              info: Mapping[str, Any] | None = None,
+              **options: Any) -> DesignResult:
         """Solve, verify and return a `DesignResult`.
 
         Parameters
@@ -343,9 +363,15 @@ class LMIProblem:
                                     rules[0] if len(rules) == 1 else None)
 
 
-def observer_lmi(title, cases, G, decay, mu, gains, ngains, bound_P=False,
-                 max_rate=None, maps=None, disturbance=None,
-                 attenuation_weight=1.0):
+def observer_lmi(title: str,
+                 cases: Sequence[tuple[str, int, NDArray[np.float64], NDArray[np.float64]]],
+                 G: ArrayLike, decay: float,
+                 mu: Sequence[float] | NDArray[np.float64], gains: str,
+                 ngains: int, bound_P: bool = False,
+                 max_rate: float | None = None,
+                 maps: Sequence[tuple[NDArray[np.float64], NDArray[np.float64] | None]] | None = None,
+                 disturbance: tuple[ArrayLike, ArrayLike] | None = None,
+                 attenuation_weight: float = 1.0) -> LMIProblem:
     """The observer-gain problem shared by the observer designs.
 
     Find ``P >= I`` and gains ``Y_j`` such that, for every case

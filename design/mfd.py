@@ -27,15 +27,23 @@ taken over a grid of points inside each cell (``samples`` per premise
 axis), so they are as exact as that grid is fine.
 """
 
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
 import itertools
 
 import numpy as np
+from numpy.typing import NDArray
 
 import fuzzyt2
 
 from ._options import number
 from .lmi import LMIProblem
 from .models import vertices
+
+from .result import DesignResult
 
 __all__ = ['grade_bounds', 'mfd_pdc']
 
@@ -72,7 +80,11 @@ def _premise_axes(sys, region):
     return [k for k in used], axes
 
 
-def grade_bounds(sys, region, cells=10, samples=21, uncertain_weights=True):
+def grade_bounds(sys: fuzzyt2.IT2TSSystem,
+                 region: Mapping[str | int, tuple[float, float]],
+                 cells: int = 10, samples: int = 21,
+                 uncertain_weights: bool = True
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Lower and upper grade bounds of each rule in each premise cell.
 
     Parameters
@@ -128,8 +140,11 @@ def grade_bounds(sys, region, cells=10, samples=21, uncertain_weights=True):
     return np.array(lows), np.array(highs)
 
 
-def mfd_pdc(sys, region, cells=10, samples=21, decay_rate=0.0,
-            uncertain_weights=True, solver='clarabel', **options):
+def mfd_pdc(sys: fuzzyt2.IT2TSSystem,
+            region: Mapping[str | int, tuple[float, float]], cells: int = 10,
+            samples: int = 21, decay_rate: float = 0.0,
+            uncertain_weights: bool = True, solver: str = 'clarabel',
+            **options: Any) -> DesignResult:
     """PDC gains from membership-function-dependent conditions.
 
     Parameters

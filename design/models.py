@@ -8,12 +8,23 @@ IT2 T-S system the variable-structure terms can be included
 after the switch).
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Union
+
 from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 import fuzzyt2
+
+#: What the designs accept as a model: a fuzzy system, or its rules' local
+#: models as state-space systems or (A, B[, C]) tuples.
+Model = Union[fuzzyt2.IT2TSSystem,
+              Sequence[Union[ct.StateSpace, tuple[ArrayLike, ...]]]]
 
 __all__ = ['Vertices', 'vertices']
 
@@ -48,7 +59,8 @@ class Vertices:
     output_labels: list = field(default_factory=list)
     maps: list = field(default_factory=list)
 
-    def lipschitz_terms(self, i, into, arg):
+    def lipschitz_terms(self, i: int, into: ArrayLike,
+                        arg: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(into E_i, G_i arg)``: rule i's Lipschitz structure in the
         coordinates of a condition.
 
@@ -82,19 +94,19 @@ class Vertices:
         return np.asarray(into) @ E, G @ np.asarray(arg)
 
     @property
-    def nrules(self):
+    def nrules(self) -> int:
         return len(self.A)
 
     @property
-    def nstates(self):
+    def nstates(self) -> int:
         return self.A[0].shape[0]
 
     @property
-    def ninputs(self):
+    def ninputs(self) -> int:
         return self.B[0].shape[1]
 
     @property
-    def noutputs(self):
+    def noutputs(self) -> int | None:
         return None if self.C[0] is None else self.C[0].shape[0]
 
 
@@ -105,7 +117,8 @@ def _finite(mat, label):
     return arr
 
 
-def vertices(model, active=0.0, lipschitz=None):
+def vertices(model: Model, active: float = 0.0,
+             lipschitz: float | Sequence[float] | None = None) -> Vertices:
     """Extract and check the rule matrices of `model`.
 
     Parameters

@@ -22,11 +22,19 @@ The controller (13) acts on the output error ``e_yd = y - y_d``; as in the
 paper's proof, y must measure the full state (C = I).
 """
 
+from __future__ import annotations
+
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .lmi import LMIProblem
 from .models import vertices
 from .result import Check
+
+from .models import Model
+from .result import DesignResult
 
 __all__ = ['nominal_controller']
 
@@ -37,8 +45,10 @@ def _pi_matrix(T, P, G):
                      [-P @ T, G - 2 * P]])
 
 
-def nominal_controller(model, active=1.0, g1=0.0, Gamma1=None,
-                       solver='clarabel', **options):
+def nominal_controller(model: Model, active: float = 1.0, g1: float = 0.0,
+                       Gamma1: ArrayLike | None = None,
+                       solver: str = 'clarabel',
+                       **options: Any) -> DesignResult:
     """Gains K_i, P_c and G of the paper's Theorem 1 (eq. 15).
 
     Parameters

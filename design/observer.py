@@ -28,16 +28,25 @@ isolable.  States and outputs can be scaled before solving, since the
 observability matrices of such models are poorly conditioned.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
 import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 import scipy.linalg as la
 
 from ._options import count, number
 from .lmi import observer_lmi
 from .models import vertices
 from .result import Check, InfeasibleDesignError, StructuralInfeasibilityError
+
+from .models import Model
+from .result import DesignResult
 
 __all__ = ['observability', 'lipschitz_observer', 'isolation_bank',
            'IsolationBank', 'IsolationObserver', 'check_decay']
@@ -52,7 +61,8 @@ def _scales(scale, size, argname):
     return s
 
 
-def observability(A, C, tol=1e-9):
+def observability(A: ArrayLike, C: ArrayLike,
+                  tol: float = 1e-09) -> dict[str, Any]:
     """Observability and detectability of (A, C) by the PBH test.
 
     Parameters
@@ -101,7 +111,8 @@ def observability(A, C, tol=1e-9):
                 if sv.size else 0.0)
 
 
-def check_decay(pairs, decay, design, tol=1e-9):
+def check_decay(pairs: Sequence[tuple[str, ArrayLike, ArrayLike]],
+                decay: float, design: str, tol: float = 1e-09) -> None:
     """Raise before solving when unobservable modes forbid the decay rate.
 
     An error that lives in an unobservable subspace evolves with the
@@ -149,12 +160,20 @@ unobservable mode -0.05, so no gain gives a decay rate above 0.05; 'decay' \
                     f"reach", label, limit)
 
 
-def lipschitz_observer(model, decay=0.1, outputs=None, lipschitz=None,
-                       active=1.0, state_scale=None, output_scale=None,
-                       projection=None, max_rate=None, disturbance=None,
-                       residual_scale=None, attenuation_weight=1.0,
-                       decouple='auto', solver='clarabel', name=None,
-                       **options):
+def lipschitz_observer(model: Model, decay: float = 0.1,
+                       outputs: Sequence[int] | None = None,
+                       lipschitz: float | Sequence[float] | None = None,
+                       active: float = 1.0,
+                       state_scale: ArrayLike | None = None,
+                       output_scale: ArrayLike | None = None,
+                       projection: ArrayLike | None = None,
+                       max_rate: float | None = None,
+                       disturbance: ArrayLike | None = None,
+                       residual_scale: ArrayLike | None = None,
+                       attenuation_weight: float = 1.0,
+                       decouple: bool | str = 'auto', solver: str = 'clarabel',
+                       name: str | None = None,
+                       **options: Any) -> DesignResult:
     """Observer gains H_i of the paper's Theorem 2 (eq. 32).
 
     Parameters
@@ -398,11 +417,11 @@ class IsolationObserver:
     labels: list = field(default_factory=list)
 
     @property
-    def isolable(self):
+    def isolable(self) -> bool:
         return self.result is not None
 
     @property
-    def name(self):
+    def name(self) -> str:
         names = [self.labels[k] if self.labels else str(k)
                  for k in self.faulty]
         return "not " + "&".join(names)
@@ -432,11 +451,11 @@ class IsolationBank:
         return len(self.observers)
 
     @property
-    def isolable(self):
+    def isolable(self) -> list[tuple[int, ...]]:
         """Faulty sets whose observer exists."""
         return [o.faulty for o in self.observers if o.isolable]
 
-    def structure_matrix(self):
+    def structure_matrix(self) -> NDArray[np.int_]:
         """Rows: observers; columns: sensors; 1 where a sensor is used.
 
         Row m zeroes the sensors of the m-th candidate faulty set, as in a
@@ -448,7 +467,7 @@ class IsolationBank:
             S[row, list(obs.kept)] = 1
         return S
 
-    def summary(self):
+    def summary(self) -> str:
         lines = [f"isolation bank: {len(self.observers)} observers for "
                  f"{self.nfaults} faulty sensors of {len(self.labels)}"]
         for obs in self.observers:
@@ -474,11 +493,15 @@ def _common_unobservable(v, rows, sx, tol):
     return U, reports
 
 
-def isolation_bank(model, faults=2, decay=0.1, lipschitz=None, active=1.0,
-                   state_scale=None, output_scale=None, tol=1e-9,
-                   coupling_tol=1e-3, max_rate=None, disturbance=None,
-                   residual_scale=None, attenuation_weight=1.0,
-                   solver='clarabel', **options):
+def isolation_bank(model: Model, faults: int = 2, decay: float = 0.1,
+                   lipschitz: float | Sequence[float] | None = None,
+                   active: float = 1.0, state_scale: ArrayLike | None = None,
+                   output_scale: ArrayLike | None = None, tol: float = 1e-09,
+                   coupling_tol: float = 0.001, max_rate: float | None = None,
+                   disturbance: ArrayLike | None = None,
+                   residual_scale: ArrayLike | None = None,
+                   attenuation_weight: float = 1.0, solver: str = 'clarabel',
+                   **options: Any) -> IsolationBank:
     """Design the whole bank of isolation observers of eq. (51).
 
     One observer per set of `faults` sensors assumed faulty: it ignores

@@ -20,15 +20,24 @@ for every grade function, so they never use the membership functions
 (departure D5, docs/departures.md); `design.mfd` adds conditions that do.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
 import itertools
 import warnings
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._options import number
 from .lmi import LMIProblem
 from .models import vertices
 from .result import Check
+
+from .models import Model
+from .result import DesignResult
 
 __all__ = ['quadratic_stability', 'pdc', 'pdc_hinf']
 
@@ -56,8 +65,10 @@ def _gains_list(gains, v, argname='gains'):
     return K
 
 
-def quadratic_stability(model, gains=None, active=0.0, discrete=False,
-                        solver='clarabel', **options):
+def quadratic_stability(model: Model, gains: Sequence[ArrayLike] | None = None,
+                        active: float = 0.0, discrete: bool = False,
+                        solver: str = 'clarabel',
+                        **options: Any) -> DesignResult:
     """Common quadratic Lyapunov function of a fuzzy system.
 
     Open loop (``gains=None``): find ``P > 0`` with ``A_i'P + P A_i < 0``
@@ -138,8 +149,9 @@ def _g(alg, x, A, B, j, alpha):
     return body + 2 * alpha * x['X'] if alpha else body
 
 
-def pdc(model, method='basic', decay_rate=0.0, overlap=None, active=0.0,
-        solver='clarabel', **options):
+def pdc(model: Model, method: str = 'basic', decay_rate: float = 0.0,
+        overlap: int | None = None, active: float = 0.0,
+        solver: str = 'clarabel', **options: Any) -> DesignResult:
     """PDC state-feedback gains by the Tanaka-Wang LMI conditions.
 
     Parameters
@@ -251,8 +263,9 @@ def _closed_loop_checks(v, K, P, alpha):
     return checks
 
 
-def pdc_hinf(model, Bw, Cz, Dz=None, active=0.0, solver='clarabel',
-             **options):
+def pdc_hinf(model: Model, Bw: ArrayLike, Cz: ArrayLike,
+             Dz: ArrayLike | None = None, active: float = 0.0,
+             solver: str = 'clarabel', **options: Any) -> DesignResult:
     """PDC gains minimising the L2 gain gamma from w to z.
 
     For ``dx/dt = sum h_i (A_i x + B_i u + Bw w)`` and ``z = Cz x + Dz u``,

@@ -12,6 +12,10 @@ figures to a ``.npz`` file (with the status, checks and scalar figures
 as JSON inside it) and `DesignResult.load` reads them back.
 """
 
+from __future__ import annotations
+
+from typing import Any
+
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,8 +54,9 @@ class InfeasibleDesignError(ValueError):
         Largest eigenvalue of the violated condition, where evaluated.
     """
 
-    def __init__(self, design, status, condition=None, rule=None,
-                 margin=None, detail=None):
+    def __init__(self, design: str, status: str, condition: str | None = None,
+                 rule: object = None, margin: float | None = None,
+                 detail: str | None = None) -> None:
         self.design, self.status = design, status
         self.condition, self.rule, self.margin = condition, rule, margin
         where = ""
@@ -91,7 +96,8 @@ class StructuralInfeasibilityError(InfeasibleDesignError):
     ('structural', 'no gain', True)
     """
 
-    def __init__(self, design, message, rule=None, margin=None):
+    def __init__(self, design: str, message: str, rule: object = None,
+                 margin: float | None = None) -> None:
         self.design, self.status = design, 'structural'
         self.condition, self.rule, self.margin = None, rule, margin
         ValueError.__init__(self, message)
@@ -121,7 +127,7 @@ class SolverLimitError(InfeasibleDesignError):
     option) or remove it"
     """
 
-    def __init__(self, design, status):
+    def __init__(self, design: str, status: str) -> None:
         self.design, self.status = design, status
         self.condition = self.rule = self.margin = None
         what, opt = ('time limit', 'timelimit') if status == 'MaxTime' \
@@ -164,7 +170,7 @@ class Check:
     scale: float = None
 
     @property
-    def relative(self):
+    def relative(self) -> float | None:
         """The margin over the matrix's size (None without `scale`).
 
         An LMI at -1e-7 on a matrix of size 1e-7 is met by as much as one
@@ -219,7 +225,7 @@ class DesignResult:
     info: dict = field(default_factory=dict)
 
     @property
-    def margin(self):
+    def margin(self) -> float:
         """Largest eigenvalue over the strict conditions (negative: met).
 
         Non-strict normalisations such as ``P >= I`` sit at zero up to the
@@ -231,7 +237,7 @@ class DesignResult:
                    default=-np.inf)
 
     @property
-    def relative_margin(self):
+    def relative_margin(self) -> float | None:
         """Largest relative margin (`Check.relative`) over the strict
         conditions that have one, or None."""
         rel = [c.relative for c in self.checks
@@ -239,11 +245,11 @@ class DesignResult:
         return max(rel) if rel else None
 
     @property
-    def feasible(self):
+    def feasible(self) -> bool:
         """True: a result exists only for a verified design."""
         return all(c.ok for c in self.checks)
 
-    def require_ok(self):
+    def require_ok(self) -> DesignResult:
         """Raise `InfeasibleDesignError` for the first failed check."""
         for chk in self.checks:
             if not chk.ok:
@@ -262,7 +268,7 @@ class DesignResult:
             return self.info[key]
         raise KeyError(key)
 
-    def summary(self):
+    def summary(self) -> str:
         """Multi-line text: status, time and every check."""
         lines = [f"{self.design}: {self.status} with {self.solver} in "
                  f"{self.solve_time:.3f} s, margin {self.margin:.3e}"]
@@ -367,7 +373,7 @@ class DesignResult:
                    solver=meta['solver'], solve_time=meta['solve_time_s'],
                    checks=checks, info=groups['info'])
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (no matrices)."""
         return {"design": self.design, "feasible": self.feasible,
                 "margin": float(self.margin), "status": self.status,

@@ -16,6 +16,10 @@ turns a solver name (``'clarabel'`` or a PICOS solver such as ``'cvxopt'``)
 into the keyword arguments of ``problem.solve``.
 """
 
+from __future__ import annotations
+
+from typing import Any
+
 import functools
 import math
 
@@ -195,7 +199,7 @@ class ClarabelSolver(Solver):
     settings = {}
 
     @classmethod
-    def configured(cls, **settings):
+    def configured(cls, **settings: Any) -> type[ClarabelSolver]:
         """A subclass that applies the given Clarabel settings.
 
         Examples
@@ -452,7 +456,8 @@ class ClarabelSolver(Solver):
             reportedValue=value)
 
 
-def solver_options(solver='clarabel', **options):
+def solver_options(solver: str | type[Solver] = 'clarabel',
+                   **options: Any) -> dict[str, Any]:
     """Keyword arguments of ``picos.Problem.solve`` for a named solver.
 
     Parameters

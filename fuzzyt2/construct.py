@@ -19,11 +19,17 @@ largest samples are refined by a bounded local search; still, treat the
 figures as estimates and add a margin before relying on them.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
 import itertools
 from dataclasses import dataclass
 
 import control as ct
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
@@ -31,6 +37,12 @@ from ._check import finite_matrix
 from .rules import Rule
 from .sets import Trapezoidal
 from .system import it2ts
+
+from .rules import NonlinearTerm, Premise
+from .system import IT2TSSystem
+
+#: An operating point (x_ref, u_ref) of deviation coordinates.
+Reference = tuple[ArrayLike, ArrayLike]
 
 __all__ = ['LocalModel', 'linearize', 'local_rule', 'sector_model',
            'ApproximationReport', 'approximation_report']
@@ -105,8 +117,11 @@ def _jacobians(sys, t, x0, u0, params, rel_step):
     return f0, y0, jac_x[:nf], jac_u[:nf], jac_x[nf:], jac_u[nf:]
 
 
-def linearize(sys, x0, u0=None, t=0.0, params=None, reference=None,
-              rel_step=1e-6):
+def linearize(sys: ct.NonlinearIOSystem, x0: ArrayLike,
+              u0: ArrayLike | None = None, t: float = 0.0,
+              params: Mapping[str, Any] | None = None,
+              reference: Reference | None = None,
+              rel_step: float = 1e-06) -> LocalModel:
     """Jacobian linearisation of a nonlinear I/O system, with affine terms.
 
     Parameters
@@ -169,8 +184,12 @@ def linearize(sys, x0, u0=None, t=0.0, params=None, reference=None,
     return LocalModel(A, B, C, D, a, c, x0, u0)
 
 
-def local_rule(sys, x0, u0, premise, name=None, t=0.0, params=None,
-               reference=None, g=None, lipschitz=None, lipschitz_map=None):
+def local_rule(sys: ct.NonlinearIOSystem, x0: ArrayLike, u0: ArrayLike,
+               premise: Premise, name: str | None = None, t: float = 0.0,
+               params: Mapping[str, Any] | None = None,
+               reference: Reference | None = None,
+               g: NonlinearTerm | None = None, lipschitz: float | None = None,
+               lipschitz_map: tuple[ArrayLike, ArrayLike] | None = None) -> Rule:
     """A `Rule` whose local model is the linearisation of `sys` at a point.
 
     Parameters
@@ -203,7 +222,11 @@ def local_rule(sys, x0, u0, premise, name=None, t=0.0, params=None,
                 lipschitz=lipschitz, lipschitz_map=lipschitz_map, name=name)
 
 
-def sector_model(A_of, B_of, C, nonlinearities, D=None, **kwargs):
+def sector_model(A_of: Callable[[NDArray[np.float64]], ArrayLike],
+                 B_of: Callable[[NDArray[np.float64]], ArrayLike],
+                 C: ArrayLike,
+                 nonlinearities: Sequence[tuple[Callable[..., ArrayLike], float, float]],
+                 D: ArrayLike | None = None, **kwargs: Any) -> IT2TSSystem:
     """Exact T-S model of ``dx/dt = A(z) x + B(z) u`` by sector nonlinearity.
 
     Each scalar nonlinearity ``z_j(x)`` bounded by ``[z_min,j, z_max,j]``
@@ -307,8 +330,13 @@ def _box(box, size, argname):
     return lo, hi
 
 
-def approximation_report(model, sys, x_box, u_box=None, samples=512, seed=0,
-                         t=0.0, params=None, reference=None, refine=3):
+def approximation_report(model: IT2TSSystem, sys: ct.NonlinearIOSystem,
+                         x_box: tuple[ArrayLike, ArrayLike],
+                         u_box: tuple[ArrayLike, ArrayLike] | None = None,
+                         samples: int = 512, seed: int = 0, t: float = 0.0,
+                         params: Mapping[str, Any] | None = None,
+                         reference: Reference | None = None,
+                         refine: int = 3) -> ApproximationReport:
     """Estimate approximation error and Lipschitz constants over a box.
 
     Parameters

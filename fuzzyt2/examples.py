@@ -9,12 +9,20 @@ size as the paper's (5 states V, gamma, h, alpha, q; 2 inputs), not the
 hypersonic vehicle: the case study in `ftc` derives those by linearisation.
 """
 
+from __future__ import annotations
+
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .rules import Rule
 from .sets import Complement, GaussianUncertainStd
 from .structure import VariableStructure
 from .system import it2ts
+
+from .sets import IT2Set
+from .system import IT2TSSystem
 
 __all__ = ['paper_sets', 'paper_two_rule_system', 'paper_structure',
            'STATES', 'INPUTS', 'OUTPUTS']
@@ -24,7 +32,8 @@ INPUTS = ['de', 'dT']
 OUTPUTS = ['y_V', 'y_gamma', 'y_h', 'y_alpha', 'y_q']
 
 
-def paper_sets(centre=-0.5, narrow=0.36, wide=0.44):
+def paper_sets(centre: float = -0.5, narrow: float = 0.36,
+               wide: float = 0.44) -> tuple[IT2Set, IT2Set]:
     """The paper's IT2 sets of rules 1 and 2, in the valid order.
 
     Rule 1: ``exp(-((z - c) / w)**2)`` with the narrow width as lower and
@@ -52,7 +61,7 @@ def paper_sets(centre=-0.5, narrow=0.36, wide=0.44):
     return near, Complement(near, name='far')
 
 
-def paper_structure(switch_time=20.0):
+def paper_structure(switch_time: float = 20.0) -> VariableStructure:
     """The paper's literal variable-structure terms (departure D19).
 
     ``A_s = I_5`` and ``B_s`` with 0.5 at (V, de) and (h, dT), off before
@@ -94,8 +103,11 @@ def _teaching_models():
     return (A1, A2), (B, B)
 
 
-def paper_two_rule_system(A=None, B=None, C=None, structure=None,
-                          name='paper', **kwargs):
+def paper_two_rule_system(A: tuple[ArrayLike, ArrayLike] | None = None,
+                          B: tuple[ArrayLike, ArrayLike] | None = None,
+                          C: ArrayLike | None = None,
+                          structure: VariableStructure | str | None = None,
+                          name: str = 'paper', **kwargs: Any) -> IT2TSSystem:
     """Two-rule IT2 T-S system with the paper's premise and sets.
 
     Parameters

@@ -18,7 +18,10 @@ smallest and largest value of ``sum w_i y_i / sum w_i`` over all
 All functions are vectorised over leading axes; the rule axis is last.
 """
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = ['weighted_grades', 'nie_tan_grades', 'bmm_grades', 'km_bounds']
 
@@ -35,7 +38,8 @@ def _no_rule_fires(total):
             "lies outside the premise domain of every rule)")
 
 
-def weighted_grades(w_low, w_up, v=0.5):
+def weighted_grades(w_low: ArrayLike, w_up: ArrayLike,
+                    v: ArrayLike = 0.5) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Lower and upper normalised grades of the paper's eqs. (8)-(9).
 
     Parameters
@@ -70,7 +74,8 @@ def weighted_grades(w_low, w_up, v=0.5):
     return lo / total, up / total
 
 
-def nie_tan_grades(w_low, w_up):
+def nie_tan_grades(w_low: ArrayLike,
+                   w_up: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Nie-Tan grades ``h_i = (w_low,i + w_up,i) / sum(w_low + w_up)``.
 
     Returns the same pair as `weighted_grades` with ``v = 1/2``.
@@ -89,7 +94,8 @@ def nie_tan_grades(w_low, w_up):
     return weighted_grades(w_low, w_up, 0.5)
 
 
-def bmm_grades(w_low, w_up, m=0.5):
+def bmm_grades(w_low: ArrayLike, w_up: ArrayLike,
+               m: float = 0.5) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Begian-Melek-Mendel grades, split into lower and upper parts.
 
     ``phi_low,i = m w_low,i / sum(w_low)`` and ``phi_up,i = (1 - m)
@@ -122,7 +128,8 @@ def bmm_grades(w_low, w_up, m=0.5):
     return lo, (1.0 - m) * w_up / s_up
 
 
-def km_bounds(y, w_low, w_up):
+def km_bounds(y: ArrayLike, w_low: ArrayLike,
+              w_up: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Karnik-Mendel interval ``[y_l, y_r]`` of a blended quantity.
 
     Exact (not iterative): after sorting the rule values, every switch

@@ -10,10 +10,26 @@ functions of the state), the F_j are IT2 sets and g is an optional
 nonlinear term with a declared Lipschitz constant.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Union
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ._check import finite_matrix, finite_scalar
 from .sets import IT2Set
+
+#: A premise variable: a state name, a state index or a function of the
+#: states.
+PremiseVariable = Union[str, int,
+                        Callable[[NDArray[np.float64]], NDArray[np.float64]]]
+#: The premise of a rule.
+Premise = Union[Mapping[PremiseVariable, IT2Set],
+                Sequence[tuple[PremiseVariable, IT2Set]]]
+#: A rule's nonlinear term g(x, t).
+NonlinearTerm = Callable[[NDArray[np.float64], float], ArrayLike]
 
 __all__ = ['Rule']
 
@@ -61,8 +77,13 @@ class Rule:
     (1, 1, 1)
     """
 
-    def __init__(self, premise, A, B, C, D=None, a=None, c=None, g=None,
-                 lipschitz=None, lipschitz_map=None, name=None):
+    def __init__(self, premise: Premise, A: ArrayLike, B: ArrayLike,
+                 C: ArrayLike, D: ArrayLike | None = None,
+                 a: ArrayLike | None = None, c: ArrayLike | None = None,
+                 g: NonlinearTerm | None = None,
+                 lipschitz: float | None = None,
+                 lipschitz_map: tuple[ArrayLike, ArrayLike] | None = None,
+                 name: str | None = None) -> None:
         self.name = 'rule' if name is None else str(name)
         # Whether the name was given (an unnamed rule may be renamed by
         # its system, on a copy; given names must be unique there).
@@ -137,17 +158,17 @@ class Rule:
         return out
 
     @property
-    def nstates(self):
+    def nstates(self) -> int:
         """Number of states of the local model."""
         return self.A.shape[0]
 
     @property
-    def ninputs(self):
+    def ninputs(self) -> int:
         """Number of inputs of the local model."""
         return self.B.shape[1]
 
     @property
-    def noutputs(self):
+    def noutputs(self) -> int:
         """Number of outputs of the local model."""
         return self.C.shape[0]
 

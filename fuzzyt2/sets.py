@@ -9,13 +9,26 @@ dense grid otherwise, and raise a `ValueError` that names the set and the
 bound that is violated.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
 import itertools
 
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ._check import finite_scalar
+
+#: Lower and upper grades, arrays of the shape of the premise values.
+Grades = tuple[NDArray[np.float64], NDArray[np.float64]]
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Mapping, Sequence
+
+    from matplotlib.axes import Axes
 
 __all__ = ['IT2Set', 'GaussianUncertainStd', 'GaussianUncertainMean',
            'Trapezoidal', 'Triangular', 'Complement', 'FunctionSet',
@@ -37,19 +50,19 @@ class IT2Set:
         Name used in messages and plots.
     """
 
-    def __init__(self, name=None):
+    def __init__(self, name: str | None = None) -> None:
         self.name = name if name is not None else type(self).__name__
 
-    def __call__(self, z):
+    def __call__(self, z: ArrayLike) -> Grades:
         """Return the lower and upper grades at `z` (arrays like `z`)."""
         lower, upper = self._grades(np.asarray(z, dtype=float))
         return lower, upper
 
-    def lower(self, z):
+    def lower(self, z: ArrayLike) -> NDArray[np.float64]:
         """Return the lower membership grade at `z`."""
         return self(z)[0]
 
-    def upper(self, z):
+    def upper(self, z: ArrayLike) -> NDArray[np.float64]:
         """Return the upper membership grade at `z`."""
         return self(z)[1]
 
@@ -59,7 +72,8 @@ class IT2Set:
     def __repr__(self):
         return f"<{type(self).__name__} {self.name!r}>"
 
-    def plot(self, domain, ax=None, num=401, **kwargs):
+    def plot(self, domain: tuple[float, float], ax: Axes | None = None,
+             num: int = 401, **kwargs: Any) -> Axes:
         """Plot the footprint of uncertainty over `domain` = (zmin, zmax).
 
         Returns the matplotlib axes.
@@ -137,8 +151,9 @@ class GaussianUncertainStd(IT2Set):
     (array([1.    , 0.1353]), array([1.    , 0.6065]))
     """
 
-    def __init__(self, mean, sigma_lower, sigma_upper, lower_height=1.0,
-                 name=None, _labels=('sigma_lower', 'sigma_upper')):
+    def __init__(self, mean: float, sigma_lower: float, sigma_upper: float,
+                 lower_height: float = 1.0, name: str | None = None,
+                 _labels: tuple[str, str] = ('sigma_lower', 'sigma_upper')) -> None:
         super().__init__(name)
         owner = f"set '{self.name}'"
         self.mean = finite_scalar(mean, 'mean', owner)
@@ -157,8 +172,9 @@ class GaussianUncertainStd(IT2Set):
                 f"swapped")
 
     @classmethod
-    def from_widths(cls, mean, lower_width, upper_width, lower_height=1.0,
-                    name=None):
+    def from_widths(cls, mean: float, lower_width: float, upper_width: float,
+                    lower_height: float = 1.0,
+                    name: str | None = None) -> GaussianUncertainStd:
         """Build the set from widths w in ``exp(-((z - mean) / w)**2)``.
 
         This is the form in which the paper prints its sets; a width w is
@@ -220,8 +236,8 @@ class GaussianUncertainMean(IT2Set):
     (array([0.6065, 0.0003]), array([1.    , 0.1353]))
     """
 
-    def __init__(self, mean_lower, mean_upper, sigma, lower_height=1.0,
-                 name=None):
+    def __init__(self, mean_lower: float, mean_upper: float, sigma: float,
+                 lower_height: float = 1.0, name: str | None = None) -> None:
         super().__init__(name)
         owner = f"set '{self.name}'"
         self.mean_lower = finite_scalar(mean_lower, 'mean_lower', owner)
@@ -277,8 +293,9 @@ class Trapezoidal(IT2Set):
     (array([0. , 0.5]), array([0.5, 1. ]))
     """
 
-    def __init__(self, lower, upper, lower_height=1.0, upper_height=1.0,
-                 name=None):
+    def __init__(self, lower: Sequence[float], upper: Sequence[float],
+                 lower_height: float = 1.0, upper_height: float = 1.0,
+                 name: str | None = None) -> None:
         super().__init__(name)
         self._lower = self._shape(lower, 'lower')
         self._upper = self._shape(upper, 'upper')
@@ -351,8 +368,9 @@ class Triangular(Trapezoidal):
     [0.4, 0.75]
     """
 
-    def __init__(self, lower, upper, lower_height=1.0, upper_height=1.0,
-                 name=None):
+    def __init__(self, lower: Sequence[float], upper: Sequence[float],
+                 lower_height: float = 1.0, upper_height: float = 1.0,
+                 name: str | None = None) -> None:
         def widen(shape, label):
             pts = np.array(shape, dtype=float).reshape(-1)
             if pts.size != 3:
@@ -384,7 +402,7 @@ class Complement(IT2Set):
     (0.0, 0.0)
     """
 
-    def __init__(self, base, name=None):
+    def __init__(self, base: IT2Set, name: str | None = None) -> None:
         if not isinstance(base, IT2Set):
             raise TypeError(
                 f"'base' must be an IT2Set, got {type(base).__name__}")
@@ -424,7 +442,10 @@ class FunctionSet(IT2Set):
 at z = 0 (lower = 1, upper = 0.5)
     """
 
-    def __init__(self, lower, upper, domain, name=None, num=2001):
+    def __init__(self, lower: Callable[[NDArray[np.float64]], ArrayLike],
+                 upper: Callable[[NDArray[np.float64]], ArrayLike],
+                 domain: tuple[float, float], name: str | None = None,
+                 num: int = 2001) -> None:
         super().__init__(name)
         for label, fn in (('lower', lower), ('upper', upper)):
             if not callable(fn):
@@ -487,7 +508,10 @@ class UncertainParameterSet(IT2Set):
     (0.995012, 1.0)
     """
 
-    def __init__(self, mf, box, domain, num=3, name=None):
+    def __init__(self, mf: Callable[..., ArrayLike],
+                 box: Mapping[str, tuple[float, float]],
+                 domain: tuple[float, float], num: int = 3,
+                 name: str | None = None) -> None:
         super().__init__(name)
         owner = f"set '{self.name}'"
         if not callable(mf):

@@ -7,7 +7,10 @@ activation ``sigma`` is 0 or 1 from a switch time, or the value of a
 scheduling input signal (which may also move gradually between 0 and 1).
 """
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ._check import finite_matrix, finite_scalar
 
@@ -43,8 +46,9 @@ class VariableStructure:
     (0.0, 1.0)
     """
 
-    def __init__(self, A_s, B_s=None, switch_time=None, signal=None,
-                 a_s=None):
+    def __init__(self, A_s: ArrayLike, B_s: ArrayLike | None = None,
+                 switch_time: float | None = None, signal: str | None = None,
+                 a_s: ArrayLike | None = None) -> None:
         owner = 'variable structure'
         self.A_s = finite_matrix(A_s, 'A_s', owner)
         n = self.A_s.shape[0]
@@ -67,7 +71,8 @@ class VariableStructure:
                 f"got {signal!r}")
         self.signal = signal
 
-    def activation(self, t, value=None, switch_time=None):
+    def activation(self, t: float, value: float | None = None,
+                   switch_time: float | None = None) -> float:
         """Return the activation at time `t` (or of the signal `value`).
 
         `switch_time` overrides the stored switch time.
@@ -77,7 +82,7 @@ class VariableStructure:
         ts = self.switch_time if switch_time is None else switch_time
         return 1.0 if t >= ts else 0.0
 
-    def B_for(self, ninputs):
+    def B_for(self, ninputs: int) -> NDArray[np.float64]:
         """`B_s` checked against (or zero-filled for) `ninputs` inputs."""
         if self.B_s is None:
             return np.zeros((self.A_s.shape[0], ninputs))

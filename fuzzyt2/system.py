@@ -13,17 +13,30 @@ simulates with `control.input_output_response` and connects by signal
 names with `control.interconnect`.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Union
+
 import copy
 from collections import namedtuple
 
 import control as ct
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ._check import finite_scalar, unique_names, vector_length
 from .reduction import bmm_grades, km_bounds, weighted_grades
 from .rules import Rule
 from .sets import Complement
 from .structure import VariableStructure
+
+#: Weights v_i of the lower firing strengths (see `it2ts`).
+Weights = Union[float, Sequence[float],
+                Callable[[NDArray[np.float64]], ArrayLike],
+                Sequence[Callable[[NDArray[np.float64]], ArrayLike]]]
+#: Signal names or a count (python-control's convention).
+Signals = Union[int, str, Sequence[str], None]
 
 __all__ = ['IT2TSSystem', 'it2ts', 'BlendedModel']
 
@@ -93,9 +106,12 @@ outputs, name, params
     it2ts
     """
 
-    def __init__(self, rules, reduction='weighted', weights=0.5,
-                 bmm_weight=0.5, structure=None, states=None, inputs=None,
-                 outputs=None, name=None, params=None):
+    def __init__(self, rules: Sequence[Rule], reduction: str = 'weighted',
+                 weights: Weights = 0.5, bmm_weight: float = 0.5,
+                 structure: VariableStructure | None = None,
+                 states: Signals = None, inputs: Signals = None,
+                 outputs: Signals = None, name: str | None = None,
+                 params: Mapping[str, Any] | None = None) -> None:
         self.rules = self._check_rules(rules)
         first = self.rules[0]
         n, m, p = first.nstates, first.ninputs, first.noutputs
@@ -295,20 +311,23 @@ outputs, name, params
         return vector_length(u, self.ninputs, argname,
                              owner=f"system '{self.name}'").reshape(-1)
 
-    def dynamics(self, t, x, u, params=None):
+    def dynamics(self, t: float, x: ArrayLike, u: ArrayLike,
+                 params: Mapping[str, Any] | None = None) -> NDArray[np.float64]:
         """State derivative at (t, x, u); x and u are checked against the
         model's sizes (see `control.NonlinearIOSystem.dynamics`)."""
         x = self._checked_x(np.reshape(x, -1) if np.ndim(x) > 1 else x)
         return super().dynamics(t, x, self._checked_u(u), params)
 
-    def output(self, t, x, u, params=None):
+    def output(self, t: float, x: ArrayLike, u: ArrayLike,
+               params: Mapping[str, Any] | None = None) -> NDArray[np.float64]:
         """Outputs at (t, x, u); x and u are checked against the model's
         sizes (see `control.NonlinearIOSystem.output`)."""
         x = self._checked_x(np.reshape(x, -1) if np.ndim(x) > 1 else x)
         return super().output(t, x, self._checked_u(u), params)
 
     # -- grades ---------------------------------------------------------------
-    def firing(self, x):
+    def firing(self,
+               x: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Lower and upper firing strengths (product t-norm, eq. 6).
 
         Parameters
@@ -427,7 +446,8 @@ outputs, name, params
             return sum(self.normalized(X))      # raises: no rule fires
         return H / total
 
-    def normalized(self, x):
+    def normalized(self,
+                   x: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Lower and upper normalised grades ``phi_low``, ``phi_up``.
 
         Their sum ``phi_low + phi_up`` is the grade vector of `grades`.
@@ -439,7 +459,7 @@ outputs, name, params
             np.asarray(x, dtype=float))
         return weighted_grades(w_low, w_up, v)
 
-    def grades(self, x, t=0):
+    def grades(self, x: ArrayLike, t: float = 0) -> NDArray[np.float64]:
         """Normalised grades ``h_i = phi_low,i + phi_up,i`` at state `x`.
 
         Parameters
@@ -503,7 +523,9 @@ outputs, name, params
         z = np.concatenate([x, u[:self._nu], [1.0]])
         return (h @ self._Nflat).reshape(self._Nshape) @ z
 
-    def batch_dynamics(self, t, X, u, params=None, h=None):
+    def batch_dynamics(self, t: float, X: ArrayLike, u: ArrayLike,
+                       params: Mapping[str, Any] | None = None,
+                       h: ArrayLike | None = None) -> NDArray[np.float64]:
         """Right-hand side at many states X (N, n) for one input u.
 
         Used by blocks that run several copies of the model at once (an
@@ -540,7 +562,8 @@ outputs, name, params
                                  + self.structure.a_s)
         return dx
 
-    def batch_output(self, X, u, h=None):
+    def batch_output(self, X: ArrayLike, u: ArrayLike,
+                     h: ArrayLike | None = None) -> NDArray[np.float64]:
         """Outputs at many states X (N, n) for one input u."""
         X = self._checked_x(X, 'X')
         h = self.grades(X) if h is None else h
@@ -550,7 +573,8 @@ outputs, name, params
                            axis=1)
         return np.matmul(blend, Z[:, :, None])[:, :, 0]
 
-    def blended(self, x, t=0, active=None):
+    def blended(self, x: ArrayLike, t: float = 0,
+                active: float | None = None) -> BlendedModel:
         """Blended matrices at state `x` and time `t`.
 
         Parameters
@@ -594,7 +618,7 @@ outputs, name, params
         return self.structure.activation(
             t, switch_time=self.params.get('switch_time'))
 
-    def local_models(self, active=0.0):
+    def local_models(self, active: float = 0.0) -> list[ct.StateSpace]:
         """Local linear models of the rules as `control.StateSpace`.
 
         Parameters
@@ -628,7 +652,8 @@ outputs, name, params
                 name=f"{self.name}_{rule.name}"))
         return models
 
-    def output_bounds(self, x, u=None):
+    def output_bounds(self, x: ArrayLike,
+                      u: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Karnik-Mendel interval of each output at `(x, u)`.
 
         The interval is the range of ``sum w_i y_i / sum w_i`` over firing
@@ -648,12 +673,12 @@ outputs, name, params
         return km_bounds(y_rules, w_low, w_up)
 
     @property
-    def nrules(self):
+    def nrules(self) -> int:
         """Number of rules."""
         return len(self.rules)
 
     @property
-    def event_times(self):
+    def event_times(self) -> list[float]:
         """Times at which the model switches (for splitting simulations)."""
         if self.structure is None or self.structure.signal is not None:
             return []
@@ -668,9 +693,12 @@ outputs, name, params
         return text + "\n" + "\n".join(lines)
 
 
-def it2ts(rules, *, reduction='weighted', weights=0.5, bmm_weight=0.5,
-          structure=None, states=None, inputs=None, outputs=None, name=None,
-          params=None):
+def it2ts(rules: Sequence[Rule], *, reduction: str = 'weighted',
+          weights: Weights = 0.5, bmm_weight: float = 0.5,
+          structure: VariableStructure | None = None, states: Signals = None,
+          inputs: Signals = None, outputs: Signals = None,
+          name: str | None = None,
+          params: Mapping[str, Any] | None = None) -> IT2TSSystem:
     """Create an interval type-2 T-S fuzzy I/O system.
 
     Parameters
