@@ -4,10 +4,16 @@ Build: ``python -m sphinx -W -b html docs docs/_build/html`` (the ``docs``
 extra brings Sphinx, numpydoc and myst-nb; ``tests/test_sphinx.py`` builds
 it with warnings as errors).  The classroom notebooks are copied from
 ``notebooks/`` into ``docs/_notebooks/`` (generated, ignored by git) and
-rendered without being executed: they are stored without outputs, and
-the test suite executes them (``tests/test_notebooks.py``).
+shown with their outputs: they are stored without them, and myst-nb runs
+them through a jupyter-cache in ``docs/_build/.jupyter_cache`` (mode
+``cache``): a notebook is executed only when its code cells changed since
+it was last executed.  ``tests/test_notebooks.py``, which executes every
+notebook anyway, stores its executed copies in that cache, so the
+documentation test that follows it executes nothing; a first build
+without that takes as long as the notebooks (about 3 minutes on 2 cores).
 """
 
+import os
 import shutil
 from pathlib import Path
 
@@ -30,7 +36,16 @@ extensions = [
 ]
 source_suffix = {'.rst': 'restructuredtext', '.md': 'myst-nb',
                  '.ipynb': 'myst-nb'}
-nb_execution_mode = 'off'
+nb_execution_mode = 'cache'
+nb_execution_cache_path = str(Path(__file__).resolve().parent / '_build' /
+                              '.jupyter_cache')
+nb_execution_timeout = 600          # per cell: notebook 03 runs the case
+nb_execution_in_temp = True         # what a notebook writes stays out of docs/
+nb_execution_raise_on_error = True
+nb_merge_streams = True
+# The kernel inherits this process's environment: with MPLBACKEND=Agg it
+# would draw no inline figure (tests/test_notebooks.py does the same).
+os.environ.pop('MPLBACKEND', None)
 root_doc = 'index'
 exclude_patterns = ['_build']
 
