@@ -29,6 +29,12 @@ from .solver import solver_options
 #: expression, a PICOS expression when solving and an ndarray when
 #: verifying (the algebras of `design.algebra`).
 Build = Callable[[Any, Mapping[str, Any]], Any]
+#: `LMIProblem.solve`'s gains: decision values -> (gains, info).
+Recover = Callable[[dict[str, Any]], tuple[dict[str, Any], dict[str, Any]]]
+#: A case of `observer_lmi`: (label, gain index, A, C).
+ObserverCase = tuple[str, int, NDArray[np.float64], NDArray[np.float64]]
+#: A Lipschitz structure of `observer_lmi`: (G E, arg) or (G, None).
+LipschitzMap = tuple[NDArray[np.float64], 'NDArray[np.float64] | None']
 
 __all__ = ['LMIProblem', 'lipschitz_block', 'observer_lmi']
 
@@ -263,12 +269,13 @@ class LMIProblem:
                                 bool(ok), size))
         return checks
 
-    def solve(self, solver: str | type[picos.solvers.Solver] = 'clarabel',
-              strict_margin: float = 1e-07, tol: float = 1e-07,
-              diagnose: bool = True,
-              gains: Callable[[dict[str, Any]], tuple[dict[str, Any], dict[str, Any]]] | None = None,
-              info: Mapping[str, Any] | None = None,
-              **options: Any) -> DesignResult:
+    def solve(
+            self, solver: str | type[picos.solvers.Solver] = 'clarabel',
+            strict_margin: float = 1e-07, tol: float = 1e-07,
+            diagnose: bool = True,
+            gains: Recover | None = None,
+            info: Mapping[str, Any] | None = None,
+            **options: Any) -> DesignResult:
         """Solve, verify and return a `DesignResult`.
 
         Parameters
@@ -363,15 +370,13 @@ class LMIProblem:
                                     rules[0] if len(rules) == 1 else None)
 
 
-def observer_lmi(title: str,
-                 cases: Sequence[tuple[str, int, NDArray[np.float64], NDArray[np.float64]]],
-                 G: ArrayLike, decay: float,
-                 mu: Sequence[float] | NDArray[np.float64], gains: str,
-                 ngains: int, bound_P: bool = False,
-                 max_rate: float | None = None,
-                 maps: Sequence[tuple[NDArray[np.float64], NDArray[np.float64] | None]] | None = None,
-                 disturbance: tuple[ArrayLike, ArrayLike] | None = None,
-                 attenuation_weight: float = 1.0) -> LMIProblem:
+def observer_lmi(
+        title: str, cases: Sequence[ObserverCase], G: ArrayLike, decay: float,
+        mu: Sequence[float] | NDArray[np.float64], gains: str, ngains: int,
+        bound_P: bool = False, max_rate: float | None = None,
+        maps: Sequence[LipschitzMap] | None = None,
+        disturbance: tuple[ArrayLike, ArrayLike] | None = None,
+        attenuation_weight: float = 1.0) -> LMIProblem:
     """The observer-gain problem shared by the observer designs.
 
     Find ``P >= I`` and gains ``Y_j`` such that, for every case

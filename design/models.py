@@ -59,8 +59,9 @@ class Vertices:
     output_labels: list = field(default_factory=list)
     maps: list = field(default_factory=list)
 
-    def lipschitz_terms(self, i: int, into: ArrayLike,
-                        arg: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def lipschitz_terms(
+            self, i: int, into: ArrayLike,
+            arg: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(into E_i, G_i arg)``: rule i's Lipschitz structure in the
         coordinates of a condition.
 

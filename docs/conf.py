@@ -59,6 +59,15 @@ autodoc_default_options = {'members': True, 'show-inheritance': False}
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
+# The signatures keep the names of the type aliases (ArrayLike, NDArray,
+# design.models.Model, ...) instead of their expansions; the numpydoc
+# Parameters sections stay the reference.
+autodoc_typehints_format = 'short'
+autodoc_type_aliases = {name: name for name in (
+    'ArrayLike', 'NDArray', 'Model', 'Premise', 'PremiseVariable',
+    'NonlinearTerm', 'Weights', 'Signals', 'Pair', 'Grades', 'Reference',
+    'Sector', 'Build', 'Recover', 'ObserverCase', 'LipschitzMap',
+    'Scenario', 'Spec', 'Runner', 'Designer', 'Section')}
 
 html_theme = 'alabaster'
 html_title = f"fuzzyftc {release}"
@@ -96,6 +105,17 @@ def _anchors_as_targets(app, docname, source):
     source[0] = _ANCHOR.sub(r'(\1)=', source[0])
 
 
+# Sphinx prints an alias inside a union or a tuple as
+# TypeAliasForwardRef('ArrayLike'): the signatures show its name.
+_ALIAS = re.compile(r"TypeAliasForwardRef\('([\w.]+)'\)")
+
+
+def _alias_names(app, what, name, obj, options, signature,
+                 return_annotation):
+    return tuple(None if text is None else _ALIAS.sub(r'\1', text)
+                 for text in (signature, return_annotation))
+
+
 DOCS = Path(__file__).resolve().parent
 
 
@@ -114,3 +134,4 @@ _copy_notebooks()
 def setup(app):
     app.connect('autodoc-process-docstring', _escape_math, priority=600)
     app.connect('source-read', _anchors_as_targets)
+    app.connect('autodoc-process-signature', _alias_names)

@@ -9,8 +9,13 @@ are the noise channels.  Every block input must have a source: an input
 left unconnected is an error at assembly, with its name.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+
 import control as ct
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = ['create_ftc_loop', 'initial_state']
 
@@ -18,9 +23,16 @@ _ROLES = ('plant', 'sensors', 'disturbance', 'reference', 'detector',
           'isolation', 'estimator', 'pi_observer', 'controller')
 
 
-def create_ftc_loop(plant, sensors, controller, disturbance=None,
-                    reference=None, detector=None, isolation=None,
-                    estimator=None, pi_observer=None, extra=(), name='loop'):
+def create_ftc_loop(plant: ct.NonlinearIOSystem, sensors: ct.NonlinearIOSystem,
+                    controller: ct.NonlinearIOSystem,
+                    disturbance: ct.NonlinearIOSystem | None = None,
+                    reference: ct.NonlinearIOSystem | None = None,
+                    detector: ct.NonlinearIOSystem | None = None,
+                    isolation: ct.NonlinearIOSystem | None = None,
+                    estimator: ct.NonlinearIOSystem | None = None,
+                    pi_observer: ct.NonlinearIOSystem | None = None,
+                    extra: Sequence[ct.NonlinearIOSystem] = (),
+                    name: str = 'loop') -> ct.InterconnectedSystem:
     """The closed loop: plant, sources, diagnosis, estimation, control.
 
     Parameters
@@ -98,7 +110,8 @@ def create_ftc_loop(plant, sensors, controller, disturbance=None,
     return loop
 
 
-def initial_state(loop, x0, yd=None):
+def initial_state(loop: ct.InterconnectedSystem, x0: ArrayLike,
+                  yd: ArrayLike | None = None) -> NDArray[np.float64]:
     """Initial state of the loop: observers started at the plant's state.
 
     Parameters

@@ -15,22 +15,32 @@ full state (C = I), as in the paper.  The paper writes one adaptive term
 nu_i per rule with the same law; they stay equal, so one is kept.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+
 import control as ct
 import numpy as np
+from numpy.typing import ArrayLike
 
 import design as _design
+import fuzzyt2
 
 from .detection import _check_model, _measurements
 
 __all__ = ['create_fuzzy_controller_iosystem']
 
 
-def create_fuzzy_controller_iosystem(model, nominal, ftc=False, P=None,
-                                     Gamma1=None, Gamma3=None, Gamma4=None,
-                                     D=None, tau=0.05, measurements=None,
-                                     references=None, compensation=None,
-                                     disturbance='est_dhat', prefix='ctrl',
-                                     name='controller'):
+def create_fuzzy_controller_iosystem(
+        model: fuzzyt2.IT2TSSystem, nominal: _design.DesignResult,
+        ftc: bool = False, P: ArrayLike | None = None,
+        Gamma1: ArrayLike | None = None, Gamma3: ArrayLike | None = None,
+        Gamma4: ArrayLike | None = None, D: ArrayLike | None = None,
+        tau: float = 0.05, measurements: Sequence[str] | None = None,
+        references: Sequence[str] | None = None,
+        compensation: Sequence[str] | None = None,
+        disturbance: str = 'est_dhat', prefix: str = 'ctrl',
+        name: str = 'controller') -> ct.NonlinearIOSystem:
     """Nominal or fault-tolerant fuzzy controller block.
 
     Parameters

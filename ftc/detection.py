@@ -12,10 +12,15 @@ velocity measured in m/s.  The alarm output is 1 where an evaluated
 residual exceeds its threshold.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+
 import math
 
 import control as ct
 import numpy as np
+from numpy.typing import ArrayLike
 
 import design as _design
 import fuzzyt2
@@ -54,9 +59,12 @@ def _measurements(model, measurements):
     return names
 
 
-def create_detection_iosystem(model, observer, threshold, evaluation='rms',
-                              tau=1.0, measurements=None, premise='estimate',
-                              prefix='det', name='detector'):
+def create_detection_iosystem(
+        model: fuzzyt2.IT2TSSystem, observer: _design.DesignResult,
+        threshold: _design.Threshold | _design.ResidualBound | ArrayLike,
+        evaluation: str | Evaluation = 'rms', tau: float = 1.0,
+        measurements: Sequence[str] | None = None, premise: str = 'estimate',
+        prefix: str = 'det', name: str = 'detector') -> ct.NonlinearIOSystem:
     """Detection observer block with residual, threshold and alarm.
 
     Parameters

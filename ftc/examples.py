@@ -11,6 +11,8 @@ estimator, since the disturbance enters x4 and is then indistinguishable
 from its fault.
 """
 
+from __future__ import annotations
+
 from types import SimpleNamespace
 
 import numpy as np
@@ -33,7 +35,7 @@ __all__ = ['four_sensor_model', 'four_sensor_example']
 STATES = ['x1', 'x2', 'x3', 'x4']
 
 
-def four_sensor_model():
+def four_sensor_model() -> fuzzyt2.IT2TSSystem:
     """The two-rule plant of the example (premise x1).
 
     Examples
@@ -55,9 +57,10 @@ def four_sensor_model():
                          outputs=[f"y_{s}" for s in STATES], name='model')
 
 
-def four_sensor_example(ftc=True, noise_std=0.01, epsilon=None,
-                        evaluation='rms', tau=0.5, noise_sample=0.1,
-                        solver='clarabel'):
+def four_sensor_example(ftc: bool = True, noise_std: float = 0.01,
+                        epsilon: float | None = None, evaluation: str = 'rms',
+                        tau: float = 0.5, noise_sample: float = 0.1,
+                        solver: str = 'clarabel') -> SimpleNamespace:
     """Designs, blocks and the assembled loop of the example.
 
     Parameters

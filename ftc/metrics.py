@@ -6,13 +6,25 @@ the first fault onset), the isolation decisions over time, estimation
 RMSE after a settling time, and tracking RMSE against references.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any, Union
+
+import control as ct
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+#: A reference signal: a constant, samples on the response's time grid,
+#: or a function of time.
+Reference = Union[float, ArrayLike,
+                  Callable[[NDArray[np.float64]], ArrayLike]]
 
 __all__ = ['signal', 'alarm_time', 'false_alarms', 'detection_delay',
            'isolation_timeline', 'isolation_decision', 'rmse']
 
 
-def signal(resp, name):
+def signal(resp: ct.TimeResponseData, name: str) -> NDArray[np.float64]:
     """The trajectory of the output `name` of a response.
 
     Parameters
@@ -41,7 +53,8 @@ def _rising(flag):
     return np.flatnonzero(flag & ~np.concatenate([[False], flag[:-1]]))
 
 
-def alarm_time(resp, alarm='det_alarm', after=-np.inf):
+def alarm_time(resp: ct.TimeResponseData, alarm: str = 'det_alarm',
+               after: float = -np.inf) -> float | None:
     """First time at or after `after` at which the alarm is raised.
 
     Parameters
@@ -64,7 +77,8 @@ def alarm_time(resp, alarm='det_alarm', after=-np.inf):
     return float(t[hits[0]]) if hits.size else None
 
 
-def false_alarms(resp, first_onset, alarm='det_alarm'):
+def false_alarms(resp: ct.TimeResponseData, first_onset: float,
+                 alarm: str = 'det_alarm') -> int:
     """Number of alarm episodes that start before the first fault onset.
 
     Parameters
@@ -88,7 +102,8 @@ def false_alarms(resp, first_onset, alarm='det_alarm'):
     return int(np.sum(t[starts] < first_onset))
 
 
-def detection_delay(resp, onset, alarm='det_alarm'):
+def detection_delay(resp: ct.TimeResponseData, onset: float,
+                    alarm: str = 'det_alarm') -> float | None:
     """Time from `onset` to the first alarm at or after it (None if none).
 
     Parameters
@@ -104,7 +119,8 @@ def detection_delay(resp, onset, alarm='det_alarm'):
     return None if at is None else at - onset
 
 
-def isolation_timeline(resp, labels, code='iso_set'):
+def isolation_timeline(resp: ct.TimeResponseData, labels: Sequence[str],
+                       code: str = 'iso_set') -> list[dict[str, Any]]:
     """The isolation decisions of a response, as they were refined.
 
     Parameters
@@ -139,7 +155,9 @@ def isolation_timeline(resp, labels, code='iso_set'):
     return out
 
 
-def isolation_decision(resp, labels, code='iso_set'):
+def isolation_decision(
+        resp: ct.TimeResponseData, labels: Sequence[str],
+        code: str = 'iso_set') -> tuple[list[str] | None, float | None]:
     """The final isolated sensor set and the time it was first decided.
 
     Parameters
@@ -172,7 +190,8 @@ def isolation_decision(resp, labels, code='iso_set'):
     return line[-1]['sensors'], line[-1]['time']
 
 
-def rmse(resp, name, reference, after=-np.inf):
+def rmse(resp: ct.TimeResponseData, name: str, reference: Reference,
+         after: float = -np.inf) -> float:
     """Root mean square of ``signal - reference`` for t >= `after`.
 
     Parameters

@@ -6,8 +6,13 @@ disturbance inputs and names the true outputs ``y_<sensor>`` so that the
 sensor block (`ftc.create_sensor_iosystem`) picks them up by name.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+
 import control as ct
 import numpy as np
+from numpy.typing import ArrayLike
 
 import fuzzyt2
 from fuzzyt2._check import unique_names
@@ -15,7 +20,9 @@ from fuzzyt2._check import unique_names
 __all__ = ['create_plant_iosystem', 'create_deviation_iosystem']
 
 
-def create_deviation_iosystem(sys, x_ref, u_ref, name=None):
+def create_deviation_iosystem(sys: ct.NonlinearIOSystem, x_ref: ArrayLike,
+                              u_ref: ArrayLike,
+                              name: str | None = None) -> ct.NonlinearIOSystem:
     """A system in deviation coordinates about an operating point.
 
     States, inputs and outputs become ``x - x_ref``, ``u - u_ref`` and
@@ -77,8 +84,11 @@ def create_deviation_iosystem(sys, x_ref, u_ref, name=None):
     return dev
 
 
-def create_plant_iosystem(sys, D=None, sensors=None, disturbances=('d',),
-                          name='plant'):
+def create_plant_iosystem(sys: ct.NonlinearIOSystem,
+                          D: ArrayLike | None = None,
+                          sensors: Sequence[str] | None = None,
+                          disturbances: Sequence[str] = ('d',),
+                          name: str = 'plant') -> ct.NonlinearIOSystem:
     """Plant block with disturbance inputs and named true outputs.
 
     Parameters

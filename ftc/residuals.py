@@ -16,9 +16,12 @@ output, vectorised over several residuals; the detection and isolation
 blocks embed it.
 """
 
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 __all__ = ['Evaluation', 'EVALUATIONS']
 
@@ -53,18 +56,20 @@ class Evaluation:
             raise ValueError(f"evaluation 'tau' must be positive, got "
                              f"{self.tau}")
 
-    def nstates(self, count):
+    def nstates(self, count: int) -> int:
         """Filter states needed for `count` residuals."""
         return 0 if self.kind == 'raw' else count
 
-    def derivative(self, s, r):
+    def derivative(self, s: NDArray[np.float64],
+                   r: NDArray[np.float64]) -> NDArray[np.float64]:
         """Filter state derivative for residual norms r."""
         if self.kind == 'raw':
             return np.zeros(0)
         target = r if self.kind == 'lowpass' else r ** 2
         return (target - s) / self.tau
 
-    def value(self, s, r):
+    def value(self, s: NDArray[np.float64],
+              r: NDArray[np.float64]) -> NDArray[np.float64]:
         """Evaluated residuals from filter states s and raw norms r."""
         if self.kind == 'raw':
             return r

@@ -14,10 +14,16 @@ signals stop changing; outputs at the requested times are then computed
 with the same single pass.  Both give the same trajectories.
 """
 
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
 import bisect
 
 import control as ct
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
 from fuzzyt2._check import finite_matrix, finite_scalar
@@ -106,7 +112,7 @@ class FusedLoop:
     True
     """
 
-    def __init__(self, loop):
+    def __init__(self, loop: ct.InterconnectedSystem) -> None:
         if not isinstance(loop, ct.InterconnectedSystem):
             raise TypeError("'loop' must be a control.InterconnectedSystem")
         self.loop = loop
@@ -173,7 +179,9 @@ class FusedLoop:
                 done.add(k)
         return order
 
-    def signals(self, t, x, u):
+    def signals(
+            self, t: float, x: ArrayLike,
+            u: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """All subsystem outputs and inputs at (t, x, u)."""
         if self.order is None:
             ulist, ylist = self.loop._compute_static_io(t, x, u)
@@ -198,7 +206,7 @@ class FusedLoop:
             y[self.ys[k]] = subs[k]._out(t, x[self.xs[k]], uk)
         return y, self.C @ y + Iu
 
-    def rhs(self, t, x, u):
+    def rhs(self, t: float, x: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """State derivative of the loop."""
         _, ulist = self.signals(t, x, u)
         dx = np.empty_like(x)
@@ -207,12 +215,14 @@ class FusedLoop:
                 if direct else sys._rhs(t, x[xs], ulist[us])
         return dx
 
-    def outputs(self, t, x, u):
+    def outputs(self, t: float, x: ArrayLike,
+                u: ArrayLike) -> NDArray[np.float64]:
         """Loop outputs at (t, x, u)."""
         y, ulist = self.signals(t, x, u)
         return self.O @ np.concatenate([y, ulist])
 
-    def bulk_outputs(self, T, X, U):
+    def bulk_outputs(self, T: ArrayLike, X: ArrayLike,
+                     U: ArrayLike) -> NDArray[np.float64]:
         """Loop outputs at all times T at once (states X, inputs U with one
         column per time).
 
@@ -253,7 +263,7 @@ class FusedLoop:
         return self.O @ np.vstack([Y, self.C @ Y + IU])
 
 
-def loop_events(loop, t_final):
+def loop_events(loop: ct.InterconnectedSystem, t_final: float) -> list[float]:
     """Event times of all blocks of a loop within [0, t_final].
 
     Parameters
@@ -271,9 +281,13 @@ def _segments(T, events):
     return list(zip(cuts[:-1], cuts[1:]))
 
 
-def simulate(loop, T, X0, U=None, params=None, method='interconnect',
-             rtol=1e-6, atol=1e-8, max_step=np.inf, events=None,
-             bound=DIVERGENCE_BOUND):
+def simulate(loop: ct.InterconnectedSystem, T: ArrayLike, X0: ArrayLike,
+             U: ArrayLike | None = None,
+             params: Mapping[str, Any] | None = None,
+             method: str = 'interconnect', rtol: float = 1e-06,
+             atol: float = 1e-08, max_step: float = np.inf,
+             events: Sequence[float] | None = None,
+             bound: float = DIVERGENCE_BOUND) -> ct.TimeResponseData:
     """Simulate an assembled loop, split at its events.
 
     Parameters

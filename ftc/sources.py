@@ -11,10 +11,15 @@ so that simulations can be split there instead of letting the adaptive
 integrator step over it.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+
 from dataclasses import dataclass
 
 import control as ct
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from fuzzyt2._check import unique_names
 
@@ -107,7 +112,7 @@ class SensorFault:
             raise ValueError(f"{self.kind} fault: 'end' must come after "
                              f"'onset'")
 
-    def active(self, t):
+    def active(self, t: float) -> bool:
         """Whether the fault acts at time t."""
         if not self.onset <= t < self.end:
             return False
@@ -116,7 +121,7 @@ class SensorFault:
             return phase < self.duty
         return True
 
-    def value(self, t, y):
+    def value(self, t: float, y: float) -> float:
         """Additive fault ``f(t, y)`` on a sensor whose true value is y."""
         if not self.active(t):
             return 0.0
@@ -131,7 +136,7 @@ class SensorFault:
             return a * (1.0 - np.exp(-dt / self.tau))
         return a - y                                  # stuck at a
 
-    def events(self, t_final):
+    def events(self, t_final: float) -> list[float]:
         """Times in [0, t_final] at which the fault changes abruptly."""
         times = [self.onset]
         if np.isfinite(self.end):
@@ -173,9 +178,14 @@ def _fault_table(sensors, faults):
     return table
 
 
-def create_sensor_iosystem(sensors, faults=None, noise_gain=None,
-                           inputs=None, outputs=None, noise_inputs=None,
-                           name='sensors'):
+def create_sensor_iosystem(
+        sensors: Sequence[str],
+        faults: Mapping[str | int, SensorFault | Sequence[SensorFault]] | None = None,
+        noise_gain: ArrayLike | None = None,
+        inputs: Sequence[str] | None = None,
+        outputs: Sequence[str] | None = None,
+        noise_inputs: Sequence[str] | None = None,
+        name: str = 'sensors') -> ct.NonlinearIOSystem:
     """Static block of the sensors: ``y_f = y + f(t, y) + F_w w``.
 
     Parameters
@@ -241,7 +251,9 @@ def create_sensor_iosystem(sensors, faults=None, noise_gain=None,
     return sys
 
 
-def create_disturbance_iosystem(fn, outputs=('d',), name='disturbance'):
+def create_disturbance_iosystem(
+        fn: Callable[[float], ArrayLike], outputs: Sequence[str] = ('d',),
+        name: str = 'disturbance') -> ct.NonlinearIOSystem:
     """Static source block ``d = fn(t)`` (deterministic).
 
     Parameters
@@ -266,8 +278,11 @@ def create_disturbance_iosystem(fn, outputs=('d',), name='disturbance'):
                     inputs=0, outputs=outputs, name=name)
 
 
-def create_reference_iosystem(values, outputs, steps=None, tau=0.0,
-                              start=None, name='reference'):
+def create_reference_iosystem(
+        values: ArrayLike, outputs: Sequence[str],
+        steps: Sequence[tuple[float, ArrayLike]] | None = None,
+        tau: float = 0.0, start: ArrayLike | None = None,
+        name: str = 'reference') -> ct.NonlinearIOSystem:
     """Static block of references: constants with optional steps.
 
     Parameters
@@ -337,7 +352,10 @@ def create_reference_iosystem(values, outputs, steps=None, tau=0.0,
     return sys
 
 
-def noise_signal(T, channels=1, std=1.0, seed=0, dt=None):
+def noise_signal(T: ArrayLike, channels: int = 1, std: ArrayLike = 1.0,
+                 seed: int = 0,
+                 dt: float | None = None
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Seeded white noise sampled on a grid, as a simulation input.
 
     Parameters
@@ -373,7 +391,8 @@ def noise_signal(T, channels=1, std=1.0, seed=0, dt=None):
     return t, std[:, None] * rng.standard_normal((channels, t.size))
 
 
-def event_times(*blocks, t_final=np.inf):
+def event_times(*blocks: ct.InputOutputSystem,
+                t_final: float = np.inf) -> list[float]:
     """Abrupt-change times of sources, sensors and switching models.
 
     Parameters

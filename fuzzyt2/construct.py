@@ -43,6 +43,8 @@ from .system import IT2TSSystem
 
 #: An operating point (x_ref, u_ref) of deviation coordinates.
 Reference = tuple[ArrayLike, ArrayLike]
+#: A scalar nonlinearity of `sector_model`: (z(x), z_min, z_max).
+Sector = tuple[Callable[..., ArrayLike], float, float]
 
 __all__ = ['LocalModel', 'linearize', 'local_rule', 'sector_model',
            'ApproximationReport', 'approximation_report']
@@ -184,12 +186,13 @@ def linearize(sys: ct.NonlinearIOSystem, x0: ArrayLike,
     return LocalModel(A, B, C, D, a, c, x0, u0)
 
 
-def local_rule(sys: ct.NonlinearIOSystem, x0: ArrayLike, u0: ArrayLike,
-               premise: Premise, name: str | None = None, t: float = 0.0,
-               params: Mapping[str, Any] | None = None,
-               reference: Reference | None = None,
-               g: NonlinearTerm | None = None, lipschitz: float | None = None,
-               lipschitz_map: tuple[ArrayLike, ArrayLike] | None = None) -> Rule:
+def local_rule(
+        sys: ct.NonlinearIOSystem, x0: ArrayLike, u0: ArrayLike,
+        premise: Premise, name: str | None = None, t: float = 0.0,
+        params: Mapping[str, Any] | None = None,
+        reference: Reference | None = None, g: NonlinearTerm | None = None,
+        lipschitz: float | None = None,
+        lipschitz_map: tuple[ArrayLike, ArrayLike] | None = None) -> Rule:
     """A `Rule` whose local model is the linearisation of `sys` at a point.
 
     Parameters
@@ -222,11 +225,11 @@ def local_rule(sys: ct.NonlinearIOSystem, x0: ArrayLike, u0: ArrayLike,
                 lipschitz=lipschitz, lipschitz_map=lipschitz_map, name=name)
 
 
-def sector_model(A_of: Callable[[NDArray[np.float64]], ArrayLike],
-                 B_of: Callable[[NDArray[np.float64]], ArrayLike],
-                 C: ArrayLike,
-                 nonlinearities: Sequence[tuple[Callable[..., ArrayLike], float, float]],
-                 D: ArrayLike | None = None, **kwargs: Any) -> IT2TSSystem:
+def sector_model(
+        A_of: Callable[[NDArray[np.float64]], ArrayLike],
+        B_of: Callable[[NDArray[np.float64]], ArrayLike], C: ArrayLike,
+        nonlinearities: Sequence[Sector],
+        D: ArrayLike | None = None, **kwargs: Any) -> IT2TSSystem:
     """Exact T-S model of ``dx/dt = A(z) x + B(z) u`` by sector nonlinearity.
 
     Each scalar nonlinearity ``z_j(x)`` bounded by ``[z_min,j, z_max,j]``

@@ -23,6 +23,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+#: Two arrays of grades or bounds (lower, upper).
+Pair = tuple[NDArray[np.float64], NDArray[np.float64]]
+
 __all__ = ['weighted_grades', 'nie_tan_grades', 'bmm_grades', 'km_bounds']
 
 
@@ -38,8 +41,9 @@ def _no_rule_fires(total):
             "lies outside the premise domain of every rule)")
 
 
-def weighted_grades(w_low: ArrayLike, w_up: ArrayLike,
-                    v: ArrayLike = 0.5) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def weighted_grades(
+        w_low: ArrayLike, w_up: ArrayLike,
+        v: ArrayLike = 0.5) -> Pair:
     """Lower and upper normalised grades of the paper's eqs. (8)-(9).
 
     Parameters
@@ -74,8 +78,9 @@ def weighted_grades(w_low: ArrayLike, w_up: ArrayLike,
     return lo / total, up / total
 
 
-def nie_tan_grades(w_low: ArrayLike,
-                   w_up: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def nie_tan_grades(
+        w_low: ArrayLike,
+        w_up: ArrayLike) -> Pair:
     """Nie-Tan grades ``h_i = (w_low,i + w_up,i) / sum(w_low + w_up)``.
 
     Returns the same pair as `weighted_grades` with ``v = 1/2``.
@@ -94,8 +99,9 @@ def nie_tan_grades(w_low: ArrayLike,
     return weighted_grades(w_low, w_up, 0.5)
 
 
-def bmm_grades(w_low: ArrayLike, w_up: ArrayLike,
-               m: float = 0.5) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def bmm_grades(
+        w_low: ArrayLike, w_up: ArrayLike,
+        m: float = 0.5) -> Pair:
     """Begian-Melek-Mendel grades, split into lower and upper parts.
 
     ``phi_low,i = m w_low,i / sum(w_low)`` and ``phi_up,i = (1 - m)
@@ -128,8 +134,9 @@ def bmm_grades(w_low: ArrayLike, w_up: ArrayLike,
     return lo, (1.0 - m) * w_up / s_up
 
 
-def km_bounds(y: ArrayLike, w_low: ArrayLike,
-              w_up: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def km_bounds(
+        y: ArrayLike, w_low: ArrayLike,
+        w_up: ArrayLike) -> Pair:
     """Karnik-Mendel interval ``[y_l, y_r]`` of a blended quantity.
 
     Exact (not iterative): after sorting the rule values, every switch

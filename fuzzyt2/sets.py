@@ -151,9 +151,10 @@ class GaussianUncertainStd(IT2Set):
     (array([1.    , 0.1353]), array([1.    , 0.6065]))
     """
 
-    def __init__(self, mean: float, sigma_lower: float, sigma_upper: float,
-                 lower_height: float = 1.0, name: str | None = None,
-                 _labels: tuple[str, str] = ('sigma_lower', 'sigma_upper')) -> None:
+    def __init__(
+            self, mean: float, sigma_lower: float, sigma_upper: float,
+            lower_height: float = 1.0, name: str | None = None,
+            _labels: tuple[str, str] = ('sigma_lower', 'sigma_upper')) -> None:
         super().__init__(name)
         owner = f"set '{self.name}'"
         self.mean = finite_scalar(mean, 'mean', owner)

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._check import finite_scalar, unique_names, vector_length
-from .reduction import bmm_grades, km_bounds, weighted_grades
+from .reduction import Pair, bmm_grades, km_bounds, weighted_grades
 from .rules import Rule
 from .sets import Complement
 from .structure import VariableStructure
@@ -311,8 +311,9 @@ outputs, name, params
         return vector_length(u, self.ninputs, argname,
                              owner=f"system '{self.name}'").reshape(-1)
 
-    def dynamics(self, t: float, x: ArrayLike, u: ArrayLike,
-                 params: Mapping[str, Any] | None = None) -> NDArray[np.float64]:
+    def dynamics(
+            self, t: float, x: ArrayLike, u: ArrayLike,
+            params: Mapping[str, Any] | None = None) -> NDArray[np.float64]:
         """State derivative at (t, x, u); x and u are checked against the
         model's sizes (see `control.NonlinearIOSystem.dynamics`)."""
         x = self._checked_x(np.reshape(x, -1) if np.ndim(x) > 1 else x)
@@ -326,8 +327,9 @@ outputs, name, params
         return super().output(t, x, self._checked_u(u), params)
 
     # -- grades ---------------------------------------------------------------
-    def firing(self,
-               x: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def firing(
+            self,
+            x: ArrayLike) -> Pair:
         """Lower and upper firing strengths (product t-norm, eq. 6).
 
         Parameters
@@ -446,8 +448,9 @@ outputs, name, params
             return sum(self.normalized(X))      # raises: no rule fires
         return H / total
 
-    def normalized(self,
-                   x: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def normalized(
+            self,
+            x: ArrayLike) -> Pair:
         """Lower and upper normalised grades ``phi_low``, ``phi_up``.
 
         Their sum ``phi_low + phi_up`` is the grade vector of `grades`.
@@ -652,8 +655,9 @@ outputs, name, params
                 name=f"{self.name}_{rule.name}"))
         return models
 
-    def output_bounds(self, x: ArrayLike,
-                      u: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def output_bounds(
+            self, x: ArrayLike,
+            u: ArrayLike | None = None) -> Pair:
         """Karnik-Mendel interval of each output at `(x, u)`.
 
         The interval is the range of ``sum w_i y_i / sum w_i`` over firing

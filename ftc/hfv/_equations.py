@@ -19,6 +19,7 @@ offline with the KaTeX copy bundled in ``templates/katex``.
 from __future__ import annotations
 
 import re
+from types import SimpleNamespace
 from typing import Any
 
 __all__ = ['design_equations', 'threshold_equations']
@@ -74,7 +75,7 @@ def _parts(blocks: list[Section]) -> list[Section]:
     return blocks
 
 
-def design_equations(case: Any) -> list[Section]:
+def design_equations(case: SimpleNamespace) -> list[Section]:
     """The conditions of every design family of `case`, as report blocks.
 
     Parameters
@@ -386,7 +387,7 @@ def design_equations(case: Any) -> list[Section]:
     return _parts(blocks)
 
 
-def threshold_equations(case: Any) -> Section:
+def threshold_equations(case: SimpleNamespace) -> Section:
     """The threshold rule of `case`'s residual generators, as a block.
 
     Parameters

@@ -23,6 +23,11 @@ Errors in a spec raise `CampaignError`, a `ValueError` whose one-line
 message names the key.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
 import contextlib
 import copy
 import ctypes
@@ -47,6 +52,16 @@ import numpy as np
 from ..sources import FAULT_KINDS
 from .scenario import (SENSORS, ScenarioError, ScenarioWarning, check_cost,
                        parse_scenario, read_toml, scenario_table)
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+#: A checked campaign specification (`parse_spec`).
+Spec = dict[str, Any]
+#: ``runner(scenario, designs) -> results`` and ``designer(scenario) ->
+#: designs`` (`run_case` and `design_case` by default).
+Runner = Callable[[dict[str, Any], Any], Any]
+Designer = Callable[[dict[str, Any]], Any]
 
 __all__ = ['CampaignError', 'parse_spec', 'load_spec', 'shipped_specs',
            'cases_of', 'run', 'load', 'mdf', 'MAGNITUDES']
@@ -130,7 +145,7 @@ def _sets(value, key):
     return out
 
 
-def parse_spec(data, source='campaign'):
+def parse_spec(data: Mapping[str, Any], source: str = 'campaign') -> Spec:
     """Check a campaign spec and return it normalised (a plain dict).
 
     Keys (all optional but ``base``): ``name``, ``description``, ``base``
@@ -270,7 +285,7 @@ def parse_spec(data, source='campaign'):
     return out
 
 
-def shipped_specs():
+def shipped_specs() -> list[str]:
     """Names of the campaign specs shipped with the package.
 
     Examples
@@ -283,7 +298,7 @@ def shipped_specs():
                   if p.name.endswith('.toml'))
 
 
-def load_spec(name_or_path):
+def load_spec(name_or_path: str | Path | Mapping[str, Any]) -> Spec:
     """Read and check a campaign spec: a shipped name or a TOML path.
 
     A dict is checked by `parse_spec` (which accepts its own output).
@@ -468,7 +483,8 @@ def _command(spec, table, base, index):
     return ' '.join(words)
 
 
-def cases_of(spec, start=0, stop=None):
+def cases_of(spec: Spec | str, start: int = 0,
+             stop: int | None = None) -> list[dict[str, Any]]:
     """The cases of a campaign, checked, without running anything.
 
     Parameters
@@ -813,7 +829,7 @@ def _repair(path):
         path.write_bytes(data[:data.rfind(b'\n') + 1])
 
 
-def load(out):
+def load(out: str | Path) -> pd.DataFrame:
     """The campaign table in `out` as a pandas DataFrame (one row per case).
 
     Columns: ``index``, ``status`` (``ok`` or ``failed``), ``error``,
@@ -876,9 +892,13 @@ def _same_spec(a, b):
         {k: v for k, v in b.items() if k not in free}
 
 
-def run(spec, out, cases=None, seed=None, workers=None, scheduler=None,
-        timeout=None, force=False, retry_failed=False, limit=None,
-        progress=True, runner=None, designer=None, report=True):
+def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
+        seed: int | None = None, workers: int | None = None,
+        scheduler: str | None = None, timeout: float | None = None,
+        force: bool = False, retry_failed: bool = False,
+        limit: int | None = None, progress: bool = True,
+        runner: Runner | None = None, designer: Designer | None = None,
+        report: bool = True) -> dict[str, Any]:
     """Run (or resume) a campaign into directory `out`.
 
     Parameters
@@ -1019,10 +1039,12 @@ def _progress_run(executor, state, tasks, by_index, lines, done, total,
 
 # -------------------------------------------------- minimum detectable fault
 
-def mdf(spec, sensor, kind='bias', delay=1.0, fraction=0.95, seeds=10,
-        onset=None, low=None, high=None, rtol=0.05, max_steps=12,
-        workers=None, scheduler=None, runner=None, designer=None,
-        **fault):
+def mdf(spec: Spec | str, sensor: str, kind: str = 'bias', delay: float = 1.0,
+        fraction: float = 0.95, seeds: int = 10, onset: float | None = None,
+        low: float | None = None, high: float | None = None,
+        rtol: float = 0.05, max_steps: int = 12, workers: int | None = None,
+        scheduler: str | None = None, runner: Runner | None = None,
+        designer: Designer | None = None, **fault: float) -> dict[str, Any]:
     """Minimum detectable fault: bisection over the magnitude.
 
     A magnitude is detected when the alarm comes within `delay` seconds of

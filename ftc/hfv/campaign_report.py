@@ -17,6 +17,11 @@ the case study writes today and uses newer ones when present
 are left alone.
 """
 
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
 import base64
 import io
 import json
@@ -25,12 +30,16 @@ from pathlib import Path
 
 import numpy as np
 
+if TYPE_CHECKING:
+    import pandas as pd
+
 __all__ = ['summarise', 'wilson', 'write', 'set_label']
 
 _Z95 = 1.959963984540054
 
 
-def wilson(k, n, z=_Z95):
+def wilson(k: int, n: int,
+           z: float = _Z95) -> tuple[float, float] | tuple[None, None]:
     """Wilson score interval of a proportion k/n (95 % by default).
 
     Parameters
@@ -55,7 +64,7 @@ def wilson(k, n, z=_Z95):
     return max(0.0, mid - half), min(1.0, mid + half)
 
 
-def set_label(sensors):
+def set_label(sensors: Sequence[str] | None) -> str:
     """``'V+h'`` for a set of sensors, ``'none'`` for none.
 
     Parameters
@@ -100,7 +109,8 @@ def _onsets(row):
             if k.startswith('case.onset.') and _get(row, k) is not None}
 
 
-def summarise(table):
+def summarise(
+        table: pd.DataFrame | Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """Campaign statistics from its table (a DataFrame or list of rows).
 
     Parameters
@@ -305,7 +315,8 @@ def _fmt(value, spec='.3g'):
     return str(value)
 
 
-def write(table, spec, designs, out):
+def write(table: pd.DataFrame, spec: Mapping[str, Any],
+          designs: Mapping[str, Any], out: str | Path) -> dict[str, Any]:
     """Write ``summary.json`` and ``campaign.html`` to `out`; return summary.
 
     Parameters

@@ -20,6 +20,11 @@ on the detector's latch): with a plant the model does not match, the
 bank's residuals can exceed their thresholds on the model error alone.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
 import json
 import time
 from types import SimpleNamespace
@@ -42,6 +47,8 @@ from ..sources import (SensorFault, create_disturbance_iosystem,
                       create_reference_iosystem, create_sensor_iosystem,
                       noise_signal)
 from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
+
+from .scenario import Scenario
 
 __all__ = ['design_case', 'design_key', 'build_case', 'run_case',
            'SIGNAL_SCALE']
@@ -86,7 +93,7 @@ def _plant_model(sc, model, info, structure):
     return plant
 
 
-def design_key(sc):
+def design_key(sc: Scenario) -> str:
     """What of a scenario its designs depend on, as a canonical string.
 
     Scenarios with the same key share one design set (`design_case`):
@@ -122,7 +129,9 @@ _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
                      'evaluation', 'tau')
 
 
-def design_case(sc, solver='clarabel', progress=None):
+def design_case(
+        sc: Scenario, solver: str = 'clarabel',
+        progress: Callable[[str], object] | None = None) -> SimpleNamespace:
     """The IT2 T-S models and the method's design set of a scenario.
 
     Parameters
@@ -257,8 +266,10 @@ def _thresholds(sc, md, plain, D, acts):
                     for k, b in bank.items()}))
 
 
-def build_case(sc, solver='clarabel', progress=None, designs=None,
-               faultfree=False):
+def build_case(sc: Scenario, solver: str = 'clarabel',
+               progress: Callable[[str], object] | None = None,
+               designs: SimpleNamespace | None = None,
+               faultfree: bool = False) -> SimpleNamespace:
     """Model, designs and both loops of a scenario.
 
     Parameters
@@ -360,8 +371,10 @@ def build_case(sc, solver='clarabel', progress=None, designs=None,
         faults=faults, scenario=sc)
 
 
-def run_case(sc, solver='clarabel', progress=None, designs=None,
-             faultfree=True):
+def run_case(sc: Scenario, solver: str = 'clarabel',
+             progress: Callable[[str], object] | None = None,
+             designs: SimpleNamespace | None = None,
+             faultfree: bool = True) -> tuple[dict[str, Any], SimpleNamespace]:
     """Design, simulate and measure a scenario.
 
     Parameters

@@ -45,6 +45,10 @@ place at the end, so a failure leaves the previous results intact.
 refuse it above ``--max-steps`` / ``--max-events``.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+
 import argparse
 import json
 import sys
@@ -476,7 +480,7 @@ def _dispatch(argv):
         _design(args)
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the process exit code.
 
     0: done; 2: a user error (one line on stderr, no traceback); 3: an

@@ -23,6 +23,11 @@ name), ``designs.json`` (their index: shape, unit, what) and
 ``timeseries.parquet`` (time, inputs and outputs of both loops).
 """
 
+from __future__ import annotations
+
+from types import SimpleNamespace
+from typing import TYPE_CHECKING
+
 import base64
 import datetime
 import functools
@@ -39,6 +44,9 @@ import markupsafe
 import numpy as np
 
 from ._equations import design_equations, threshold_equations
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ['write_outputs', 'write_exports', 'make_figures', 'provenance',
            'scenario_toml', 'fmt', 'CITATION']
@@ -87,7 +95,7 @@ UNITS = dict(V='m/s', gamma='rad', h='m', alpha='rad', q='rad/s')
 DPI = 200
 
 
-def make_figures(case: Any) -> dict:
+def make_figures(case: SimpleNamespace) -> dict[str, Figure]:
     """The five figures of the paper's Figs 3-7 (name -> Figure).
 
     The figures are `matplotlib.figure.Figure` objects made without
@@ -230,7 +238,7 @@ def _git_commit():
     return head + ('+dirty' if dirty else '') if head else None
 
 
-def provenance(solver: str = 'clarabel') -> dict:
+def provenance(solver: str = 'clarabel') -> dict[str, Any]:
     """When, with what and from which commit a report was made.
 
     Parameters
@@ -286,7 +294,7 @@ def _toml_value(value):
     raise TypeError(f"no TOML form for {type(value).__name__}")
 
 
-def scenario_toml(sc: dict) -> str:
+def scenario_toml(sc: dict[str, Any]) -> str:
     """A checked scenario as TOML text that `parse_scenario` reads back.
 
     Every key the run used is written, defaults included; ``initial`` and
@@ -690,7 +698,8 @@ def _rule(parts, case):
         return 'all'
 
 
-def write_exports(results: dict, case: Any, out: 'str | Path') -> dict:
+def write_exports(results: dict[str, Any], case: SimpleNamespace,
+                  out: str | Path) -> dict[str, Path]:
     """Write designs.npz, designs.json and timeseries.parquet to `out`.
 
     ``designs.npz`` holds every array of every verified design under
@@ -770,8 +779,9 @@ def write_exports(results: dict, case: Any, out: 'str | Path') -> dict:
     return paths
 
 
-def write_outputs(results: dict, case: Any, out: 'str | Path',
-                  solver: str = 'clarabel') -> dict:
+def write_outputs(results: dict[str, Any], case: SimpleNamespace,
+                  out: str | Path,
+                  solver: str = 'clarabel') -> dict[str, Path]:
     """Write results.json, the figures, scenario.toml, report.html and the
     exports of `write_exports`.
 

@@ -31,6 +31,11 @@ faulty sensors than the isolation bank assumes, an enormous fault) gives
 a `ScenarioWarning` that names the consequence.
 """
 
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
 import copy
 import math
 import re
@@ -42,6 +47,9 @@ from pathlib import Path
 import numpy as np
 
 from ..sources import FAULT_KINDS
+
+#: A checked scenario (`load_scenario`, `parse_scenario`).
+Scenario = dict[str, Any]
 
 __all__ = ['ScenarioError', 'ScenarioWarning', 'load_scenario',
            'parse_scenario', 'shipped_scenarios', 'scenario_table',
@@ -153,7 +161,8 @@ _FAULT = ('sensor', 'kind', 'onset', 'magnitude', 'omega', 'phase', 'tau',
 _UNCERTAIN = ('dm', 'dIyy', 'dS', 'dSs', 'dce', 'dcq', 'drho')
 
 
-def parse_scenario(data, source='scenario'):
+def parse_scenario(data: Mapping[str, Any],
+                   source: str = 'scenario') -> Scenario:
     """Check a scenario table and return it normalised (a plain dict).
 
     Parameters
@@ -451,7 +460,7 @@ def _semantics(sc):
                 stacklevel=3)
 
 
-def run_cost(sc):
+def run_cost(sc: Scenario) -> dict[str, Any]:
     """Estimated size of a checked scenario's run, before it starts.
 
     Parameters
@@ -491,7 +500,9 @@ def run_cost(sc):
     return dict(steps=steps, events=events, memory=memory)
 
 
-def check_cost(sc, max_steps=None, max_events=None, max_memory=None):
+def check_cost(sc: Scenario, max_steps: int | None = None,
+               max_events: int | None = None,
+               max_memory: int | None = None) -> dict[str, Any]:
     """Refuse a run whose estimated size (`run_cost`) exceeds a limit.
 
     Parameters
@@ -546,7 +557,7 @@ def check_cost(sc, max_steps=None, max_events=None, max_memory=None):
     return cost
 
 
-def shipped_scenarios():
+def shipped_scenarios() -> list[str]:
     """Names of the scenarios shipped with the package.
 
     Examples
@@ -559,7 +570,8 @@ def shipped_scenarios():
                   if p.name.endswith('.toml'))
 
 
-def scenario_table(name_or_path):
+def scenario_table(
+        name_or_path: str | Path) -> tuple[dict[str, Any], str | Path]:
     """The raw TOML table of a scenario (a shipped name or a path), unchecked.
 
     `parse_scenario` normalises (``initial`` becomes a list, defaults are
@@ -640,7 +652,7 @@ def read_toml(name_or_path, folder, shipped, error, what):
     return table, source
 
 
-def load_scenario(name_or_path):
+def load_scenario(name_or_path: str | Path) -> Scenario:
     """Read and check a scenario: a shipped name or a path to a TOML file.
 
     Parameters
@@ -661,7 +673,7 @@ def load_scenario(name_or_path):
 _STEP = re.compile(r'^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$')
 
 
-def apply_setting(table, setting):
+def apply_setting(table: dict[str, Any], setting: str) -> dict[str, Any]:
     """Set one dotted key of a raw scenario table from ``KEY=VALUE`` text.
 
     The key is dotted (``diagnosis.epsilon``), with ``[k]`` to index an

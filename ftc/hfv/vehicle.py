@@ -21,9 +21,17 @@ multiplicative uncertainties of eq. (3), ``p = p0 (1 + dp)``, are the
 parameters ``dm, dIyy, dS, dSs, dce, dcq, drho`` (default 0).
 """
 
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
 import control as ct
 import numpy as np
+from numpy.typing import NDArray
 from scipy.optimize import least_squares
+
+import fuzzyt2
 
 __all__ = ['HFV_PARAMS', 'create_hfv_iosystem', 'trim', 'hfv_coefficients',
            'hfv_fuzzy_model']
@@ -49,8 +57,10 @@ def _mach(V, h):
     return V / a
 
 
-def hfv_coefficients(V, h, alpha, q, de, dT, aero='mach15',
-                     thrust='standard', cbar=24.384, ce=0.0292, cq=1.0):
+def hfv_coefficients(V: float, h: float, alpha: float, q: float, de: float,
+                     dT: float, aero: str = 'mach15', thrust: str = 'standard',
+                     cbar: float = 24.384, ce: float = 0.0292,
+                     cq: float = 1.0) -> tuple[float, float, float, float]:
     """Aerodynamic and thrust coefficients (C_L, C_D, C_T, C_M).
 
     Parameters
@@ -124,8 +134,10 @@ def _check(aero, thrust):
         raise ValueError(f"'thrust' must be one of {THRUST}, got {thrust!r}")
 
 
-def create_hfv_iosystem(aero='mach15', thrust='standard', engine=False,
-                        sensors=True, name='hfv', params=None):
+def create_hfv_iosystem(
+        aero: str = 'mach15', thrust: str = 'standard', engine: bool = False,
+        sensors: bool = True, name: str = 'hfv',
+        params: Mapping[str, float] | None = None) -> ct.NonlinearIOSystem:
     """Winged-cone longitudinal model as a python-control I/O system.
 
     Parameters
@@ -190,8 +202,10 @@ def create_hfv_iosystem(aero='mach15', thrust='standard', engine=False,
     return sys
 
 
-def trim(V, h, aero='mach15', thrust='standard', params=None,
-         structure=False, guess=(0.03, 0.2, 0.0)):
+def trim(
+        V: float, h: float, aero: str = 'mach15', thrust: str = 'standard',
+        params: Mapping[str, float] | None = None, structure: bool = False,
+        guess: tuple[float, float, float] = (0.03, 0.2, 0.0)) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Trim for level flight at (V, h): alpha, throttle and elevator.
 
     Solves ``dV = dgamma = dq = 0`` with ``gamma = q = 0``.
@@ -278,11 +292,15 @@ def _curvature_term(hfv, x_k, u_k, x_ref, span, switched):
                 lipschitz_map=(E, G))
 
 
-def hfv_fuzzy_model(reference=(3750.0, 33500.0),
-                    points=((3750.0, 33500.0), (3850.0, 34500.0)),
-                    premise='paper', structure='literal', switch_time=20.0,
-                    aero='mach15', thrust='standard', params=None,
-                    operating=None, curvature=None, name='hfv_ts'):
+def hfv_fuzzy_model(
+        reference: tuple[float, float] = (3750.0, 33500.0),
+        points: Sequence[tuple[float, float]] = ((3750.0, 33500.0), (3850.0, 34500.0)),
+        premise: str = 'paper', structure: str | None = 'literal',
+        switch_time: float = 20.0, aero: str = 'mach15',
+        thrust: str = 'standard', params: Mapping[str, float] | None = None,
+        operating: Mapping[str, Any] | None = None,
+        curvature: float | None = None,
+        name: str = 'hfv_ts') -> tuple[fuzzyt2.IT2TSSystem, dict[str, Any]]:
     """IT2 T-S model of the winged cone in deviation coordinates.
 
     Each rule is the linearisation (`fuzzyt2.local_rule`) at the trim of
