@@ -424,7 +424,8 @@ def threshold_equations(case: SimpleNamespace) -> Section:
         r"decoupled})",
         r"\lVert C_j e^{A_{cl} t} B \rVert_1 = \int_0^\infty \lvert C_j "
         r"e^{A_{cl} t} B \rvert\, dt, \qquad q = \sqrt{\chi^2_{\nu,\, 1 - "
-        r"p}/\nu}, \quad \nu = 2\tau / T_s",
+        r"p}/\nu}, \quad \nu = 2\tau / T_s \text{ (moving RMS; a Gaussian "
+        r"quantile otherwise)}",
     ]
     if diag['thresholds'] == 'bounds':
         lead = (r"Thresholds from fault-free bounds (departure D30): each "
