@@ -22,6 +22,8 @@ import re
 from types import SimpleNamespace
 from typing import Any
 
+from design import set_name as design_set_name
+
 __all__ = ['design_equations', 'threshold_equations']
 
 #: A block of the report: title, prose, display equations, symbols.
@@ -276,8 +278,11 @@ def design_equations(case: SimpleNamespace) -> list[Section]:
     rho_text = (r"the plain PD law (\(\rho = 0\))"
                 if rates in ([], [(0.0, 0.0)]) else
                 r"\(\rho\) at the vertices of its range")
+    coupled = [design_set_name(k, md.labels) for k in decided
+               if md.estimators[k].info.get('form') == 'coupled']
     lt, col, corner = _lipschitz(lip, 'P_1 U E_i', '')
     lt2, col2, corner2 = _lipschitz(lip, 'P_e B_e E_i', '')
+    lt3, col3, corner3 = _lipschitz(lip, r'P \bar U E_i', '')
     blocks.append(dict(
         key='theorem3',
         title="Theorem 3 (eqs. 57-70): the adaptive augmented observer",
@@ -291,7 +296,12 @@ def design_equations(case: SimpleNamespace) -> list[Section]:
               + _s_text(both) + r"; " + rho_text + "." + (
                   r" Where the pair has unobservable marginal modes, both "
                   r"steps are posed on the observable part "
-                  r"\(e_o = T_o e_{au}\)." if reduced else "")),
+                  r"\(e_o = T_o e_{au}\)." if reduced else "") + (
+                  r" For the sets whose faulty sensor hides the disturbance "
+                  r"(\(C_{au} U D\) loses rank: " + ', '.join(coupled)
+                  + r" in this run) that block-diagonal form has no "
+                  r"solution; they get the coupled Lyapunov function of "
+                  r"departure D32, last lines below." if coupled else "")),
         display=[
             r"C_{au} = [C \;\; F_{au}], \qquad [U \;\; V] = (W^{\top} W)^{-1}"
             r" W^{\top}, \; W = \begin{bmatrix} E \\ C_{au} \end{bmatrix}, "
@@ -314,7 +324,27 @@ def design_equations(case: SimpleNamespace) -> list[Section]:
             r"\end{bmatrix}, \qquad B_e = \begin{bmatrix} U \\ -(1+\rho)"
             r"\Gamma_2 C_{au} U \end{bmatrix}, \qquad \lVert \Gamma_2 "
             r"\rVert \le \bar\gamma",
-        ],
+        ] + ([
+            r"\text{coupled (D32): } z = e_d + \Gamma_2 C_{au} e_{au}, "
+            r"\qquad \dot e_{au} = (M_i' + s M_s) e_{au} + U D z + U "
+            r"\tilde g_i, \quad \dot z = -\Gamma_2 C_{au} e_{au} + \dot d,"
+            r" \quad M_i' = U A_{au,i} - (R_i + U D \Gamma_2) C_{au}",
+            r"\text{stage 1: } \begin{bmatrix} " + _HE + r"(P \bar A_i - "
+            r"Y_i \bar C) + 2\alpha P + C_z^{\top} C_z & P B_z \\ (\ast) "
+            r"& -\gamma I \end{bmatrix} \prec 0" + (
+                r" \text{ (with the Lipschitz rows)}" if lip else "")
+            + r", \qquad \bar A_i = \begin{bmatrix} U A_{au,i} + s U "
+            r"A_{au,s} & U D \\ 0 & 0 \end{bmatrix}, \quad \bar C = "
+            r"[C_{au} \;\; 0], \quad B_z = \begin{bmatrix} 0 \\ I "
+            r"\end{bmatrix}, \qquad \min\ \gamma + \rho",
+            r"\text{stage 2, } P \text{ fixed: } " + _block(
+                _HE + r"\big(P (\bar A_i - \bar L_i \bar C)\big) + 2\alpha P"
+                + lt3, col3, corner3)
+            + r", \qquad \bar L_i = \begin{bmatrix} R_i + U D \Gamma_2 \\ "
+            r"\Gamma_2 \end{bmatrix}, \quad \lVert \bar L_i - P^{-1} Y_i "
+            r"\rVert \le t, \quad \lVert \Gamma_2 \rVert \le \bar\gamma, "
+            r"\qquad \min\ t",
+        ] if coupled else []),
         symbols=[
             (r"E = [I \;\; 0]", "selects the state from the augmented "
              "state"),
@@ -323,7 +353,10 @@ def design_equations(case: SimpleNamespace) -> list[Section]:
             (r"\Gamma_2", r"the adaptation gain (\(L = P_2 \Gamma_2\) is "
              r"solved for, with \(P_2 = I\))"),
             (r"\tau", "the margin maximised in step 2"),
-        ] + ([_G_SYMBOL] if lip else []),
+        ] + ([(r"C_z, \gamma", r"the fault-estimate error and the bound "
+               r"of the \(L_2\) gain from \(\dot d\) to it (coupled "
+               r"form)")] if coupled else [])
+        + ([_G_SYMBOL] if lip else []),
         note=r"Decay rate \(\alpha\) of step 1: "
              f"{sc['diagnosis']['estimator_decay']:g} 1/s."))
 
@@ -382,8 +415,9 @@ def design_equations(case: SimpleNamespace) -> list[Section]:
             (r"g_i = E_i \varphi_i(G_i x)", "the structure of the "
              "nonlinear term (none in a model without curvature terms)"),
         ],
-        note="With a reduced estimator, (99) and (104) are posed on its "
-             "observable part."))
+        note=r"(99) and (104) are posed in the coordinates the estimator "
+             r"was solved in (\(e_{au} = \operatorname{diag}(s)\, e_s\)) "
+             r"and, with a reduced estimator, on its observable part."))
     return _parts(blocks)
 
 
