@@ -11,6 +11,9 @@ it was last executed.  ``tests/test_notebooks.py``, which executes every
 notebook anyway, stores its executed copies in that cache, so the
 documentation test that follows it executes nothing; a first build
 without that takes as long as the notebooks (about 3 minutes on 2 cores).
+The cache is keyed by the notebooks' code, not by the library's: after a
+change to the packages, the outputs shown are refreshed by the notebook
+test (or by deleting ``docs/_build/.jupyter_cache``).
 """
 
 import os
