@@ -18,7 +18,13 @@ smallest and largest value of ``sum w_i y_i / sum w_i`` over all
 All functions are vectorised over leading axes; the rule axis is last.
 """
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+#: Two arrays of grades or bounds (lower, upper).
+Pair = tuple[NDArray[np.float64], NDArray[np.float64]]
 
 __all__ = ['weighted_grades', 'nie_tan_grades', 'bmm_grades', 'km_bounds']
 
@@ -35,7 +41,9 @@ def _no_rule_fires(total):
             "lies outside the premise domain of every rule)")
 
 
-def weighted_grades(w_low, w_up, v=0.5):
+def weighted_grades(
+        w_low: ArrayLike, w_up: ArrayLike,
+        v: ArrayLike = 0.5) -> Pair:
     """Lower and upper normalised grades of the paper's eqs. (8)-(9).
 
     Parameters
@@ -70,7 +78,9 @@ def weighted_grades(w_low, w_up, v=0.5):
     return lo / total, up / total
 
 
-def nie_tan_grades(w_low, w_up):
+def nie_tan_grades(
+        w_low: ArrayLike,
+        w_up: ArrayLike) -> Pair:
     """Nie-Tan grades ``h_i = (w_low,i + w_up,i) / sum(w_low + w_up)``.
 
     Returns the same pair as `weighted_grades` with ``v = 1/2``.
@@ -89,7 +99,9 @@ def nie_tan_grades(w_low, w_up):
     return weighted_grades(w_low, w_up, 0.5)
 
 
-def bmm_grades(w_low, w_up, m=0.5):
+def bmm_grades(
+        w_low: ArrayLike, w_up: ArrayLike,
+        m: float = 0.5) -> Pair:
     """Begian-Melek-Mendel grades, split into lower and upper parts.
 
     ``phi_low,i = m w_low,i / sum(w_low)`` and ``phi_up,i = (1 - m)
@@ -122,7 +134,9 @@ def bmm_grades(w_low, w_up, m=0.5):
     return lo, (1.0 - m) * w_up / s_up
 
 
-def km_bounds(y, w_low, w_up):
+def km_bounds(
+        y: ArrayLike, w_low: ArrayLike,
+        w_up: ArrayLike) -> Pair:
     """Karnik-Mendel interval ``[y_l, y_r]`` of a blended quantity.
 
     Exact (not iterative): after sorting the rule values, every switch

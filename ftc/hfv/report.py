@@ -5,7 +5,9 @@
 ``scenario.toml`` and a self-contained ``report.html`` (figures embedded)
 rendered by jinja2 with autoescaping, for a colleague who did not run it:
 provenance (date, versions, commit, the paper's citation), the model and
-its operating points, each design with its conditions, status, relative
+its operating points, each design with its conditions (as equations,
+rendered offline by the KaTeX copy in ``templates/katex``, inlined with
+its fonts: see `ftc.hfv._equations`), status, relative
 margin and why it failed (a structural verdict of the analysis or the
 solver), the gains, the thresholds of every observer and sensor, the
 eigenvalues of the observers and of the closed loop of each rule before
@@ -21,8 +23,14 @@ name), ``designs.json`` (their index: shape, unit, what) and
 ``timeseries.parquet`` (time, inputs and outputs of both loops).
 """
 
+from __future__ import annotations
+
+from types import SimpleNamespace
+from typing import TYPE_CHECKING
+
 import base64
 import datetime
+import functools
 import io
 import json
 import platform
@@ -32,10 +40,42 @@ from pathlib import Path
 from typing import Any
 
 import jinja2
+import markupsafe
 import numpy as np
+
+from ._equations import design_equations, threshold_equations
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ['write_outputs', 'write_exports', 'make_figures', 'provenance',
            'scenario_toml', 'fmt', 'CITATION']
+
+
+#: Where the bundled KaTeX (MIT licence, version in its README) lives.
+_KATEX = Path(__file__).resolve().parent / 'templates' / 'katex'
+_FONT_SRC = re.compile(r'src:url\(fonts/([\w-]+)\.woff2\) format\("woff2"\)'
+                       r'(?:,url\([^)]*\) format\("[\w-]+"\))*')
+
+
+@functools.lru_cache(maxsize=1)
+def _katex():
+    """KaTeX's script, its auto-render extension and its style sheet with
+    the fonts inlined as data URIs: the report renders its equations
+    without a network."""
+    def font(match):
+        data = (_KATEX / 'fonts' / f"{match.group(1)}.woff2").read_bytes()
+        return ('src:url(data:font/woff2;base64,' +
+                base64.b64encode(data).decode('ascii') + ') format("woff2")')
+    css, n = _FONT_SRC.subn(font, (_KATEX / 'katex.min.css').read_text())
+    if n == 0 or 'url(fonts/' in css:
+        raise RuntimeError("the bundled KaTeX style sheet has an unexpected "
+                           "form: its fonts could not be inlined")
+    js = (_KATEX / 'katex.min.js').read_text()
+    auto = (_KATEX / 'auto-render.min.js').read_text()
+    if '</script' in js + auto or '</style' in css:
+        raise RuntimeError("the bundled KaTeX cannot be inlined")
+    return dict(css=css, js=js, autorender=auto)
 
 
 def _json_default(obj):
@@ -55,7 +95,7 @@ UNITS = dict(V='m/s', gamma='rad', h='m', alpha='rad', q='rad/s')
 DPI = 200
 
 
-def make_figures(case: Any) -> dict:
+def make_figures(case: SimpleNamespace) -> dict[str, Figure]:
     """The five figures of the paper's Figs 3-7 (name -> Figure).
 
     The figures are `matplotlib.figure.Figure` objects made without
@@ -198,7 +238,7 @@ def _git_commit():
     return head + ('+dirty' if dirty else '') if head else None
 
 
-def provenance(solver: str = 'clarabel') -> dict:
+def provenance(solver: str = 'clarabel') -> dict[str, Any]:
     """When, with what and from which commit a report was made.
 
     Parameters
@@ -254,7 +294,7 @@ def _toml_value(value):
     raise TypeError(f"no TOML form for {type(value).__name__}")
 
 
-def scenario_toml(sc: dict) -> str:
+def scenario_toml(sc: dict[str, Any]) -> str:
     """A checked scenario as TOML text that `parse_scenario` reads back.
 
     Every key the run used is written, defaults included; ``initial`` and
@@ -658,7 +698,8 @@ def _rule(parts, case):
         return 'all'
 
 
-def write_exports(results: dict, case: Any, out: 'str | Path') -> dict:
+def write_exports(results: dict[str, Any], case: SimpleNamespace,
+                  out: str | Path) -> dict[str, Path]:
     """Write designs.npz, designs.json and timeseries.parquet to `out`.
 
     ``designs.npz`` holds every array of every verified design under
@@ -738,8 +779,9 @@ def write_exports(results: dict, case: Any, out: 'str | Path') -> dict:
     return paths
 
 
-def write_outputs(results: dict, case: Any, out: 'str | Path',
-                  solver: str = 'clarabel') -> dict:
+def write_outputs(results: dict[str, Any], case: SimpleNamespace,
+                  out: str | Path,
+                  solver: str = 'clarabel') -> dict[str, Path]:
     """Write results.json, the figures, scenario.toml, report.html and the
     exports of `write_exports`.
 
@@ -856,7 +898,9 @@ def write_outputs(results: dict, case: Any, out: 'str | Path',
                 for (x, u), rule in zip(case.info['points'], model.rules)],
         observers=[dict(name=o.name.replace('y_', ''), method=o.method,
                         reason=o.reason) for o in case.bank],
-        scenario_toml=toml_text)
+        scenario_toml=toml_text, equations=design_equations(case),
+        threshold_equations=threshold_equations(case),
+        katex={k: markupsafe.Markup(v) for k, v in _katex().items()})
     paths['report'] = out / 'report.html'
     paths['report'].write_text(html)
     paths.update(write_exports(results, case, out))
