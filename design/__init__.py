@@ -12,14 +12,36 @@ Modules
 solver
     `ClarabelSolver`, PICOS's ``ad_hoc_solver`` bridge to Clarabel.
 lmi, algebra, result
-    Conditions written once, solved with PICOS and verified with numpy.
+    Conditions written once, solved with PICOS and verified with numpy;
+    `DesignResult` and the errors of a failed design.
 models
-    Rule matrices from a fuzzy system.
+    Rule matrices (vertices) from a fuzzy system.
 pdc
     Quadratic stability, PDC (basic, relaxed, decay rate) and H-infinity.
+mfd
+    Membership-function-dependent conditions for IT2 models.
+nominal
+    Theorem 1: the nominal variable-structure controller.
+observer
+    Theorem 2 (the detection observer) and the isolation bank (eq. 51),
+    unknown-input decoupling or attenuation of the disturbance.
+descriptor
+    The augmented descriptor (eqs. 57-60) Theorem 3 and the PI baseline
+    share: U, V, C_au, scaling and the observable-part reduction.
+theorem3
+    Theorem 3: the adaptive augmented observer (the paper's block-diagonal
+    form and the coupled form).
+pi_baseline
+    The PI observer with a constant-disturbance model.
+compensation
+    The FTC conditions, eqs. (99), (102) and (104).
+thresholds
+    Residual thresholds from fault-free bounds, and the fault signatures.
 analysis
     `diagnosability`: which sensor faults a bank can detect, isolate and
     estimate, before any synthesis, with unit-free numbers.
+method
+    `method_designs`: the method's whole design set, keyed by faulty set.
 """
 
 from .solver import *        # noqa: F401,F403
@@ -29,7 +51,9 @@ from .models import *        # noqa: F401,F403
 from .pdc import *           # noqa: F401,F403
 from .nominal import *       # noqa: F401,F403
 from .observer import *      # noqa: F401,F403
-from .estimation import *    # noqa: F401,F403
+from .descriptor import *    # noqa: F401,F403
+from .theorem3 import *      # noqa: F401,F403
+from .pi_baseline import *   # noqa: F401,F403
 from .compensation import *  # noqa: F401,F403
 from .thresholds import *    # noqa: F401,F403
 from .mfd import *           # noqa: F401,F403

@@ -25,7 +25,8 @@ import numpy as np
 
 from .analysis import diagnosability
 from .compensation import ftc_conditions
-from .estimation import augmented_observer, pi_observer
+from .pi_baseline import pi_observer
+from .theorem3 import augmented_observer
 from .models import vertices
 from .nominal import nominal_controller
 from .observer import isolation_bank, lipschitz_observer
