@@ -218,4 +218,6 @@ def create_fuzzy_controller_iosystem(model, nominal, ftc=False, P=None,
         return np.concatenate([np.zeros(n), w0])
     blk.initial = initial
     blk.bulk_output = bulk
+    # What the sampled form (ftc.sampled) reads besides the laws.
+    blk.model, blk.ftc = model, bool(ftc)
     return blk

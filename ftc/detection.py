@@ -235,6 +235,8 @@ def create_detection_iosystem(model, observer, threshold, evaluation='rms',
     blk._feedthrough = set(meas) | (set(model.input_labels) if has_d
                                     else set())
     blk.state_count = n
+    # What the sampled form (ftc.sampled) reads besides the update law.
+    blk.model, blk.premise, blk.input_gain = model, premise, Hu
     def initial(x0):
         """Started at the plant's state x0, as in the paper (r(0) = 0)."""
         x0 = np.asarray(x0, dtype=float)

@@ -342,6 +342,9 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     blk.designs = designs
     blk.faulty_sets = faulty_sets
     blk.sensor_names = sensors
+    # What the sampled form (ftc.sampled) reads besides the update law.
+    blk.model, blk.premise, blk.V, blk.theta = model, premise, V, theta
+    blk.layout, blk.standby, blk.select = (K, per), standby, select
     return blk
 
 

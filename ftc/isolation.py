@@ -567,6 +567,12 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     blk.faulty_sets = [o.faulty for o in observers]
     blk.projections = Pi
     blk.state_count = M * n
+    # What the sampled form (ftc.sampled) reads besides the update law.
+    blk.model, blk.premise, blk.evaluation = model, premise, ev
+    blk.reconstruction, blk.input_gain, blk.kept = R, Hu, kept
+    blk.expected, blk.nfaults, blk.margin = expected, bank.nfaults, \
+        decision_margin
+    blk.per_channel, blk.enable = per_channel, enable
     blk.sensor_labels = bank.labels
     blk.thresholds = J
     def initial(x0):
