@@ -25,6 +25,11 @@ controllers
 assembly, simulation
     The closed loop by interconnect, and its simulation (interconnect or
     the fused single-pass path), split at events.
+sampled
+    The diagnosis and control blocks in discrete time at a sample time
+    (a `SampledStack`: a step function on arrays, its gains saved to
+    ``.npz`` and JSON), its fixed-step sampled-data loop and its
+    python-control form.
 metrics
     Detection, isolation, estimation and tracking figures.
 plotting
@@ -47,6 +52,7 @@ from .estimation import *     # noqa: F401,F403
 from .controllers import *    # noqa: F401,F403
 from .assembly import *       # noqa: F401,F403
 from .simulation import *     # noqa: F401,F403
+from .sampled import *        # noqa: F401,F403
 from .metrics import *        # noqa: F401,F403
 from .plotting import *       # noqa: F401,F403
 from . import examples        # noqa: F401

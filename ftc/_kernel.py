@@ -1,0 +1,463 @@
+"""One sample of the sampled FDI/FTC stack, and the fixed-step loop.
+
+Plain numpy on arrays (`ftc.sampled` builds them), written so that numba
+compiles it unchanged; without numba (or with ``FTC_NO_NUMBA=1``) the same
+functions run as Python.  The step writes every signal it computes into
+``bus``, the vector of the loop's outputs, at the indices the arrays give.
+
+A step returns -1, or, when the isolation bank meets a firing pattern it
+has no decision for yet, the pattern's key, before changing anything:
+the caller decides it with `ftc.structure_decision`, adds it to the
+table and calls again.
+"""
+
+import os
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:                     # pragma: no cover
+    numba = None
+
+COMPILED = numba is not None and not os.environ.get('FTC_NO_NUMBA')
+
+
+def _jit(fn):
+    return numba.njit(cache=True)(fn) if COMPILED else fn
+
+
+def _mv_loops(A, x):
+    y = np.zeros(A.shape[0])
+    for i in range(A.shape[0]):
+        acc = 0.0
+        for j in range(A.shape[1]):
+            acc += A[i, j] * x[j]
+        y[i] = acc
+    return y
+
+
+def _mv_numpy(A, x):
+    return A @ x
+
+
+# Compiled, loops beat a BLAS call on these small matrices; in Python the
+# product is numpy's.
+mv = _jit(_mv_loops) if COMPILED else _mv_numpy
+
+
+@_jit
+def grades(table, grid, z):
+    """Tabulated grades at premise value z (held at the ends)."""
+    G = table.shape[0]
+    u = (z - grid[0]) / grid[1]
+    if not u > 0.0:                     # also NaN: the first row
+        return table[0].copy()
+    if u >= G - 1:
+        return table[G - 1].copy()
+    i = int(u)
+    f = u - i
+    return (1.0 - f) * table[i] + f * table[i + 1]
+
+
+@_jit
+def pair_weights(h, pairs):
+    """Weights of the rule pairs: h_i^2 and 2 h_i h_j; a pair (i, -1)
+    stands for rule i alone, weight h_i (a law linear in the grades)."""
+    w = np.empty(pairs.shape[0])
+    for k in range(pairs.shape[0]):
+        i, j = pairs[k, 0], pairs[k, 1]
+        if j < 0:
+            w[k] = h[i]
+        elif i == j:
+            w[k] = h[i] * h[i]
+        else:
+            w[k] = 2.0 * h[i] * h[j]
+    return w
+
+
+def _blend_loops(Phi, Gam, k, s, wts, x, w):
+    ns, nw = Phi.shape[3], Gam.shape[4]
+    out = np.zeros(ns)
+    for p in range(wts.size):
+        c = wts[p]
+        if c == 0.0:
+            continue
+        for i in range(ns):
+            acc = 0.0
+            for j in range(ns):
+                acc += Phi[k, s, p, i, j] * x[j]
+            for j in range(nw):
+                acc += Gam[k, s, p, i, j] * w[j]
+            out[i] += c * acc
+    return out
+
+
+def _blend_numpy(Phi, Gam, k, s, wts, x, w):
+    return np.einsum('p,pij,j->i', wts, Phi[k, s], x) + \
+        np.einsum('p,pij,j->i', wts, Gam[k, s], w)
+
+
+#: sum_p wts[p] (Phi[k, s, p] x + Gam[k, s, p] w).
+blend_step = _jit(_blend_loops) if COMPILED else _blend_numpy
+
+
+def _quad_loops(c, L, qab, qv, wts, z):
+    m = c.shape[1]
+    zz = np.empty(qab.shape[0])
+    for k in range(qab.shape[0]):
+        zz[k] = z[qab[k, 0]] * z[qab[k, 1]]
+    u = np.zeros(m)
+    for q in range(wts.size):
+        if wts[q] == 0.0:
+            continue
+        for i in range(m):
+            acc = c[q, i]
+            for a in range(z.size):
+                acc += L[q, i, a] * z[a]
+            for k in range(zz.size):
+                acc += qv[q, i, k] * zz[k]
+            u[i] += wts[q] * acc
+    return u
+
+
+def _quad_numpy(c, L, qab, qv, wts, z):
+    zz = z[qab[:, 0]] * z[qab[:, 1]]
+    return wts @ (c + L @ z + qv @ zz)
+
+
+#: The controller's law: sum_q wts[q] (c_q + L_q z + Q_q (z_a z_b)).
+quad_form = _jit(_quad_loops) if COMPILED else _quad_numpy
+
+
+@_jit
+def output_map(Nx, Nc, h, x):
+    """Blended output of the fuzzy model (no feedthrough): sum_j h_j
+    (C_j x + c_j)."""
+    y = np.zeros(Nx.shape[1])
+    for j in range(h.size):
+        if h[j] != 0.0:
+            y += h[j] * (mv(Nx[j], x) + Nc[j])
+    return y
+
+
+@_jit
+def evaluate(kind, filt, c):
+    if kind == 0:
+        return c.copy()
+    if kind == 1:
+        return filt.copy()
+    return np.sqrt(np.maximum(filt, 0.0))
+
+
+@_jit
+def target(kind, c):
+    return c.copy() if kind == 1 else c * c
+
+
+@_jit
+def _with_one(v):
+    out = np.empty(v.size + 1)
+    out[:-1] = v
+    out[-1] = 1.0
+    return out
+
+
+@_jit
+def step(t, bus, x, xn, ints, floats,
+         dPhi, dGam, dpairs, din, dout, dNx, dNc, dtab, dgrid, dHu, dJc, dJ, dev,
+         iPhi, iGam, ipairs, iin, iout, iNx, iNc, itab, igrid, iR, iHu, ikept, iJ,
+         iJinv, iev, ien,
+         ePhi, eGam, epairs, ein, eout, etab, egrid, eCx, eCw, eC0, eslot, eV,
+         egate, esel,
+         pPhi, pGam, ppairs, pin, pout, ptab, pgrid, pCx, pCw, pC0, pslot, pV,
+         pgate, psel,
+         cPhi, cGam, cc, cL, cqab, cqv, cpairs, cin, cout, ctab, cgrid,
+         dec_keys, dec_vals):
+    """One sample: outputs into bus, the next state into xn."""
+    Ts, switch = floats[0], floats[1]
+    son = 1 if t >= switch else 0
+    # Values the updates reuse (defined on every path for the compiler).
+    hd = np.zeros(1)
+    cd = np.zeros(1)
+    alarm = 0.0
+    nevd = 0
+    kd = 0
+    hi = np.zeros((1, 1))
+    ci = np.zeros((1, 1))
+    vali = np.zeros((1, 1))
+    # -- detector outputs
+    if ints[0]:
+        n, nu, off = ints[3], ints[4], ints[2]
+        p = dHu.shape[1]
+        z = x[off:off + n].copy()
+        y = bus[din[nu:nu + p]]
+        xhat = z + mv(dHu, y)
+        j = int(dgrid[2])
+        hd = grades(dtab, dgrid, y[j] if ints[1] else xhat[j])
+        e = output_map(dNx, dNc, hd, xhat) - y
+        r = np.sqrt(np.sum(e * e))
+        if dJc.size:
+            cd = np.abs(e)
+        else:
+            cd = np.array([r])
+        kd = int(dev[0])
+        nevd = 0 if kd == 0 else cd.size
+        val = evaluate(kd, x[off + n:off + n + nevd], cd)
+        ratio = np.max(val / dJc) if dJc.size else val[0]
+        Jt = dJ[0] + dJ[1] * np.exp(-dJ[2] * t / 2.0)
+        alarm = 1.0 if ratio > Jt else 0.0
+        bus[dout[0]] = r
+        bus[dout[1]] = ratio
+        bus[dout[2]] = Jt
+        bus[dout[3]] = alarm
+        bus[dout[4]] = 1.0 if x[off + n + nevd] > 0.0 else 0.0
+        for k in range(n):
+            bus[dout[5 + k]] = xhat[k]
+    # -- isolation outputs and decision
+    if ints[5]:
+        n, nu, off = ints[8], ints[9], ints[7]
+        M, p = ikept.shape
+        Q = iJ.shape[1]
+        y = bus[iin[nu:nu + p]]
+        j = int(igrid[2])
+        r_ = itab.shape[1]
+        hi = np.empty((M, r_))
+        ci = np.empty((M, Q))
+        for m in range(M):
+            Xm = mv(iR[m], x[off + m * n:off + (m + 1) * n]) + mv(iHu[m], y)
+            zp = Xm[j]
+            if ints[6] and ikept[m, j] > 0.5:
+                zp = y[j]
+            hi[m] = grades(itab, igrid, zp)
+            Em = output_map(iNx, iNc, hi[m], Xm) - y
+            if ints[10]:
+                ci[m] = np.abs(Em) * ikept[m]
+            else:
+                ci[m, 0] = np.sqrt(np.sum(Em * Em * ikept[m]))
+        kind = int(iev[0])
+        nev = 0 if kind == 0 else M * Q
+        base = off + M * n + nev
+        vali = np.empty((M, Q))
+        key = 0
+        for m in range(M):
+            vali[m] = evaluate(kind, x[off + M * n + m * Q:
+                                       off + M * n + (m + 1) * Q]
+                               if nev else ci[m], ci[m])
+            bus[iout[m]] = np.max(vali[m] * iJinv[m])
+            fired = x[base + m] >= iev[2]
+            bus[iout[M + m]] = 1.0 if fired else 0.0
+            if fired:
+                key |= 1 << m
+                if x[base + M + m] >= iev[3]:
+                    key |= 1 << (M + m)
+        if x[base + 2 * M] >= iev[2]:
+            key |= 1 << (2 * M)
+        found = -1
+        for k in range(dec_keys.size):
+            if dec_keys[k] == key:
+                found = k
+                break
+        if found < 0:
+            return key
+        bus[iout[2 * M]] = dec_vals[found, 0]
+        bus[iout[2 * M + 1]] = dec_vals[found, 1]
+    # -- estimator and PI observer outputs (per decided set)
+    if ints[11]:
+        _estimator_out(ints[12], bus, x, ePhi, ein, eout, eCx, eCw, eC0,
+                       eslot, esel)
+    if ints[16]:
+        _estimator_out(ints[17], bus, x, pPhi, pin, pout, pCx, pCw, pC0,
+                       pslot, psel)
+    # -- controller output
+    off = ints[20]
+    pc = ints[22]
+    nxc = cPhi.shape[3]
+    wc = bus[cin]
+    zc = np.empty(nxc + wc.size)
+    zc[:nxc] = x[off:off + nxc]
+    zc[nxc:] = wc
+    yc = wc[:pc].copy()
+    if ints[21]:
+        yc -= wc[2 * pc:3 * pc]
+    hc = grades(ctab, cgrid, yc[int(cgrid[2])])
+    wts = pair_weights(hc, cpairs)
+    sc = min(son, cc.shape[0] - 1)
+    u = quad_form(cc[sc], cL[sc], cqab, cqv[sc], wts, zc)
+    for k in range(u.size):
+        bus[cout[k]] = u[k]
+    # -- updates (the control is known now)
+    if ints[0]:
+        n, nu, off = ints[3], ints[4], ints[2]
+        w = _with_one(bus[din])
+        s = min(son, dPhi.shape[1] - 1)
+        xn[off:off + n] = blend_step(dPhi, dGam, 0, s,
+                                     pair_weights(hd, dpairs),
+                                     x[off:off + n].copy(), w)
+        if nevd:
+            a = dev[1]
+            xn[off + n:off + n + nevd] = a * x[off + n:off + n + nevd] + \
+                (1.0 - a) * target(kd, cd)
+        xn[off + n + nevd] = x[off + n + nevd] + Ts * alarm
+    if ints[5]:
+        n, nu, off = ints[8], ints[9], ints[7]
+        M, p = ikept.shape
+        Q = iJ.shape[1]
+        w = _with_one(bus[iin])
+        s = min(son, iPhi.shape[1] - 1)
+        kind = int(iev[0])
+        nev = 0 if kind == 0 else M * Q
+        base = off + M * n + nev
+        on = ien[0] < 0 or bus[ien[0]] > 0.5
+        for m in range(M):
+            sl = slice(off + m * n, off + (m + 1) * n)
+            xn[sl] = blend_step(iPhi, iGam, m, s, pair_weights(hi[m], ipairs),
+                                x[sl].copy(), w)
+            if nev:
+                fs = slice(off + M * n + m * Q, off + M * n + (m + 1) * Q)
+                xn[fs] = iev[1] * x[fs] + (1.0 - iev[1]) * target(kind,
+                                                                  ci[m])
+            above = False
+            if on:
+                for q in range(Q):
+                    if vali[m, q] > iJ[m, q]:
+                        above = True
+            xn[base + m] = x[base + m] + (Ts if above else 0.0)
+            xn[base + M + m] = x[base + M + m] + (
+                Ts if x[base + m] >= iev[2] else 0.0)
+        xn[base + 2 * M] = x[base + 2 * M] + (Ts if on else 0.0)
+    if ints[11]:
+        _estimator_upd(ints[12], ints[13], ints[14], son, bus, x, xn, ePhi,
+                       eGam, epairs, ein, etab, egrid, eV, egate, esel)
+    if ints[16]:
+        _estimator_upd(ints[17], ints[18], ints[19], son, bus, x, xn, pPhi,
+                       pGam, ppairs, pin, ptab, pgrid, pV, pgate, psel)
+    off = ints[20]
+    xn[off:off + nxc] = mv(cPhi[0, 0, 0], x[off:off + nxc]) + \
+        mv(cGam[0, 0, 0], _with_one(wc))
+    return -1
+
+
+@_jit
+def _estimator_out(off, bus, x, Phi, ind, outd, Cx, Cw, C0, slot, sel):
+    K, ns = Phi.shape[0], Phi.shape[3]
+    nx = K * ns
+    code = 0
+    if sel[0] >= 0:
+        code = int(np.floor(bus[sel[0]] + 0.5))
+    if code < 0 or code >= slot.size:
+        vals = np.zeros(outd.size)
+    else:
+        k = slot[code]
+        vals = mv(Cx[k], x[off:off + nx]) + mv(Cw[k], bus[ind]) + C0[k]
+    for k in range(outd.size):
+        bus[outd[k]] = vals[k]
+
+
+@_jit
+def _estimator_upd(off, measured, nlive, son, bus, x, xn, Phi, Gam, pairs,
+                   ind, tab, grid, V, gate, sel):
+    K, ns = Phi.shape[0], Phi.shape[3]
+    n, p = V.shape[1], V.shape[2]
+    nu = ind.size - p - (1 if sel[0] >= 0 else 0) - \
+        (1 if gate[0] >= 0 else 0)
+    w = _with_one(bus[ind])
+    y = bus[ind[nu:nu + p]]
+    # Modes are (structure, gate) pairs, the gate's fastest.
+    live = 0
+    if nlive == 2 and bus[gate[0]] > 0.5:
+        live = 1
+    mode = min(son, Phi.shape[1] // nlive - 1) * nlive + live
+    j = int(grid[2])
+    h = grades(tab, grid, y[j])
+    for k in range(K):
+        sl = slice(off + k * ns, off + (k + 1) * ns)
+        if not measured:
+            h = grades(tab, grid, x[off + k * ns + j] + np.sum(V[k, j] * y))
+        xn[sl] = blend_step(Phi, Gam, k, mode, pair_weights(h, pairs),
+                            x[sl].copy(), w)
+
+
+@_jit
+def plant_rhs(M, As, Bs, as_, D, tab, grid, x, u, d, s):
+    h = grades(tab, grid, x[int(grid[2])])
+    z = np.empty(x.size + u.size + 1)
+    z[:x.size] = x
+    z[x.size:x.size + u.size] = u
+    z[-1] = 1.0
+    dx = np.zeros(x.size)
+    for i in range(h.size):
+        if h[i] != 0.0:
+            dx += h[i] * (mv(M[i], z))
+    if s:
+        dx += mv(As, x) + mv(Bs, u) + as_
+    if d.size:
+        dx += mv(D, d)
+    return dx
+
+
+@_jit
+def run(k0, K, t0, rec, xs, xp, bus, outs, srec, prec,
+        pM, pNx, pNc, ptab, pgrid, pAs, pBs, pas, pD, pu, pdsrc, py,
+        pswitch, gain, off, Fw, W, sy, src_idx, src, *stack):
+    """Steps k0..K of the sampled-data loop (plant by RK4 between
+    samples); returns (next step, -1) or (step, undecided pattern)."""
+    Ts = stack[1][0]
+    xn = np.empty_like(xs)
+    for k in range(k0, K + 1):
+        t = t0 + k * Ts
+        hp = grades(ptab, pgrid, xp[int(pgrid[2])])
+        y = output_map(pNx, pNc, hp, xp)
+        for j in range(py.size):
+            bus[py[j]] = y[j]
+        ym = gain[k] * y + off[k] + mv(Fw, W[k])
+        for j in range(sy.size):
+            bus[sy[j]] = ym[j]
+        for j in range(src_idx.size):
+            bus[src_idx[j]] = src[2 * k, j]
+        code = step(t, bus, xs, xn, *stack)
+        if code >= 0:
+            return k, code
+        if rec[k] >= 0:
+            outs[:, rec[k]] = bus
+            srec[:, rec[k]] = xs
+            prec[:, rec[k]] = xp
+        if k == K:
+            break
+        u = bus[pu]
+        d1 = np.empty(pdsrc.size)
+        d2 = np.empty(pdsrc.size)
+        d3 = np.empty(pdsrc.size)
+        for j in range(pdsrc.size):
+            d1[j] = src[2 * k, pdsrc[j]]
+            d2[j] = src[2 * k + 1, pdsrc[j]]
+            d3[j] = src[2 * k + 2, pdsrc[j]]
+        s1 = t >= pswitch
+        s2 = t + 0.5 * Ts >= pswitch
+        s3 = t + Ts >= pswitch
+        k1 = plant_rhs(pM, pAs, pBs, pas, pD, ptab, pgrid, xp, u, d1, s1)
+        k2 = plant_rhs(pM, pAs, pBs, pas, pD, ptab, pgrid,
+                       xp + 0.5 * Ts * k1, u, d2, s2)
+        k3 = plant_rhs(pM, pAs, pBs, pas, pD, ptab, pgrid,
+                       xp + 0.5 * Ts * k2, u, d2, s2)
+        k4 = plant_rhs(pM, pAs, pBs, pas, pD, ptab, pgrid,
+                       xp + Ts * k3, u, d3, s3)
+        xp[:] = xp + (Ts / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        xs[:] = xn
+    return K + 1, -1
+
+
+@_jit
+def run_stack(k0, t0, inputs, in_idx, xs, bus, *stack):
+    """The stack alone over rows of inputs (measurements, references):
+    steps k0.. ; returns (next step, -1) or (step, undecided pattern)."""
+    Ts = stack[1][0]
+    xn = np.empty_like(xs)
+    for k in range(k0, inputs.shape[0]):
+        for j in range(in_idx.size):
+            bus[in_idx[j]] = inputs[k, j]
+        code = step(t0 + k * Ts, bus, xs, xn, *stack)
+        if code >= 0:
+            return k, code
+        xs[:] = xn
+    return inputs.shape[0], -1

@@ -1,0 +1,1191 @@
+"""The FDI/FTC stack in discrete time at a sample time Ts.
+
+`sample_stack` turns the diagnosis and control blocks of an assembled
+loop (`ftc.create_ftc_loop`: detector, isolation bank, augmented and PI
+observers, nominal or FTC controller) into one `SampledStack`: arrays
+only, whose `SampledStack.step` maps ``(state, y_measured, t)`` to
+``(state, u, diagnosis)`` without python-control or PICOS, and which
+`SampledStack.save` writes to ``.npz`` plus a JSON description of its
+shapes and signal names (`load_stack` reads it back).
+
+**One law.**  The update laws are not written again here: each block's own
+state update (its ``updfcn``) is evaluated with the grades and the
+variable structure pinned, and, since for fixed grades every observer and
+controller update is affine in its state and inputs, those evaluations
+give its matrices.  The laws are quadratic in the grades (``sum_i h_i H_i
+(sum_j h_j C_j x - y)``), so they are read at every rule and every pair of
+rules: ``dx = sum_{i<=j} w_ij (A_ij x + B_ij w)`` with ``w_ii = h_i^2``,
+``w_ij = 2 h_i h_j`` (the usual double sum of fuzzy observers).  The
+matrices are checked against the block's update at a random point and
+grades.  The controller's output law is read the same way (it is quadratic
+in its inputs: the gain of eq. 92 multiplies the disturbance estimate by
+the error), the estimators' outputs per decided set.  What is left to this
+module is what the blocks compute in their output functions: residuals
+from the fuzzy model's output map, their evaluation, the threshold tests,
+the evidence clocks, and the decision, which is `ftc.structure_decision`
+itself.
+
+**Discretisation** (departure D32, docs/departures.md).  Per rule pair and
+per mode (structure off/on, standby/live), exact zero-order hold of the
+affine law: ``x+ = Phi_ij x + Gamma_ij w`` with ``[Phi Gamma] =
+expm([[A B], [0 0]] Ts)``, blended with the grades at the sample; inputs,
+grades and the structure's activation are held over the sample.  The
+evaluation filters are exact for the held residual; the alarm and
+evidence clocks add Ts per sample in alarm.  The grades are read from a
+table over the premise variable, linearly interpolated (its largest error
+is `SampledStack.grade_error`).  Each observer's ``Phi_ij`` must have a
+spectral radius below 1 for every pair and mode; otherwise `sample_stack`
+refuses the sample time, naming the block, observer, rules, mode and
+radius.
+
+`simulate_sampled` runs the sampled-data loop: the plant (an IT2 T-S
+model) integrated by RK4 from sample to sample under the held control,
+the static sources and the sensors sampled, and the stack at every
+sample; a compiled kernel (numba) when available, else the same code in
+numpy.  `create_sampled_iosystem` gives the stack as a python-control
+system with ``dt = Ts``.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import control as ct
+import numpy as np
+from scipy.linalg import expm
+
+import fuzzyt2
+
+from . import _kernel
+from .isolation import structure_decision
+
+__all__ = ['sample_stack', 'SampledStack', 'load_stack', 'simulate_sampled',
+           'grade_table', 'SampleTimeError', 'HAVE_NUMBA']
+
+try:                                    # the compiled kernel is optional
+    import numba
+    HAVE_NUMBA = True
+except ImportError:                     # pragma: no cover - numpy fallback
+    numba = None
+    HAVE_NUMBA = False
+
+_ROLES = ('detector', 'isolation', 'estimator', 'pi_observer', 'controller')
+_EVAL = {'raw': 0, 'lowpass': 1, 'rms': 2}
+
+
+class SampleTimeError(ValueError):
+    """A sample time at which a discretised observer is not stable."""
+
+
+# -- grades -------------------------------------------------------------------
+
+def _premise_index(model):
+    """The one state every rule's premise reads, or an error."""
+    idx = set()
+    for rule, premise in zip(model.rules, model._premise):
+        if len(premise) != 1 or not isinstance(premise[0][0], int):
+            raise NotImplementedError(
+                f"sampled stack: rule {rule.name!r} of {model.name!r} has a "
+                f"premise that is not one state variable; the grade table "
+                f"needs every rule to read the same state")
+        idx.add(premise[0][0])
+    if len(idx) != 1:
+        raise NotImplementedError(
+            f"sampled stack: the rules of {model.name!r} read the states "
+            f"{sorted(idx)}; the grade table needs one premise state")
+    return idx.pop()
+
+
+def grade_table(model, tol=1e-6, max_points=1 << 20):
+    """Grades of a model tabulated over its premise variable.
+
+    Parameters
+    ----------
+    model : IT2TSSystem
+        Every rule's premise reads the same state.
+    tol : float, optional
+        Largest error of linear interpolation between the points
+        (checked at the midpoints).
+    max_points : int, optional
+        Refuse a table longer than this.
+
+    Returns
+    -------
+    dict
+        ``index`` (the premise state), ``z0``, ``dz``, ``table`` (G, r)
+        and ``error`` (the largest midpoint error).  Outside the grid the
+        grades are held at the end values (the range is widened until the
+        grades are flat there).
+
+    Examples
+    --------
+    >>> tab = ftc.grade_table(fuzzyt2.examples.paper_two_rule_system())
+    >>> tab['index'], tab['table'].shape[1], bool(tab['error'] < 1e-6)
+    (1, 2, True)
+    """
+    if not isinstance(model, fuzzyt2.IT2TSSystem):
+        raise TypeError("'model' must be an IT2TSSystem")
+    j, n = _premise_index(model), model.nstates
+
+    def h(z):
+        X = np.zeros((z.size, n))
+        X[:, j] = z
+        return np.asarray(model.grades(X), dtype=float).reshape(z.size, -1)
+    half = 1.0
+    while half < 1e8:
+        ends = np.array([-half, half, -2 * half, 2 * half])
+        v = h(ends)
+        if np.max(np.abs(v[:2] - v[2:])) < tol * 1e-3:
+            break
+        half *= 2
+    else:
+        raise NotImplementedError(f"sampled stack: the grades of "
+                                  f"{model.name!r} never become flat")
+    G = 1025
+    while True:
+        z = np.linspace(-half, half, G)
+        H = h(z)
+        mid = h(0.5 * (z[:-1] + z[1:]))
+        err = float(np.max(np.abs(mid - 0.5 * (H[:-1] + H[1:]))))
+        if err <= tol or G >= max_points:
+            break
+        G = 2 * G - 1
+    if err > tol:
+        raise ValueError(f"'tol': grades of {model.name!r} need more than "
+                         f"{max_points} table points for {tol:g}")
+    return dict(index=j, z0=float(z[0]), dz=float(z[1] - z[0]), table=H,
+                error=err)
+
+
+# -- reading a block's law ------------------------------------------------------
+
+class _Pinned:
+    """Within the block, the model's grades are `h` (for every copy the
+    block evaluates at once) and its structure's activation is `s`."""
+
+    def __init__(self, model):
+        self.model, self.h, self.s = model, None, 0.0
+
+    def __enter__(self):
+        m = self.model
+        m.grades = lambda x, t=0: np.broadcast_to(
+            self.h, np.shape(x)[:-1] + self.h.shape).copy()
+        m._activation = lambda t, u, params: self.s
+        return self
+
+    def __exit__(self, *exc):
+        del self.model.grades, self.model._activation
+
+
+class _Clock:
+    """Distinct times for every probe, so the blocks' memos (keyed on the
+    time and the arguments) never return a result of other grades."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        self.t += 1.0
+        return self.t
+
+
+def _pairs(r):
+    return [(i, j) for i in range(r) for j in range(i, r)]
+
+
+def _pair_weights(h, pairs):
+    return np.array([h[i] * h[i] if i == j else 2.0 * h[i] * h[j]
+                     for i, j in pairs])
+
+
+def _affine(fn, nx, nw):
+    """[A | B | c] of an affine fn(x, w), from nx + nw + 1 evaluations."""
+    base = np.asarray(fn(np.zeros(nx), np.zeros(nw)), dtype=float)
+    cols = []
+    for k in range(nx + nw):
+        z = np.zeros(nx + nw)
+        z[k] = 1.0
+        cols.append(np.asarray(fn(z[:nx], z[nx:]), dtype=float) - base)
+    return np.column_stack(cols + [base])
+
+
+def _per_pair(read, r, pairs):
+    """A law quadratic in the grades, read at vertices and midpoints."""
+    vert = []
+    for i in range(r):
+        h = np.zeros(r)
+        h[i] = 1.0
+        vert.append(read(h))
+    out = []
+    for i, j in pairs:
+        if i == j:
+            out.append(vert[i])
+        else:
+            h = np.zeros(r)
+            h[i] = h[j] = 0.5
+            out.append(2.0 * read(h) - 0.5 * (vert[i] + vert[j]))
+    return np.stack(out)
+
+
+def _switch_time(model, params):
+    st = model.structure
+    if st is None:
+        return None
+    if st.signal is not None:
+        raise NotImplementedError(
+            f"sampled stack: the structure of {model.name!r} is scheduled "
+            f"by the signal {st.signal!r}; only a switch time is supported")
+    val = (params or {}).get('switch_time', model.params.get(
+        'switch_time', st.switch_time))
+    return float(val)
+
+
+def _update_law(blk, model, na, modes, mode_inputs, clock, rng):
+    """Per mode and rule pair, the block's update of its first `na` states
+    as [A | B | c] on (states, inputs); checked at a random point."""
+    r = model.nrules
+    pairs = _pairs(r)
+    nw = blk.ninputs
+    params = dict(blk._current_params)
+    rest = blk.nstates - na
+    out = []
+    with _Pinned(model) as pin:
+        for mode in modes:
+            pin.s = mode[0]
+
+            def fn(x, w, mode=mode):
+                w = w.copy()
+                for k, val in zip(mode_inputs, mode[1:]):
+                    w[k] = val
+                return blk.updfcn(clock(), np.concatenate(
+                    [x, np.zeros(rest)]), w, params)[:na]
+
+            def read(h, fn=fn):
+                pin.h = h
+                return _affine(fn, na, nw)
+            L = _per_pair(read, r, pairs)
+            for k in mode_inputs:          # mode inputs act through modes
+                L[:, :, na + k] = 0.0
+            # The check: a random point, random grades.
+            h = rng.dirichlet(np.ones(r))
+            pin.h = h
+            x, w = rng.normal(size=na), rng.normal(size=nw)
+            want = fn(x, w)
+            got = np.einsum('p,pab,b->a', _pair_weights(h, pairs), L,
+                            np.concatenate([x, w, [1.0]]))
+            if not np.allclose(got, want, rtol=1e-7, atol=1e-9 * (
+                    1 + np.abs(want).max())):
+                raise NotImplementedError(
+                    f"sampled stack: the update of block {blk.name!r} is "
+                    f"not affine in its state and inputs for fixed grades "
+                    f"(largest mismatch {np.abs(got - want).max():.3g})")
+            out.append(L)
+    return np.stack(out), pairs                # (S, P, na, na + nw + 1)
+
+
+def _blocks(L, sizes, name, labels):
+    """Split a law into independent sub-blocks of the given sizes."""
+    na = L.shape[2]
+    A, B = L[..., :na], L[..., na:]
+    starts = np.cumsum([0] + list(sizes))
+    mask = np.zeros((na, na), dtype=bool)
+    for a, b in zip(starts[:-1], starts[1:]):
+        mask[a:b, a:b] = True
+    off = np.abs(A[..., ~mask]).max() if (~mask).any() else 0.0
+    if off > 1e-12 * (1 + np.abs(A).max()):
+        raise NotImplementedError(f"sampled stack: the observers of block "
+                                  f"{name!r} are coupled")
+    ns = max(sizes)
+    S, P = L.shape[:2]
+    Ab = np.zeros((len(sizes), S, P, ns, ns))
+    Bb = np.zeros((len(sizes), S, P, ns, B.shape[-1]))
+    for k, (a, b) in enumerate(zip(starts[:-1], starts[1:])):
+        Ab[k, :, :, :b - a, :b - a] = A[:, :, a:b, a:b]
+        Bb[k, :, :, :b - a] = B[:, :, a:b]
+    return Ab, Bb
+
+
+def _zoh(A, B, Ts):
+    ns, nw = A.shape[0], B.shape[1]
+    big = np.zeros((ns + nw, ns + nw))
+    big[:ns, :ns], big[:ns, ns:] = A, B
+    E = expm(big * Ts)
+    return E[:ns, :ns], E[:ns, ns:]
+
+
+def _linear_in_grades(Ab, Bb, pairs):
+    """When the cross terms are the mean of the rules' (a law linear in
+    the grades), the rule terms alone: A_i with weight h_i."""
+    diag = [k for k, (i, j) in enumerate(pairs) if i == j]
+    for k, (i, j) in enumerate(pairs):
+        if i == j:
+            continue
+        for X in (Ab, Bb):
+            mean = 0.5 * (X[:, :, diag[i]] + X[:, :, diag[j]])
+            if not np.allclose(X[:, :, k], mean, rtol=1e-10,
+                               atol=1e-12 * (1 + np.abs(X).max())):
+                return Ab, Bb, pairs
+    return Ab[:, :, diag], Bb[:, :, diag], [(i, -1) for i in range(
+        len(diag))]
+
+
+def _discretise(Ab, Bb, Ts, name, subnames, rules, pairs, modenames,
+                check=True):
+    Phi, Gam = np.zeros_like(Ab), np.zeros_like(Bb)
+    worst = (0.0, None)
+    for k in range(Ab.shape[0]):
+        # States that never move (the padding of smaller observers: zero
+        # rows in every mode) keep an eigenvalue 1 that is no instability.
+        moving = np.flatnonzero(np.any(Ab[k] != 0, axis=(0, 1, 3)) |
+                                np.any(Bb[k] != 0, axis=(0, 1, 3)))
+        for s in range(Ab.shape[1]):
+            for p_ in range(Ab.shape[2]):
+                Phi[k, s, p_], Gam[k, s, p_] = _zoh(Ab[k, s, p_],
+                                                    Bb[k, s, p_], Ts)
+                sub = Phi[k, s, p_][np.ix_(moving, moving)]
+                rad = float(np.max(np.abs(np.linalg.eigvals(sub)))) \
+                    if moving.size else 0.0
+                if rad > worst[0]:
+                    worst = (rad, (k, s, p_))
+                if check and rad >= 1.0:
+                    i, j = pairs[p_]
+                    rr = rules[i] if i == j or j < 0 else \
+                        f"{rules[i]}-{rules[j]}"
+                    raise SampleTimeError(
+                        f"'sample_time' = {Ts:g} s: the discretised "
+                        f"{name!r} observer {subnames[k]} is not stable for "
+                        f"rule {rr} ({modenames[s]}): spectral radius "
+                        f"{rad:.6f} >= 1")
+    return Phi, Gam, worst[0]
+
+
+def _controller_out(blk, model, clock, rng, svals):
+    """The controller's output law per mode and rule pair: quadratic in
+    z = (state, inputs): u = c + L z + sum_q Q_q z_a z_b."""
+    r, pairs = model.nrules, _pairs(model.nrules)
+    nz = blk.nstates + blk.ninputs
+    nx = blk.nstates
+    params = dict(blk._current_params)
+    res = []
+    with _Pinned(model) as pin:
+        for s in svals:
+            par = dict(params, switch_time=-np.inf if s else np.inf)
+
+            def f(z, par=par):
+                return np.asarray(blk.outfcn(clock(), z[:nx], z[nx:], par),
+                                  dtype=float)
+
+            def read(h):
+                pin.h = h
+                c = f(np.zeros(nz))
+                E = np.eye(nz)
+                fp = np.stack([f(E[a]) for a in range(nz)])
+                fm = np.stack([f(-E[a]) for a in range(nz)])
+                lin = 0.5 * (fp - fm)
+                sq = 0.5 * (fp + fm) - c
+                Q = np.zeros((nz, nz, c.size))
+                for a in range(nz):
+                    Q[a, a] = sq[a]
+                    for b in range(a + 1, nz):
+                        Q[a, b] = f(E[a] + E[b]) - c - lin[a] - lin[b] - \
+                            sq[a] - sq[b]
+                return np.concatenate([c[None], lin, Q.reshape(nz * nz, -1)])
+            L = _per_pair(read, r, pairs)
+            h = rng.dirichlet(np.ones(r))
+            pin.h = h
+            z = rng.normal(size=nz)
+            Lb = np.einsum('p,pab->ab', _pair_weights(h, pairs), L)
+            got = Lb[0] + z @ Lb[1:nz + 1] + np.outer(z, z).reshape(-1) @ \
+                Lb[nz + 1:]
+            want = f(z)
+            if not np.allclose(got, want, rtol=1e-7, atol=1e-9 * (
+                    1 + np.abs(want).max())):
+                raise NotImplementedError(
+                    f"sampled stack: the output of block {blk.name!r} is not "
+                    f"quadratic in its state and inputs for fixed grades")
+            res.append(L)
+    L = np.stack(res)                        # S, P, 1 + nz + nz*nz, m
+    Lr, _, pairs = _linear_in_grades(L[None], L[None], pairs)
+    L = Lr[0]
+    quad = L[:, :, 1 + nz:].reshape(L.shape[0], L.shape[1], nz, nz, -1)
+    # Probing leaves rounding-level terms where the law has none.
+    keep = np.argwhere(np.abs(quad).max(axis=(0, 1, 4)) > 1e-12 * (
+        1 + np.abs(L).max()))
+    Qv = np.stack([quad[:, :, a, b] for a, b in keep], axis=2) if \
+        keep.size else np.zeros(L.shape[:2] + (0, L.shape[-1]))
+    return (np.ascontiguousarray(L[:, :, 0]),
+            np.ascontiguousarray(np.swapaxes(L[:, :, 1:1 + nz], 2, 3)),
+            keep.astype(np.int64).reshape(-1, 2), np.ascontiguousarray(
+                np.swapaxes(Qv, 2, 3)), np.array(pairs, dtype=np.int64))
+
+
+def _estimator_out(blk, clock):
+    """The estimator's outputs as a linear map of (state, inputs) per
+    decided-set code: the distinct maps and the map of each code."""
+    nx, nw = blk.nstates, blk.ninputs
+    params = dict(blk._current_params)
+    sel = blk.input_labels.index(blk.select) if blk.select else None
+    p = blk.model.noutputs
+    codes = range(1 << p) if sel is not None else [0]
+    maps, index = [], []
+    for code in codes:
+        def fn(x, w, code=code):
+            w = w.copy()
+            if sel is not None:
+                w[sel] = code
+            return blk.outfcn(clock(), x, w, params)
+        L = _affine(fn, nx, nw)
+        if sel is not None:
+            L[:, nx + sel] = 0.0
+        for k, other in enumerate(maps):
+            if np.array_equal(other, L):
+                index.append(k)
+                break
+        else:
+            maps.append(L)
+            index.append(len(maps) - 1)
+    return np.stack(maps), np.array(index, dtype=np.int64)
+
+
+# -- the stack --------------------------------------------------------------------
+
+def _threshold_law(J):
+    """(epsilon, c, lambda) of J(t) = epsilon + c exp(-lambda t / 2)."""
+    if hasattr(J, 'epsilon') and hasattr(J, 'J0'):
+        return np.array([J.epsilon, J.beta * math.sqrt(J.cond) * J.r0,
+                         J.lam])
+    v0, v1 = float(J(0.0)), float(J(1e6))
+    if v0 != v1:
+        raise NotImplementedError("sampled stack: the detector's threshold "
+                                  "is neither constant nor a Threshold")
+    return np.array([v0, 0.0, 0.0])
+
+
+class SampledStack:
+    """The diagnosis and control blocks as arrays at one sample time.
+
+    Built by `sample_stack` (or `load_stack`); see the module docstring.
+
+    Parameters
+    ----------
+    arrays : dict of ndarray
+        The gains and tables (`save` writes them to the ``.npz``).
+    meta : dict
+        Sample time, shapes and signal names (the JSON description).
+
+    Attributes
+    ----------
+    sample_time : float
+    state_labels, bus_labels, input_labels, control_labels : list of str
+        The stack's state (as the blocks', in the loop's order), the
+        signals it computes and reads (``bus``), its inputs (the
+        measurements and references) and its control outputs.
+    diagnosis_labels : list of str
+        The diagnosis outputs `step` returns.
+    spectral_radius : dict
+        Per observer block, the largest spectral radius of its rule-pair
+        transition matrices.
+    grade_error : float
+        Largest interpolation error of the grade tables.
+
+    Examples
+    --------
+    >>> ex = ftc.examples.four_sensor_example()
+    >>> stack = ftc.sample_stack(ex.loop, 0.01)
+    >>> x = stack.initial_state(ex.X0)
+    >>> x, u, diag = stack.step(x, np.zeros(4), 0.0, reference=ex.yd)
+    >>> u.shape, stack.control_labels
+    ((2,), ['u1', 'u2'])
+    """
+
+    def __init__(self, arrays, meta):
+        self.arrays = {k: np.ascontiguousarray(v) for k, v in arrays.items()}
+        self.meta = meta
+        self.sample_time = float(meta['sample_time'])
+        self.state_labels = list(meta['state_labels'])
+        self.bus_labels = list(meta['bus_labels'])
+        self.input_labels = list(meta['input_labels'])
+        self.control_labels = list(meta['control_labels'])
+        self.diagnosis_labels = list(meta['diagnosis_labels'])
+        self.spectral_radius = dict(meta['spectral_radius'])
+        self.grade_error = float(meta['grade_error'])
+        a = self.arrays
+        self._in_idx = a['stack.input_idx']
+        self._u_idx = a['stack.control_idx']
+        self._diag_idx = a['stack.diagnosis_idx']
+        self._decisions = {}
+        self._pack = _pack(a, meta)
+
+    # The decision of each firing pattern, by structure_decision itself.
+    def _decide(self, key):
+        a = self.arrays
+        M = a['iso.kept'].shape[0]
+        fired = np.array([(key >> m) & 1 for m in range(M)], bool)[:, None]
+        settled = np.array([(key >> (M + m)) & 1 for m in range(M)],
+                           bool)[:, None]
+        ready = np.array([(key >> (2 * M)) & 1], bool)
+        expected = a['iso.expected'] if a['iso.expected'].size else None
+        mask, status = structure_decision(
+            fired, a['iso.kept'] > 0.5, ready, int(self.meta['nfaults']),
+            expected, settled=settled, margin=float(self.meta['margin']))
+        self._decisions[key] = (int(mask[0]), int(status[0]))
+        keys = np.array(sorted(self._decisions), dtype=np.int64)
+        vals = np.array([self._decisions[k] for k in keys], dtype=np.int64)
+        self._pack['dec_keys'], self._pack['dec_vals'] = keys, \
+            vals.reshape(-1, 2)
+
+    def initial_state(self, X0):
+        """The stack's state from an initial state of its loop.
+
+        Parameters
+        ----------
+        X0 : array_like
+            Initial state of the loop (`ftc.initial_state`): the stack
+            keeps the blocks' states as they are.
+        """
+        X0 = np.asarray(X0, dtype=float).reshape(-1)
+        idx = self.arrays['stack.loop_state_idx']
+        if idx.size and X0.size <= idx.max():
+            raise ValueError(f"'X0' has {X0.size} entries, the loop has "
+                             f"more than {idx.max()}")
+        return X0[idx].copy()
+
+    def step(self, state, y_measured, t, reference=None):
+        """One sample of the stack.
+
+        Parameters
+        ----------
+        state : array_like
+            The stack's state at t (`initial_state`).
+        y_measured : array_like
+            The measurements at t.
+        t : float
+            Sample time instant.
+        reference : array_like, optional
+            The references at t (needed by a controller).
+
+        Returns
+        -------
+        state : ndarray
+            The state at t + Ts.
+        u : ndarray
+            Control, held until the next sample.
+        diagnosis : ndarray
+            Values of `diagnosis_labels` at t.
+        """
+        x = np.array(state, dtype=float).reshape(-1)
+        if x.size != len(self.state_labels):
+            raise ValueError(f"'state' has {x.size} entries, the stack has "
+                             f"{len(self.state_labels)}")
+        bus = np.zeros(len(self.bus_labels))
+        y = np.asarray(y_measured, dtype=float).reshape(-1)
+        p = int(self.meta['nmeasured'])
+        if y.size != p:
+            raise ValueError(f"'y_measured' has {y.size} entries, the stack "
+                             f"reads {p}")
+        ins = y
+        if len(self.input_labels) > p:
+            if reference is None:
+                raise ValueError("'reference' is needed: the controller "
+                                 "reads " + ", ".join(self.input_labels[p:]))
+            ins = np.concatenate([y, np.asarray(reference, float).reshape(
+                -1)])
+            if ins.size != len(self.input_labels):
+                raise ValueError(f"'reference' must have "
+                                 f"{len(self.input_labels) - p} entries")
+        bus[self._in_idx] = ins
+        xn = np.empty_like(x)
+        P = self._pack
+        while True:
+            code = _STEP(float(t), bus, x, xn, P['ints'], P['floats'],
+                         *P['arrays'], P['dec_keys'], P['dec_vals'])
+            if code < 0:
+                break
+            self._decide(code)
+        return xn, bus[self._u_idx].copy(), bus[self._diag_idx].copy()
+
+    def save(self, path):
+        """Write the gains to ``<path>.npz`` and their description to
+        ``<path>.json``.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            Stem of the two files (a ``.npz`` suffix is dropped).
+
+        Returns
+        -------
+        npz, json : pathlib.Path
+        """
+        path = Path(path)
+        if path.suffix == '.npz':
+            path = path.with_suffix('')
+        npz, js = path.with_suffix('.npz'), path.with_suffix('.json')
+        np.savez(npz, **self.arrays)
+        desc = dict(self.meta, arrays={k: dict(shape=list(v.shape),
+                                               dtype=str(v.dtype))
+                                       for k, v in self.arrays.items()})
+        js.write_text(json.dumps(desc, indent=1, sort_keys=True))
+        return npz, js
+
+
+def load_stack(path):
+    """A `SampledStack` from the files of `SampledStack.save`.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Stem (or the ``.npz``) of the saved files.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> ex = ftc.examples.four_sensor_example()
+    >>> stack = ftc.sample_stack(ex.loop, 0.01)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     files = stack.save(pathlib.Path(tmp) / 'gains')
+    ...     again = ftc.load_stack(files[0])
+    >>> x = stack.initial_state(ex.X0)
+    >>> a = stack.step(x, np.ones(4), 1.0, ex.yd)
+    >>> b = again.step(x, np.ones(4), 1.0, ex.yd)
+    >>> all(bool(np.array_equal(p, q)) for p, q in zip(a, b))
+    True
+    """
+    path = Path(path)
+    if path.suffix in ('.npz', '.json'):
+        path = path.with_suffix('')
+    meta = json.loads(path.with_suffix('.json').read_text())
+    meta.pop('arrays', None)
+    with np.load(path.with_suffix('.npz')) as data:
+        arrays = {k: data[k] for k in data.files}
+    return SampledStack(arrays, meta)
+
+
+def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
+    """The discrete-time stack of a loop's diagnosis and control blocks.
+
+    Parameters
+    ----------
+    loop : control.InterconnectedSystem
+        From `ftc.create_ftc_loop`; its detector, isolation bank,
+        estimator, PI observer and controller (those present) are sampled.
+    sample_time : float
+        Ts (s).
+    params : dict, optional
+        Loop parameters (``switch_time``), as for `ftc.simulate`.
+    grade_tol : float, optional
+        Largest interpolation error of the grade tables.
+    seed : int, optional
+        Seed of the random points at which each block's law is checked.
+
+    Returns
+    -------
+    SampledStack
+
+    Raises
+    ------
+    SampleTimeError
+        When a discretised observer has a rule pair whose transition
+        matrix has a spectral radius of 1 or more.
+    NotImplementedError
+        For blocks outside what the sampled form supports (premises on
+        several states, a signal-scheduled structure, the fast adaptive
+        compensation, feedthrough terms D_i).
+
+    Examples
+    --------
+    >>> ex = ftc.examples.four_sensor_example()
+    >>> stack = ftc.sample_stack(ex.loop, 0.001)
+    >>> sorted(stack.spectral_radius), stack.sample_time
+    (['controller', 'detector', 'estimator', 'isolation', 'pi_observer'], 0.001)
+    """
+    if not isinstance(loop, ct.InterconnectedSystem) or not hasattr(
+            loop, 'blocks'):
+        raise TypeError("'loop' must be an assembled loop "
+                        "(ftc.create_ftc_loop)")
+    try:
+        Ts = float(sample_time)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"'sample_time' must be a number, got "
+                        f"{sample_time!r}") from exc
+    if not (np.isfinite(Ts) and Ts > 0):
+        raise ValueError(f"'sample_time' must be positive, got {sample_time}")
+    if params is not None and not isinstance(params, dict):
+        raise TypeError(f"'params' must be a dict, got "
+                        f"{type(params).__name__}")
+    loop._update_params(params)
+    rng = np.random.default_rng(seed)
+    clock = _Clock()
+    blocks = {k: loop.blocks[k] for k in _ROLES if k in loop.blocks}
+    if 'controller' not in blocks:
+        raise ValueError("'loop' has no controller")
+    bus = list(loop.output_labels)
+    pos = {s: k for k, s in enumerate(bus)}
+    arrays, meta = {}, dict(sample_time=Ts, roles=list(blocks))
+    # The stack's state: the blocks' states, in the loop's order.
+    offsets, k0, sidx = {}, 0, []
+    for blk in loop.syslist:
+        if blk in blocks.values():
+            role = [r for r, b in blocks.items() if b is blk][0]
+            offsets[role] = len(sidx)
+            sidx += list(range(k0, k0 + blk.nstates))
+        k0 += blk.nstates
+    arrays['stack.loop_state_idx'] = np.array(sidx, dtype=np.int64)
+    meta['state_labels'] = [loop.state_labels[k] for k in sidx]
+    meta['bus_labels'] = bus
+    radius, gerr, switch = {}, 0.0, None
+    tables = {}
+
+    def table(model):
+        nonlocal gerr
+        if id(model) not in tables:
+            tables[id(model)] = grade_table(model, grade_tol)
+            gerr = max(gerr, tables[id(model)]['error'])
+        return tables[id(model)]
+
+    def put_table(prefix, model):
+        tab = table(model)
+        arrays[f"{prefix}.table"] = tab['table']
+        arrays[f"{prefix}.grid"] = np.array([tab['z0'], tab['dz'],
+                                             tab['index']], dtype=float)
+
+    def inputs_of(blk):
+        return np.array([pos[s] for s in blk.input_labels], dtype=np.int64)
+
+    def outputs_of(blk):
+        return np.array([pos[s] for s in blk.output_labels], dtype=np.int64)
+
+    def structure_modes(model):
+        nonlocal switch
+        ts = _switch_time(model, params or loop.params)
+        if ts is not None:
+            if switch is not None and switch != ts:
+                raise ValueError("the blocks' models switch at different "
+                                 "times")
+            switch = ts
+            return [0.0, 1.0]
+        return [0.0]
+
+    def check_model(blk, model):
+        if any(np.any(r.D) for r in model.rules):
+            raise NotImplementedError(f"sampled stack: the model of block "
+                                      f"{blk.name!r} has feedthrough D_i")
+        if model._g:
+            raise NotImplementedError(f"sampled stack: the model of block "
+                                      f"{blk.name!r} has nonlinear terms "
+                                      f"g_i")
+
+    def observer(role, blk, sizes, subnames, modes, mode_inputs, modenames):
+        model = blk.model
+        check_model(blk, model)
+        na = sum(sizes)
+        L, pairs = _update_law(blk, model, na, modes, mode_inputs, clock,
+                               rng)
+        Ab, Bb = _blocks(L, sizes, blk.name, subnames)
+        Ab, Bb, pairs = _linear_in_grades(Ab, Bb, pairs)
+        Phi, Gam, rad = _discretise(Ab, Bb, Ts, blk.name, subnames,
+                                    [r.name for r in model.rules], pairs,
+                                    modenames)
+        radius[role] = rad
+        pre = role[:3] if role != 'pi_observer' else 'pio'
+        arrays[f"{pre}.Phi"], arrays[f"{pre}.Gam"] = Phi, Gam
+        arrays[f"{pre}.pairs"] = np.array(pairs, dtype=np.int64)
+        arrays[f"{pre}.in_idx"] = inputs_of(blk)
+        arrays[f"{pre}.out_idx"] = outputs_of(blk)
+        if pre in ('det', 'iso'):
+            arrays[f"{pre}.Nx"] = model._N[:, :, :model.nstates]
+            arrays[f"{pre}.Nc"] = model._N[:, :, -1]
+        put_table(pre, model)
+        return pre
+
+    ints = {}
+    if 'detector' in blocks:
+        det = blocks['detector']
+        model = det.model
+        smodes = structure_modes(model)
+        n = model.nstates
+        observer('detector', det, [n], ['detector'],
+                 [(s,) for s in smodes], [],
+                 [f"structure {'on' if s else 'off'}" for s in smodes])
+        ev = det.evaluation
+        Jc = det.threshold if isinstance(det.threshold, np.ndarray) else None
+        arrays['det.Hu'] = np.zeros((n, model.noutputs)) if \
+            det.input_gain is None else det.input_gain
+        arrays['det.Jc'] = np.zeros(0) if Jc is None else Jc
+        arrays['det.J'] = np.array([1.0, 0.0, 0.0]) if Jc is not None else \
+            _threshold_law(det.threshold)
+        arrays['det.ev'] = np.array([_EVAL[ev.kind], math.exp(-Ts / ev.tau)])
+        ints.update(det_on=1, det_measured=int(det.premise == 'measurement'),
+                    det_off=offsets['detector'], det_n=n,
+                    det_nu=model.ninputs)
+    if 'isolation' in blocks:
+        iso = blocks['isolation']
+        model = iso.model
+        smodes = structure_modes(model)
+        n = model.nstates
+        M = len(iso.faulty_sets)
+        observer('isolation', iso, [n] * M,
+                 [f"{o.name} (ignores {o.faulty})" for o in iso.observers],
+                 [(s,) for s in smodes], [],
+                 [f"structure {'on' if s else 'off'}" for s in smodes])
+        ev = iso.evaluation
+        arrays['iso.R'], arrays['iso.Hu'] = iso.reconstruction, iso.input_gain
+        arrays['iso.kept'] = iso.kept.astype(float)
+        arrays['iso.J'] = iso.thresholds
+        arrays['iso.Jinv'] = np.where(np.isfinite(iso.thresholds),
+                                      1.0 / iso.thresholds, 0.0)
+        arrays['iso.expected'] = np.zeros((0, 0)) if iso.expected is None \
+            else iso.expected
+        arrays['iso.ev'] = np.array([_EVAL[ev.kind], math.exp(-Ts / ev.tau),
+                                     iso.hold, iso.settle])
+        arrays['iso.enable_idx'] = np.array(
+            [pos[iso.enable] if iso.enable else -1], dtype=np.int64)
+        meta.update(nfaults=int(iso.nfaults), margin=float(iso.margin))
+        ints.update(iso_on=1, iso_measured=int(iso.premise == 'measurement'),
+                    iso_off=offsets['isolation'], iso_n=n,
+                    iso_nu=model.ninputs, iso_perch=int(iso.per_channel))
+    for role in ('estimator', 'pi_observer'):
+        if role not in blocks:
+            continue
+        blk = blocks[role]
+        model = blk.model
+        if blk.theta:
+            raise NotImplementedError(
+                f"sampled stack: block {blk.name!r} uses the fast adaptive "
+                f"compensation (theta = {blk.theta}), not sampled yet")
+        smodes = structure_modes(model)
+        K, per = blk.layout
+        gate = blk.input_labels.index(blk.standby) if blk.standby else None
+        # Modes are (structure, gate) pairs, the gate's fastest (the
+        # kernel's index).
+        lives = [0.0, 1.0] if gate is not None else [1.0]
+        modes = [(s, lv) for s in smodes for lv in lives]
+        pre = observer(role, blk, [per] * K,
+                       [f"for {fs}" for fs in blk.faulty_sets],
+                       modes if gate is not None else [m[:1] for m in modes],
+                       [gate] if gate is not None else [],
+                       [f"structure {'on' if s else 'off'}, "
+                        f"{'live' if lv else 'standby'}" for s, lv in modes])
+        maps, index = _estimator_out(blk, clock)
+        nx = blk.nstates
+        arrays[f"{pre}.Cx"] = maps[:, :, :nx]
+        arrays[f"{pre}.Cw"] = maps[:, :, nx:-1]
+        arrays[f"{pre}.C0"] = maps[:, :, -1]
+        arrays[f"{pre}.slot"] = index
+        arrays[f"{pre}.V"] = np.ascontiguousarray(blk.V[:, :model.nstates])
+        arrays[f"{pre}.gate_idx"] = np.array(
+            [pos[blk.standby] if blk.standby else -1], dtype=np.int64)
+        arrays[f"{pre}.sel_idx"] = np.array(
+            [pos[blk.select] if blk.select else -1], dtype=np.int64)
+        ints.update({f"{pre}_on": 1, f"{pre}_off": offsets[role],
+                     f"{pre}_measured": int(blk.premise == 'measurement'),
+                     f"{pre}_nlive": len(lives)})
+    ctrl = blocks['controller']
+    model = ctrl.model
+    check_model(ctrl, model)
+    smodes = structure_modes(model)
+    L, _ = _update_law(ctrl, model, ctrl.nstates, [(0.0,)], [], clock, rng)
+    Ab, Bb = _blocks(L[:, :1], [ctrl.nstates], ctrl.name, ['controller'])
+    Phi, Gam, rad = _discretise(Ab, Bb, Ts, ctrl.name, ['controller'],
+                                ['-'], [(0, 0)], ['-'], check=False)
+    radius['controller'] = rad
+    arrays['ctl.Phi'], arrays['ctl.Gam'] = Phi, Gam
+    arrays['ctl.pairs'] = np.zeros((1, 2), dtype=np.int64)
+    c0, lin, qab, qv, opairs = _controller_out(ctrl, model, clock, rng,
+                                               smodes)
+    arrays['ctl.c'], arrays['ctl.L'] = c0, lin
+    arrays['ctl.qab'], arrays['ctl.qv'] = qab, qv
+    arrays['ctl.opairs'] = opairs
+    arrays['ctl.in_idx'] = inputs_of(ctrl)
+    arrays['ctl.out_idx'] = outputs_of(ctrl)
+    put_table('ctl', model)
+    ints.update(ctl_off=offsets['controller'], ctl_ftc=int(ctrl.ftc),
+                ctl_p=model.noutputs)
+    meta['switch_time'] = switch
+    meta['spectral_radius'] = radius
+    meta['grade_error'] = gerr
+    meta['ints'] = ints
+    # The stack's inputs: the measurements and references it reads.
+    meas = list(ctrl.input_labels[:model.noutputs])
+    refs = list(ctrl.input_labels[model.noutputs:2 * model.noutputs])
+    meta['nmeasured'] = len(meas)
+    meta['input_labels'] = meas + refs
+    arrays['stack.input_idx'] = np.array([pos[s] for s in meas + refs],
+                                         dtype=np.int64)
+    meta['control_labels'] = list(ctrl.output_labels)
+    arrays['stack.control_idx'] = outputs_of(ctrl)
+    diag = [s for role in _ROLES[:-1] if role in blocks
+            for s in blocks[role].output_labels]
+    meta['diagnosis_labels'] = diag
+    arrays['stack.diagnosis_idx'] = np.array([pos[s] for s in diag],
+                                             dtype=np.int64)
+    return SampledStack(arrays, meta)
+
+
+# -- the kernel's arguments --------------------------------------------------------
+
+_F, _I = np.float64, np.int64
+_SPEC = {
+    'det': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
+            ('in_idx', 1, _I), ('out_idx', 1, _I), ('Nx', 3, _F),
+            ('Nc', 2, _F), ('table', 2, _F), ('grid', 1, _F), ('Hu', 2, _F),
+            ('Jc', 1, _F), ('J', 1, _F), ('ev', 1, _F)],
+    'iso': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
+            ('in_idx', 1, _I), ('out_idx', 1, _I), ('Nx', 3, _F),
+            ('Nc', 2, _F), ('table', 2, _F), ('grid', 1, _F), ('R', 3, _F),
+            ('Hu', 3, _F), ('kept', 2, _F), ('J', 2, _F), ('Jinv', 2, _F),
+            ('ev', 1, _F), ('enable_idx', 1, _I)],
+    'est': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
+            ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
+            ('grid', 1, _F), ('Cx', 3, _F), ('Cw', 3, _F), ('C0', 2, _F),
+            ('slot', 1, _I), ('V', 3, _F), ('gate_idx', 1, _I),
+            ('sel_idx', 1, _I)],
+    'ctl': [('Phi', 5, _F), ('Gam', 5, _F), ('c', 3, _F), ('L', 4, _F),
+            ('qab', 2, _I), ('qv', 4, _F), ('opairs', 2, _I),
+            ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
+            ('grid', 1, _F)],
+}
+_SPEC['pio'] = _SPEC['est']
+_INTS = ['det_on', 'det_measured', 'det_off', 'det_n', 'det_nu', 'iso_on',
+         'iso_measured', 'iso_off', 'iso_n', 'iso_nu', 'iso_perch', 'est_on',
+         'est_off', 'est_measured', 'est_nlive', 'unused', 'pio_on',
+         'pio_off', 'pio_measured', 'pio_nlive', 'ctl_off', 'ctl_ftc',
+         'ctl_p']
+
+
+def _pack(arrays, meta):
+    """The kernel's positional arguments; absent blocks get empty arrays
+    of the same types, so that one compiled kernel serves every stack."""
+    args = []
+    for pre in ('det', 'iso', 'est', 'pio', 'ctl'):
+        for key, ndim, dt in _SPEC[pre]:
+            val = arrays.get(f"{pre}.{key}")
+            args.append(np.ascontiguousarray(val, dtype=dt) if val is not None
+                        else np.zeros((0,) * ndim, dtype=dt))
+    ints = np.array([int(meta['ints'].get(k, 0)) for k in _INTS],
+                    dtype=np.int64)
+    st = meta.get('switch_time')
+    floats = np.array([meta['sample_time'], np.inf if st is None else st])
+    return dict(ints=ints, floats=floats, arrays=args,
+                dec_keys=np.zeros(0, dtype=np.int64),
+                dec_vals=np.zeros((0, 2), dtype=np.int64))
+
+
+def _STEP(*args):
+    return _kernel.step(*args)
+
+
+# -- the sampled-data loop ------------------------------------------------------------
+
+def _plant_arrays(plant, params):
+    model = getattr(plant, 'model', None)
+    if not isinstance(model, fuzzyt2.IT2TSSystem):
+        raise NotImplementedError(
+            "simulate_sampled: the fixed-step runner integrates an IT2 T-S "
+            "plant (plant.model); use ftc.simulate for other plants")
+    if any(np.any(r.D) for r in model.rules) or model._g:
+        raise NotImplementedError("simulate_sampled: the plant model has "
+                                  "feedthrough D_i or nonlinear terms g_i")
+    n, m = model.nstates, model._nu
+    tab = grade_table(model)
+    st = model.structure
+    ts = _switch_time(model, params)
+    return dict(
+        M=model._M, Nx=model._N[:, :, :n], Nc=model._N[:, :, -1],
+        table=tab['table'], grid=np.array([tab['z0'], tab['dz'],
+                                           tab['index']]),
+        As=st.A_s if st is not None else np.zeros((n, n)),
+        Bs=model._B_s if st is not None else np.zeros((n, m)),
+        as_=st.a_s if st is not None else np.zeros(n),
+        D=plant.D, switch=np.inf if ts is None else ts), m
+
+
+def _source_values(blk, times, params):
+    """Outputs of a static source at all times: one vectorised call where
+    the source allows it (checked at three times), else time by time."""
+    fn = blk.outfcn
+    try:
+        with np.errstate(all='ignore'):
+            vals = np.asarray(fn(times[:, None], None, np.zeros(0), params),
+                              dtype=float)
+        vals = np.broadcast_to(vals, (times.size, blk.noutputs)).copy()
+        for k in (0, times.size // 2, times.size - 1):
+            ok = np.allclose(vals[k], np.asarray(
+                fn(times[k], None, np.zeros(0), params), float).reshape(-1),
+                rtol=1e-12, atol=1e-14)
+            if not ok:
+                raise ValueError
+        return vals
+    except (ValueError, TypeError, IndexError):
+        return np.array([np.asarray(fn(t, None, np.zeros(0), params),
+                                    float).reshape(-1) for t in times])
+
+
+def _sensor_tables(sens, times):
+    """ym = gain * y + offset + F_w w at the sample times, from the fault
+    table (every fault is additive, stuck-at replaces y)."""
+    p = len(sens.sensor_names)
+    params = dict(sens._current_params)
+    gain, off = np.ones((times.size, p)), np.zeros((times.size, p))
+    for name, items in sens.faults.items():
+        j = sens.sensor_names.index(name)
+        for f in items:
+            v0 = np.array([f.value(t, 0.0) for t in times])
+            off[:, j] += v0
+            if f.kind == 'stuck':
+                gain[:, j] += np.array([f.value(t, 1.0) for t in times]) - v0
+    q = sens.ninputs - p
+    base = sens.outfcn(-1.0, None, np.zeros(p + q), params)
+    Fw = np.column_stack([sens.outfcn(-1.0, None, np.eye(p + q)[p + j],
+                                      params) - base for j in range(q)]) \
+        if q else np.zeros((p, 0))
+    return gain, off, Fw
+
+
+def simulate_sampled(loop, T, X0, U=None, params=None, sample_time=0.001,
+                     stack=None):
+    """Run the sampled-data loop at a fixed step.
+
+    The diagnosis and control blocks run as their `SampledStack` at every
+    sample; the plant (an IT2 T-S model) is integrated from sample to
+    sample by one RK4 step under the held control, the sources are
+    sampled (the disturbance also at the half steps, for RK4) and the
+    sensors read the plant at each sample.
+
+    Parameters
+    ----------
+    loop : control.InterconnectedSystem
+        From `ftc.create_ftc_loop`.
+    T : array_like
+        Output times, each a sample time ``T[0] + k Ts``.
+    X0 : array_like
+        Initial state of the loop (`ftc.initial_state`).
+    U : array_like, shape (ninputs, len(T)), optional
+        External inputs (noise) on T, interpolated linearly at the
+        samples.
+    params : dict, optional
+        Loop parameters (``switch_time``).
+    sample_time : float, optional
+        Ts (s).
+    stack : SampledStack, optional
+        The loop's stack at this sample time (built if not given).
+
+    Returns
+    -------
+    control.TimeResponseData
+        The loop's outputs and states at T, with the loop's labels, so the
+        functions of `ftc.metrics` read it as a continuous response.
+
+    Examples
+    --------
+    >>> ex = ftc.examples.four_sensor_example()
+    >>> T = np.linspace(0.0, 12.0, 121)
+    >>> resp = ftc.simulate_sampled(ex.loop, T, ex.X0, sample_time=0.01)
+    >>> ftc.alarm_time(resp) is not None, resp.outputs.shape[1]
+    (True, 121)
+    """
+    if not isinstance(loop, ct.InterconnectedSystem) or not hasattr(
+            loop, 'blocks'):
+        raise TypeError("'loop' must be an assembled loop "
+                        "(ftc.create_ftc_loop)")
+    if stack is None:
+        stack = sample_stack(loop, sample_time, params)
+    elif not isinstance(stack, SampledStack):
+        raise TypeError("'stack' must be a SampledStack")
+    Ts = stack.sample_time
+    if stack.bus_labels != list(loop.output_labels):
+        raise ValueError("'stack' was sampled from another loop")
+    T = np.asarray(T, dtype=float).reshape(-1)
+    if T.size < 2 or not np.all(np.isfinite(T)) or np.any(np.diff(T) <= 0):
+        raise ValueError("'T' must be a strictly increasing grid of at "
+                         "least 2 finite times")
+    ks = np.rint((T - T[0]) / Ts).astype(np.int64)
+    if np.any(np.abs(T[0] + ks * Ts - T) > 1e-9 * np.maximum(1.0,
+                                                             np.abs(T))):
+        raise ValueError(f"'T' must be sample times T[0] + k Ts (Ts = "
+                         f"{Ts:g} s)")
+    X0 = np.asarray(X0, dtype=float).reshape(-1)
+    if X0.size != loop.nstates:
+        raise ValueError(f"'X0' has {X0.size} entries, the loop has "
+                         f"{loop.nstates} states")
+    loop._update_params(params)
+    K = int(ks[-1])
+    times = T[0] + Ts * np.arange(K + 1)
+    half = T[0] + 0.5 * Ts * np.arange(2 * K + 3)
+    nin = loop.ninputs
+    if U is None:
+        W = np.zeros((K + 1, nin))
+    else:
+        U = np.asarray(U, dtype=float).reshape(nin, T.size)
+        W = np.column_stack([np.interp(times, T, U[j]) for j in range(nin)]) \
+            if nin else np.zeros((K + 1, 0))
+    plant, sens = loop.blocks['plant'], loop.blocks['sensors']
+    pa, m = _plant_arrays(plant, params or loop.params)
+    pos = {s: k for k, s in enumerate(stack.bus_labels)}
+    stacked = set(id(loop.blocks[r]) for r in _ROLES if r in loop.blocks)
+    sources, src_idx = [], []
+    for blk in loop.syslist:
+        if blk is plant or blk is sens or id(blk) in stacked:
+            continue
+        if blk.nstates or blk.ninputs:
+            raise NotImplementedError(
+                f"simulate_sampled: block {blk.name!r} is neither a static "
+                f"source nor one of the stack's blocks")
+        sources.append(_source_values(blk, half, dict(blk._current_params)))
+        src_idx += [pos[s] for s in blk.output_labels]
+    src = np.hstack(sources) if sources else np.zeros((half.size, 0))
+    src_idx = np.array(src_idx, dtype=np.int64)
+    dsrc = []
+    for lab in plant.input_labels[m:]:
+        if pos[lab] not in src_idx:
+            raise NotImplementedError(f"simulate_sampled: plant input "
+                                      f"{lab!r} is not fed by a source")
+        dsrc.append(int(np.flatnonzero(src_idx == pos[lab])[0]))
+    gain, off, Fw = _sensor_tables(sens, times)
+    if W.shape[1] != Fw.shape[1]:
+        raise ValueError("the loop's external inputs must be the sensors' "
+                         "noise channels")
+    # Where the plant's and the stack's states sit in the loop's state.
+    k0, pidx = 0, None
+    for blk in loop.syslist:
+        if blk is plant:
+            pidx = np.arange(k0, k0 + blk.nstates)
+        k0 += blk.nstates
+    xs = stack.initial_state(X0)
+    xp = X0[pidx].copy()
+    rec = np.full(K + 1, -1, dtype=np.int64)
+    rec[ks] = np.arange(T.size)
+    outs = np.zeros((len(stack.bus_labels), T.size))
+    srec = np.zeros((xs.size, T.size))
+    prec = np.zeros((xp.size, T.size))
+    bus = np.zeros(len(stack.bus_labels))
+    P = stack._pack
+    head = (rec, xs, xp, bus, outs, srec, prec, pa['M'], pa['Nx'],
+            pa['Nc'], pa['table'], pa['grid'], pa['As'], pa['Bs'],
+            pa['as_'], pa['D'], np.array([pos[s] for s in
+                                          plant.input_labels[:m]],
+                                         dtype=np.int64),
+            np.array(dsrc, dtype=np.int64),
+            np.array([pos[s] for s in plant.output_labels], dtype=np.int64),
+            float(pa['switch']), gain, off, Fw, W,
+            np.array([pos[s] for s in sens.output_labels], dtype=np.int64),
+            src_idx, src)
+    k = 0
+    while k <= K:
+        # The kernel stops before changing anything at a step whose firing
+        # pattern has no decision yet (xs, xp are updated in place).
+        k, code = _kernel.run(k, K, float(T[0]), *head, P['ints'],
+                              P['floats'], *P['arrays'], P['dec_keys'],
+                              P['dec_vals'])
+        if code < 0:
+            break
+        stack._decide(code)
+    states = np.zeros((loop.nstates, T.size))
+    states[pidx] = prec
+    states[stack.arrays['stack.loop_state_idx']] = srec
+    return ct.TimeResponseData(
+        T, outs, states, U if U is not None else np.zeros((nin, T.size)),
+        output_labels=loop.output_labels, state_labels=loop.state_labels,
+        input_labels=loop.input_labels, sysname=loop.name,
+        title=f"Sampled response of {loop.name} (Ts = {Ts:g} s)",
+        issiso=False)
