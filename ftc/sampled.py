@@ -48,11 +48,13 @@ system with ``dt = Ts``.
 
 import json
 import math
+import warnings
 from pathlib import Path
 
 import control as ct
 import numpy as np
 from scipy.linalg import expm
+from scipy.signal import lfilter
 
 import fuzzyt2
 
@@ -60,14 +62,12 @@ from . import _kernel
 from .isolation import structure_decision
 
 __all__ = ['sample_stack', 'SampledStack', 'load_stack', 'simulate_sampled',
-           'grade_table', 'SampleTimeError', 'HAVE_NUMBA']
+           'create_sampled_iosystem', 'create_sampled_loop', 'grade_table',
+           'calibrate_thresholds',
+           'SampleTimeError', 'UnstableRuleWarning', 'HAVE_NUMBA']
 
-try:                                    # the compiled kernel is optional
-    import numba
-    HAVE_NUMBA = True
-except ImportError:                     # pragma: no cover - numpy fallback
-    numba = None
-    HAVE_NUMBA = False
+#: Whether the kernel is compiled (numba installed, ``FTC_NO_NUMBA`` unset).
+HAVE_NUMBA = _kernel.COMPILED
 
 _ROLES = ('detector', 'isolation', 'estimator', 'pi_observer', 'controller')
 _EVAL = {'raw': 0, 'lowpass': 1, 'rms': 2}
@@ -75,6 +75,11 @@ _EVAL = {'raw': 0, 'lowpass': 1, 'rms': 2}
 
 class SampleTimeError(ValueError):
     """A sample time at which a discretised observer is not stable."""
+
+
+class UnstableRuleWarning(UserWarning):
+    """A rule (pair) at which a block's own continuous law is unstable:
+    its sampled form inherits it."""
 
 
 # -- grades -------------------------------------------------------------------
@@ -347,15 +352,27 @@ def _discretise(Ab, Bb, Ts, name, subnames, rules, pairs, modenames,
                     if moving.size else 0.0
                 if rad > worst[0]:
                     worst = (rad, (k, s, p_))
-                if check and rad >= 1.0:
-                    i, j = pairs[p_]
-                    rr = rules[i] if i == j or j < 0 else \
-                        f"{rules[i]}-{rules[j]}"
-                    raise SampleTimeError(
-                        f"'sample_time' = {Ts:g} s: the discretised "
-                        f"{name!r} observer {subnames[k]} is not stable for "
-                        f"rule {rr} ({modenames[s]}): spectral radius "
-                        f"{rad:.6f} >= 1")
+                # A continuous integrator (an estimate that only
+                # integrates an error, eigenvalue 0) stays exactly on the
+                # unit circle: marginal, as in continuous time.
+                if not (check and rad > 1.0 + 1e-9):
+                    continue
+                i, j = pairs[p_]
+                rr = rules[i] if i == j or j < 0 else \
+                    f"{rules[i]}-{rules[j]}"
+                what = (f"the discretised {name!r} observer {subnames[k]} "
+                        f"for rule {rr} ({modenames[s]}) has spectral "
+                        f"radius {rad:.6f} > 1")
+                grow = float(np.max(np.linalg.eigvals(
+                    Ab[k, s, p_][np.ix_(moving, moving)]).real))
+                if grow < 0:
+                    raise SampleTimeError(f"'sample_time' = {Ts:g} s: "
+                                          f"{what}")
+                # The block's own law is unstable there: the sampled form
+                # is exactly as stable as the block, so it is kept.
+                warnings.warn(f"{what}: its continuous law is unstable "
+                              f"there too (eigenvalue {grow:.4g} 1/s)",
+                              UnstableRuleWarning, stacklevel=4)
     return Phi, Gam, worst[0]
 
 
@@ -1021,13 +1038,13 @@ def _source_values(blk, times, params):
                                     float).reshape(-1) for t in times])
 
 
-def _sensor_tables(sens, times):
+def _sensor_tables(sens, times, faults=True):
     """ym = gain * y + offset + F_w w at the sample times, from the fault
     table (every fault is additive, stuck-at replaces y)."""
     p = len(sens.sensor_names)
     params = dict(sens._current_params)
     gain, off = np.ones((times.size, p)), np.zeros((times.size, p))
-    for name, items in sens.faults.items():
+    for name, items in (sens.faults if faults else {}).items():
         j = sens.sensor_names.index(name)
         for f in items:
             v0 = np.array([f.value(t, 0.0) for t in times])
@@ -1043,7 +1060,7 @@ def _sensor_tables(sens, times):
 
 
 def simulate_sampled(loop, T, X0, U=None, params=None, sample_time=0.001,
-                     stack=None):
+                     stack=None, faults=True):
     """Run the sampled-data loop at a fixed step.
 
     The diagnosis and control blocks run as their `SampledStack` at every
@@ -1069,6 +1086,8 @@ def simulate_sampled(loop, T, X0, U=None, params=None, sample_time=0.001,
         Ts (s).
     stack : SampledStack, optional
         The loop's stack at this sample time (built if not given).
+    faults : bool, optional
+        False: run without the sensors' faults (the fault-free loop).
 
     Returns
     -------
@@ -1141,7 +1160,7 @@ def simulate_sampled(loop, T, X0, U=None, params=None, sample_time=0.001,
             raise NotImplementedError(f"simulate_sampled: plant input "
                                       f"{lab!r} is not fed by a source")
         dsrc.append(int(np.flatnonzero(src_idx == pos[lab])[0]))
-    gain, off, Fw = _sensor_tables(sens, times)
+    gain, off, Fw = _sensor_tables(sens, times, faults)
     if W.shape[1] != Fw.shape[1]:
         raise ValueError("the loop's external inputs must be the sensors' "
                          "noise channels")
@@ -1189,3 +1208,274 @@ def simulate_sampled(loop, T, X0, U=None, params=None, sample_time=0.001,
         input_labels=loop.input_labels, sysname=loop.name,
         title=f"Sampled response of {loop.name} (Ts = {Ts:g} s)",
         issiso=False)
+
+
+# -- python-control forms ----------------------------------------------------------------
+
+def create_sampled_iosystem(stack, name='stack'):
+    """The stack as a discrete-time python-control system (``dt = Ts``).
+
+    Parameters
+    ----------
+    stack : SampledStack
+    name : str, optional
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs `SampledStack.input_labels`, outputs the control and then
+        the diagnosis signals, states `SampledStack.state_labels`; one
+        update is one `SampledStack.step`.
+
+    Examples
+    --------
+    >>> ex = ftc.examples.four_sensor_example()
+    >>> sys = ftc.create_sampled_iosystem(ftc.sample_stack(ex.loop, 0.01))
+    >>> sys.dt, sys.output_labels[:2]
+    (0.01, ['u1', 'u2'])
+    """
+    if not isinstance(stack, SampledStack):
+        raise TypeError("'stack' must be a SampledStack")
+    p = int(stack.meta['nmeasured'])
+    last = {}
+
+    def run(t, x, u):
+        # Update and output of one sample share one step.
+        key = (float(t), np.asarray(x, float).tobytes(),
+               np.asarray(u, float).tobytes())
+        if last.get('key') != key:
+            u = np.asarray(u, dtype=float)
+            last['key'] = key
+            last['val'] = stack.step(x, u[:p], t, u[p:] if u.size > p
+                                     else None)
+        return last['val']
+
+    def upd(t, x, u, params):
+        return run(t, x, u)[0]
+
+    def out(t, x, u, params):
+        _, uc, diag = run(t, x, u)
+        return np.concatenate([uc, diag])
+
+    sys = ct.nlsys(upd, out, inputs=stack.input_labels,
+                   outputs=stack.control_labels + stack.diagnosis_labels,
+                   states=stack.state_labels, dt=stack.sample_time,
+                   name=name)
+    sys.stack = stack
+    return sys
+
+
+def create_sampled_loop(loop, sample_time, params=None, stack=None,
+                        name=None):
+    """The sampled-data loop as one discrete-time `control.interconnect`.
+
+    The plant advances by one RK4 step per sample under the held inputs
+    (`SampledStack` and `simulate_sampled` hold the control too, and
+    sample the disturbance also at the half steps), the static blocks are
+    sampled, and the stack is `create_sampled_iosystem`.
+
+    Parameters
+    ----------
+    loop : control.InterconnectedSystem
+        From `ftc.create_ftc_loop`.
+    sample_time : float
+        Ts (s).
+    params : dict, optional
+        Loop parameters (``switch_time``).
+    stack : SampledStack, optional
+        Built by `sample_stack` if not given.
+    name : str, optional
+        Default: the loop's name with ``_sampled``.
+
+    Returns
+    -------
+    control.InterconnectedSystem
+        ``dt = Ts``; its states are the plant's, then the stack's; method
+        ``initial(X0)`` maps an initial state of `loop` to them.
+
+    Examples
+    --------
+    >>> ex = ftc.examples.four_sensor_example()
+    >>> sl = ftc.create_sampled_loop(ex.loop, 0.01)
+    >>> T = np.arange(0.0, 0.1, 0.01)
+    >>> resp = ct.input_output_response(sl, T, 0.0, X0=sl.initial(ex.X0))
+    >>> sl.dt, resp.outputs.shape[1]
+    (0.01, 10)
+    """
+    stack = sample_stack(loop, sample_time, params) if stack is None else \
+        stack
+    Ts = stack.sample_time
+    plant = loop.blocks['plant']
+    pars = dict(plant._current_params, **(params or {}))
+
+    def f(t, x, u):
+        return np.asarray(plant.updfcn(t, x, u, pars), dtype=float)
+
+    def upd(t, x, u, params):
+        k1 = f(t, x, u)
+        k2 = f(t + Ts / 2, x + Ts / 2 * k1, u)
+        k3 = f(t + Ts / 2, x + Ts / 2 * k2, u)
+        k4 = f(t + Ts, x + Ts * k3, u)
+        return x + Ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    sampled = [ct.nlsys(upd, lambda t, x, u, params: plant.outfcn(
+        t, x, u, pars), inputs=plant.input_labels, states=plant.state_labels,
+        outputs=plant.output_labels, dt=Ts, name=plant.name)]
+    stacked = [loop.blocks[r] for r in _ROLES if r in loop.blocks]
+    for blk in loop.syslist:
+        if blk is plant or any(blk is b for b in stacked):
+            continue
+        if blk.nstates:
+            raise NotImplementedError(f"create_sampled_loop: block "
+                                      f"{blk.name!r} has states")
+        sampled.append(ct.nlsys(
+            None, lambda t, x, u, params, blk=blk: blk.outfcn(
+                t, x, u, blk._current_params), inputs=blk.input_labels,
+            outputs=blk.output_labels, dt=Ts, name=blk.name))
+    sampled.append(create_sampled_iosystem(stack))
+    outs = [s for s in loop.output_labels]
+    sl = ct.interconnect(sampled, inplist=loop.external, outlist=outs,
+                         inputs=loop.external, outputs=outs,
+                         name=name or f"{loop.name}_sampled",
+                         check_unused=False)
+    k0, pidx = 0, None
+    for blk in loop.syslist:
+        if blk is plant:
+            pidx = np.arange(k0, k0 + blk.nstates)
+        k0 += blk.nstates
+
+    def initial(X0):
+        """The sampled loop's state from an initial state of `loop`."""
+        X0 = np.asarray(X0, dtype=float).reshape(-1)
+        return np.concatenate([X0[pidx], stack.initial_state(X0)])
+    sl.initial = initial
+    sl.stack = stack
+    return sl
+
+
+def _evaluated(ev, Ts, E, dt):
+    """The evaluation filter (kind and factor of `SampledStack`) applied
+    to residual components E (..., time) on a grid of step dt."""
+    kind = int(ev[0])
+    if kind == 0:
+        return E
+    tau = -Ts / math.log(ev[1])
+    a = math.exp(-dt / tau)
+    target = E if kind == 1 else E * E
+    out = lfilter([1.0 - a], [1.0, -a], target, axis=-1)
+    return out if kind == 1 else np.sqrt(np.maximum(out, 0.0))
+
+
+def _residual_channels(stack, resp):
+    """The evaluated residuals of a response of the sampled loop, per
+    component: the detector's (Q,) and each isolation observer's (M, Q),
+    their largest values over time."""
+    a, lab = stack.arrays, list(resp.output_labels)
+    X = np.asarray(resp.states)[stack.arrays['stack.loop_state_idx']]
+    ints, Ts = stack.meta['ints'], stack.sample_time
+    dt = float(resp.time[1] - resp.time[0])
+
+    def rows(names):
+        return np.asarray(resp.outputs)[[lab.index(s) for s in names]]
+
+    def residual(pre, Xh, y, zp):
+        tab, grid = a[f"{pre}.table"], a[f"{pre}.grid"]
+        H = np.stack([_kernel.grades(tab, grid, float(v)) for v in zp])
+        return np.einsum('tr,rpn,nt->pt', H, a[f"{pre}.Nx"], Xh) + \
+            (H @ a[f"{pre}.Nc"]).T - y
+    out = {}
+    if ints.get('det_on'):
+        n, off, nu = ints['det_n'], ints['det_off'], ints['det_nu']
+        y = rows([stack.bus_labels[k] for k in a['det.in_idx'][nu:]])
+        xhat = X[off:off + n] + a['det.Hu'] @ y
+        j = int(a['det.grid'][2])
+        e = residual('det', xhat, y, y[j] if ints['det_measured'] else
+                     xhat[j])
+        c = np.abs(e) if a['det.Jc'].size else np.sqrt(
+            np.sum(e * e, axis=0, keepdims=True))
+        out['det'] = _evaluated(a['det.ev'], Ts, c, dt).max(axis=-1)
+    if ints.get('iso_on'):
+        n, off, nu = ints['iso_n'], ints['iso_off'], ints['iso_nu']
+        kept = a['iso.kept']
+        M, p = kept.shape
+        y = rows([stack.bus_labels[k] for k in a['iso.in_idx'][nu:nu + p]])
+        j = int(a['iso.grid'][2])
+        C = []
+        for m in range(M):
+            Xm = a['iso.R'][m] @ X[off + m * n:off + (m + 1) * n] + \
+                a['iso.Hu'][m] @ y
+            zp = y[j] if ints['iso_measured'] and kept[m, j] > 0.5 else \
+                Xm[j]
+            e = residual('iso', Xm, y, zp) * kept[m][:, None]
+            C.append(np.abs(e) if ints['iso_perch'] else np.sqrt(
+                np.sum(e * e, axis=0, keepdims=True)))
+        out['iso'] = _evaluated(a['iso.ev'], Ts, np.stack(C), dt).max(
+            axis=-1)
+    return out
+
+
+def calibrate_thresholds(stack, loop, T, X0, U=None, params=None,
+                         factor=2.0):
+    """The stack with thresholds that allow for the sampling.
+
+    A continuous observer that runs the plant's own model reproduces it
+    exactly on a channel without noise, and a fault-free bound there is
+    nearly zero; a sampled observer, which holds the measurements over a
+    sample, leaves a small residual on every channel.  Each threshold is
+    raised, where needed, to `factor` times the largest evaluated residual
+    of its channel in a fault-free run of the sampled loop (departure
+    D32); thresholds above that are kept.
+
+    Parameters
+    ----------
+    stack : SampledStack
+    loop : control.InterconnectedSystem
+        The loop the stack was sampled from.
+    T, X0, U, params
+        As in `simulate_sampled`: the run's output times, initial state,
+        noise and parameters (the faults are left out).
+    factor : float, optional
+        Margin on the largest fault-free evaluated residual.
+
+    Returns
+    -------
+    SampledStack
+        A new stack; ``meta['floor']`` records the floors applied.
+
+    Examples
+    --------
+    >>> ex = ftc.examples.four_sensor_example()
+    >>> stack = ftc.sample_stack(ex.loop, 0.01)
+    >>> cal = ftc.calibrate_thresholds(stack, ex.loop, np.linspace(0, 2, 21),
+    ...                                ex.X0)
+    >>> bool(np.all(cal.arrays['det.Jc'] >= stack.arrays['det.Jc']))
+    True
+    """
+    if not isinstance(stack, SampledStack):
+        raise TypeError("'stack' must be a SampledStack")
+    if not (np.isfinite(factor) and factor >= 0):
+        raise ValueError(f"'factor' must be a number >= 0, got {factor}")
+    resp = simulate_sampled(loop, T, X0, U=U, params=params, stack=stack,
+                            faults=False)
+    chans = _residual_channels(stack, resp)
+    arrays = {k: v.copy() for k, v in stack.arrays.items()}
+    floor = {}
+    if 'det' in chans:
+        e = factor * chans['det']
+        if arrays['det.Jc'].size:
+            arrays['det.Jc'] = np.maximum(arrays['det.Jc'], e)
+        elif arrays['det.J'][1] == 0.0:
+            arrays['det.J'][0] = max(arrays['det.J'][0], float(e[0]))
+        else:
+            raise NotImplementedError("calibrate_thresholds: a decaying "
+                                      "threshold J(t) is not calibrated")
+        floor['detector'] = e.tolist()
+    if 'iso' in chans:
+        e = factor * chans['iso']
+        J = arrays['iso.J']
+        J = np.where(np.isfinite(J), np.maximum(J, e), J)
+        arrays['iso.J'] = J
+        arrays['iso.Jinv'] = np.where(np.isfinite(J), 1.0 / J, 0.0)
+        floor['isolation'] = e.tolist()
+    meta = dict(stack.meta, floor=floor)
+    return SampledStack(arrays, meta)
