@@ -24,7 +24,7 @@ COMPILED = numba is not None and not os.environ.get('FTC_NO_NUMBA')
 
 
 def _jit(fn):
-    return numba.njit(cache=True)(fn) if COMPILED else fn
+    return numba.njit(cache=True, error_model='numpy')(fn) if COMPILED else fn
 
 
 def _mv_loops(A, x):
@@ -44,6 +44,24 @@ def _mv_numpy(A, x):
 # Compiled, loops beat a BLAS call on these small matrices; in Python the
 # product is numpy's.
 mv = _jit(_mv_loops) if COMPILED else _mv_numpy
+
+
+def _mv_cols_loops(A, x, xo, c0, c1):
+    y = np.zeros(A.shape[0])
+    for i in range(A.shape[0]):
+        acc = 0.0
+        for j in range(c0, c1):
+            acc += A[i, j] * x[xo + j]
+        y[i] = acc
+    return y
+
+
+def _mv_cols_numpy(A, x, xo, c0, c1):
+    return A[:, c0:c1] @ x[xo + c0:xo + c1]
+
+
+#: A[:, c0:c1] x[xo + c0:xo + c1]: the columns a map reads.
+mv_cols = _jit(_mv_cols_loops) if COMPILED else _mv_cols_numpy
 
 
 @_jit
@@ -100,6 +118,88 @@ def _blend_numpy(Phi, Gam, k, s, wts, x, w):
 
 #: sum_p wts[p] (Phi[k, s, p] x + Gam[k, s, p] w).
 blend_step = _jit(_blend_loops) if COMPILED else _blend_numpy
+
+
+def _blend_into_loops(Phi, Gam, k, s, wts, x, xo, w, xn):
+    ns, nw = Phi.shape[3], Gam.shape[4]
+    for i in range(ns):
+        acc = 0.0
+        for p in range(wts.size):
+            c = wts[p]
+            if c == 0.0:
+                continue
+            a = 0.0
+            for j in range(ns):
+                a += Phi[k, s, p, i, j] * x[xo + j]
+            for j in range(nw):
+                a += Gam[k, s, p, i, j] * w[j]
+            acc += c * a
+        xn[xo + i] = acc
+
+
+def _blend_into_numpy(Phi, Gam, k, s, wts, x, xo, w, xn):
+    ns = Phi.shape[3]
+    xn[xo:xo + ns] = _blend_numpy(Phi, Gam, k, s, wts, x[xo:xo + ns], w)
+
+
+#: blend_step written into xn[xo:], reading x[xo:].
+blend_into = _jit(_blend_into_loops) if COMPILED else _blend_into_numpy
+
+
+def _iso_loops(x, off, n, y, R, Hu, tab, grid, Nx, Nc, kept, measured,
+               perch, hi, ci):
+    M, p = kept.shape
+    r = tab.shape[1]
+    j = int(grid[2])
+    X = np.empty(n)
+    for m in range(M):
+        for a in range(n):
+            acc = 0.0
+            for b in range(n):
+                acc += R[m, a, b] * x[off + m * n + b]
+            for b in range(p):
+                acc += Hu[m, a, b] * y[b]
+            X[a] = acc
+        zp = y[j] if measured and kept[m, j] > 0.5 else X[j]
+        h = grades(tab, grid, zp)
+        norm = 0.0
+        for c in range(p):
+            acc = -y[c]
+            for i in range(r):
+                if h[i] != 0.0:
+                    v = Nc[i, c]
+                    for b in range(n):
+                        v += Nx[i, c, b] * X[b]
+                    acc += h[i] * v
+            if perch:
+                ci[m, c] = abs(acc) * kept[m, c]
+            else:
+                norm += acc * acc * kept[m, c]
+        if not perch:
+            ci[m, 0] = np.sqrt(norm)
+        for i in range(r):
+            hi[m, i] = h[i]
+
+
+def _iso_numpy(x, off, n, y, R, Hu, tab, grid, Nx, Nc, kept, measured,
+               perch, hi, ci):
+    M = kept.shape[0]
+    j = int(grid[2])
+    X = np.einsum('mab,mb->ma', R, x[off:off + M * n].reshape(M, n)) + \
+        Hu @ y
+    zp = np.where(measured and True, np.where(kept[:, j] > 0.5, y[j],
+                                              X[:, j]), X[:, j]) \
+        if measured else X[:, j]
+    hi[:] = np.stack([grades(tab, grid, float(z)) for z in zp])
+    E = np.einsum('mr,rcb,mb->mc', hi, Nx, X) + hi @ Nc - y
+    if perch:
+        ci[:] = np.abs(E) * kept
+    else:
+        ci[:, 0] = np.sqrt(np.sum(E * E * kept, axis=1))
+
+
+#: Grades (M, r) and residual components (M, Q) of the bank, into hi, ci.
+iso_components = _jit(_iso_loops) if COMPILED else _iso_numpy
 
 
 def _quad_loops(c, L, qab, qv, wts, z):
@@ -168,9 +268,11 @@ def step(t, bus, x, xn, ints, floats,
          dPhi, dGam, dpairs, din, dout, dNx, dNc, dtab, dgrid, dHu, dJc, dJ, dev,
          iPhi, iGam, ipairs, iin, iout, iNx, iNc, itab, igrid, iR, iHu, ikept, iJ,
          iJinv, iev, ien,
-         ePhi, eGam, epairs, ein, eout, etab, egrid, eCx, eCw, eC0, eslot, eV,
+         ePhi, eGam, epairs, ein, eout, etab, egrid, eCx, eCw, eC0, ecols,
+         eslot, eV,
          egate, esel,
-         pPhi, pGam, ppairs, pin, pout, ptab, pgrid, pCx, pCw, pC0, pslot, pV,
+         pPhi, pGam, ppairs, pin, pout, ptab, pgrid, pCx, pCw, pC0, pcols,
+         pslot, pV,
          pgate, psel,
          cPhi, cGam, cc, cL, cqab, cqv, cpairs, cin, cout, ctab, cgrid,
          dec_keys, dec_vals):
@@ -220,31 +322,27 @@ def step(t, bus, x, xn, ints, floats,
         M, p = ikept.shape
         Q = iJ.shape[1]
         y = bus[iin[nu:nu + p]]
-        j = int(igrid[2])
-        r_ = itab.shape[1]
-        hi = np.empty((M, r_))
+        hi = np.empty((M, itab.shape[1]))
         ci = np.empty((M, Q))
-        for m in range(M):
-            Xm = mv(iR[m], x[off + m * n:off + (m + 1) * n]) + mv(iHu[m], y)
-            zp = Xm[j]
-            if ints[6] and ikept[m, j] > 0.5:
-                zp = y[j]
-            hi[m] = grades(itab, igrid, zp)
-            Em = output_map(iNx, iNc, hi[m], Xm) - y
-            if ints[10]:
-                ci[m] = np.abs(Em) * ikept[m]
-            else:
-                ci[m, 0] = np.sqrt(np.sum(Em * Em * ikept[m]))
+        iso_components(x, off, n, y, iR, iHu, itab, igrid, iNx, iNc, ikept,
+                       ints[6] != 0, ints[10] != 0, hi, ci)
         kind = int(iev[0])
         nev = 0 if kind == 0 else M * Q
         base = off + M * n + nev
         vali = np.empty((M, Q))
         key = 0
         for m in range(M):
-            vali[m] = evaluate(kind, x[off + M * n + m * Q:
-                                       off + M * n + (m + 1) * Q]
-                               if nev else ci[m], ci[m])
-            bus[iout[m]] = np.max(vali[m] * iJinv[m])
+            best = -np.inf
+            for q in range(Q):
+                v = ci[m, q]
+                if kind == 1:
+                    v = x[off + M * n + m * Q + q]
+                elif kind == 2:
+                    v = np.sqrt(max(x[off + M * n + m * Q + q], 0.0))
+                vali[m, q] = v
+                if v * iJinv[m, q] > best:
+                    best = v * iJinv[m, q]
+            bus[iout[m]] = best
             fired = x[base + m] >= iev[2]
             bus[iout[M + m]] = 1.0 if fired else 0.0
             if fired:
@@ -265,10 +363,10 @@ def step(t, bus, x, xn, ints, floats,
     # -- estimator and PI observer outputs (per decided set)
     if ints[11]:
         _estimator_out(ints[12], bus, x, ePhi, ein, eout, eCx, eCw, eC0,
-                       eslot, esel)
+                       ecols, eslot, esel)
     if ints[16]:
         _estimator_out(ints[17], bus, x, pPhi, pin, pout, pCx, pCw, pC0,
-                       pslot, psel)
+                       pcols, pslot, psel)
     # -- controller output
     off = ints[20]
     pc = ints[22]
@@ -291,9 +389,8 @@ def step(t, bus, x, xn, ints, floats,
         n, nu, off = ints[3], ints[4], ints[2]
         w = _with_one(bus[din])
         s = min(son, dPhi.shape[1] - 1)
-        xn[off:off + n] = blend_step(dPhi, dGam, 0, s,
-                                     pair_weights(hd, dpairs),
-                                     x[off:off + n].copy(), w)
+        blend_into(dPhi, dGam, 0, s, pair_weights(hd, dpairs), x, off, w,
+                   xn)
         if nevd:
             a = dev[1]
             xn[off + n:off + n + nevd] = a * x[off + n:off + n + nevd] + \
@@ -310,13 +407,13 @@ def step(t, bus, x, xn, ints, floats,
         base = off + M * n + nev
         on = ien[0] < 0 or bus[ien[0]] > 0.5
         for m in range(M):
-            sl = slice(off + m * n, off + (m + 1) * n)
-            xn[sl] = blend_step(iPhi, iGam, m, s, pair_weights(hi[m], ipairs),
-                                x[sl].copy(), w)
+            blend_into(iPhi, iGam, m, s, pair_weights(hi[m], ipairs), x,
+                       off + m * n, w, xn)
             if nev:
-                fs = slice(off + M * n + m * Q, off + M * n + (m + 1) * Q)
-                xn[fs] = iev[1] * x[fs] + (1.0 - iev[1]) * target(kind,
-                                                                  ci[m])
+                for q in range(Q):
+                    fq = off + M * n + m * Q + q
+                    c = ci[m, q] if kind == 1 else ci[m, q] * ci[m, q]
+                    xn[fq] = iev[1] * x[fq] + (1.0 - iev[1]) * c
             above = False
             if on:
                 for q in range(Q):
@@ -339,7 +436,8 @@ def step(t, bus, x, xn, ints, floats,
 
 
 @_jit
-def _estimator_out(off, bus, x, Phi, ind, outd, Cx, Cw, C0, slot, sel):
+def _estimator_out(off, bus, x, Phi, ind, outd, Cx, Cw, C0, cols, slot,
+                   sel):
     K, ns = Phi.shape[0], Phi.shape[3]
     nx = K * ns
     code = 0
@@ -349,7 +447,9 @@ def _estimator_out(off, bus, x, Phi, ind, outd, Cx, Cw, C0, slot, sel):
         vals = np.zeros(outd.size)
     else:
         k = slot[code]
-        vals = mv(Cx[k], x[off:off + nx]) + mv(Cw[k], bus[ind]) + C0[k]
+        # Each map reads one design's states (its columns).
+        vals = mv_cols(Cx[k], x, off, cols[k, 0], cols[k, 1]) + \
+            mv(Cw[k], bus[ind]) + C0[k]
     for k in range(outd.size):
         bus[outd[k]] = vals[k]
 
@@ -369,13 +469,12 @@ def _estimator_upd(off, measured, nlive, son, bus, x, xn, Phi, Gam, pairs,
         live = 1
     mode = min(son, Phi.shape[1] // nlive - 1) * nlive + live
     j = int(grid[2])
-    h = grades(tab, grid, y[j])
+    wts = pair_weights(grades(tab, grid, y[j]), pairs)
     for k in range(K):
-        sl = slice(off + k * ns, off + (k + 1) * ns)
         if not measured:
-            h = grades(tab, grid, x[off + k * ns + j] + np.sum(V[k, j] * y))
-        xn[sl] = blend_step(Phi, Gam, k, mode, pair_weights(h, pairs),
-                            x[sl].copy(), w)
+            wts = pair_weights(grades(tab, grid, x[off + k * ns + j] +
+                                      np.sum(V[k, j] * y)), pairs)
+        blend_into(Phi, Gam, k, mode, wts, x, off + k * ns, w, xn)
 
 
 @_jit

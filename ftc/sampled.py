@@ -888,6 +888,11 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
         arrays[f"{pre}.Cx"] = maps[:, :, :nx]
         arrays[f"{pre}.Cw"] = maps[:, :, nx:-1]
         arrays[f"{pre}.C0"] = maps[:, :, -1]
+        # The state columns each map reads (one design's block).
+        used = np.any(maps[:, :, :nx] != 0, axis=1)
+        arrays[f"{pre}.cols"] = np.array(
+            [[np.argmax(u), nx - np.argmax(u[::-1])] if u.any() else [0, 0]
+             for u in used], dtype=np.int64)
         arrays[f"{pre}.slot"] = index
         arrays[f"{pre}.V"] = np.ascontiguousarray(blk.V[:, :model.nstates])
         arrays[f"{pre}.gate_idx"] = np.array(
@@ -955,7 +960,7 @@ _SPEC = {
     'est': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
             ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
             ('grid', 1, _F), ('Cx', 3, _F), ('Cw', 3, _F), ('C0', 2, _F),
-            ('slot', 1, _I), ('V', 3, _F), ('gate_idx', 1, _I),
+            ('cols', 2, _I), ('slot', 1, _I), ('V', 3, _F), ('gate_idx', 1, _I),
             ('sel_idx', 1, _I)],
     'ctl': [('Phi', 5, _F), ('Gam', 5, _F), ('c', 3, _F), ('L', 4, _F),
             ('qab', 2, _I), ('qv', 4, _F), ('opairs', 2, _I),
