@@ -376,6 +376,48 @@ def _discretise(Ab, Bb, Ts, name, subnames, rules, pairs, modenames,
     return Phi, Gam, worst[0]
 
 
+def _loop_check(ctrl, model, Phi, Gam, cA, cB, lin, opairs, svals, Ts):
+    """Spectral radius of the sampled loop of the controller with its
+    design model at each rule (the other inputs at zero): the plant held
+    under the control for a sample is where a sample time can be too
+    large.  Refuses a radius above 1 where the continuous loop is
+    stable."""
+    n, p, m = model.nstates, model.noutputs, model._nu
+    nxc = Phi.shape[3]
+    worst = 0.0
+    for si, s in enumerate(svals):
+        for q, (i, _) in enumerate(opairs):
+            A = model._M[i][:, :n] + s * (model._A_s if s else 0.0)
+            B = model._M[i][:, n:n + m] + s * (model._B_s if s else 0.0)
+            Lx, Ly = lin[si, q][:, :nxc], lin[si, q][:, nxc:nxc + p]
+            Cy = model._N[i][:, :n]
+            Phip, Gamp = _zoh(A, B, Ts)
+            Gy = Gam[0, 0, 0][:, :p]
+            cl = np.block([[Phip + Gamp @ Ly @ Cy, Gamp @ Lx],
+                           [Gy @ Cy, Phi[0, 0, 0]]])
+            rad = float(np.max(np.abs(np.linalg.eigvals(cl))))
+            worst = max(worst, rad)
+            if rad <= 1.0 + 1e-9:
+                continue
+            # The continuous loop, for comparison.
+            cont = np.block([[A + B @ Ly @ Cy, B @ Lx],
+                             [cB[:, :p] @ Cy, cA]])
+            grow = float(np.max(np.linalg.eigvals(cont).real))
+            what = (f"the sampled loop of controller {ctrl.name!r} with its "
+                    f"design model at rule {model.rules[i].name} (structure "
+                    f"{'on' if s else 'off'}) has spectral radius "
+                    f"{rad:.6f} > 1")
+            # Marginal modes (integrators nothing reads) count as stable.
+            if grow <= 1e-9:
+                raise SampleTimeError(f"'sample_time' = {Ts:g} s is too "
+                                      f"large: {what}, its continuous "
+                                      f"loop is stable")
+            warnings.warn(f"{what}: its continuous loop is unstable there "
+                          f"too (eigenvalue {grow:.4g} 1/s)",
+                          UnstableRuleWarning, stacklevel=4)
+    return worst
+
+
 def _controller_out(blk, model, clock, rng, svals):
     """The controller's output law per mode and rule pair: quadratic in
     z = (state, inputs): u = c + L z + sum_q Q_q z_a z_b."""
@@ -918,6 +960,8 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
     arrays['ctl.c'], arrays['ctl.L'] = c0, lin
     arrays['ctl.qab'], arrays['ctl.qv'] = qab, qv
     arrays['ctl.opairs'] = opairs
+    radius['loop'] = _loop_check(ctrl, model, Phi, Gam, Ab[0, 0, 0],
+                                 Bb[0, 0, 0], lin, opairs, smodes, Ts)
     arrays['ctl.in_idx'] = inputs_of(ctrl)
     arrays['ctl.out_idx'] = outputs_of(ctrl)
     put_table('ctl', model)
