@@ -1,0 +1,218 @@
+"""The sampled stack (ftc.sampled) on the 4-sensor example: the same laws
+as the continuous blocks, diagnosis equal to the continuous loop at 1 ms
+and 10 ms, export, python-control forms, and the refusals."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import control as ct
+import numpy as np
+import pytest
+
+import ftc
+from ftc import sampled
+
+ROOT = Path(__file__).resolve().parents[1]
+HORIZON = 25.0          # x1 bias from 10 s, x3 sinusoid from 15 s
+
+
+@pytest.fixture(scope='module')
+def ex():
+    return ftc.examples.four_sensor_example()
+
+
+@pytest.fixture(scope='module')
+def grid():
+    return np.linspace(0.0, HORIZON, int(HORIZON * 100) + 1)
+
+
+@pytest.fixture(scope='module')
+def continuous(ex, grid):
+    return ftc.simulate(ex.loop, grid, ex.X0, method='fused')
+
+
+def _figures(resp, ex):
+    """The diagnosis figures the issue compares."""
+    iso_set, iso_t = ftc.isolation_decision(resp, ex.states)
+    bias = ex.faults['x1']
+    return dict(
+        alarm=ftc.alarm_time(resp), iso_set=iso_set, iso_t=iso_t,
+        fault_rmse=ftc.rmse(resp, 'est_xfw_x1',
+                            lambda t: np.where(np.asarray(t) >= bias.onset,
+                                               bias.magnitude, 0.0),
+                            after=bias.onset + 3.0),
+        tracking=ftc.rmse(resp, 'y_x1', ex.yd[0], after=5.0))
+
+
+def test_step_gives_the_blocks_outputs(ex):
+    # At arbitrary states the stack's control and diagnosis are the
+    # continuous blocks' own outputs (up to the grade table's error).
+    stack = ftc.sample_stack(ex.loop, 0.01)
+    fused = ftc.FusedLoop(ex.loop)
+    lab = list(ex.loop.output_labels)
+    rng = np.random.default_rng(3)
+    for t in (0.0, 12.0, 17.5):
+        X = ex.X0 + 0.2 * rng.normal(size=ex.X0.size)
+        out = fused.outputs(t, X, np.zeros(ex.loop.ninputs))
+        ym = out[[lab.index(f"ym_{s}") for s in ex.states]]
+        yd = out[[lab.index(f"yd_{s}") for s in ex.states]]
+        _, u, diag = stack.step(stack.initial_state(X), ym, t, yd)
+        want_u = out[[lab.index(s) for s in stack.control_labels]]
+        want_d = out[[lab.index(s) for s in stack.diagnosis_labels]]
+        assert np.allclose(u, want_u, atol=1e-6)
+        assert np.allclose(diag, want_d, atol=1e-9)
+
+
+def test_update_is_the_blocks_law(ex):
+    # The update matrices read from a block reproduce its own updfcn at a
+    # point and grades other than those they were read and checked at.
+    blk = ex.isolation
+    model = blk.model
+    L, pairs = sampled._update_law(blk, model, blk.state_count, [(0.0,)],
+                                   [], sampled._Clock(),
+                                   np.random.default_rng(0))
+    rng = np.random.default_rng(11)
+    x, w = rng.normal(size=blk.state_count), rng.normal(size=blk.ninputs)
+    h = np.array([0.3, 0.7])
+    with sampled._Pinned(model) as pin:
+        pin.h = h
+        want = blk.updfcn(-5.0, np.concatenate(
+            [x, np.zeros(blk.nstates - blk.state_count)]), w,
+            blk._current_params)[:blk.state_count]
+    got = np.einsum('p,pab,b->a', sampled._pair_weights(h, pairs), L[0],
+                    np.concatenate([x, w, [1.0]]))
+    assert np.allclose(got, want, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize('Ts', [0.001, 0.01])
+def test_diagnosis_equals_continuous(ex, grid, continuous, Ts):
+    # Stated tolerances: the alarm within one output step and one sample,
+    # the same decided set within 0.05 s, fault-estimate and tracking RMSE
+    # within 5 % (plus a small absolute floor).
+    resp = ftc.simulate_sampled(ex.loop, grid, ex.X0, sample_time=Ts)
+    a, b = _figures(continuous, ex), _figures(resp, ex)
+    assert a['alarm'] is not None and \
+        abs(a['alarm'] - b['alarm']) <= 0.01 + Ts + 1e-9
+    assert a['iso_set'] == b['iso_set'] == ['x1', 'x3']
+    assert abs(a['iso_t'] - b['iso_t']) <= 0.05
+    for key in ('fault_rmse', 'tracking'):
+        assert abs(a[key] - b[key]) <= 0.05 * a[key] + 2e-3, key
+
+
+def test_export_and_load(ex, tmp_path):
+    stack = ftc.sample_stack(ex.loop, 0.01)
+    npz, js = stack.save(tmp_path / 'gains')
+    desc = json.loads(js.read_text())
+    assert desc['sample_time'] == 0.01
+    assert desc['input_labels'][:4] == [f"ym_{s}" for s in ex.states]
+    assert desc['arrays']['det.Phi']['shape'] == \
+        list(stack.arrays['det.Phi'].shape)
+    again = ftc.load_stack(npz)
+    x = stack.initial_state(ex.X0)
+    rng = np.random.default_rng(0)
+    for k in range(5):
+        y = rng.normal(size=4)
+        a = stack.step(x, y, 0.01 * k, ex.yd)
+        b = again.step(x, y, 0.01 * k, ex.yd)
+        assert all(np.array_equal(p, q) for p, q in zip(a, b))
+        x = a[0]
+
+
+def test_kernel_needs_no_control_or_picos(ex, tmp_path):
+    # The per-step code (ftc/_kernel.py) and the saved description load in
+    # a fresh interpreter without python-control or PICOS.
+    stack = ftc.sample_stack(ex.loop, 0.01)
+    stack.save(tmp_path / 'gains')
+    code = f"""
+import sys, numpy as np, importlib.util
+sys.path.insert(0, {str(ROOT)!r})
+spec = importlib.util.spec_from_file_location(
+    'kernel', {str(ROOT / 'ftc' / '_kernel.py')!r})
+kernel = importlib.util.module_from_spec(spec); spec.loader.exec_module(kernel)
+import json
+meta = json.load(open({str(tmp_path / 'gains.json')!r}))
+print('control' in sys.modules, 'picos' in sys.modules)
+"""
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True,
+                         text=True, timeout=120, check=True).stdout.split()
+    assert out == ['False', 'False']
+
+
+def test_numpy_fallback_matches_kernel(ex, tmp_path):
+    # The same stack stepped without numba gives the compiled results.
+    stack = ftc.sample_stack(ex.loop, 0.01)
+    stack.save(tmp_path / 'gains')
+    x = stack.initial_state(ex.X0)
+    ys = np.random.default_rng(2).normal(size=(20, 4))
+    ref = []
+    for k, y in enumerate(ys):
+        x, u, d = stack.step(x, y, 0.01 * k, ex.yd)
+        ref.append(np.concatenate([x, u, d]))
+    np.save(tmp_path / 'ys.npy', ys)
+    code = f"""
+import numpy as np, ftc
+stack = ftc.load_stack({str(tmp_path / 'gains')!r})
+assert not ftc.HAVE_NUMBA
+x = stack.initial_state(np.load({str(tmp_path / 'x0.npy')!r}))
+out = []
+for k, y in enumerate(np.load({str(tmp_path / 'ys.npy')!r})):
+    x, u, d = stack.step(x, y, 0.01 * k, {ex.yd.tolist()!r})
+    out.append(np.concatenate([x, u, d]))
+np.save({str(tmp_path / 'out.npy')!r}, np.array(out))
+"""
+    np.save(tmp_path / 'x0.npy', ex.X0)
+    env = dict(os.environ, FTC_NO_NUMBA='1', PYTHONPATH=str(ROOT))
+    subprocess.run([sys.executable, '-c', code], env=env, check=True,
+                   timeout=300, capture_output=True)
+    got = np.load(tmp_path / 'out.npy')
+    assert np.allclose(got, np.array(ref), rtol=1e-10, atol=1e-12)
+
+
+def test_sampled_loop_through_interconnect(ex):
+    # The discrete-time python-control loop gives the fast runner's
+    # trajectory (both hold the control; the runner also samples the
+    # disturbance at the half steps and reads tabulated grades).
+    Ts = 0.01
+    sl = ftc.create_sampled_loop(ex.loop, Ts)
+    T = np.arange(0.0, 1.0 + Ts / 2, Ts)
+    resp = ct.input_output_response(sl, T, np.zeros((sl.ninputs, T.size)),
+                                    X0=sl.initial(ex.X0))
+    fast = ftc.simulate_sampled(ex.loop, T, ex.X0, stack=sl.stack)
+    for name in ('y_x1', 'u1', 'det_r', 'est_dhat'):
+        a = np.asarray(resp.outputs)[list(sl.output_labels).index(name)]
+        b = ftc.signal(fast, name)
+        assert np.allclose(a, b, rtol=1e-3, atol=1e-5), name
+
+
+def test_too_large_sample_time_is_refused(ex):
+    with pytest.raises(ftc.SampleTimeError, match=r"rule R\d .*spectral "
+                       r"radius \d+\.\d+ > 1"):
+        ftc.sample_stack(ex.loop, 5.0)
+
+
+def test_arguments_are_named(ex):
+    with pytest.raises(ValueError, match="'sample_time'"):
+        ftc.sample_stack(ex.loop, -1.0)
+    with pytest.raises(TypeError, match="'loop'"):
+        ftc.sample_stack(ex.plant, 0.01)
+    stack = ftc.sample_stack(ex.loop, 0.01)
+    with pytest.raises(ValueError, match="'T'"):
+        ftc.simulate_sampled(ex.loop, [0.0, 0.015], ex.X0, stack=stack)
+    with pytest.raises(ValueError, match="'reference'"):
+        stack.step(stack.initial_state(ex.X0), np.zeros(4), 0.0)
+    with pytest.raises(ValueError, match="'y_measured'"):
+        stack.step(stack.initial_state(ex.X0), np.zeros(3), 0.0, ex.yd)
+
+
+def test_calibration_only_raises_thresholds(ex):
+    stack = ftc.sample_stack(ex.loop, 0.01)
+    cal = ftc.calibrate_thresholds(stack, ex.loop, np.linspace(0, 5, 51),
+                                   ex.X0)
+    for key in ('det.Jc', 'iso.J'):
+        a, b = stack.arrays[key], cal.arrays[key]
+        fin = np.isfinite(a)
+        assert np.all(b[fin] >= a[fin])
+    assert set(cal.meta['floor']) == {'detector', 'isolation'}

@@ -1,0 +1,79 @@
+"""The sampled stack on the paper's loop: diagnosis equal to the
+continuous (fused) loop at 1 ms and 10 ms, within stated tolerances, on a
+35 s horizon (V bias from 20 s, h sinusoid from 25 s, structure from
+20 s)."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import ftc
+from ftc import hfv
+
+HORIZON = 35.0
+
+
+@pytest.fixture(scope='module')
+def paper():
+    sc = hfv.load_scenario('paper')
+    case = hfv.build_case(sc, faultfree=False)
+    T = np.arange(0.0, HORIZON + sc['output_step'] / 2, sc['output_step'])
+    tw, w = ftc.noise_signal(T, 1, sc['noise']['std'], sc['seed'],
+                             dt=sc['noise']['sample'])
+    W = np.interp(T, tw, w[0])[None, :]
+    params = {'switch_time': sc['structure']['switch_time']}
+    loop = case.loops['ftc']
+    cont = ftc.simulate(loop, T, case.X0, U=W, params=params,
+                        method='fused', **sc['integration'])
+    return dict(sc=sc, case=case, T=T, W=W, params=params, loop=loop,
+                cont=cont)
+
+
+def _figures(resp, paper, decided):
+    # Fault estimates are compared from 0.5 s after the continuous loop's
+    # decision (before it the estimates are those of another set).
+    case, sc = paper['case'], paper['sc']
+    iso_set, iso_t = ftc.isolation_decision(resp, case.sensors)
+    out = dict(alarm=ftc.alarm_time(resp), iso_set=iso_set, iso_t=iso_t)
+    for s, items in case.faults.items():
+        onset = min(f.onset for f in items)
+        out[f"fault_{s}"] = ftc.rmse(
+            resp, f"est_xfw_{s}", lambda t, items=items: np.array(
+                [sum(f.value(tk, 0.0) for f in items)
+                 for tk in np.atleast_1d(t)]), after=max(onset + 3.0,
+                                                         decided + 0.5))
+    for s in ('V', 'h'):
+        out[f"track_{s}"] = ftc.rmse(resp, f"y_{s}", sc['desired'][
+            case.sensors.index(s)], after=10.0)
+    return out
+
+
+@pytest.mark.parametrize('Ts', [0.001, 0.01])
+def test_paper_diagnosis_equals_continuous(paper, Ts):
+    # Stated tolerances: alarm within one output step and one sample, the
+    # same decided set within 0.1 s, fault-estimate RMSE within 5 %,
+    # tracking RMSE within 1 %.
+    loop, params = paper['loop'], paper['params']
+    with warnings.catch_warnings():
+        # The PI baseline of one pair is unstable at its rules in its own
+        # continuous law; the sampled form says so.
+        warnings.simplefilter('ignore', ftc.UnstableRuleWarning)
+        stack = ftc.sample_stack(loop, Ts, params)
+    stack = ftc.calibrate_thresholds(stack, loop, paper['T'],
+                                     paper['case'].X0, U=paper['W'],
+                                     params=params)
+    resp = ftc.simulate_sampled(loop, paper['T'], paper['case'].X0,
+                                U=paper['W'], params=params, stack=stack)
+    decided = ftc.isolation_decision(paper['cont'],
+                                     paper['case'].sensors)[1]
+    a = _figures(paper['cont'], paper, decided)
+    b = _figures(resp, paper, decided)
+    assert a['alarm'] is not None and \
+        abs(a['alarm'] - b['alarm']) <= 0.01 + Ts + 1e-9
+    assert a['iso_set'] == b['iso_set'] == ['V', 'h']
+    assert abs(a['iso_t'] - b['iso_t']) <= 0.1
+    for key in ('fault_V', 'fault_h'):
+        assert abs(a[key] - b[key]) <= 0.05 * a[key], (key, a[key], b[key])
+    for key in ('track_V', 'track_h'):
+        assert abs(a[key] - b[key]) <= 0.01 * a[key], (key, a[key], b[key])
