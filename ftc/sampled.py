@@ -33,10 +33,15 @@ grades and the structure's activation are held over the sample.  The
 evaluation filters are exact for the held residual; the alarm and
 evidence clocks add Ts per sample in alarm.  The grades are read from a
 table over the premise variable, linearly interpolated (its largest error
-is `SampledStack.grade_error`).  Each observer's ``Phi_ij`` must have a
-spectral radius below 1 for every pair and mode; otherwise `sample_stack`
-refuses the sample time, naming the block, observer, rules, mode and
-radius.
+is `SampledStack.grade_error`).  An exact hold keeps each observer's own
+stability (a pair's ``Phi_ij`` has a spectral radius below 1 exactly when
+its continuous law is stable; a law unstable at a rule is inherited and
+warned, `UnstableRuleWarning`); what a too-large Ts breaks is the loop,
+the plant running a sample on a held control, so `sample_stack` refuses a
+Ts at which the sampled loop of the controller with its design model is
+unstable at a rule, naming the rule and the spectral radius.
+Thresholds meant for an exact continuous copy of the plant are floored
+for the sampling by `calibrate_thresholds`.
 
 `simulate_sampled` runs the sampled-data loop: the plant (an IT2 T-S
 model) integrated by RK4 from sample to sample under the held control,
@@ -542,8 +547,9 @@ class SampledStack:
     diagnosis_labels : list of str
         The diagnosis outputs `step` returns.
     spectral_radius : dict
-        Per observer block, the largest spectral radius of its rule-pair
-        transition matrices.
+        Per block, the largest spectral radius of its rule-pair transition
+        matrices, and under ``'loop'`` that of the sampled loop of the
+        controller with its design model.
     grade_error : float
         Largest interpolation error of the grade tables.
 
@@ -744,8 +750,10 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
     Raises
     ------
     SampleTimeError
-        When a discretised observer has a rule pair whose transition
-        matrix has a spectral radius of 1 or more.
+        When Ts is too large: the sampled loop of the controller with its
+        design model has a spectral radius above 1 at a rule where the
+        continuous loop is stable (or a discretised observer is unstable
+        where its continuous law is not).
     NotImplementedError
         For blocks outside what the sampled form supports (premises on
         several states, a signal-scheduled structure, the fast adaptive
@@ -756,7 +764,7 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
     >>> ex = ftc.examples.four_sensor_example()
     >>> stack = ftc.sample_stack(ex.loop, 0.001)
     >>> sorted(stack.spectral_radius), stack.sample_time
-    (['controller', 'detector', 'estimator', 'isolation', 'pi_observer'], 0.001)
+    (['controller', 'detector', 'estimator', 'isolation', 'loop', 'pi_observer'], 0.001)
     """
     if not isinstance(loop, ct.InterconnectedSystem) or not hasattr(
             loop, 'blocks'):
