@@ -18,9 +18,17 @@ the script checks that they agree, then prints medians and the ratios of
 the goals: fused at least 5x faster than interconnect, and within 1.5x of
 the hand-written right-hand side.
 
+Then the sampled-data loop (`ftc.simulate_sampled`: the blocks as a
+`ftc.SampledStack`, the plant by RK4 between samples) at Ts = 1 ms,
+against the fused path (goal: at least 10x faster, under 1 s), one step of
+the stack alone over 10^5 steps (goal: under 20 us), and the diagnosis
+(alarm time, decided set and its time) at 1 ms and 10 ms next to the
+fused path's.
+
 Usage::
 
     python benchmarks/simulation.py [--repeat 3] [--tfinal 60]
+    python benchmarks/simulation.py --sampled-only   # skips interconnect
 """
 
 import argparse
@@ -244,6 +252,36 @@ def bulk_outputs(b, parts, T, W, states):
                 xfw=xfw)
 
 
+def sampled(b, T, W, t_fused, r_fused, repeat):
+    """The sampled-data loop and the stack's step, against the fused path."""
+    loop = b['loop']
+    print(f"sampled stack: numba kernel {'on' if ftc.HAVE_NUMBA else 'off'}")
+    stack = ftc.sample_stack(loop, 1e-3)
+    # The first call compiles (or loads the cached kernel): not timed.
+    ftc.simulate_sampled(loop, T[:3], b['X0'], U=W[:, :3], stack=stack)
+    t_s, r_s = timed(lambda: ftc.simulate_sampled(
+        loop, T, b['X0'], U=W, stack=stack), repeat)
+    steps = int(round((T[-1] - T[0]) / stack.sample_time))
+    # One step of the stack alone: measurements and references of the
+    # sampled run, repeated to 10^5 steps.
+    ins = np.stack([ftc.signal(r_s, s) for s in stack.input_labels], axis=1)
+    ins = np.resize(ins, (100_000, ins.shape[1]))
+    x0 = stack.initial_state(b['X0'])
+    start = time.perf_counter()
+    stack.run(ins[:, :5], 0.0, ins[:, 5:], x0)
+    per_step = (time.perf_counter() - start) / ins.shape[0]
+    print(f"sampled loop (Ts = 1 ms, {steps} steps): {t_s:.3f} s; "
+          f"fused/sampled {t_fused / t_s:.1f}x [>= 10], [< 1 s]")
+    print(f"stack step over 1e5 steps: {per_step * 1e6:.1f} us [< 20]")
+    names = b['blocks']['iso'].sensor_labels
+    for Ts, resp in ((1e-3, r_s), (1e-2, ftc.simulate_sampled(
+            loop, T, b['X0'], U=W, sample_time=1e-2))):
+        print(f"diagnosis at Ts = {Ts * 1e3:g} ms: alarm "
+              f"{ftc.alarm_time(resp)} (fused {ftc.alarm_time(r_fused)}), "
+              f"decision {ftc.isolation_decision(resp, names)} (fused "
+              f"{ftc.isolation_decision(r_fused, names)})")
+
+
 def timed(fn, repeat):
     times, out = [], None
     for _ in range(repeat):
@@ -257,6 +295,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--repeat', type=int, default=3)
     parser.add_argument('--tfinal', type=float, default=60.0)
+    parser.add_argument('--sampled-only', action='store_true',
+                        help='only the fused path and the sampled loop')
     args = parser.parse_args(argv)
     b = build()
     loop = b['loop']
@@ -266,10 +306,13 @@ def main(argv=None):
     kw = dict(rtol=1e-6, atol=1e-8)
     print(f"closed loop: {loop.nstates} states, {len(loop.syslist)} blocks, "
           f"{T.size} output points over {T[-1]:g} s, events {events}")
-    t_hand, (xs_hand, _) = timed(
-        lambda: run_handwritten(b, T, W[0], events, kw), args.repeat)
     t_fused, r_fused = timed(lambda: ftc.simulate(
         loop, T, b['X0'], U=W, method='fused', **kw), args.repeat)
+    sampled(b, T, W, t_fused, r_fused, args.repeat)
+    if args.sampled_only:
+        return 0
+    t_hand, (xs_hand, _) = timed(
+        lambda: run_handwritten(b, T, W[0], events, kw), args.repeat)
     t_ic, r_ic = timed(lambda: ftc.simulate(
         loop, T, b['X0'], U=W, method='interconnect', **kw),
         max(1, args.repeat // 3))

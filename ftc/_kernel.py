@@ -547,9 +547,10 @@ def run(k0, K, t0, rec, xs, xp, bus, outs, srec, prec,
 
 
 @_jit
-def run_stack(k0, t0, inputs, in_idx, xs, bus, *stack):
-    """The stack alone over rows of inputs (measurements, references):
-    steps k0.. ; returns (next step, -1) or (step, undecided pattern)."""
+def run_stack(k0, t0, inputs, in_idx, out_idx, outs, xs, bus, *stack):
+    """The stack alone over rows of inputs (measurements, references),
+    the bus entries out_idx of each step into the rows of outs: steps
+    k0.. ; returns (next step, -1) or (step, undecided pattern)."""
     Ts = stack[1][0]
     xn = np.empty_like(xs)
     for k in range(k0, inputs.shape[0]):
@@ -558,5 +559,7 @@ def run_stack(k0, t0, inputs, in_idx, xs, bus, *stack):
         code = step(t0 + k * Ts, bus, xs, xn, *stack)
         if code >= 0:
             return k, code
+        for j in range(out_idx.size):
+            outs[k, j] = bus[out_idx[j]]
         xs[:] = xn
     return inputs.shape[0], -1

@@ -669,6 +669,73 @@ class SampledStack:
             self._decide(code)
         return xn, bus[self._u_idx].copy(), bus[self._diag_idx].copy()
 
+    def run(self, y_measured, t0=0.0, reference=None, state=None):
+        """Many samples of the stack at once (one compiled loop).
+
+        Parameters
+        ----------
+        y_measured : array_like, shape (N, p)
+            The measurements at ``t0 + k Ts``.
+        t0 : float, optional
+            Time of the first sample.
+        reference : array_like, shape (N, p) or (p,), optional
+            The references at each sample (or constant).
+        state : array_like, optional
+            Initial state (`initial_state`); zeros by default.
+
+        Returns
+        -------
+        state : ndarray
+            The state after the last sample.
+        u : ndarray, shape (N, m)
+        diagnosis : ndarray, shape (N, len(diagnosis_labels))
+
+        Examples
+        --------
+        >>> ex = ftc.examples.four_sensor_example()
+        >>> stack = ftc.sample_stack(ex.loop, 0.01)
+        >>> x0 = stack.initial_state(ex.X0)
+        >>> x, u, d = stack.run(np.zeros((3, 4)), 0.0, ex.yd, x0)
+        >>> y = x0
+        >>> for k in range(3):
+        ...     y, uk, dk = stack.step(y, np.zeros(4), 0.01 * k, ex.yd)
+        >>> bool(np.allclose(x, y)), bool(np.allclose(u[-1], uk))
+        (True, True)
+        """
+        Y = np.asarray(y_measured, dtype=float)
+        p = int(self.meta['nmeasured'])
+        if Y.ndim != 2 or Y.shape[1] != p:
+            raise ValueError(f"'y_measured' must have shape (N, {p})")
+        N = Y.shape[0]
+        ins = Y
+        if len(self.input_labels) > p:
+            if reference is None:
+                raise ValueError("'reference' is needed: the controller "
+                                 "reads " + ", ".join(self.input_labels[p:]))
+            R = np.broadcast_to(np.asarray(reference, dtype=float),
+                                (N, len(self.input_labels) - p))
+            ins = np.hstack([Y, R])
+        ins = np.ascontiguousarray(ins)
+        x = np.zeros(len(self.state_labels)) if state is None else \
+            np.array(state, dtype=float).reshape(-1)
+        if x.size != len(self.state_labels):
+            raise ValueError(f"'state' has {x.size} entries, the stack has "
+                             f"{len(self.state_labels)}")
+        out_idx = np.concatenate([self._u_idx, self._diag_idx])
+        outs = np.zeros((N, out_idx.size))
+        bus = np.zeros(len(self.bus_labels))
+        P, k = self._pack, 0
+        while k < N:
+            k, code = _kernel.run_stack(k, float(t0), ins, self._in_idx,
+                                        out_idx, outs, x, bus, P['ints'],
+                                        P['floats'], *P['arrays'],
+                                        P['dec_keys'], P['dec_vals'])
+            if code < 0:
+                break
+            self._decide(code)
+        m = self._u_idx.size
+        return x, outs[:, :m], outs[:, m:]
+
     def save(self, path):
         """Write the gains to ``<path>.npz`` and their description to
         ``<path>.json``.
