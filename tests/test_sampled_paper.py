@@ -17,7 +17,8 @@ HORIZON = 35.0
 @pytest.fixture(scope='module')
 def paper():
     sc = hfv.load_scenario('paper')
-    case = hfv.build_case(sc, faultfree=False)
+    designs = hfv.design_case(sc)
+    case = hfv.build_case(sc, designs=designs, faultfree=False)
     T = np.arange(0.0, HORIZON + sc['output_step'] / 2, sc['output_step'])
     tw, w = ftc.noise_signal(T, 1, sc['noise']['std'], sc['seed'],
                              dt=sc['noise']['sample'])
@@ -27,7 +28,7 @@ def paper():
     cont = ftc.simulate(loop, T, case.X0, U=W, params=params,
                         method='fused', **sc['integration'])
     return dict(sc=sc, case=case, T=T, W=W, params=params, loop=loop,
-                cont=cont)
+                cont=cont, designs=designs)
 
 
 def _figures(resp, paper, decided):
@@ -77,3 +78,19 @@ def test_paper_diagnosis_equals_continuous(paper, Ts):
         assert abs(a[key] - b[key]) <= 0.05 * a[key], (key, a[key], b[key])
     for key in ('track_V', 'track_h'):
         assert abs(a[key] - b[key]) <= 0.01 * a[key], (key, a[key], b[key])
+
+
+def test_run_case_discrete(paper):
+    # The case study's discrete execution (the command line's --execution
+    # discrete) on a shortened horizon, with the designs reused.
+    sc = dict(paper['sc'], final_time=HORIZON)
+    results, case = hfv.run_case(sc, designs=paper['designs'],
+                                 faultfree=False, execution='discrete',
+                                 sample_time=0.01)
+    assert results['execution']['mode'] == 'discrete'
+    assert results['execution']['sample_time'] == 0.01
+    assert results['isolation']['sensors'] == ['V', 'h']
+    assert abs(results['detection']['alarm_time'] -
+               ftc.alarm_time(paper['cont'])) <= 0.02 + 1e-9
+    with pytest.raises(ValueError, match="'execution'"):
+        hfv.run_case(sc, designs=paper['designs'], execution='sampled')

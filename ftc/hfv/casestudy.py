@@ -22,6 +22,7 @@ bank's residuals can exceed their thresholds on the model error alone.
 
 import json
 import time
+import warnings
 from types import SimpleNamespace
 
 import numpy as np
@@ -37,6 +38,8 @@ from ..isolation import STATUS, create_isolation_iosystem
 from ..metrics import (alarm_time, false_alarms, isolation_decision,
                        isolation_timeline, rmse, signal)
 from ..plant import create_deviation_iosystem, create_plant_iosystem
+from ..sampled import (UnstableRuleWarning, calibrate_thresholds,
+                       sample_stack, simulate_sampled)
 from ..simulation import simulate
 from ..sources import (SensorFault, create_disturbance_iosystem,
                       create_reference_iosystem, create_sensor_iosystem,
@@ -361,7 +364,7 @@ def build_case(sc, solver='clarabel', progress=None, designs=None,
 
 
 def run_case(sc, solver='clarabel', progress=None, designs=None,
-             faultfree=True):
+             faultfree=True, execution='continuous', sample_time=1e-3):
     """Design, simulate and measure a scenario.
 
     Parameters
@@ -379,6 +382,14 @@ def run_case(sc, solver='clarabel', progress=None, designs=None,
         floor that FTC is judged against, and whether it raised an alarm
         (``detection.faultfree_alarm``).  Skipped (and None) for a
         fault-free scenario, where it is the FTC run itself.
+    execution : {'continuous', 'discrete'}, optional
+        Simulate the loops with the integrator (`ftc.simulate`, fused), or
+        with the diagnosis and control blocks sampled at `sample_time`
+        (`ftc.simulate_sampled`, thresholds floored for the sampling by
+        `ftc.calibrate_thresholds`; departure D32).  ``results['execution']``
+        records the choice.
+    sample_time : float, optional
+        Ts of the discrete execution (s).
 
     Returns
     -------
@@ -388,6 +399,9 @@ def run_case(sc, solver='clarabel', progress=None, designs=None,
         `build_case` output plus ``responses`` (``nominal``, ``ftc``).
     """
     say = progress or (lambda msg: None)
+    if execution not in ('continuous', 'discrete'):
+        raise ValueError(f"'execution' must be 'continuous' or 'discrete', "
+                         f"got {execution!r}")
     t0 = time.perf_counter()
     reused = designs is not None
     faultfree = bool(faultfree and sc['faults'])
@@ -403,13 +417,32 @@ def run_case(sc, solver='clarabel', progress=None, designs=None,
     params = {'switch_time': sc['structure']['switch_time']}
     t1 = time.perf_counter()
     case.responses = {}
+    unstable, stacks = set(), {}
     for kind in case.loops:
         say(f"simulating the {kind} loop")
         loop = case.loops[kind]
-        case.responses[kind] = simulate(loop, T, case.X0, U=W,
-                                        params=params, method='fused',
-                                        **sc['integration'])
+        if execution == 'continuous':
+            case.responses[kind] = simulate(loop, T, case.X0, U=W,
+                                            params=params, method='fused',
+                                            **sc['integration'])
+            continue
+        # The fault-free loop has the FTC loop's blocks: same stack.
+        stack = stacks.get('ftc') if kind == 'faultfree' else None
+        if stack is None:
+            with warnings.catch_warnings(record=True) as caught:
+                # A rule unstable in a block's own law is inherited, not
+                # refused; the results list it.
+                warnings.simplefilter('always', UnstableRuleWarning)
+                stack = sample_stack(loop, sample_time, params)
+            unstable.update(str(w.message) for w in caught
+                            if issubclass(w.category, UnstableRuleWarning))
+            stack = calibrate_thresholds(stack, loop, T, case.X0, U=W,
+                                         params=params)
+        stacks[kind] = stack
+        case.responses[kind] = simulate_sampled(loop, T, case.X0, U=W,
+                                                params=params, stack=stack)
     t_sim = time.perf_counter() - t1
+    case.stacks = stacks
     resp = case.responses['ftc']
     first = min((f['onset'] for f in sc['faults']), default=np.inf)
     iso_set, iso_t = isolation_decision(resp, case.sensors)
@@ -476,5 +509,8 @@ def run_case(sc, solver='clarabel', progress=None, designs=None,
                                      after=settle)
             if pi_available else None),
         tracking=tracking,
-        timing=dict(design_s=t_design, simulation_s=t_sim))
+        timing=dict(design_s=t_design, simulation_s=t_sim),
+        execution=dict(mode=execution, sample_time=sample_time
+                       if execution == 'discrete' else None,
+                       unstable_rules=sorted(unstable)))
     return results, case

@@ -124,6 +124,14 @@ def _parser():
                      help="set a dotted scenario key to a TOML value, e.g. "
                      "diagnosis.epsilon=0.6 or faults[0].magnitude=20 "
                      "(repeatable)")
+    run.add_argument('--execution', choices=('continuous', 'discrete'),
+                     default='continuous',
+                     help="simulate with the integrator, or with the "
+                     "diagnosis and control blocks sampled at "
+                     "--sample-time (fixed step)")
+    run.add_argument('--sample-time', type=float, default=1e-3,
+                     metavar='TS', help="sample time of --execution "
+                     "discrete, in s (default 0.001)")
     _force(run)
     _limits(run)
     chk = sub.add_parser('check', help="check a scenario file")
@@ -352,6 +360,7 @@ def run_design(out, solver='clarabel', faults=2, progress=print):
 def _run(args):
     from design import InfeasibleDesignError
 
+    from ..sampled import SampleTimeError
     from ..simulation import SimulationError
     from ._output import Staging, prepare
     from .casestudy import run_case
@@ -359,6 +368,9 @@ def _run(args):
     from .scenario import (ScenarioError, apply_setting, check_cost,
                            parse_scenario, scenario_table)
     _positive_limits(args)
+    if not (np.isfinite(args.sample_time) and args.sample_time > 0):
+        raise UsageError(f"--sample-time must be positive, got "
+                         f"{args.sample_time}")
 
     def load():
         table, source = scenario_table(args.scenario)
@@ -382,7 +394,9 @@ def _run(args):
               file=sys.stderr, flush=True)
     info = dict(scenario=sc['name'], plant=sc['plant'])
     try:
-        results, case = run_case(sc, progress=say)
+        results, case = run_case(sc, progress=say,
+                                 execution=args.execution,
+                                 sample_time=args.sample_time)
     except InfeasibleDesignError as exc:
         # The design record is promised even when a design fails.
         with Staging(out, 'run', info) as tmp:
@@ -392,8 +406,11 @@ def _run(args):
                 indent=2, default=_json_default))
         raise UsageError(f"{exc} (design record in "
                          f"{out / 'results.json'})") from exc
-    except SimulationError as exc:
+    except (SimulationError, SampleTimeError) as exc:
         raise UsageError(str(exc)) from exc
+    except NotImplementedError as exc:
+        # What the sampled form does not cover (a nonlinear plant).
+        raise UsageError(f"--execution discrete: {exc}") from exc
     say("writing results.json, figures, report.html and the exports "
         "(designs.npz, timeseries.parquet)")
     with Staging(out, 'run', info) as tmp:
