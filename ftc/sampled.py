@@ -341,7 +341,13 @@ def _linear_in_grades(Ab, Bb, pairs):
 
 def _discretise(Ab, Bb, Ts, name, subnames, rules, pairs, modenames,
                 check=True):
-    Phi, Gam = np.zeros_like(Ab), np.zeros_like(Bb)
+    # All pairs, modes and observers in one call (expm takes stacks).
+    ns, nw = Ab.shape[-1], Bb.shape[-1]
+    big = np.zeros(Ab.shape[:3] + (ns + nw, ns + nw))
+    big[..., :ns, :ns], big[..., :ns, ns:] = Ab, Bb
+    E = expm(big * Ts)
+    Phi = np.ascontiguousarray(E[..., :ns, :ns])
+    Gam = np.ascontiguousarray(E[..., :ns, ns:])
     worst = (0.0, None)
     for k in range(Ab.shape[0]):
         # States that never move (the padding of smaller observers: zero
@@ -350,8 +356,6 @@ def _discretise(Ab, Bb, Ts, name, subnames, rules, pairs, modenames,
                                 np.any(Bb[k] != 0, axis=(0, 1, 3)))
         for s in range(Ab.shape[1]):
             for p_ in range(Ab.shape[2]):
-                Phi[k, s, p_], Gam[k, s, p_] = _zoh(Ab[k, s, p_],
-                                                    Bb[k, s, p_], Ts)
                 sub = Phi[k, s, p_][np.ix_(moving, moving)]
                 rad = float(np.max(np.abs(np.linalg.eigvals(sub)))) \
                     if moving.size else 0.0
@@ -491,21 +495,28 @@ def _estimator_out(blk, clock):
     sel = blk.input_labels.index(blk.select) if blk.select else None
     p = blk.model.noutputs
     codes = range(1 << p) if sel is not None else [0]
-    maps, index = [], []
-    for code in codes:
-        def fn(x, w, code=code):
-            w = w.copy()
-            if sel is not None:
-                w[sel] = code
-            return blk.outfcn(clock(), x, w, params)
-        L = _affine(fn, nx, nw)
+
+    def fn(x, w, code):
+        w = w.copy()
         if sel is not None:
-            L[:, nx + sel] = 0.0
-        for k, other in enumerate(maps):
-            if np.array_equal(other, L):
+            w[sel] = code
+        return np.asarray(blk.outfcn(clock(), x, w, params), dtype=float)
+    # Codes that give the same outputs at a random point share their map
+    # (the decided set's design, or none): each map is read once.
+    rng = np.random.default_rng(7)
+    x, w = rng.normal(size=nx), rng.normal(size=nw)
+    maps, index, seen = [], [], []
+    for code in codes:
+        val = fn(x, w, code)
+        for k, other in enumerate(seen):
+            if np.array_equal(other, val):
                 index.append(k)
                 break
         else:
+            L = _affine(lambda x_, w_, c=code: fn(x_, w_, c), nx, nw)
+            if sel is not None:
+                L[:, nx + sel] = 0.0
+            seen.append(val)
             maps.append(L)
             index.append(len(maps) - 1)
     return np.stack(maps), np.array(index, dtype=np.int64)
