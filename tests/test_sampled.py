@@ -216,3 +216,16 @@ def test_calibration_only_raises_thresholds(ex):
         fin = np.isfinite(a)
         assert np.all(b[fin] >= a[fin])
     assert set(cal.meta['floor']) == {'detector', 'isolation'}
+
+
+def test_campaign_spec_takes_the_execution():
+    from ftc.hfv import campaign
+    spec = campaign.parse_spec({'base': 'paper', 'execution': 'discrete',
+                                'sample_time': 0.01})
+    assert (spec['execution'], spec['sample_time']) == ('discrete', 0.01)
+    run = campaign._runner(spec, None)
+    assert run.keywords == dict(execution='discrete', sample_time=0.01)
+    with pytest.raises(campaign.CampaignError, match="'execution'"):
+        campaign.parse_spec({'base': 'paper', 'execution': 'fast'})
+    with pytest.raises(campaign.CampaignError, match="'sample_time'"):
+        campaign.parse_spec({'base': 'paper', 'sample_time': 0})

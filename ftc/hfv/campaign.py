@@ -26,6 +26,7 @@ message names the key.
 import contextlib
 import copy
 import ctypes
+import functools
 import hashlib
 import itertools
 import json
@@ -63,7 +64,8 @@ MAGNITUDES = dict(V=(10.0, 50.0), gamma=(0.002, 0.015), h=(50.0, 200.0),
 
 _MODES = ('pairs', 'singles', 'pairs+singles', 'list', 'base', 'none')
 _TOP = ('name', 'description', 'base', 'cases', 'seed', 'plant', 'timeout',
-        'scenario', 'faults', 'noise', 'uncertainty')
+        'execution', 'sample_time', 'scenario', 'faults', 'noise',
+        'uncertainty')
 _FAULTS = ('mode', 'order', 'kinds', 'sets', 'sign', 'onset', 'magnitude',
            'omega', 'phase', 'tau', 'period', 'duty', 'ramp_time')
 _UNCERTAIN = ('dm', 'dIyy', 'dS', 'dSs', 'dce', 'dcq', 'drho')
@@ -136,7 +138,9 @@ def parse_spec(data, source='campaign'):
     Keys (all optional but ``base``): ``name``, ``description``, ``base``
     (a shipped scenario or a path), ``cases`` (default 20), ``seed``
     (default 0), ``plant`` (override), ``timeout`` (seconds per case),
-    ``[scenario]`` (raw scenario keys laid over the base, checked by its
+    ``execution`` (``continuous``, default, or ``discrete``: every case's
+    loops sampled at ``sample_time`` seconds, default 0.001, see
+    `ftc.simulate_sampled`), ``[scenario]`` (raw scenario keys laid over the base, checked by its
     schema), ``[faults]`` (``mode``: ``pairs``, ``singles``,
     ``pairs+singles``, ``list`` (with ``sets``), ``base`` (the base
     scenario's faults) or ``none``; ``order``: ``cycle`` through the sets
@@ -178,7 +182,16 @@ def parse_spec(data, source='campaign'):
                cases=_integer(data.get('cases', 20), 'cases', 1),
                seed=_integer(data.get('seed', 0), 'seed', 0),
                plant=data.get('plant'),
-               timeout=data.get('timeout'))
+               timeout=data.get('timeout'),
+               execution=data.get('execution', 'continuous'),
+               sample_time=data.get('sample_time', 1e-3))
+    if out['execution'] not in ('continuous', 'discrete'):
+        _fail('execution', f"must be 'continuous' or 'discrete', got "
+              f"{out['execution']!r}")
+    if isinstance(out['sample_time'], bool) or not isinstance(
+            out['sample_time'], (int, float)) or not out['sample_time'] > 0:
+        _fail('sample_time', f"must be a positive number of seconds, got "
+              f"{out['sample_time']!r}")
     for key in ('name', 'description'):
         if not isinstance(out[key], str):
             _fail(key, "must be a string")
@@ -558,9 +571,18 @@ def _deadline(seconds):
             done[0] = True
 
 
-def _real_runner(sc, designs):
+def _real_runner(sc, designs, execution='continuous', sample_time=1e-3):
     from .casestudy import run_case
-    return run_case(sc, designs=designs)[0]
+    return run_case(sc, designs=designs, execution=execution,
+                    sample_time=sample_time)[0]
+
+
+def _runner(spec, runner):
+    """The given runner, or the case study's with the spec's execution."""
+    if runner is not None:
+        return runner
+    return functools.partial(_real_runner, execution=spec['execution'],
+                             sample_time=float(spec['sample_time']))
 
 
 def _real_designer(sc):
@@ -976,7 +998,7 @@ def run(spec, out, cases=None, seed=None, workers=None, scheduler=None,
             record = {**json.loads(drec.read_text()), **record}
         drec.write_text(json.dumps(_clean(record), indent=1))
         state = dict(designs=designs, design_errors=errors,
-                     runner=runner or _real_runner,
+                     runner=_runner(spec, runner),
                      timeout=spec['timeout'])
         by_index = {c['index']: c for c in all_cases}
         tasks = [(c['index'], c['scenario'], design_key(c['scenario']))
@@ -1119,7 +1141,7 @@ def mdf(spec, sensor, kind='bias', delay=1.0, fraction=0.95, seeds=10,
     if errors:
         raise CampaignError(f"campaign: mdf: {next(iter(errors.values()))}")
     state = dict(designs=designs, design_errors=errors,
-                 runner=runner or _real_runner, timeout=spec['timeout'])
+                 runner=_runner(spec, runner), timeout=spec['timeout'])
     key = design_key(first[0])
     steps = []
     executor = _Executor(os.cpu_count() or 1 if workers is None else workers,
