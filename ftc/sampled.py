@@ -1270,7 +1270,12 @@ def simulate_sampled(loop, T, X0, U=None, params=None, sample_time=0.001,
     if U is None:
         W = np.zeros((K + 1, nin))
     else:
-        U = np.asarray(U, dtype=float).reshape(nin, T.size)
+        U = np.asarray(U, dtype=float)
+        if U.size != nin * T.size:
+            raise ValueError(f"'U' has shape {U.shape}, expected ({nin}, "
+                             f"{T.size}): one row per loop input, one "
+                             f"column per time")
+        U = U.reshape(nin, T.size)
         W = np.column_stack([np.interp(times, T, U[j]) for j in range(nin)]) \
             if nin else np.zeros((K + 1, 0))
     plant, sens = loop.blocks['plant'], loop.blocks['sensors']
