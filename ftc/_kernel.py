@@ -122,19 +122,23 @@ blend_step = _jit(_blend_loops) if COMPILED else _blend_numpy
 
 def _blend_into_loops(Phi, Gam, k, s, wts, x, xo, w, xn):
     ns, nw = Phi.shape[3], Gam.shape[4]
+    xk = x[xo:xo + ns]
     for i in range(ns):
-        acc = 0.0
-        for p in range(wts.size):
-            c = wts[p]
-            if c == 0.0:
-                continue
+        xn[xo + i] = 0.0
+    for p in range(wts.size):
+        c = wts[p]
+        if c == 0.0:
+            continue
+        # Contiguous 2-D views: the inner loops run over adjacent memory.
+        A = Phi[k, s, p]
+        B = Gam[k, s, p]
+        for i in range(ns):
             a = 0.0
             for j in range(ns):
-                a += Phi[k, s, p, i, j] * x[xo + j]
+                a += A[i, j] * xk[j]
             for j in range(nw):
-                a += Gam[k, s, p, i, j] * w[j]
-            acc += c * a
-        xn[xo + i] = acc
+                a += B[i, j] * w[j]
+            xn[xo + i] += c * a
 
 
 def _blend_into_numpy(Phi, Gam, k, s, wts, x, xo, w, xn):
@@ -267,7 +271,7 @@ def _with_one(v):
 def step(t, bus, x, xn, ints, floats,
          dPhi, dGam, dpairs, din, dout, dNx, dNc, dtab, dgrid, dHu, dJc, dJ, dev,
          iPhi, iGam, ipairs, iin, iout, iNx, iNc, itab, igrid, iR, iHu, ikept, iJ,
-         iJinv, iev, ien,
+         iJinv, iev, ien, idec,
          ePhi, eGam, epairs, ein, eout, etab, egrid, eCx, eCw, eC0, ecols,
          eslot, eV,
          egate, esel,
@@ -331,6 +335,8 @@ def step(t, bus, x, xn, ints, floats,
         base = off + M * n + nev
         vali = np.empty((M, Q))
         key = 0
+        code = 0          # base 3 per observer: quiet, fired, settled
+        w3 = 1
         for m in range(M):
             best = -np.inf
             for q in range(Q):
@@ -347,19 +353,28 @@ def step(t, bus, x, xn, ints, floats,
             bus[iout[M + m]] = 1.0 if fired else 0.0
             if fired:
                 key |= 1 << m
+                code += w3
                 if x[base + M + m] >= iev[3]:
                     key |= 1 << (M + m)
+                    code += w3
+            w3 *= 3
         if x[base + 2 * M] >= iev[2]:
             key |= 1 << (2 * M)
-        found = -1
-        for k in range(dec_keys.size):
-            if dec_keys[k] == key:
-                found = k
-                break
-        if found < 0:
-            return key
-        bus[iout[2 * M]] = dec_vals[found, 0]
-        bus[iout[2 * M + 1]] = dec_vals[found, 1]
+            code += w3
+        if idec.shape[0]:
+            # Every pattern decided beforehand (the exported table).
+            bus[iout[2 * M]] = idec[code, 0]
+            bus[iout[2 * M + 1]] = idec[code, 1]
+        else:
+            found = -1
+            for k in range(dec_keys.size):
+                if dec_keys[k] == key:
+                    found = k
+                    break
+            if found < 0:
+                return key
+            bus[iout[2 * M]] = dec_vals[found, 0]
+            bus[iout[2 * M + 1]] = dec_vals[found, 1]
     # -- estimator and PI observer outputs (per decided set)
     if ints[11]:
         _estimator_out(ints[12], bus, x, ePhi, ein, eout, eCx, eCw, eC0,

@@ -31,7 +31,11 @@ affine law: ``x+ = Phi_ij x + Gamma_ij w`` with ``[Phi Gamma] =
 expm([[A B], [0 0]] Ts)``, blended with the grades at the sample; inputs,
 grades and the structure's activation are held over the sample.  The
 evaluation filters are exact for the held residual; the alarm and
-evidence clocks add Ts per sample in alarm.  The grades are read from a
+evidence clocks add Ts per sample in alarm.  The bank's decision of every
+firing pattern (each observer quiet, fired, or fired and settled, and
+whether the bank is ready) is tabulated once by `ftc.structure_decision`,
+so the step looks it up (a bank of more than 12 observers decides new
+patterns as they come).  The grades are read from a
 table over the premise variable, linearly interpolated (its largest error
 is `SampledStack.grade_error`).  An exact hold keeps each observer's own
 stability (a pair's ``Phi_ij`` has a spectral radius below 1 exactly when
@@ -524,6 +528,26 @@ def _estimator_out(blk, clock):
 
 # -- the stack --------------------------------------------------------------------
 
+#: Banks of up to this many observers get their decisions as a table.
+_TABLE_OBSERVERS = 12
+
+
+def _decision_table(kept, expected, nfaults, margin):
+    """`structure_decision` of every firing pattern, in one vectorised
+    call: row ``sum_m s_m 3^m + ready 3^M`` (s_m = 0 quiet, 1 fired, 2
+    fired and settled) holds (mask, status).  The step then looks the
+    decision up, and an embedded implementation needs no decision logic."""
+    M = kept.shape[0]
+    codes = np.arange(2 * 3 ** M)
+    digits = (codes[None, :] // 3 ** np.arange(M)[:, None]) % 3
+    fired, settled = digits >= 1, digits == 2
+    ready = codes >= 3 ** M
+    mask, status = structure_decision(fired, kept, ready, int(nfaults),
+                                      expected, settled=settled,
+                                      margin=float(margin))
+    return np.stack([mask, status], axis=1).astype(np.int64)
+
+
 def _threshold_law(J):
     """(epsilon, c, lambda) of J(t) = epsilon + c exp(-lambda t / 2)."""
     if hasattr(J, 'epsilon') and hasattr(J, 'J0'):
@@ -986,6 +1010,9 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
         arrays['iso.enable_idx'] = np.array(
             [pos[iso.enable] if iso.enable else -1], dtype=np.int64)
         meta.update(nfaults=int(iso.nfaults), margin=float(iso.margin))
+        if M <= _TABLE_OBSERVERS:
+            arrays['iso.decisions'] = _decision_table(
+                iso.kept, iso.expected, iso.nfaults, iso.margin)
         ints.update(iso_on=1, iso_measured=int(iso.premise == 'measurement'),
                     iso_off=offsets['isolation'], iso_n=n,
                     iso_nu=model.ninputs, iso_perch=int(iso.per_channel))
@@ -1086,7 +1113,7 @@ _SPEC = {
             ('in_idx', 1, _I), ('out_idx', 1, _I), ('Nx', 3, _F),
             ('Nc', 2, _F), ('table', 2, _F), ('grid', 1, _F), ('R', 3, _F),
             ('Hu', 3, _F), ('kept', 2, _F), ('J', 2, _F), ('Jinv', 2, _F),
-            ('ev', 1, _F), ('enable_idx', 1, _I)],
+            ('ev', 1, _F), ('enable_idx', 1, _I), ('decisions', 2, _I)],
     'est': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
             ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
             ('grid', 1, _F), ('Cx', 3, _F), ('Cw', 3, _F), ('C0', 2, _F),
