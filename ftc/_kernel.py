@@ -578,3 +578,116 @@ def run_stack(k0, t0, inputs, in_idx, out_idx, outs, xs, bus, *stack):
             outs[k, j] = bus[out_idx[j]]
         xs[:] = xn
     return inputs.shape[0], -1
+
+
+
+# -- the arguments, and a step without the toolbox ---------------------------------------
+
+_F, _I = np.float64, np.int64
+#: The arrays of each block, in the kernel's argument order.
+SPEC = {
+    'det': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
+            ('in_idx', 1, _I), ('out_idx', 1, _I), ('Nx', 3, _F),
+            ('Nc', 2, _F), ('table', 2, _F), ('grid', 1, _F), ('Hu', 2, _F),
+            ('Jc', 1, _F), ('J', 1, _F), ('ev', 1, _F)],
+    'iso': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
+            ('in_idx', 1, _I), ('out_idx', 1, _I), ('Nx', 3, _F),
+            ('Nc', 2, _F), ('table', 2, _F), ('grid', 1, _F), ('R', 3, _F),
+            ('Hu', 3, _F), ('kept', 2, _F), ('J', 2, _F), ('Jinv', 2, _F),
+            ('ev', 1, _F), ('enable_idx', 1, _I), ('decisions', 2, _I)],
+    'est': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
+            ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
+            ('grid', 1, _F), ('Cx', 3, _F), ('Cw', 3, _F), ('C0', 2, _F),
+            ('cols', 2, _I), ('slot', 1, _I), ('V', 3, _F), ('gate_idx', 1, _I),
+            ('sel_idx', 1, _I)],
+    'ctl': [('Phi', 5, _F), ('Gam', 5, _F), ('c', 3, _F), ('L', 4, _F),
+            ('qab', 2, _I), ('qv', 4, _F), ('opairs', 2, _I),
+            ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
+            ('grid', 1, _F)],
+}
+SPEC['pio'] = SPEC['est']
+#: The integer options, in the order of ``ints``.
+INTS = ['det_on', 'det_measured', 'det_off', 'det_n', 'det_nu', 'iso_on',
+         'iso_measured', 'iso_off', 'iso_n', 'iso_nu', 'iso_perch', 'est_on',
+         'est_off', 'est_measured', 'est_nlive', 'unused', 'pio_on',
+         'pio_off', 'pio_measured', 'pio_nlive', 'ctl_off', 'ctl_ftc',
+         'ctl_p']
+
+
+def pack(arrays, meta):
+    """The kernel's positional arguments; absent blocks get empty arrays
+    of the same types, so that one compiled kernel serves every stack."""
+    args = []
+    for pre in ('det', 'iso', 'est', 'pio', 'ctl'):
+        for key, ndim, dt in SPEC[pre]:
+            val = arrays.get(f"{pre}.{key}")
+            args.append(np.ascontiguousarray(val, dtype=dt) if val is not None
+                        else np.zeros((0,) * ndim, dtype=dt))
+    ints = np.array([int(meta['ints'].get(k, 0)) for k in INTS],
+                    dtype=np.int64)
+    st = meta.get('switch_time')
+    floats = np.array([meta['sample_time'], np.inf if st is None else st])
+    return dict(ints=ints, floats=floats, arrays=args,
+                dec_keys=np.zeros(0, dtype=np.int64),
+                dec_vals=np.zeros((0, 2), dtype=np.int64))
+
+
+def step_once(P, in_idx, u_idx, diag_idx, nbus, x, ins, t, decide=None):
+    """One sample from packed arrays: (next state, control, diagnosis).
+    A firing pattern without a decision goes to `decide` (or raises)."""
+    bus = np.zeros(nbus)
+    bus[in_idx] = ins
+    xn = np.empty_like(x)
+    while True:
+        code = step(float(t), bus, x, xn, P['ints'], P['floats'],
+                    *P['arrays'], P['dec_keys'], P['dec_vals'])
+        if code < 0:
+            return xn, bus[u_idx].copy(), bus[diag_idx].copy()
+        if decide is None:
+            raise RuntimeError(f"firing pattern {code} has no decision in "
+                               f"the gains (a bank of more than 12 "
+                               f"observers)")
+        decide(code)
+
+
+class Gains:
+    """Exported gains (``<stem>.npz``, ``<stem>.json``) and their step,
+    with numpy (and numba) only: this file needs nothing else of the
+    toolbox, so it can be loaded by path on a target.
+
+    Parameters
+    ----------
+    stem : str or pathlib.Path
+        The files' path without suffix.
+    """
+
+    def __init__(self, stem):
+        import json
+        stem = str(stem)
+        for suffix in ('.npz', '.json'):
+            if stem.endswith(suffix):
+                stem = stem[:-len(suffix)]
+        with open(stem + '.json', encoding='utf-8') as fh:
+            self.meta = json.load(fh)
+        with np.load(stem + '.npz') as data:
+            self.arrays = {k: data[k] for k in data.files}
+        self.pack = pack(self.arrays, self.meta)
+        self.state_labels = self.meta['state_labels']
+        self.input_labels = self.meta['input_labels']
+        self.control_labels = self.meta['control_labels']
+        self.diagnosis_labels = self.meta['diagnosis_labels']
+
+    def step(self, state, y_measured, t, reference=()):
+        """(state, y_measured, t) -> (state, u, diagnosis); `reference`
+        holds the controller's references."""
+        a = self.arrays
+        ins = np.concatenate([np.asarray(y_measured, float).reshape(-1),
+                              np.asarray(reference, float).reshape(-1)])
+        if ins.size != len(self.input_labels):
+            raise ValueError(f"'y_measured' and 'reference' must give the "
+                             f"{len(self.input_labels)} inputs "
+                             f"{self.input_labels}")
+        return step_once(self.pack, a['stack.input_idx'],
+                         a['stack.control_idx'], a['stack.diagnosis_idx'],
+                         len(self.meta['bus_labels']),
+                         np.array(state, dtype=float).reshape(-1), ins, t)

@@ -614,7 +614,7 @@ class SampledStack:
         self._u_idx = a['stack.control_idx']
         self._diag_idx = a['stack.diagnosis_idx']
         self._decisions = {}
-        self._pack = _pack(a, meta)
+        self._pack = _kernel.pack(a, meta)
 
     # The decision of each firing pattern, by structure_decision itself.
     def _decide(self, key):
@@ -677,7 +677,6 @@ class SampledStack:
         if x.size != len(self.state_labels):
             raise ValueError(f"'state' has {x.size} entries, the stack has "
                              f"{len(self.state_labels)}")
-        bus = np.zeros(len(self.bus_labels))
         y = np.asarray(y_measured, dtype=float).reshape(-1)
         p = int(self.meta['nmeasured'])
         if y.size != p:
@@ -693,16 +692,9 @@ class SampledStack:
             if ins.size != len(self.input_labels):
                 raise ValueError(f"'reference' must have "
                                  f"{len(self.input_labels) - p} entries")
-        bus[self._in_idx] = ins
-        xn = np.empty_like(x)
-        P = self._pack
-        while True:
-            code = _STEP(float(t), bus, x, xn, P['ints'], P['floats'],
-                         *P['arrays'], P['dec_keys'], P['dec_vals'])
-            if code < 0:
-                break
-            self._decide(code)
-        return xn, bus[self._u_idx].copy(), bus[self._diag_idx].copy()
+        return _kernel.step_once(self._pack, self._in_idx, self._u_idx,
+                                 self._diag_idx, len(self.bus_labels), x,
+                                 ins, t, self._decide)
 
     def run(self, y_measured, t0=0.0, reference=None, state=None):
         """Many samples of the stack at once (one compiled loop).
@@ -1099,59 +1091,6 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
     arrays['stack.diagnosis_idx'] = np.array([pos[s] for s in diag],
                                              dtype=np.int64)
     return SampledStack(arrays, meta)
-
-
-# -- the kernel's arguments --------------------------------------------------------
-
-_F, _I = np.float64, np.int64
-_SPEC = {
-    'det': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
-            ('in_idx', 1, _I), ('out_idx', 1, _I), ('Nx', 3, _F),
-            ('Nc', 2, _F), ('table', 2, _F), ('grid', 1, _F), ('Hu', 2, _F),
-            ('Jc', 1, _F), ('J', 1, _F), ('ev', 1, _F)],
-    'iso': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
-            ('in_idx', 1, _I), ('out_idx', 1, _I), ('Nx', 3, _F),
-            ('Nc', 2, _F), ('table', 2, _F), ('grid', 1, _F), ('R', 3, _F),
-            ('Hu', 3, _F), ('kept', 2, _F), ('J', 2, _F), ('Jinv', 2, _F),
-            ('ev', 1, _F), ('enable_idx', 1, _I), ('decisions', 2, _I)],
-    'est': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
-            ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
-            ('grid', 1, _F), ('Cx', 3, _F), ('Cw', 3, _F), ('C0', 2, _F),
-            ('cols', 2, _I), ('slot', 1, _I), ('V', 3, _F), ('gate_idx', 1, _I),
-            ('sel_idx', 1, _I)],
-    'ctl': [('Phi', 5, _F), ('Gam', 5, _F), ('c', 3, _F), ('L', 4, _F),
-            ('qab', 2, _I), ('qv', 4, _F), ('opairs', 2, _I),
-            ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
-            ('grid', 1, _F)],
-}
-_SPEC['pio'] = _SPEC['est']
-_INTS = ['det_on', 'det_measured', 'det_off', 'det_n', 'det_nu', 'iso_on',
-         'iso_measured', 'iso_off', 'iso_n', 'iso_nu', 'iso_perch', 'est_on',
-         'est_off', 'est_measured', 'est_nlive', 'unused', 'pio_on',
-         'pio_off', 'pio_measured', 'pio_nlive', 'ctl_off', 'ctl_ftc',
-         'ctl_p']
-
-
-def _pack(arrays, meta):
-    """The kernel's positional arguments; absent blocks get empty arrays
-    of the same types, so that one compiled kernel serves every stack."""
-    args = []
-    for pre in ('det', 'iso', 'est', 'pio', 'ctl'):
-        for key, ndim, dt in _SPEC[pre]:
-            val = arrays.get(f"{pre}.{key}")
-            args.append(np.ascontiguousarray(val, dtype=dt) if val is not None
-                        else np.zeros((0,) * ndim, dtype=dt))
-    ints = np.array([int(meta['ints'].get(k, 0)) for k in _INTS],
-                    dtype=np.int64)
-    st = meta.get('switch_time')
-    floats = np.array([meta['sample_time'], np.inf if st is None else st])
-    return dict(ints=ints, floats=floats, arrays=args,
-                dec_keys=np.zeros(0, dtype=np.int64),
-                dec_vals=np.zeros((0, 2), dtype=np.int64))
-
-
-def _STEP(*args):
-    return _kernel.step(*args)
 
 
 # -- the sampled-data loop ------------------------------------------------------------

@@ -121,24 +121,34 @@ def test_export_and_load(ex, tmp_path):
         x = a[0]
 
 
-def test_kernel_needs_no_control_or_picos(ex, tmp_path):
-    # The per-step code (ftc/_kernel.py) and the saved description load in
-    # a fresh interpreter without python-control or PICOS.
+def test_exported_gains_step_without_control_or_picos(ex, tmp_path):
+    # A fresh interpreter loads ftc/_kernel.py by path and the saved gains,
+    # steps them without python-control, PICOS or the rest of the
+    # toolbox, and gives the stack's results.  In numpy: numba's cache of
+    # this checkout's kernel would name (and import) the package.
     stack = ftc.sample_stack(ex.loop, 0.01)
     stack.save(tmp_path / 'gains')
+    x0 = stack.initial_state(ex.X0)
+    np.save(tmp_path / 'x0.npy', x0)
+    want = stack.step(x0, np.ones(4), 0.5, ex.yd)
     code = f"""
-import sys, numpy as np, importlib.util
-sys.path.insert(0, {str(ROOT)!r})
+import sys, importlib.util, numpy as np
 spec = importlib.util.spec_from_file_location(
     'kernel', {str(ROOT / 'ftc' / '_kernel.py')!r})
 kernel = importlib.util.module_from_spec(spec); spec.loader.exec_module(kernel)
-import json
-meta = json.load(open({str(tmp_path / 'gains.json')!r}))
-print('control' in sys.modules, 'picos' in sys.modules)
+gains = kernel.Gains({str(tmp_path / 'gains')!r})
+x, u, d = gains.step(np.load({str(tmp_path / 'x0.npy')!r}), np.ones(4), 0.5,
+                     {ex.yd.tolist()!r})
+np.save({str(tmp_path / 'out.npy')!r}, np.concatenate([x, u, d]))
+print(*[m in sys.modules for m in ('control', 'picos', 'ftc', 'design')])
 """
+    env = dict(os.environ, FTC_NO_NUMBA='1')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True,
-                         text=True, timeout=120, check=True).stdout.split()
-    assert out == ['False', 'False']
+                         text=True, timeout=300, check=True,
+                         env=env).stdout.split()
+    assert out == ['False'] * 4
+    got = np.load(tmp_path / 'out.npy')
+    assert np.allclose(got, np.concatenate(want), rtol=1e-12, atol=1e-14)
 
 
 def test_numpy_fallback_matches_kernel(ex, tmp_path):
