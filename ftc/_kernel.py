@@ -453,8 +453,6 @@ def step(t, bus, x, xn, ints, floats,
 @_jit
 def _estimator_out(off, bus, x, Phi, ind, outd, Cx, Cw, C0, cols, slot,
                    sel):
-    K, ns = Phi.shape[0], Phi.shape[3]
-    nx = K * ns
     code = 0
     if sel[0] >= 0:
         code = int(np.floor(bus[sel[0]] + 0.5))
@@ -473,7 +471,7 @@ def _estimator_out(off, bus, x, Phi, ind, outd, Cx, Cw, C0, cols, slot,
 def _estimator_upd(off, measured, nlive, son, bus, x, xn, Phi, Gam, pairs,
                    ind, tab, grid, V, gate, sel):
     K, ns = Phi.shape[0], Phi.shape[3]
-    n, p = V.shape[1], V.shape[2]
+    p = V.shape[2]
     nu = ind.size - p - (1 if sel[0] >= 0 else 0) - \
         (1 if gate[0] >= 0 else 0)
     w = _with_one(bus[ind])
