@@ -28,8 +28,10 @@ assembly, simulation
 sampled
     The diagnosis and control blocks in discrete time at a sample time
     (a `SampledStack`: a step function on arrays, its gains saved to
-    ``.npz`` and JSON), its fixed-step sampled-data loop and its
-    python-control form.
+    ``.npz`` and JSON, and its python-control form).
+fixedstep
+    The sampled-data loop at a fixed step (compiled with numba when
+    available), and thresholds floored for the sampling.
 metrics
     Detection, isolation, estimation and tracking figures.
 plotting
@@ -53,6 +55,7 @@ from .controllers import *    # noqa: F401,F403
 from .assembly import *       # noqa: F401,F403
 from .simulation import *     # noqa: F401,F403
 from .sampled import *        # noqa: F401,F403
+from .fixedstep import *      # noqa: F401,F403
 from .metrics import *        # noqa: F401,F403
 from .plotting import *       # noqa: F401,F403
 from . import examples        # noqa: F401

@@ -38,8 +38,8 @@ from ..isolation import STATUS, create_isolation_iosystem
 from ..metrics import (alarm_time, false_alarms, isolation_decision,
                        isolation_timeline, rmse, signal)
 from ..plant import create_deviation_iosystem, create_plant_iosystem
-from ..sampled import (UnstableRuleWarning, calibrate_thresholds,
-                       sample_stack, simulate_sampled)
+from ..fixedstep import calibrate_thresholds, simulate_sampled
+from ..sampled import UnstableRuleWarning, sample_stack
 from ..simulation import simulate
 from ..sources import (SensorFault, create_disturbance_iosystem,
                       create_reference_iosystem, create_sensor_iosystem,
