@@ -761,6 +761,23 @@ class SampledStack:
         """Write the gains to ``<path>.npz`` and their description to
         ``<path>.json``.
 
+        The arrays are named ``<block>.<name>`` (``det``, ``iso``,
+        ``est``, ``pio``, ``ctl``, and ``stack`` for the stack's own
+        indices): per rule pair and mode the transition matrices ``Phi``
+        (observer, mode, pair, state, state) and input matrices ``Gam``
+        (on the block's inputs and a trailing 1), the rule ``pairs``
+        (``(i, -1)``: rule i with weight h_i), the grade ``table`` over
+        the premise ``grid`` (first value, step, state index), the
+        output maps ``Nx``, ``Nc``, the thresholds, the bank's
+        ``decisions`` (row ``sum_m s_m 3^m + ready 3^M``), the
+        estimators' output maps per decided-set code and the controller's
+        law (``c``, ``L``, quadratic terms ``qab``, ``qv``); ``in_idx``
+        and ``out_idx`` place each block's inputs and outputs on the bus
+        of signals ``bus_labels``.  The JSON holds the sample time, the
+        signal and state names, the integer options (``ints``) and every
+        array's shape and dtype; ``ftc/_kernel.py:step`` is the reference
+        implementation of one sample.
+
         Parameters
         ----------
         path : str or pathlib.Path
