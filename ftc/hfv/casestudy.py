@@ -34,11 +34,11 @@ from ..controllers import create_fuzzy_controller_iosystem
 from ..detection import create_detection_iosystem
 from ..estimation import (create_augmented_observer_iosystem,
                          create_pi_observer_iosystem)
+from ..fixedstep import calibrate_thresholds, simulate_sampled
 from ..isolation import STATUS, create_isolation_iosystem
 from ..metrics import (alarm_time, false_alarms, isolation_decision,
                        isolation_timeline, rmse, signal)
 from ..plant import create_deviation_iosystem, create_plant_iosystem
-from ..fixedstep import calibrate_thresholds, simulate_sampled
 from ..sampled import UnstableRuleWarning, sample_stack
 from ..simulation import simulate
 from ..sources import (SensorFault, create_disturbance_iosystem,
