@@ -7,7 +7,7 @@ the sensors sampled, and the stack at every sample, in one compiled loop
 (numba) when available, else the same code in numpy.
 `create_sampled_loop` gives the same loop as one discrete-time
 `control.interconnect`.  `calibrate_thresholds` floors the thresholds for
-the sampling (departure D32).
+the sampling (departure D33).
 """
 
 import math
@@ -405,7 +405,7 @@ def calibrate_thresholds(stack, loop, T, X0, U=None, params=None,
     sample, leaves a small residual on every channel.  Each threshold is
     raised, where needed, to `factor` times the largest evaluated residual
     of its channel in a fault-free run of the sampled loop (departure
-    D32); thresholds above that are kept.
+    D33); thresholds above that are kept.
 
     Parameters
     ----------

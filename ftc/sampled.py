@@ -25,7 +25,7 @@ from the fuzzy model's output map, their evaluation, the threshold tests,
 the evidence clocks, and the decision, which is `ftc.structure_decision`
 itself.
 
-**Discretisation** (departure D32, docs/departures.md).  Per rule pair and
+**Discretisation** (departure D33, docs/departures.md).  Per rule pair and
 per mode (structure off/on, standby/live), exact zero-order hold of the
 affine law: ``x+ = Phi_ij x + Gamma_ij w`` with ``[Phi Gamma] =
 expm([[A B], [0 0]] Ts)``, blended with the grades at the sample; inputs,

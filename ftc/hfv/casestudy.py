@@ -386,7 +386,7 @@ def run_case(sc, solver='clarabel', progress=None, designs=None,
         Simulate the loops with the integrator (`ftc.simulate`, fused), or
         with the diagnosis and control blocks sampled at `sample_time`
         (`ftc.simulate_sampled`, thresholds floored for the sampling by
-        `ftc.calibrate_thresholds`; departure D32).  ``results['execution']``
+        `ftc.calibrate_thresholds`; departure D33).  ``results['execution']``
         records the choice.
     sample_time : float, optional
         Ts of the discrete execution (s).
