@@ -347,6 +347,15 @@ def _evaluated(ev, Ts, E, dt):
     return out if kind == 1 else np.sqrt(np.maximum(out, 0.0))
 
 
+def _grades_many(tab, grid, z):
+    """`ftc._kernel.grades` at many premise values at once."""
+    G = tab.shape[0]
+    u = np.clip((z - grid[0]) / grid[1], 0.0, G - 1)
+    i = np.minimum(np.floor(u).astype(int), G - 2)
+    f = (u - i)[:, None]
+    return (1.0 - f) * tab[i] + f * tab[i + 1]
+
+
 def _residual_channels(stack, resp):
     """The evaluated residuals of a response of the sampled loop, per
     component: the detector's (Q,) and each isolation observer's (M, Q),
@@ -361,7 +370,7 @@ def _residual_channels(stack, resp):
 
     def residual(pre, Xh, y, zp):
         tab, grid = a[f"{pre}.table"], a[f"{pre}.grid"]
-        H = np.stack([_kernel.grades(tab, grid, float(v)) for v in zp])
+        H = _grades_many(tab, grid, np.asarray(zp, dtype=float))
         return np.einsum('tr,rpn,nt->pt', H, a[f"{pre}.Nx"], Xh) + \
             (H @ a[f"{pre}.Nc"]).T - y
     out = {}
