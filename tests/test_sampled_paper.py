@@ -90,6 +90,10 @@ def test_run_case_discrete(paper):
     assert results['execution']['mode'] == 'discrete'
     assert results['execution']['sample_time'] == 0.01
     assert results['isolation']['sensors'] == ['V', 'h']
+    # The PI baseline of {V, alpha} is unstable at its rules in its own
+    # continuous law: inherited, listed, not refused.
+    assert any("'pi_observer'" in m and '(0, 3)' in m
+               for m in results['execution']['unstable_rules'])
     assert abs(results['detection']['alarm_time'] -
                ftc.alarm_time(paper['cont'])) <= 0.02 + 1e-9
     with pytest.raises(ValueError, match="'execution'"):
