@@ -228,4 +228,6 @@ def create_fuzzy_controller_iosystem(
         return np.concatenate([np.zeros(n), w0])
     blk.initial = initial
     blk.bulk_output = bulk
+    # What the sampled form (ftc.sampled) reads besides the laws.
+    blk.model, blk.ftc = model, bool(ftc)
     return blk

@@ -27,6 +27,7 @@ from typing import Any
 
 import json
 import time
+import warnings
 from types import SimpleNamespace
 
 import numpy as np
@@ -38,10 +39,12 @@ from ..controllers import create_fuzzy_controller_iosystem
 from ..detection import create_detection_iosystem
 from ..estimation import (create_augmented_observer_iosystem,
                          create_pi_observer_iosystem)
+from ..fixedstep import calibrate_thresholds, simulate_sampled
 from ..isolation import STATUS, create_isolation_iosystem
 from ..metrics import (alarm_time, false_alarms, isolation_decision,
                        isolation_timeline, rmse, signal)
 from ..plant import create_deviation_iosystem, create_plant_iosystem
+from ..sampled import UnstableRuleWarning, sample_stack
 from ..simulation import simulate
 from ..sources import (SensorFault, create_disturbance_iosystem,
                       create_reference_iosystem, create_sensor_iosystem,
@@ -378,7 +381,9 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
 def run_case(sc: Scenario, solver: str = 'clarabel',
              progress: Callable[[str], object] | None = None,
              designs: SimpleNamespace | None = None,
-             faultfree: bool = True) -> tuple[dict[str, Any], SimpleNamespace]:
+             faultfree: bool = True, execution: str = 'continuous',
+             sample_time: float = 1e-3
+             ) -> tuple[dict[str, Any], SimpleNamespace]:
     """Design, simulate and measure a scenario.
 
     Parameters
@@ -396,6 +401,14 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
         floor that FTC is judged against, and whether it raised an alarm
         (``detection.faultfree_alarm``).  Skipped (and None) for a
         fault-free scenario, where it is the FTC run itself.
+    execution : {'continuous', 'discrete'}, optional
+        Simulate the loops with the integrator (`ftc.simulate`, fused), or
+        with the diagnosis and control blocks sampled at `sample_time`
+        (`ftc.simulate_sampled`, thresholds floored for the sampling by
+        `ftc.calibrate_thresholds`; departure D33).  ``results['execution']``
+        records the choice.
+    sample_time : float, optional
+        Ts of the discrete execution (s).
 
     Returns
     -------
@@ -405,6 +418,9 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
         `build_case` output plus ``responses`` (``nominal``, ``ftc``).
     """
     say = progress or (lambda msg: None)
+    if execution not in ('continuous', 'discrete'):
+        raise ValueError(f"'execution' must be 'continuous' or 'discrete', "
+                         f"got {execution!r}")
     t0 = time.perf_counter()
     reused = designs is not None
     faultfree = bool(faultfree and sc['faults'])
@@ -420,13 +436,32 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
     params = {'switch_time': sc['structure']['switch_time']}
     t1 = time.perf_counter()
     case.responses = {}
+    unstable, stacks = set(), {}
     for kind in case.loops:
         say(f"simulating the {kind} loop")
         loop = case.loops[kind]
-        case.responses[kind] = simulate(loop, T, case.X0, U=W,
-                                        params=params, method='fused',
-                                        **sc['integration'])
+        if execution == 'continuous':
+            case.responses[kind] = simulate(loop, T, case.X0, U=W,
+                                            params=params, method='fused',
+                                            **sc['integration'])
+            continue
+        # The fault-free loop has the FTC loop's blocks: same stack.
+        stack = stacks.get('ftc') if kind == 'faultfree' else None
+        if stack is None:
+            with warnings.catch_warnings(record=True) as caught:
+                # A rule unstable in a block's own law is inherited, not
+                # refused; the results list it.
+                warnings.simplefilter('always', UnstableRuleWarning)
+                stack = sample_stack(loop, sample_time, params)
+            unstable.update(str(w.message) for w in caught
+                            if issubclass(w.category, UnstableRuleWarning))
+            stack = calibrate_thresholds(stack, loop, T, case.X0, U=W,
+                                         params=params)
+        stacks[kind] = stack
+        case.responses[kind] = simulate_sampled(loop, T, case.X0, U=W,
+                                                params=params, stack=stack)
     t_sim = time.perf_counter() - t1
+    case.stacks = stacks
     resp = case.responses['ftc']
     first = min((f['onset'] for f in sc['faults']), default=np.inf)
     iso_set, iso_t = isolation_decision(resp, case.sensors)
@@ -493,5 +528,8 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
                                      after=settle)
             if pi_available else None),
         tracking=tracking,
-        timing=dict(design_s=t_design, simulation_s=t_sim))
+        timing=dict(design_s=t_design, simulation_s=t_sim),
+        execution=dict(mode=execution, sample_time=sample_time
+                       if execution == 'discrete' else None,
+                       unstable_rules=sorted(unstable)))
     return results, case
