@@ -19,7 +19,10 @@ coordinates a design is solved in (`_Scaling`), the checked arguments
 (`_setup`) and the observable-part reduction (`_reduction`).
 """
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 import scipy.linalg as la
 
 from ._options import number
@@ -30,7 +33,9 @@ from .result import StructuralInfeasibilityError
 __all__ = ['augmented_matrices']
 
 
-def augmented_matrices(C, F=None):
+def augmented_matrices(C: ArrayLike, F: ArrayLike | None = None
+                       ) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                  NDArray[np.float64]]:
     """U, V and C_au of the augmented descriptor (eqs. 58-60).
 
     Parameters

@@ -7,22 +7,34 @@ with the same scaling, reduction and standby options as Theorem 3
 (`design.theorem3`).
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 import scipy.linalg as la
 
 from ._options import number
 from .descriptor import _setup, _reduction, _tagged, _zero_fault_rows
 from .lmi import observer_lmi
+from .models import Model
 from .observer import check_decay
-from .result import Check
+from .result import Check, DesignResult
 
 __all__ = ['pi_observer']
 
 
-def pi_observer(model, D, F=None, decay=0.1, lipschitz=None, active=None,
-                reduce=True, coupling_tol=1e-3, output_scale=None,
-                state_scale=None, standby=False, attenuation=None,
-                solver='clarabel', **options):
+def pi_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
+                decay: float = 0.1,
+                lipschitz: float | Sequence[float] | None = None,
+                active: float | Sequence[float] | None = None,
+                reduce: bool = True, coupling_tol: float = 1e-3,
+                output_scale: ArrayLike | None = None,
+                state_scale: ArrayLike | None = None, standby: bool = False,
+                attenuation: float | None = None, solver: str = 'clarabel',
+                **options: Any) -> DesignResult:
     """Baseline PI observer: the augmented observer with a constant-d model.
 
     The disturbance estimate integrates the output error,

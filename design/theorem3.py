@@ -43,25 +43,39 @@ rank deficient) the block-diagonal P_e has no solution; ``form='coupled'``
 solves the same law with a coupled Lyapunov function (departure D32).
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .algebra import NUMPY_ALGEBRA
 from ._options import number
 from .descriptor import _setup, _reduction, _tagged, _zero_fault_rows
 from .lmi import LMIProblem, lipschitz_block, observer_lmi
+from .models import Model
 from .observer import check_decay
-from .result import (Check, InfeasibleDesignError,
+from .result import (Check, DesignResult, InfeasibleDesignError,
                      StructuralInfeasibilityError)
 
 __all__ = ['augmented_observer']
 
 
-def augmented_observer(model, D, F=None, decay=0.1, lipschitz=None,
-                       active=None, rate_range=(0.0, 0.0), gamma_bound=10.0,
-                       d1=0.0, reduce=True, coupling_tol=1e-3,
-                       output_scale=None, state_scale=None, standby=False,
-                       form='auto', max_rate=None, solver='clarabel',
-                       **options):
+def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
+                       decay: float = 0.1,
+                       lipschitz: float | Sequence[float] | None = None,
+                       active: float | Sequence[float] | None = None,
+                       rate_range: tuple[float, float] = (0.0, 0.0),
+                       gamma_bound: float = 10.0, d1: float = 0.0,
+                       reduce: bool = True, coupling_tol: float = 1e-3,
+                       output_scale: ArrayLike | None = None,
+                       state_scale: ArrayLike | None = None,
+                       standby: bool = False, form: str = 'auto',
+                       max_rate: float | None = None,
+                       solver: str = 'clarabel',
+                       **options: Any) -> DesignResult:
     """Gains of the adaptive augmented observer (Theorem 3, eq. 70).
 
     Parameters
