@@ -162,10 +162,9 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
 
     A decided fault stays named while a second one is confirmed.  Four
     sensors, observers ignoring each pair, two faults allowed: the settled
-    observers decided sensor 2; two more fired.  The smallest
-    explanations of all the fired ones share only sensor 0, named to be
-    confirmed; sensor 2 stays named (without the settled decision it
-    would be dropped until the newcomers settle).
+    observers decided sensor 2; two more fired.  Of the smallest
+    explanations of all the fired ones, sensor 2 is kept and sensor 0
+    added (without the settled decision only sensor 0 would be common).
 
     >>> import itertools
     >>> kept4 = np.array([[j not in ig for j in range(4)]
@@ -219,14 +218,17 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
     # While a fired observer has not settled, the quiet ones are not yet
     # evidence: only what every smallest explanation shares is named.
     # Faults persist, so what the settled observers alone decide (the
-    # decision before the newcomers fired) stays named too; nothing else
-    # is added before the newcomers settle (naming the smallest superset
-    # of the old decision named wrong sensors early on a campaign).
+    # decision before the newcomers fired) stays named: the smallest
+    # explanations are sought among its supersets first.
     pending = np.any(fired & ~settled, axis=0)
     if pending.any():
         old, _ = structure_decision(settled, kept, ready, nfaults, expected,
                                     settled, margin)
-        core = core | old
+        sup = consistent & ((masks[:, None] & old[None]) == old[None]) & \
+            (old[None] > 0)
+        low = np.where(sup, size[:, None], big).min(axis=0)
+        core = np.where(sup.any(axis=0),
+                        common(sup & (size[:, None] == low[None])), core)
     some = consistent.any(axis=0)
     status = np.where(~ready | ~fired.any(axis=0), 0,
                       np.where(~some, 2, np.where(
