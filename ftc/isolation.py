@@ -159,25 +159,6 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
     ...     settled=np.zeros((3, 1), dtype=bool))
     >>> mask.tolist(), [ftc.STATUS[s] for s in status]
     ([0], ['confirming'])
-
-    A decided fault stays named while a second one is confirmed.  Four
-    sensors, observers ignoring each pair, two faults allowed: the settled
-    observers decided sensor 2; two more fired.  Of the smallest
-    explanations of all the fired ones, sensor 2 is kept and sensor 0
-    added (without the settled decision only sensor 0 would be common).
-
-    >>> import itertools
-    >>> kept4 = np.array([[j not in ig for j in range(4)]
-    ...                   for ig in itertools.combinations(range(4), 2)])
-    >>> fired4 = np.array([[1], [0], [0], [1], [1], [1]], dtype=bool)
-    >>> settled4 = np.array([[1], [0], [0], [0], [1], [0]], dtype=bool)
-    >>> ftc.structure_decision(settled4, kept4, [True], 2,
-    ...                        settled=settled4)[0].tolist()
-    [4]
-    >>> mask, status = ftc.structure_decision(fired4, kept4, [True], 2,
-    ...                                       settled=settled4)
-    >>> mask.tolist(), [ftc.STATUS[s] for s in status]
-    ([5], ['confirming'])
     """
     fired = np.asarray(fired, dtype=bool)
     kept = np.asarray(kept, dtype=bool)
@@ -217,18 +198,7 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
     chosen = pool & (against < best[None] + max(margin, 1e-9))
     # While a fired observer has not settled, the quiet ones are not yet
     # evidence: only what every smallest explanation shares is named.
-    # Faults persist, so what the settled observers alone decide (the
-    # decision before the newcomers fired) stays named: the smallest
-    # explanations are sought among its supersets first.
     pending = np.any(fired & ~settled, axis=0)
-    if pending.any():
-        old, _ = structure_decision(settled, kept, ready, nfaults, expected,
-                                    settled, margin)
-        sup = consistent & ((masks[:, None] & old[None]) == old[None]) & \
-            (old[None] > 0)
-        low = np.where(sup, size[:, None], big).min(axis=0)
-        core = np.where(sup.any(axis=0),
-                        common(sup & (size[:, None] == low[None])), core)
     some = consistent.any(axis=0)
     status = np.where(~ready | ~fired.any(axis=0), 0,
                       np.where(~some, 2, np.where(
