@@ -77,10 +77,15 @@ def augmented_matrices(C: ArrayLike, F: ArrayLike | None = None
 def _directions(F, p):
     """F as a checked (p, k) array (the identity when None)."""
     F = np.eye(p) if F is None else np.atleast_2d(np.asarray(F, dtype=float))
-    if F.shape[0] != p or not np.all(np.isfinite(F)):
-        raise ValueError(f"'F' must be finite with {p} rows, got shape "
-                         f"{F.shape}")
-    return F
+    return _finite_rows(F, p, 'F')
+
+
+def _finite_rows(M, rows, name):
+    """`M` when finite with `rows` rows; a ValueError naming it otherwise."""
+    if M.shape[0] != rows or not np.all(np.isfinite(M)):
+        raise ValueError(f"'{name}' must be finite with {rows} rows, got "
+                         f"shape {M.shape}")
+    return M
 
 
 def _activations(model, active):
@@ -108,10 +113,7 @@ def _disturbance(D, n):
     D = np.asarray(D, dtype=float)
     if D.ndim < 2:
         D = D.reshape(-1, 1)
-    if D.shape[0] != n or not np.all(np.isfinite(D)):
-        raise ValueError(f"'D' must be finite with {n} rows, got shape "
-                         f"{D.shape}")
-    return D
+    return _finite_rows(D, n, 'D')
 
 
 def _inverse_scale(output_scale, p):

@@ -228,6 +228,7 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
              for (lab, i), s in zip(labels, acts * r)]
     terms = [base.lipschitz_terms(i, To @ Ug, Sel @ To.T) for _, i in labels]
     CG = Syi @ Cau @ To.T
+    # 'auto' falls back to the coupled form, which needs a fixed rho.
     fallback = form == 'auto' and rhos == [0.0]
     form = _form(form, rate_range, CG, To @ UD)
     why = None
@@ -236,7 +237,8 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
             out = _diagonal_design(
                 ("Theorem 3 step 1 (e_au dynamics, Z_i = P_1 R_i)",
                  "Theorem 3, eq. (70) consistent form (step 2)"), cases,
-                Cau, To, U, UD, Cau, Syi, UA, UAs, mu, lip, acts, rhos, base, gamma_bound, alpha, terms,
+                Cau, To, U, UD, Cau, Syi, UA, UAs, mu, lip, acts, rhos, base,
+                gamma_bound, alpha, terms,
                 [base.lipschitz_terms(i, scl.Sxi, Sel @ To.T)
                  for i in range(r)], solver, options)
         except InfeasibleDesignError as exc:
@@ -252,7 +254,8 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
             _zero_fault_rows(n, N) @ To.T, r, alpha,
             [mu[i] for _, i in labels], terms, gamma_bound, max_rate, solver,
             options)
-    res, R, Gamma2, sigma, extra, checks = out
+    res, R, Gamma2, sigma, extra = out
+    checks = res.checks
     if form == 'coupled':
         # d-dot enters z: V-dot <= -sigma |e|^2 + 2 |e| ||P [0; I]|| d1.
         beta = float(np.linalg.norm(res.variables['P'][:, -q:], 2))
@@ -288,14 +291,15 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
                   for (lab, i), s in zip(labels, acts * r)]
         terms0 = [base.lipschitz_terms(i, Ug, Sel) for _, i in labels]
         if form == 'diagonal':
-            sb, R0, G0, sigma0, _, checks0 = _diagonal_design(
+            sb, R0, G0, sigma0, _ = _diagonal_design(
                 ("Theorem 3 standby, step 1 (all sensors, fbar = 0)",
-                 "Theorem 3 standby, eq. (70) (step 2)"), cases0, Cf, np.eye(N), U, UD, Cau, Syi,
-                UA, UAs, mu, lip, acts, rhos, base, gamma_bound, alpha,
-                terms0, [base.lipschitz_terms(i, scl.Sxi, Sel)
-                         for i in range(r)], solver, options)
+                 "Theorem 3 standby, eq. (70) (step 2)"), cases0, Cf,
+                np.eye(N), U, UD, Cau, Syi, UA, UAs, mu, lip, acts, rhos,
+                base, gamma_bound, alpha, terms0,
+                [base.lipschitz_terms(i, scl.Sxi, Sel) for i in range(r)],
+                solver, options)
         else:
-            sb, R0, G0, sigma0, _, checks0 = _coupled_design(
+            sb, R0, G0, sigma0, _ = _coupled_design(
                 "Theorem 3 standby", cases0, Cf, np.hstack([
                     Syi, np.zeros((p, N - n))]), Syi, np.eye(N), UD,
                 _zero_fault_rows(n, N), r, alpha, [mu[i] for _, i in labels],
@@ -306,7 +310,7 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
             Gamma2=G0)
         res.info['standby'] = dict(sigma=sigma0, steps=sb.info['steps'] + [
             sb.to_dict()])
-        checks += _tagged(checks0, 'standby')
+        checks += _tagged(sb.checks, 'standby')
     res.checks = checks
     scl.physical(res.gains)
     res.gains['D'] = scl.Sx @ D
@@ -400,8 +404,10 @@ def _form(form, rate_range, CG, UD):
         raise ValueError("'form'='coupled' needs rate_range=(0, 0): its "
                          "Lyapunov function depends on the adaptation "
                          "factor 1 + rho")
-    if form == 'coupled' or _seen_by_law(CG, UD):
-        return form if form != 'auto' else 'diagonal'
+    if form == 'coupled':
+        return form
+    if _seen_by_law(CG, UD):
+        return 'diagonal'
     why = ("Theorem 3 (augmented observer): the disturbance does not reach "
            "the derivative of the residual the PD law reads (C_au U D is "
            "rank deficient), so eq. (70) with a block-diagonal P_e has no "
@@ -423,8 +429,9 @@ def _diagonal_design(titles, cases, C_full, To, U, UD, Cau, Syi, UA, UAs,
                      terms2, solver, options):
     """The paper's form in two LMI steps (step 1: R_i; step 2: eq. (70)
     with ``P_e = diag(P_1, I)``).  Returns ``(result, R, Gamma_2, sigma,
-    variables, checks)``; raises `InfeasibleDesignError` when a step is
-    infeasible or fails its check."""
+    variables)``, the checks in ``result.checks``; raises
+    `InfeasibleDesignError` when a step is infeasible or fails its
+    check."""
     r = len(UA)
     step1 = observer_lmi(
         titles[0], [(lab, i, A, C_full @ To.T) for lab, i, A in cases],
@@ -445,7 +452,7 @@ def _diagonal_design(titles, cases, C_full, To, U, UD, Cau, Syi, UA, UAs,
     return (res, R, res.variables['L'] @ Syi,
             _sigma(xi, res.variables, r, acts, rhos, base.names),
             dict(P2=np.eye(q), S2=res.variables['tau'] * np.eye(q),
-                 step1_P1=step1.variables['P']), res.checks)
+                 step1_P1=step1.variables['P']))
 
 
 def _coupled_design(title, cases, C_R, S, Syi, To, UD, Cz, r, alpha, mus,
@@ -461,8 +468,7 @@ def _coupled_design(title, cases, C_R, S, Syi, To, UD, Cz, r, alpha, mus,
     res.require_ok()
     R = [To.T @ Rt[i] for i in range(r)]
     # Gamma acts on C_G e = S_y^-1 e_y; the law reads e_y.
-    return (res, R, Gamma @ Syi, _coupled_sigma(xi, res.variables, cases, 0.0),
-            {}, res.checks)
+    return res, R, Gamma @ Syi, _coupled_sigma(xi, res.variables, cases), {}
 
 
 def _seen_by_law(CG, UD, tol=1e-9):
@@ -575,20 +581,24 @@ def _error_matrix(A, R, C_R, C_G, UD, Gamma2):
     return np.block([[M, UD], [-G @ (np.eye(M.shape[0]) + M), -G @ UD]])
 
 
-def _coupled_checks(cases, R, C_R, C_G, UD, Gamma2, tag=''):
+def _coupled_checks(cases, R, C_R, C_G, UD, Gamma2):
     """Independent check of a coupled design: the error matrix of the law
     as the block runs it, Hurwitz at every case."""
     checks = []
     for lab, j, A in cases:
         worst = float(np.max(np.linalg.eigvals(_error_matrix(
             A, R[j], C_R, C_G, UD, Gamma2)).real))
-        checks.append(Check(f"{tag}PD error dynamics Hurwitz", lab, worst,
-                            True, worst < 0))
+        checks.append(Check("PD error dynamics Hurwitz", lab, worst, True,
+                            worst < 0))
     return checks
 
 
-def _coupled_sigma(xi, x, cases, rho_label):
-    """``lambda_min(-Xi)`` per case (Xi without the decay term)."""
-    return {f"{lab},rho={rho_label:g}": float(-np.linalg.eigvalsh(
-        (lambda m: 0.5 * (m + m.T))(xi(NUMPY_ALGEBRA, x, c, 0.0)))[-1])
-        for c, (lab, _, _) in enumerate(cases)}
+def _coupled_sigma(xi, x, cases):
+    """``lambda_min(-Xi)`` per case (Xi without the decay term; rho = 0,
+    keyed as `_sigma` keys the diagonal form)."""
+    sigma = {}
+    for c, (lab, _, _) in enumerate(cases):
+        mat = xi(NUMPY_ALGEBRA, x, c, 0.0)
+        sigma[f"{lab},rho=0"] = float(
+            -np.linalg.eigvalsh(0.5 * (mat + mat.T))[-1])
+    return sigma
