@@ -4,11 +4,9 @@ Plain numpy on arrays (`ftc.sampled` builds them), written so that numba
 compiles it unchanged; without numba (or with ``FTC_NO_NUMBA=1``) the same
 functions run as Python.  The step writes every signal it computes into
 ``bus``, the vector of the loop's outputs, at the indices the arrays give.
-
-A step returns -1, or, when the isolation bank meets a firing pattern it
-has no decision for yet, the pattern's key, before changing anything:
-the caller decides it with `ftc.structure_decision`, adds it to the
-table and calls again.
+The isolation bank's decision (`bank_decision`, `refined_decision`) is
+written here once: the isolation block, its sampled form and the exported
+gains all call it.
 """
 
 import os
@@ -259,6 +257,134 @@ def target(kind, c):
     return c.copy() if kind == 1 else c * c
 
 
+# -- the bank's decision ------------------------------------------------------------
+# One law for the isolation block, the sampled step and the exported gains
+# (`ftc.structure_decision` documents it).  The candidates are the sets
+# of at most nfaults sensors: their sizes, codes, which observers see each
+# (sees[c, m]) and how surely each observer fires on each (weight[c, m]).
+
+@_jit
+def bank_decision(fired, settled, ready, last, size, masks, sees, weight,
+                  full, margin):
+    """(code, status) of one firing pattern; `last` is the set decided
+    before (0 for none), which the decision refines while it can."""
+    C, M = sees.shape
+    some_fired = False
+    pending = False
+    for m in range(M):
+        if fired[m]:
+            some_fired = True
+            if not settled[m]:
+                pending = True
+    if not ready or not some_fired:
+        return 0, 0
+    consistent = np.zeros(C, dtype=np.bool_)
+    ruled = np.zeros(C, dtype=np.bool_)
+    against = np.zeros(C)
+    some = False
+    for c in range(C):
+        ok = True
+        for m in range(M):
+            if fired[m]:
+                if not sees[c, m]:
+                    ok = False
+            else:
+                against[c] += weight[c, m]
+                if weight[c, m] >= 1.0 - 1e-9:
+                    ruled[c] = True
+        consistent[c] = ok
+        some = some or ok
+    if not some:
+        return 0, 2
+    if last != 0:
+        keep = False
+        for c in range(C):
+            if consistent[c] and not ruled[c] and (masks[c] & last) == last:
+                keep = True
+        if keep:
+            for c in range(C):
+                consistent[c] = consistent[c] and (masks[c] & last) == last
+    big = size.max() + 1
+    smallest = big
+    for c in range(C):
+        if consistent[c] and size[c] < smallest:
+            smallest = size[c]
+    if pending:
+        core = full
+        for c in range(C):
+            if consistent[c] and size[c] == smallest:
+                core &= masks[c]
+        return core, 4
+    pool = consistent & ~ruled
+    if not pool.any():
+        pool = consistent.copy()
+    least = big
+    for c in range(C):
+        if pool[c] and size[c] < least:
+            least = size[c]
+    best = np.inf
+    for c in range(C):
+        if pool[c] and size[c] == least and against[c] < best:
+            best = against[c]
+    chosen = 0
+    common = full
+    for c in range(C):
+        if pool[c] and size[c] == least and \
+                against[c] < best + max(margin, 1e-9):
+            chosen += 1
+            common &= masks[c]
+    return common, (1 if chosen == 1 else 3)
+
+
+@_jit
+def refined_decision(evidence, age, enabled, hold, settle, refine, size,
+                     masks, sees, weight, full, margin):
+    """(code, status) from the bank's clocks: observer m fired when its
+    evidence reached `hold`, `age[m]` seconds ago, and settled `settle`
+    seconds later; the bank became ready `enabled - hold` seconds ago.
+    With `refine`, the patterns since the alarm are replayed in order,
+    each decision refining the last one decided (the clocks hold the
+    whole history, so the block needs no memory state)."""
+    M = evidence.size
+    fired = evidence >= hold
+    settled = fired & (age >= settle)
+    ready = enabled >= hold
+    if not refine:
+        return bank_decision(fired, settled, ready, 0, size, masks, sees,
+                             weight, full, margin)
+    ago = np.empty(2 * M + 1)
+    k = 0
+    for m in range(M):
+        if fired[m]:
+            ago[k] = age[m]
+            k += 1
+            if age[m] >= settle:
+                ago[k] = age[m] - settle
+                k += 1
+    if ready:
+        ago[k] = enabled - hold
+        k += 1
+    if k == 0:
+        return 0, 0
+    order = np.sort(ago[:k])[::-1]           # oldest first
+    tol = 1e-9
+    last = 0
+    code, status = 0, 0
+    prev = np.inf
+    for j in range(k):
+        d = order[j]
+        if prev - d <= tol:                  # the same instant
+            continue
+        prev = d
+        f = fired & (age >= d - tol)
+        code, status = bank_decision(f, f & (age - settle >= d - tol),
+                                     enabled - hold >= d - tol, last, size,
+                                     masks, sees, weight, full, margin)
+        if status == 1:
+            last = code
+    return code, status
+
+
 @_jit
 def _with_one(v):
     out = np.empty(v.size + 1)
@@ -271,15 +397,14 @@ def _with_one(v):
 def step(t, bus, x, xn, ints, floats,
          dPhi, dGam, dpairs, din, dout, dNx, dNc, dtab, dgrid, dHu, dJc, dJ, dev,
          iPhi, iGam, ipairs, iin, iout, iNx, iNc, itab, igrid, iR, iHu, ikept, iJ,
-         iJinv, iev, ien, idec,
+         iJinv, iev, ien, icsize, icmask, icsees, icweight,
          ePhi, eGam, epairs, ein, eout, etab, egrid, eCx, eCw, eC0, ecols,
          eslot, eV,
          egate, esel,
          pPhi, pGam, ppairs, pin, pout, ptab, pgrid, pCx, pCw, pC0, pcols,
          pslot, pV,
          pgate, psel,
-         cPhi, cGam, cc, cL, cqab, cqv, cpairs, cin, cout, ctab, cgrid,
-         dec_keys, dec_vals):
+         cPhi, cGam, cc, cL, cqab, cqv, cpairs, cin, cout, ctab, cgrid):
     """One sample: outputs into bus, the next state into xn."""
     Ts, switch = floats[0], floats[1]
     son = 1 if t >= switch else 0
@@ -334,9 +459,6 @@ def step(t, bus, x, xn, ints, floats,
         nev = 0 if kind == 0 else M * Q
         base = off + M * n + nev
         vali = np.empty((M, Q))
-        key = 0
-        code = 0          # base 3 per observer: quiet, fired, settled
-        w3 = 1
         for m in range(M):
             best = -np.inf
             for q in range(Q):
@@ -349,32 +471,13 @@ def step(t, bus, x, xn, ints, floats,
                 if v * iJinv[m, q] > best:
                     best = v * iJinv[m, q]
             bus[iout[m]] = best
-            fired = x[base + m] >= iev[2]
-            bus[iout[M + m]] = 1.0 if fired else 0.0
-            if fired:
-                key |= 1 << m
-                code += w3
-                if x[base + M + m] >= iev[3]:
-                    key |= 1 << (M + m)
-                    code += w3
-            w3 *= 3
-        if x[base + 2 * M] >= iev[2]:
-            key |= 1 << (2 * M)
-            code += w3
-        if idec.shape[0]:
-            # Every pattern decided beforehand (the exported table).
-            bus[iout[2 * M]] = idec[code, 0]
-            bus[iout[2 * M + 1]] = idec[code, 1]
-        else:
-            found = -1
-            for k in range(dec_keys.size):
-                if dec_keys[k] == key:
-                    found = k
-                    break
-            if found < 0:
-                return key
-            bus[iout[2 * M]] = dec_vals[found, 0]
-            bus[iout[2 * M + 1]] = dec_vals[found, 1]
+            bus[iout[M + m]] = 1.0 if x[base + m] >= iev[2] else 0.0
+        code, status = refined_decision(
+            x[base:base + M], x[base + M:base + 2 * M], x[base + 2 * M],
+            iev[2], iev[3], iev[5] > 0.5, icsize, icmask, icsees, icweight,
+            (1 << p) - 1, iev[4])
+        bus[iout[2 * M]] = code
+        bus[iout[2 * M + 1]] = status
     # -- estimator and PI observer outputs (per decided set)
     if ints[11]:
         _estimator_out(ints[12], bus, x, ePhi, ein, eout, eCx, eCw, eC0,
@@ -447,7 +550,6 @@ def step(t, bus, x, xn, ints, floats,
     off = ints[20]
     xn[off:off + nxc] = mv(cPhi[0, 0, 0], x[off:off + nxc]) + \
         mv(cGam[0, 0, 0], _with_one(wc))
-    return -1
 
 
 @_jit
@@ -509,14 +611,14 @@ def plant_rhs(M, As, Bs, as_, D, tab, grid, x, u, d, s):
 
 
 @_jit
-def run(k0, K, t0, rec, xs, xp, bus, outs, srec, prec,
+def run(K, t0, rec, xs, xp, bus, outs, srec, prec,
         pM, pNx, pNc, ptab, pgrid, pAs, pBs, pas, pD, pu, pdsrc, py,
         pswitch, gain, off, Fw, W, sy, src_idx, src, *stack):
-    """Steps k0..K of the sampled-data loop (plant by RK4 between
-    samples); returns (next step, -1) or (step, undecided pattern)."""
+    """Steps 0..K of the sampled-data loop (plant by RK4 between
+    samples)."""
     Ts = stack[1][0]
     xn = np.empty_like(xs)
-    for k in range(k0, K + 1):
+    for k in range(K + 1):
         t = t0 + k * Ts
         hp = grades(ptab, pgrid, xp[int(pgrid[2])])
         y = output_map(pNx, pNc, hp, xp)
@@ -527,9 +629,7 @@ def run(k0, K, t0, rec, xs, xp, bus, outs, srec, prec,
             bus[sy[j]] = ym[j]
         for j in range(src_idx.size):
             bus[src_idx[j]] = src[2 * k, j]
-        code = step(t, bus, xs, xn, *stack)
-        if code >= 0:
-            return k, code
+        step(t, bus, xs, xn, *stack)
         if rec[k] >= 0:
             outs[:, rec[k]] = bus
             srec[:, rec[k]] = xs
@@ -556,26 +656,21 @@ def run(k0, K, t0, rec, xs, xp, bus, outs, srec, prec,
                        xp + Ts * k3, u, d3, s3)
         xp[:] = xp + (Ts / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         xs[:] = xn
-    return K + 1, -1
 
 
 @_jit
-def run_stack(k0, t0, inputs, in_idx, out_idx, outs, xs, bus, *stack):
+def run_stack(t0, inputs, in_idx, out_idx, outs, xs, bus, *stack):
     """The stack alone over rows of inputs (measurements, references),
-    the bus entries out_idx of each step into the rows of outs: steps
-    k0.. ; returns (next step, -1) or (step, undecided pattern)."""
+    the bus entries out_idx of each step into the rows of outs."""
     Ts = stack[1][0]
     xn = np.empty_like(xs)
-    for k in range(k0, inputs.shape[0]):
+    for k in range(inputs.shape[0]):
         for j in range(in_idx.size):
             bus[in_idx[j]] = inputs[k, j]
-        code = step(t0 + k * Ts, bus, xs, xn, *stack)
-        if code >= 0:
-            return k, code
+        step(t0 + k * Ts, bus, xs, xn, *stack)
         for j in range(out_idx.size):
             outs[k, j] = bus[out_idx[j]]
         xs[:] = xn
-    return inputs.shape[0], -1
 
 
 
@@ -592,7 +687,8 @@ SPEC = {
             ('in_idx', 1, _I), ('out_idx', 1, _I), ('Nx', 3, _F),
             ('Nc', 2, _F), ('table', 2, _F), ('grid', 1, _F), ('R', 3, _F),
             ('Hu', 3, _F), ('kept', 2, _F), ('J', 2, _F), ('Jinv', 2, _F),
-            ('ev', 1, _F), ('enable_idx', 1, _I), ('decisions', 2, _I)],
+            ('ev', 1, _F), ('enable_idx', 1, _I), ('csize', 1, _I),
+            ('cmask', 1, _I), ('csees', 2, _I), ('cweight', 2, _F)],
     'est': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
             ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
             ('grid', 1, _F), ('Cx', 3, _F), ('Cw', 3, _F), ('C0', 2, _F),
@@ -625,27 +721,16 @@ def pack(arrays, meta):
                     dtype=np.int64)
     st = meta.get('switch_time')
     floats = np.array([meta['sample_time'], np.inf if st is None else st])
-    return dict(ints=ints, floats=floats, arrays=args,
-                dec_keys=np.zeros(0, dtype=np.int64),
-                dec_vals=np.zeros((0, 2), dtype=np.int64))
+    return dict(ints=ints, floats=floats, arrays=args)
 
 
-def step_once(P, in_idx, u_idx, diag_idx, nbus, x, ins, t, decide=None):
-    """One sample from packed arrays: (next state, control, diagnosis).
-    A firing pattern without a decision goes to `decide` (or raises)."""
+def step_once(P, in_idx, u_idx, diag_idx, nbus, x, ins, t):
+    """One sample from packed arrays: (next state, control, diagnosis)."""
     bus = np.zeros(nbus)
     bus[in_idx] = ins
     xn = np.empty_like(x)
-    while True:
-        code = step(float(t), bus, x, xn, P['ints'], P['floats'],
-                    *P['arrays'], P['dec_keys'], P['dec_vals'])
-        if code < 0:
-            return xn, bus[u_idx].copy(), bus[diag_idx].copy()
-        if decide is None:
-            raise RuntimeError(f"firing pattern {code} has no decision in "
-                               f"the gains (a bank of more than 12 "
-                               f"observers)")
-        decide(code)
+    step(float(t), bus, x, xn, P['ints'], P['floats'], *P['arrays'])
+    return xn, bus[u_idx].copy(), bus[diag_idx].copy()
 
 
 class Gains:

@@ -225,16 +225,8 @@ def simulate_sampled(loop, T, X0, U=None, params=None, sample_time=0.001,
             float(pa['switch']), gain, off, Fw, W,
             np.array([pos[s] for s in sens.output_labels], dtype=np.int64),
             src_idx, src)
-    k = 0
-    while k <= K:
-        # The kernel stops before changing anything at a step whose firing
-        # pattern has no decision yet (xs, xp are updated in place).
-        k, code = _kernel.run(k, K, float(T[0]), *head, P['ints'],
-                              P['floats'], *P['arrays'], P['dec_keys'],
-                              P['dec_vals'])
-        if code < 0:
-            break
-        stack._decide(code)
+    _kernel.run(K, float(T[0]), *head, P['ints'], P['floats'],
+                *P['arrays'])
     states = np.zeros((loop.nstates, T.size))
     states[pidx] = prec
     states[stack.arrays['stack.loop_state_idx']] = srec

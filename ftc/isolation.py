@@ -44,7 +44,15 @@ seconds after the enable input rose (the detector's alarm):
 * for `settle` seconds after an observer fires, the quiet ones do not
   count yet (the others may be about to fire on the same fault): only
   the sensors every smallest explanation shares are named
-  (``confirming``).
+  (``confirming``);
+* a decision refines the last set decided (``refine``): while some set
+  that contains it explains the firing and no quiet observer surely
+  rules that set out, only such sets are candidates.  Faults persist, so
+  a sensor once decided stays named, and {V} grows to {V, h} instead of
+  giving way to a smaller set that a slow fault's absorbed residuals
+  happen to leave consistent.  The block needs no memory for this: its
+  clocks (when each observer fired, when the bank became ready) hold the
+  firing history, and the decision replays it.
 
 A V fault makes the observers that keep V fire; {V} is then the one
 smallest set they all see.  An h fault joining later makes the observers
@@ -64,6 +72,7 @@ import numpy as np
 
 import design as _design
 
+from . import _kernel
 from .detection import _check_model, _measurements, _premise_source
 from .residuals import Evaluation, residual_memo
 
@@ -77,10 +86,6 @@ STATUS = {0: 'waiting', 1: 'decided',
 
 @functools.lru_cache(maxsize=32)
 def _candidates(kept, shape, nfaults, expect):
-    """The candidate sets of a bank, built once per signature (the block
-    calls the decision at every output evaluation): their sizes, codes,
-    which observers see them, and each quiet observer's weight against
-    them.  Arguments are bytes, so that they can key the cache."""
     kept = np.frombuffer(kept, dtype=bool).reshape(shape)
     expect = np.frombuffer(expect, dtype=float).reshape(shape)
     p = shape[1]
@@ -91,11 +96,42 @@ def _candidates(kept, shape, nfaults, expect):
         member[c, list(s)] = True
     sees = (member.astype(int) @ kept.T.astype(int)) > 0        # C, M
     weight = np.max(member[:, None, :] * expect[None], axis=2)   # C, M
-    return member.sum(axis=1), member @ (1 << np.arange(p)), sees, weight
+    out = (member.sum(axis=1).astype(np.int64),
+           (member @ (1 << np.arange(p))).astype(np.int64), sees, weight)
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
+def candidate_sets(kept, nfaults, expected=None):
+    """The candidate faulty sets of a bank, as the decision reads them.
+
+    Parameters
+    ----------
+    kept : array_like of bool, shape (M, p)
+    nfaults : int
+    expected : array_like, shape (M, p), optional
+        As in `structure_decision` (`kept` by default).
+
+    Returns
+    -------
+    size, code : ndarray of int, shape (C,)
+        Every set of 1 to `nfaults` sensors: its size and `set_mask` code.
+    sees : ndarray of bool, shape (C, M)
+        Whether observer m keeps a sensor of set c.
+    weight : ndarray, shape (C, M)
+        How surely observer m fires on set c: its largest expectation
+        over the set's sensors, capped at 1.
+    """
+    kept = np.ascontiguousarray(kept, dtype=bool)
+    expect = kept.astype(float) if expected is None else np.clip(
+        np.asarray(expected, dtype=float), 0.0, 1.0) * kept
+    return _candidates(kept.tobytes(), kept.shape, int(nfaults),
+                       np.ascontiguousarray(expect).tobytes())
 
 
 def structure_decision(fired, kept, ready, nfaults, expected=None,
-                       settled=None, margin=0.25):
+                       settled=None, margin=0.25, decided=None):
     """The decided set from the firing pattern, over a time axis.
 
     Parameters
@@ -124,6 +160,15 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
         How much less contradicted (in observers' worth of evidence) the
         chosen candidate must be than any other of its size; closer ones
         are ambiguous, and only their common sensors are named.
+    decided : array_like of int, shape (T,), optional
+        The set last decided before time k (its code, 0 for none): a
+        decision is a refinement of it.  While some set that contains it
+        explains the firing and no quiet observer surely rules that set
+        out, only such sets are candidates, so a sensor once decided
+        stays named (faults persist) and the decision grows from {V} to
+        {V, h}; otherwise it is reconsidered from the firing alone.  The
+        block replays its firing history to know it
+        (``ftc._kernel.refined_decision``).
 
     Returns
     -------
@@ -165,48 +210,24 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
     ready = np.asarray(ready, dtype=bool).reshape(-1)
     settled = fired if settled is None else \
         np.asarray(settled, dtype=bool) & fired
-    M, p = kept.shape
-    expect = kept.astype(float) if expected is None else np.clip(
-        np.asarray(expected, dtype=float), 0.0, 1.0) * kept
-    size, masks, sees, weight = _candidates(
-        kept.tobytes(), kept.shape, int(nfaults), expect.tobytes())
-    big = float(nfaults + 1)
-    full = (1 << p) - 1
-
-    def common(chosen):
-        return np.bitwise_and.reduce(
-            np.where(chosen, masks[:, None], full), axis=0)
-
-    # Consistent: every fired observer sees the set; the smallest such
-    # sets explain the firing with the fewest faults.
-    consistent = np.all(sees[:, :, None] | ~fired[None], axis=1)  # C, T
-    smallest = np.where(consistent, size[:, None], big).min(axis=0)
-    core = common(consistent & (size[:, None] == smallest[None]))
-    # Contradictions: quiet observers that should have fired, weighed by
-    # how surely they would have.  One that surely would have (weight 1)
-    # rules a candidate out, unless it rules out all; a sum of unsure
-    # ones only ranks, so that a sensor no observer sees well is never
-    # preferred for being seen by none.
-    quiet = (~fired).astype(float)
-    against = weight @ quiet                                     # C, T
-    ruled_out = (weight >= 1.0 - 1e-9).astype(float) @ quiet > 0
-    pool = consistent & ~ruled_out
-    pool = np.where(pool.any(axis=0)[None], pool, consistent)
-    least = np.where(pool, size[:, None], big).min(axis=0)
-    pool &= size[:, None] == least[None]
-    best = np.where(pool, against, np.inf).min(axis=0)
-    chosen = pool & (against < best[None] + max(margin, 1e-9))
-    # While a fired observer has not settled, the quiet ones are not yet
-    # evidence: only what every smallest explanation shares is named.
-    pending = np.any(fired & ~settled, axis=0)
-    some = consistent.any(axis=0)
-    status = np.where(~ready | ~fired.any(axis=0), 0,
-                      np.where(~some, 2, np.where(
-                          pending, 4,
-                          np.where(chosen.sum(axis=0) == 1, 1, 3))))
-    mask = np.where(status == 4, core, np.where(
-        (status == 1) | (status == 3), common(chosen), 0))
-    return mask.astype(int), status.astype(int)
+    last = np.zeros(ready.shape, dtype=np.int64) if decided is None else \
+        np.broadcast_to(np.asarray(decided, dtype=np.int64).reshape(-1),
+                        ready.shape)
+    cand = candidate_sets(kept, nfaults, expected)
+    full = (1 << kept.shape[1]) - 1
+    mask = np.zeros(ready.shape, dtype=int)
+    status = np.zeros(ready.shape, dtype=int)
+    memo = {}
+    for k in range(ready.size):
+        # The patterns change a few times per run: each is decided once.
+        f, s = fired[:, k], settled[:, k]
+        key = (f.tobytes(), s.tobytes(), bool(ready[k]), int(last[k]))
+        if key not in memo:
+            memo[key] = _kernel.bank_decision(
+                np.ascontiguousarray(f), np.ascontiguousarray(s),
+                bool(ready[k]), int(last[k]), *cand, full, float(margin))
+        mask[k], status[k] = memo[key]
+    return mask, status
 
 
 def _thresholds(observers, thresholds, p):
@@ -251,7 +272,8 @@ def _thresholds(observers, thresholds, p):
 
 def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
                               tau=1.0, hold=1.0, settle=None,
-                              decision_margin=0.25, measurements=None, premise='estimate',
+                              decision_margin=0.25, refine=True,
+                              measurements=None, premise='estimate',
                               enable=None, signatures=None, prefix='iso',
                               name='isolation'):
     """Isolation bank block: residuals, thresholds and the set decision.
@@ -280,6 +302,11 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         sensors common to every smallest explanation are named.
     decision_margin : float, optional
         `structure_decision`'s ``margin``.
+    refine : bool, optional
+        Each decision refines the last set decided (`structure_decision`'s
+        ``decided``), so a sensor once decided stays named while a set
+        containing it explains the firing (default); False decides every
+        instant from its firing pattern alone.
     premise : {'estimate', 'measurement'}, optional
         Grades from each observer's estimate, or from the measurements
         (C = I); with measurements, each observer reads its kept sensors
@@ -434,29 +461,40 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         k_ = kept.reshape(kept.shape + (1,) * (E.ndim - 2))
         return np.sqrt((E * E * k_).sum(axis=1, keepdims=True))
 
-    decided = {}
+    cand = candidate_sets(kept, bank.nfaults, expected)
+    full = (1 << p) - 1
+    decisions = {}
+
+    def decide(evidence, age, enabled):
+        # The decision at each time from the clocks (`_kernel`'s law).
+        # Between two events the firing history is the same and so is the
+        # decision: it is keyed by the pattern and the events' order,
+        # which the clocks' offsets from the enable clock fix.
+        fired = evidence >= hold
+        settled = fired & (age >= settle)
+        ready = enabled >= hold
+        mask = np.zeros(enabled.shape, dtype=int)
+        status = np.zeros(enabled.shape, dtype=int)
+        for k in np.flatnonzero(fired.any(axis=0) & ready):
+            f = fired[:, k]
+            key = (f.tobytes(), settled[:, k].tobytes(), tuple(np.round(
+                (age[f, k] - enabled[k]), 9)))
+            if key not in decisions:
+                decisions[key] = _kernel.refined_decision(
+                    np.ascontiguousarray(evidence[:, k]),
+                    np.ascontiguousarray(age[:, k]), float(enabled[k]),
+                    float(hold), settle, bool(refine), *cand, full,
+                    float(decision_margin))
+            mask[k], status[k] = decisions[key]
+        return mask, status
 
     def law(raw, filt, evidence, age, enabled):
         # The block's output law over a trailing time axis: evaluated
         # residuals against thresholds, latched firing, the decision.
         val = ev.value(filt, raw) if nev else raw
         ratio = np.max(val * Jinv[:, :, None], axis=1)              # M, T
-        fired = evidence >= hold
-        settled, ready = fired & (age >= settle), enabled >= hold
-        if fired.shape[1] == 1:
-            # One instant (every output call of a simulation): the
-            # decision depends only on these patterns, which change a few
-            # times per run, so each is decided once.
-            key = (fired.tobytes(), settled.tobytes(), ready.tobytes())
-            if key not in decided:
-                decided[key] = structure_decision(
-                    fired, kept, ready, bank.nfaults, expected,
-                    settled=settled, margin=decision_margin)
-            return (ratio, fired) + decided[key]
-        mask, status = structure_decision(
-            fired, kept, ready, bank.nfaults, expected, settled=settled,
-            margin=decision_margin)
-        return ratio, fired, mask, status
+        mask, status = decide(evidence, age, np.asarray(enabled, float))
+        return ratio, evidence >= hold, mask, status
 
     Cc = model._C_common
 
@@ -572,6 +610,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     blk.reconstruction, blk.input_gain, blk.kept = R, Hu, kept
     blk.expected, blk.nfaults, blk.margin = expected, bank.nfaults, \
         decision_margin
+    blk.refine = bool(refine)
     blk.per_channel, blk.enable = per_channel, enable
     blk.sensor_labels = bank.labels
     blk.thresholds = J

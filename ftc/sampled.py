@@ -22,8 +22,8 @@ in its inputs: the gain of eq. 92 multiplies the disturbance estimate by
 the error), the estimators' outputs per decided set.  What is left to this
 module is what the blocks compute in their output functions: residuals
 from the fuzzy model's output map, their evaluation, the threshold tests,
-the evidence clocks, and the decision, which is `ftc.structure_decision`
-itself.
+the evidence clocks, and the decision, which is the block's own law
+(`ftc.structure_decision`, written once in ``ftc._kernel``).
 
 **Discretisation** (departure D33, docs/departures.md).  Per rule pair and
 per mode (structure off/on, standby/live), exact zero-order hold of the
@@ -31,11 +31,10 @@ affine law: ``x+ = Phi_ij x + Gamma_ij w`` with ``[Phi Gamma] =
 expm([[A B], [0 0]] Ts)``, blended with the grades at the sample; inputs,
 grades and the structure's activation are held over the sample.  The
 evaluation filters are exact for the held residual; the alarm and
-evidence clocks add Ts per sample in alarm.  The bank's decision of every
-firing pattern (each observer quiet, fired, or fired and settled, and
-whether the bank is ready) is tabulated once by `ftc.structure_decision`,
-so the step looks it up (a bank of more than 12 observers decides new
-patterns as they come).  The grades are read from a
+evidence clocks add Ts per sample in alarm.  The bank's candidate sets
+(which observers see each, how surely each would fire on it) are arrays
+of the stack, and the step decides from them and the clocks as the block
+does.  The grades are read from a
 table over the premise variable, linearly interpolated (its largest error
 is `SampledStack.grade_error`).  An exact hold keeps each observer's own
 stability (a pair's ``Phi_ij`` has a spectral radius below 1 exactly when
@@ -63,7 +62,7 @@ from scipy.linalg import expm
 import fuzzyt2
 
 from . import _kernel
-from .isolation import structure_decision
+from .isolation import candidate_sets
 
 __all__ = ['sample_stack', 'SampledStack', 'load_stack',
            'create_sampled_iosystem', 'grade_table', 'SampleTimeError',
@@ -522,26 +521,6 @@ def _estimator_out(blk, clock):
 
 # -- the stack --------------------------------------------------------------------
 
-#: Banks of up to this many observers get their decisions as a table.
-_TABLE_OBSERVERS = 12
-
-
-def _decision_table(kept, expected, nfaults, margin):
-    """`structure_decision` of every firing pattern, in one vectorised
-    call: row ``sum_m s_m 3^m + ready 3^M`` (s_m = 0 quiet, 1 fired, 2
-    fired and settled) holds (mask, status).  The step then looks the
-    decision up, and an embedded implementation needs no decision logic."""
-    M = kept.shape[0]
-    codes = np.arange(2 * 3 ** M)
-    digits = (codes[None, :] // 3 ** np.arange(M)[:, None]) % 3
-    fired, settled = digits >= 1, digits == 2
-    ready = codes >= 3 ** M
-    mask, status = structure_decision(fired, kept, ready, int(nfaults),
-                                      expected, settled=settled,
-                                      margin=float(margin))
-    return np.stack([mask, status], axis=1).astype(np.int64)
-
-
 def _threshold_law(J):
     """(epsilon, c, lambda) of J(t) = epsilon + c exp(-lambda t / 2)."""
     if hasattr(J, 'epsilon') and hasattr(J, 'J0'):
@@ -607,26 +586,7 @@ class SampledStack:
         self._in_idx = a['stack.input_idx']
         self._u_idx = a['stack.control_idx']
         self._diag_idx = a['stack.diagnosis_idx']
-        self._decisions = {}
         self._pack = _kernel.pack(a, meta)
-
-    # The decision of each firing pattern, by structure_decision itself.
-    def _decide(self, key):
-        a = self.arrays
-        M = a['iso.kept'].shape[0]
-        fired = np.array([(key >> m) & 1 for m in range(M)], bool)[:, None]
-        settled = np.array([(key >> (M + m)) & 1 for m in range(M)],
-                           bool)[:, None]
-        ready = np.array([(key >> (2 * M)) & 1], bool)
-        expected = a['iso.expected'] if a['iso.expected'].size else None
-        mask, status = structure_decision(
-            fired, a['iso.kept'] > 0.5, ready, int(self.meta['nfaults']),
-            expected, settled=settled, margin=float(self.meta['margin']))
-        self._decisions[key] = (int(mask[0]), int(status[0]))
-        keys = np.array(sorted(self._decisions), dtype=np.int64)
-        vals = np.array([self._decisions[k] for k in keys], dtype=np.int64)
-        self._pack['dec_keys'], self._pack['dec_vals'] = keys, \
-            vals.reshape(-1, 2)
 
     def initial_state(self, X0):
         """The stack's state from an initial state of its loop.
@@ -688,7 +648,7 @@ class SampledStack:
                                  f"{len(self.input_labels) - p} entries")
         return _kernel.step_once(self._pack, self._in_idx, self._u_idx,
                                  self._diag_idx, len(self.bus_labels), x,
-                                 ins, t, self._decide)
+                                 ins, t)
 
     def run(self, y_measured, t0=0.0, reference=None, state=None):
         """Many samples of the stack at once (one compiled loop).
@@ -745,15 +705,9 @@ class SampledStack:
         out_idx = np.concatenate([self._u_idx, self._diag_idx])
         outs = np.zeros((N, out_idx.size))
         bus = np.zeros(len(self.bus_labels))
-        P, k = self._pack, 0
-        while k < N:
-            k, code = _kernel.run_stack(k, float(t0), ins, self._in_idx,
-                                        out_idx, outs, x, bus, P['ints'],
-                                        P['floats'], *P['arrays'],
-                                        P['dec_keys'], P['dec_vals'])
-            if code < 0:
-                break
-            self._decide(code)
+        P = self._pack
+        _kernel.run_stack(float(t0), ins, self._in_idx, out_idx, outs, x,
+                          bus, P['ints'], P['floats'], *P['arrays'])
         m = self._u_idx.size
         return x, outs[:, :m], outs[:, m:]
 
@@ -768,8 +722,8 @@ class SampledStack:
         (on the block's inputs and a trailing 1), the rule ``pairs``
         (``(i, -1)``: rule i with weight h_i), the grade ``table`` over
         the premise ``grid`` (first value, step, state index), the
-        output maps ``Nx``, ``Nc``, the thresholds, the bank's
-        ``decisions`` (row ``sum_m s_m 3^m + ready 3^M``), the
+        output maps ``Nx``, ``Nc``, the thresholds, the bank's candidate
+        sets (``csize``, ``cmask``, ``csees``, ``cweight``), the
         estimators' output maps per decided-set code and the controller's
         law (``c``, ``L``, quadratic terms ``qab``, ``qv``); ``in_idx``
         and ``out_idx`` place each block's inputs and outputs on the bus
@@ -1009,13 +963,17 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
         arrays['iso.expected'] = np.zeros((0, 0)) if iso.expected is None \
             else iso.expected
         arrays['iso.ev'] = np.array([_EVAL[ev.kind], math.exp(-Ts / ev.tau),
-                                     iso.hold, iso.settle])
+                                     iso.hold, iso.settle, iso.margin,
+                                     float(iso.refine)])
         arrays['iso.enable_idx'] = np.array(
             [pos[iso.enable] if iso.enable else -1], dtype=np.int64)
-        meta.update(nfaults=int(iso.nfaults), margin=float(iso.margin))
-        if M <= _TABLE_OBSERVERS:
-            arrays['iso.decisions'] = _decision_table(
-                iso.kept, iso.expected, iso.nfaults, iso.margin)
+        meta.update(nfaults=int(iso.nfaults), margin=float(iso.margin),
+                    refine=bool(iso.refine))
+        size, masks, sees, weight = candidate_sets(
+            iso.kept, iso.nfaults, iso.expected)
+        arrays['iso.csize'], arrays['iso.cmask'] = size, masks
+        arrays['iso.csees'], arrays['iso.cweight'] = sees.astype(np.int64), \
+            weight
         ints.update(iso_on=1, iso_measured=int(iso.premise == 'measurement'),
                     iso_off=offsets['isolation'], iso_n=n,
                     iso_nu=model.ninputs, iso_perch=int(iso.per_channel))

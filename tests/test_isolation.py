@@ -109,6 +109,114 @@ def test_quiet_observers_count_only_once_the_fired_ones_settle():
     assert ftc.STATUS[status[0]] == 'confirming' and mask[0] == 0
 
 
+def _absorbing_bank():
+    # Bank of pairs over 5 sensors whose observers that ignore q (4)
+    # track V: a slow V fault may leave them quiet (score 0.5).
+    sets, kept = _bank(5, 2)
+    expected = kept.astype(float)
+    for row, s in enumerate(sets):
+        if 4 in s:
+            expected[row, 0] = 0.5
+    return sets, kept, expected
+
+
+def test_a_decided_sensor_stays_named_while_a_set_with_it_explains():
+    sets, kept, expected = _absorbing_bank()
+    # Only the observers that keep q have fired: {q} alone explains that,
+    # but V was decided before (its fault has not gone away) and {V, q}
+    # explains it too, unrefuted (the quiet observers only may have
+    # fired on V).
+    fired = kept[:, [4]].any(axis=1)[:, None]
+    alone = ftc.structure_decision(fired, kept, [True], 2, expected)
+    after_v = ftc.structure_decision(fired, kept, [True], 2, expected,
+                                     decided=[ftc.set_mask((0,))])
+    assert ftc.mask_set(alone[0][0]) == (4,)
+    assert ftc.mask_set(after_v[0][0]) == (0, 4) and after_v[1][0] == 1
+    # An observer that ignores V and q fires: no set with V is left
+    # within two faults that explains it, and V is reconsidered.
+    fired2 = fired.copy()
+    fired2[sets.index((0, 4)), 0] = True
+    mask, status = ftc.structure_decision(fired2, kept, [True], 2, expected,
+                                          decided=[ftc.set_mask((0,))])
+    assert 0 not in ftc.mask_set(mask[0])
+    # A quiet observer that surely fires on V refutes it as well.
+    sure = kept.astype(float)
+    mask, status = ftc.structure_decision(fired, kept, [True], 2, sure,
+                                          decided=[ftc.set_mask((0,))])
+    assert ftc.mask_set(mask[0]) == (4,)
+
+
+def _replay(evidence, age, enabled, hold, settle, refine, kept, expected,
+            margin=0.25):
+    from ftc import _kernel
+    from ftc.isolation import candidate_sets
+    return _kernel.refined_decision(
+        np.asarray(evidence, float), np.asarray(age, float), float(enabled),
+        hold, settle, refine, *candidate_sets(kept, 2, expected),
+        (1 << kept.shape[1]) - 1, margin)
+
+
+def test_the_block_replays_its_firing_history_from_its_clocks():
+    sets, kept, expected = _absorbing_bank()
+    hold, settle = 1.0, 2.0
+    # The alarm rose 10 s ago.  8 s ago the observers that keep both V and
+    # q fired (a V fault: the quiet ones that keep q would surely have
+    # fired on q, so {V} was decided); 3 s ago the other observers that
+    # keep q fired.  Those that keep V but not q absorb the slow V fault.
+    v_obs, q_obs = kept[:, 0], kept[:, 4]
+    age = np.where(v_obs & q_obs, 8.0, np.where(q_obs, 3.0, 0.0))
+    evidence = np.where(q_obs, hold + age, 0.0)
+    # From the present pattern alone, {q} is the smallest explanation.
+    assert _replay(evidence, age, 10.0, hold, settle, False, kept,
+                   expected) == (ftc.set_mask((4,)), 1)
+    # The history decided {V} first; {V, q} refines it.
+    code, status = _replay(evidence, age, 10.0, hold, settle, True, kept,
+                           expected)
+    assert (ftc.mask_set(code), status) == ((0, 4), 1)
+    # 1 s after the q observers fired they have not settled: V stays
+    # named, and q too, since the only set with V that explains the new
+    # firing has q (without the history: q alone).
+    code, status = _replay(evidence - 2.0, age - 2.0, 8.0, hold, settle,
+                           True, kept, expected)
+    assert (ftc.mask_set(code), ftc.STATUS[status]) == ((0, 4), 'confirming')
+    assert ftc.mask_set(_replay(evidence - 2.0, age - 2.0, 8.0, hold, settle,
+                                False, kept, expected)[0]) == (4,)
+
+
+@given(data=st.data())
+def test_the_replay_equals_deciding_sample_by_sample(data):
+    # Random firing histories on a time grid: the decision that each
+    # sample takes from the set last decided (structure_decision's
+    # `decided`) equals the block's replay of its clocks at the end.
+    sets, kept, expected = _absorbing_bank()
+    M, dt, hold, settle = len(sets), 0.5, 1.0, 1.0
+    steps = 24
+    on = data.draw(st.integers(0, 4))
+    fire = [data.draw(st.one_of(st.none(), st.integers(on + 2, steps - 1)))
+            for _ in range(M)]
+    last, decided = 0, []
+    for k in range(steps):
+        t = k * dt
+        fired = np.array([f is not None and f <= k for f in fire])
+        settled = np.array([f is not None and (k - f) * dt >= settle
+                            for f in fire])
+        ready = k >= on and (k - on) * dt >= hold
+        mask, status = ftc.structure_decision(
+            fired[:, None], kept, [ready], 2, expected,
+            settled=settled[:, None], decided=[last])
+        if status[0] == 1:
+            last = int(mask[0])
+        decided.append((int(mask[0]), int(status[0])))
+    k = steps - 1
+    age = np.array([(k - f) * dt if f is not None and f <= k else 0.0
+                    for f in fire])
+    evidence = np.array([hold if f is not None and f <= k else 0.0
+                         for f in fire])
+    enabled = (k - on) * dt
+    assert _replay(evidence, age, enabled, hold, settle, True, kept,
+                   expected) == decided[-1]
+
+
 @pytest.fixture(scope='module')
 def bank():
     model = four_sensor_model()
