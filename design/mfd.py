@@ -53,7 +53,7 @@ def _premise_axes(sys, region):
         raise TypeError("'sys' must be an IT2TSSystem: the design uses its "
                         "membership functions")
     used = []
-    for rule, premise in zip(sys.rules, sys._premise):
+    for rule, premise in zip(sys.rules, sys.premises):
         for var, _ in premise:
             if not isinstance(var, int):
                 raise ValueError(

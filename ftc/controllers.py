@@ -87,7 +87,7 @@ def create_fuzzy_controller_iosystem(
             nominal.gains:
         raise TypeError("'nominal' must be a nominal_controller result")
     n, p, r = model.nstates, model.noutputs, model.nrules
-    m = model._nu
+    m = model.ncontrols
     if p != n or not all(np.allclose(rule.C, np.eye(n))
                          for rule in model.rules):
         raise ValueError("the fuzzy controller needs outputs that measure "
@@ -110,8 +110,7 @@ def create_fuzzy_controller_iosystem(
     A = np.stack([rule.A for rule in model.rules])
     B = np.stack([rule.B for rule in model.rules])
     structure = model.structure
-    A_s = structure.A_s if structure is not None else np.zeros((n, n))
-    B_s = model._B_s if structure is not None else np.zeros((n, m))
+    A_s, B_s, _ = model.structure_matrices
     pinv = {s: np.stack([np.linalg.pinv(B[i] + s * B_s) for i in range(r)])
             for s in (0.0, 1.0)}
     G = Gamma1 @ P

@@ -178,7 +178,7 @@ def create_detection_iosystem(
     def _residual(t, x, u):
         xhat = estimate(x, u[nu:])
         h = model.grades(u[nu:] if measured else xhat)
-        yhat = model._output(t, xhat, u[:nu], None, h=h)
+        yhat = model.fast_output(t, xhat, u[:nu], None, h=h)
         return h, yhat - u[nu:], xhat
 
     memo = residual_memo(_residual, model, nu)
@@ -193,7 +193,7 @@ def create_detection_iosystem(
 
     def upd(t, x, u, params):
         h, e, xhat = residual(t, x, u, params)
-        f = model._dynamics(t, xhat, u[:nu], params, h=h)
+        f = model.fast_dynamics(t, xhat, u[:nu], params, h=h)
         dx = (f if Tu is None else Tu @ f) + (h @ Hflat).reshape(n, p) @ e
         c = components(e)
         parts = [dx, ev.derivative(x[n:n + nev], c)]
@@ -207,7 +207,7 @@ def create_detection_iosystem(
         return np.concatenate([[math.sqrt(e @ e), rev, Jt, 1.0 if on else
                                 0.0, 1.0 if x[-1] > 0 else 0.0], xhat])
 
-    Cc = model._C_common
+    Cc = model.common_output_matrix
 
     def bulk(T, X, U, params):
         # The outputs at all times at once (the fused path's bulk pass).

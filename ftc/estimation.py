@@ -163,8 +163,8 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
         rho_lo = rho_hi = 0.0
     Fau = Cau[:, :, n:]                                           # K,p,k
     structure = model.structure
-    Bs = model._B_s if structure is not None else np.zeros((n, nu))
-    Mab = model._M[:, :, n:]                                      # r,n,nu+1
+    Bs = model.structure_matrices.B
+    Mab = model.rule_matrices[:, :, n:]                           # r,n,nu+1
     meas = _measurements(model, measurements)
     sensors = list(sensors) if sensors is not None else [
         m[3:] if m.startswith('ym_') else m for m in meas]
@@ -262,13 +262,13 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             K, ex, ex)
         B_ = np.matmul(h[:, None, :], BB_f if live else BB_0).reshape(
             K, ex, p + nu + 1)
-        s = model._activation(t, u, params) if structure is not None \
+        s = model.activation(t, u, params) if structure is not None \
             else 0.0
         if s:
             A_ = A_ + s * AS
             B_ = B_ + s * BS
         dX = np.matmul(A_, X[:, :, None])[:, :, 0] + B_ @ ext
-        for i, g in model._g:
+        for i, g in model.nonlinear_terms:
             gv = np.stack([np.asarray(g(xk, t), dtype=float)
                            for xk in xhat])
             dX[:, iN] += h[:, i:i + 1] * np.matmul(U, gv[:, :, None])[:, :, 0]

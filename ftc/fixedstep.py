@@ -31,20 +31,21 @@ def _plant_arrays(plant, params):
         raise NotImplementedError(
             "simulate_sampled: the fixed-step runner integrates an IT2 T-S "
             "plant (plant.model); use ftc.simulate for other plants")
-    if any(np.any(r.D) for r in model.rules) or model._g:
+    if any(np.any(r.D) for r in model.rules) or model.nonlinear_terms:
         raise NotImplementedError("simulate_sampled: the plant model has "
                                   "feedthrough D_i or nonlinear terms g_i")
-    n, m = model.nstates, model._nu
+    n, m = model.nstates, model.ncontrols
     tab = grade_table(model)
-    st = model.structure
+    # Writable copies: the compiled kernel is typed (and cached) for
+    # writable arrays, and the model's views are read-only.
+    As, Bs, as_ = (np.array(a) for a in model.structure_matrices)
     ts = _switch_time(model, params)
+    N = np.array(model.output_matrices)
     return dict(
-        M=model._M, Nx=model._N[:, :, :n], Nc=model._N[:, :, -1],
+        M=np.array(model.rule_matrices), Nx=N[:, :, :n], Nc=N[:, :, -1],
         table=tab['table'], grid=np.array([tab['z0'], tab['dz'],
                                            tab['index']]),
-        As=st.A_s if st is not None else np.zeros((n, n)),
-        Bs=model._B_s if st is not None else np.zeros((n, m)),
-        as_=st.a_s if st is not None else np.zeros(n),
+        As=As, Bs=Bs, as_=as_,
         D=plant.D, switch=np.inf if ts is None else ts), m
 
 

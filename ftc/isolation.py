@@ -406,7 +406,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     P1y = np.zeros((M, r, n, p))
     Qy = np.zeros((M, r, p, p))
     for i in range(r):
-        Mi, Ni = model._M[i], model._N[i]
+        Mi, Ni = model.rule_matrices[i], model.output_matrices[i]
         P1[:, i] = np.concatenate([
             np.matmul(PiT, np.matmul(Mi[:, :n], R)),
             np.broadcast_to(np.matmul(PiT, Mi[:, n:]), (M, n, nu + 1))],
@@ -421,9 +421,10 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     P1yf, Qyf = P1y.reshape(M, r, n * p), Qy.reshape(M, r, p * p)
     HKf = HK.reshape(M, r, n * p)
     if model.structure is not None:
-        PiAsR = np.matmul(PiT, np.matmul(model._A_s, R))
-        PiAsHu = np.matmul(PiT, np.matmul(model._A_s, Hu))
-        PiBs = np.matmul(PiT, model._B_s)
+        A_s, B_s, _ = model.structure_matrices
+        PiAsR = np.matmul(PiT, np.matmul(A_s, R))
+        PiAsHu = np.matmul(PiT, np.matmul(A_s, Hu))
+        PiBs = np.matmul(PiT, B_s)
         Pias = PiT @ model.structure.a_s
 
     def components(E):
@@ -458,7 +459,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
             margin=decision_margin)
         return ratio, fired, mask, status
 
-    Cc = model._C_common
+    Cc = model.common_output_matrix
 
     def _errors(t, x, u):
         Z = x[:M * n].reshape(M, n)
@@ -500,11 +501,11 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         if decoupled:
             dZ = dZ + np.matmul(h[:, None, :], P1yf).reshape(M, n, p) @ y
         if model.structure is not None:
-            s = model._activation(t, u, params)
+            s = model.activation(t, u, params)
             if s:
                 dZ = dZ + s * (np.matmul(PiAsR, w[:, :n, None])[:, :, 0] +
                                PiAsHu @ y + PiBs @ u[:nu] + Pias)
-        for i, g in model._g:
+        for i, g in model.nonlinear_terms:
             gv = np.asarray(g(X, t), dtype=float)
             if gv.shape != X.shape:
                 gv = np.stack([np.asarray(g(xm, t), dtype=float)

@@ -154,9 +154,10 @@ def create_plant_iosystem(sys: ct.NonlinearIOSystem,
                      states=list(sys.state_labels),
                      outputs=[f"y_{s}" for s in sensors], name=name,
                      params=dict(sys.params))
-    if isinstance(sys, fuzzyt2.IT2TSSystem) and sys._C_common is not None:
+    Cc = sys.common_output_matrix if isinstance(sys, fuzzyt2.IT2TSSystem) \
+        else None
+    if Cc is not None:
         # y = C x for every rule: all output times in one product.
-        Cc = sys._C_common
         plant.bulk_output = lambda T, X, U, params: Cc @ X
     plant.model = sys
     plant.D = Dm

@@ -90,7 +90,7 @@ class UnstableRuleWarning(UserWarning):
 def _premise_index(model):
     """The one state every rule's premise reads, or an error."""
     idx = set()
-    for rule, premise in zip(model.rules, model._premise):
+    for rule, premise in zip(model.rules, model.premises):
         if len(premise) != 1 or not isinstance(premise[0][0], int):
             raise NotImplementedError(
                 f"sampled stack: rule {rule.name!r} of {model.name!r} has a "
@@ -178,11 +178,11 @@ class _Pinned:
         m = self.model
         m.grades = lambda x, t=0: np.broadcast_to(
             self.h, np.shape(x)[:-1] + self.h.shape).copy()
-        m._activation = lambda t, u, params: self.s
+        m.activation = lambda t, u, params: self.s
         return self
 
     def __exit__(self, *exc):
-        del self.model.grades, self.model._activation
+        del self.model.grades, self.model.activation
 
 
 class _Clock:
@@ -389,15 +389,17 @@ def _loop_check(ctrl, model, Phi, Gam, cA, cB, lin, opairs, svals, Ts):
     under the control for a sample is where a sample time can be too
     large.  Refuses a radius above 1 where the continuous loop is
     stable."""
-    n, p, m = model.nstates, model.noutputs, model._nu
+    n, p, m = model.nstates, model.noutputs, model.ncontrols
+    Mr, Nr, St = model.rule_matrices, model.output_matrices, \
+        model.structure_matrices
     nxc = Phi.shape[3]
     worst = 0.0
     for si, s in enumerate(svals):
         for q, (i, _) in enumerate(opairs):
-            A = model._M[i][:, :n] + s * (model._A_s if s else 0.0)
-            B = model._M[i][:, n:n + m] + s * (model._B_s if s else 0.0)
+            A = Mr[i][:, :n] + s * (St.A if s else 0.0)
+            B = Mr[i][:, n:n + m] + s * (St.B if s else 0.0)
             Lx, Ly = lin[si, q][:, :nxc], lin[si, q][:, nxc:nxc + p]
-            Cy = model._N[i][:, :n]
+            Cy = Nr[i][:, :n]
             Phip, Gamp = _zoh(A, B, Ts)
             Gy = Gam[0, 0, 0][:, :p]
             cl = np.block([[Phip + Gamp @ Ly @ Cy, Gamp @ Lx],
@@ -942,7 +944,7 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
         if any(np.any(r.D) for r in model.rules):
             raise NotImplementedError(f"sampled stack: the model of block "
                                       f"{blk.name!r} has feedthrough D_i")
-        if model._g:
+        if model.nonlinear_terms:
             raise NotImplementedError(f"sampled stack: the model of block "
                                       f"{blk.name!r} has nonlinear terms "
                                       f"g_i")
@@ -965,8 +967,9 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
         arrays[f"{pre}.in_idx"] = inputs_of(blk)
         arrays[f"{pre}.out_idx"] = outputs_of(blk)
         if pre in ('det', 'iso'):
-            arrays[f"{pre}.Nx"] = model._N[:, :, :model.nstates]
-            arrays[f"{pre}.Nc"] = model._N[:, :, -1]
+            Nr = model.output_matrices
+            arrays[f"{pre}.Nx"] = Nr[:, :, :model.nstates]
+            arrays[f"{pre}.Nc"] = Nr[:, :, -1]
         put_table(pre, model)
         return pre
 

@@ -398,7 +398,7 @@ def approximation_report(model: IT2TSSystem, sys: ct.NonlinearIOSystem,
     span = np.concatenate([x_hi, u_hi]) - lo
     pts = lo + pts * span
     extra = model.ninputs - m
-    A_rules = model._M[:, :, :n]
+    A_rules = model.rule_matrices[:, :, :n]
 
     def error(p):
         x, u = p[:n], p[n:]

@@ -11,6 +11,14 @@ The global model blends the rules' local models with normalised grades
 separate blocks).  `IT2TSSystem` is a `control.NonlinearIOSystem`, so it
 simulates with `control.input_output_response` and connects by signal
 names with `control.interconnect`.
+
+Blocks that run the model (observers, controllers, the sampled stack) read
+it through read-only views: `IT2TSSystem.rule_matrices` and
+`IT2TSSystem.output_matrices` (the per-rule ``[A_i | B_i | a_i]`` and
+``[C_i | D_i | c_i]``), `IT2TSSystem.structure_matrices`,
+`IT2TSSystem.common_output_matrix`, `IT2TSSystem.nonlinear_terms` and
+`IT2TSSystem.premises`, and evaluate it with `IT2TSSystem.fast_dynamics`,
+`IT2TSSystem.fast_output` and `IT2TSSystem.activation`.
 """
 
 from __future__ import annotations
@@ -38,7 +46,7 @@ Weights = Union[float, Sequence[float],
 #: Signal names or a count (python-control's convention).
 Signals = Union[int, str, Sequence[str], None]
 
-__all__ = ['IT2TSSystem', 'it2ts', 'BlendedModel']
+__all__ = ['IT2TSSystem', 'it2ts', 'BlendedModel', 'StructureTerms']
 
 BlendedModel = namedtuple('BlendedModel', ['A', 'B', 'C', 'D', 'a', 'c'])
 BlendedModel.__doc__ = """Matrices of the blended model at one point.
@@ -54,7 +62,29 @@ a, c : ndarray
     Blended affine terms of the state and output equations.
 """
 
+StructureTerms = namedtuple('StructureTerms', ['A', 'B', 'a'])
+StructureTerms.__doc__ = """Variable-structure terms as the rules see them.
+
+``sigma(t) (A x + B u + a)`` is added to the state equation, with B sized
+for the control inputs (`IT2TSSystem.ncontrols`); all zero for a model
+without variable structure.
+
+Parameters
+----------
+A : ndarray, shape (n, n)
+B : ndarray, shape (n, m)
+a : ndarray, shape (n,)
+"""
+
 _REDUCTIONS = ('weighted', 'nie-tan', 'bmm')
+
+
+def _readonly(a):
+    """A view of `a` that cannot be written through (the model's own
+    arrays are shared with its callers, not copied)."""
+    view = a.view()
+    view.flags.writeable = False
+    return view
 
 
 def _labels(spec, count, default, argname):
@@ -164,14 +194,15 @@ outputs, name, params
         self._N_common = self._N[0] if same else None
         if same and not np.any(self._N[0][:, self.rules[0].C.shape[1]:]):
             self._C_common = self.rules[0].C
-        self._g = [(i, r.g) for i, r in enumerate(self.rules)
-                   if r.g is not None]
+        self._g = tuple((i, r.g) for i, r in enumerate(self.rules)
+                        if r.g is not None)
         self._nu = m
         self.lipschitz = np.array([r.lipschitz for r in self.rules])
 
         super().__init__(
-            self._dynamics, self._output, params=params, states=state_names,
-            inputs=input_names, outputs=output_names, name=name)
+            self.fast_dynamics, self.fast_output, params=params,
+            states=state_names, inputs=input_names, outputs=output_names,
+            name=name)
 
     # -- construction checks ------------------------------------------------
     @staticmethod
@@ -496,7 +527,29 @@ outputs, name, params
         return lo + up
 
     # -- blended model -------------------------------------------------------
-    def _activation(self, t, u, params):
+    def activation(self, t: float, u: ArrayLike,
+                   params: Mapping[str, Any] | None) -> float:
+        """Activation sigma of the variable structure at (t, u).
+
+        The value of the scheduling signal (the input after the controls),
+        or 0/1 from the switch time, which ``params['switch_time']``
+        overrides; 0 without variable structure.
+
+        Parameters
+        ----------
+        t : float
+        u : array_like
+            The model's inputs (controls, then a scheduling signal).
+        params : dict or None
+            The parameters the system is evaluated with.
+
+        Examples
+        --------
+        >>> sys = fuzzyt2.examples.paper_two_rule_system(structure='paper')
+        >>> sys.activation(19.0, [0, 0], {}), sys.activation(
+        ...     19.0, [0, 0], {'switch_time': 10.0})
+        (0.0, 1.0)
+        """
         if self.structure is None:
             return 0.0
         if self.structure.signal is not None:
@@ -504,20 +557,69 @@ outputs, name, params
         return self.structure.activation(
             t, switch_time=params.get('switch_time'))
 
-    def _dynamics(self, t, x, u, params, h=None):
+    def fast_dynamics(self, t: float, x: NDArray[np.float64],
+                      u: NDArray[np.float64], params: Mapping[str, Any],
+                      h: NDArray[np.float64] | None = None
+                      ) -> NDArray[np.float64]:
+        """Right-hand side at one state, without argument checks.
+
+        The function python-control calls (``updfcn``); a block that
+        already holds the grades at x passes them as `h` (an observer whose
+        grades come from the measurements passes those).  `dynamics`
+        checks its arguments first.
+
+        Parameters
+        ----------
+        t : float
+        x : ndarray, shape (n,)
+        u : ndarray
+            The model's inputs (controls, then a scheduling signal).
+        params : dict
+        h : ndarray, shape (r,), optional
+            Grades to blend with (default: the grades at x).
+
+        Examples
+        --------
+        >>> sys = fuzzyt2.examples.paper_two_rule_system()
+        >>> x, u = np.full(5, 0.1), np.array([0.2, 0.0])
+        >>> bool(np.array_equal(sys.fast_dynamics(0.0, x, u, {}),
+        ...                     sys.dynamics(0.0, x, u)))
+        True
+        """
         h = self._fast_grades(x) if h is None else h
         z = np.concatenate([x, u[:self._nu], [1.0]])
         dx = (h @ self._Mflat).reshape(self._Mshape) @ z
         for i, g in self._g:
             dx = dx + h[i] * np.asarray(g(x, t), dtype=float)
         if self.structure is not None:
-            s = self._activation(t, u, params)
+            s = self.activation(t, u, params)
             if s:
                 dx = dx + s * (self._A_s @ x + self._B_s @ u[:self._nu] +
                                self.structure.a_s)
         return dx
 
-    def _output(self, t, x, u, params, h=None):
+    def fast_output(self, t: float, x: NDArray[np.float64],
+                    u: NDArray[np.float64], params: Mapping[str, Any] | None,
+                    h: NDArray[np.float64] | None = None
+                    ) -> NDArray[np.float64]:
+        """Outputs at one state, without argument checks (``outfcn``).
+
+        Parameters
+        ----------
+        t : float
+        x : ndarray, shape (n,)
+        u : ndarray
+        params : dict or None
+            Not used (the outputs do not depend on the structure).
+        h : ndarray, shape (r,), optional
+            Grades to blend with, where the output maps differ by rule.
+
+        Examples
+        --------
+        >>> sys = fuzzyt2.examples.paper_two_rule_system()
+        >>> sys.fast_output(0.0, np.arange(5.0), np.zeros(2), None)
+        array([0., 1., 2., 3., 4.])
+        """
         if self._C_common is not None:
             return self._C_common @ x
         if self._N_common is not None:
@@ -559,7 +661,7 @@ outputs, name, params
                 gv = np.stack([np.asarray(g(x, t), dtype=float) for x in X])
             dx = dx + h[:, i:i + 1] * gv
         if self.structure is not None:
-            sig = self._activation(t, uu, params)
+            sig = self.activation(t, uu, params)
             if sig:
                 dx = dx + sig * (X @ self._A_s.T + self._B_s @ uu[:self._nu]
                                  + self.structure.a_s)
@@ -680,6 +782,100 @@ outputs, name, params
     def nrules(self) -> int:
         """Number of rules."""
         return len(self.rules)
+
+    # -- read-only views of the rules, for blocks that run the model ---------
+    @property
+    def ncontrols(self) -> int:
+        """Number of control inputs u: the inputs without the structure's
+        scheduling signal (the columns of every B_i)."""
+        return self._nu
+
+    @property
+    def rule_matrices(self) -> NDArray[np.float64]:
+        """The rules' state equations stacked, ``[A_i | B_i | a_i]``.
+
+        Shape (r, n, n + m + 1) with m = `ncontrols`: rule i's right-hand
+        side is ``rule_matrices[i] @ [x; u; 1]`` (g_i and the variable
+        structure aside).  A read-only view.
+
+        Examples
+        --------
+        >>> sys = fuzzyt2.examples.paper_two_rule_system()
+        >>> M = sys.rule_matrices
+        >>> M.shape, bool(np.array_equal(M[1, :, :5], sys.rules[1].A))
+        ((2, 5, 8), True)
+        """
+        return _readonly(self._M)
+
+    @property
+    def output_matrices(self) -> NDArray[np.float64]:
+        """The rules' output maps stacked, ``[C_i | D_i | c_i]``.
+
+        Shape (r, p, n + m + 1): rule i's output is
+        ``output_matrices[i] @ [x; u; 1]``.  A read-only view.
+
+        Examples
+        --------
+        >>> sys = fuzzyt2.examples.paper_two_rule_system()
+        >>> sys.output_matrices.shape
+        (2, 5, 8)
+        """
+        return _readonly(self._N)
+
+    @property
+    def common_output_matrix(self) -> NDArray[np.float64] | None:
+        """C when every rule's output is ``y = C x`` (no D_i, no c_i), else
+        None: the outputs then need no grades (read-only).
+
+        Examples
+        --------
+        >>> sys = fuzzyt2.examples.paper_two_rule_system()
+        >>> bool(np.array_equal(sys.common_output_matrix, np.eye(5)))
+        True
+        """
+        return None if self._C_common is None else _readonly(self._C_common)
+
+    @property
+    def structure_matrices(self) -> StructureTerms:
+        """The variable-structure terms ``(A_s, B_s, a_s)``, B_s sized for
+        the controls; zeros without variable structure (read-only).
+
+        Examples
+        --------
+        >>> sys = fuzzyt2.examples.paper_two_rule_system(structure='paper')
+        >>> [m.shape for m in sys.structure_matrices]
+        [(5, 5), (5, 2), (5,)]
+        """
+        n, m = self.nstates, self._nu
+        if self.structure is None:
+            terms = np.zeros((n, n)), np.zeros((n, m)), np.zeros(n)
+        else:
+            terms = self._A_s, self._B_s, self.structure.a_s
+        return StructureTerms(*(_readonly(a) for a in terms))
+
+    @property
+    def nonlinear_terms(self) -> tuple[tuple[int, Callable[..., Any]], ...]:
+        """``(i, g_i)`` for every rule i with a nonlinear term g_i(x, t).
+
+        Examples
+        --------
+        >>> fuzzyt2.examples.paper_two_rule_system().nonlinear_terms
+        ()
+        """
+        return self._g
+
+    @property
+    def premises(self) -> tuple[tuple[tuple[Any, Any], ...], ...]:
+        """Per rule, its premise as ``(variable, set)`` pairs, the variable
+        resolved to a state index (or the premise function of the rule).
+
+        Examples
+        --------
+        >>> sys = fuzzyt2.examples.paper_two_rule_system()
+        >>> [[var for var, _ in rule] for rule in sys.premises]
+        [[1], [1]]
+        """
+        return tuple(tuple(premise) for premise in self._premise)
 
     @property
     def event_times(self) -> list[float]:

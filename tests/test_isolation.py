@@ -155,7 +155,7 @@ def test_decoupled_observers_do_not_see_the_disturbance():
         y = x.copy()
         u = np.concatenate([[0.0, 0.0], y])
         dX = iso.updfcn(0.0, X, u, iso.params)
-        dx = model._dynamics(0.0, x, np.zeros(2), {}) + D * d
+        dx = model.fast_dynamics(0.0, x, np.zeros(2), {}) + D * d
         X, x = X + dt * dX, x + dt * dx
     out = iso.outfcn(0.0, X, np.concatenate([[0.0, 0.0], x]), iso.params)
     ratio = out[:len(iso.observers)]

@@ -1,14 +1,18 @@
 """The package layering, read from the import statements of the sources:
 fuzzyt2 <- design <- ftc <- ftc.hfv (the case study), never an arrow back;
 ``import ftc`` brings neither the case study nor its file and template
-libraries."""
+libraries.  Outside fuzzyt2 no module reads a private attribute of an
+`fuzzyt2.IT2TSSystem`: the blocks use its documented views."""
 
 import ast
 import subprocess
 import sys
 from pathlib import Path
 
+import control as ct
 import pytest
+
+import fuzzyt2
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = {'fuzzyt2': 0, 'design': 1, 'ftc': 2, 'ftc.hfv': 3}
@@ -87,3 +91,55 @@ def test_import_ftc_leaves_the_case_study_and_its_libraries_out():
     out = subprocess.run([sys.executable, '-c', code], capture_output=True,
                          text=True, check=True, cwd=ROOT)
     assert out.stdout.strip() == ''
+
+
+def _private(obj):
+    return {a for a in dir(obj) if a.startswith('_') and
+            not a.startswith('__')}
+
+
+def _model_private_names():
+    """IT2TSSystem's own private attributes (python-control's are not
+    its to hide)."""
+    model = fuzzyt2.examples.paper_two_rule_system(structure='paper')
+    plain = ct.nlsys(lambda t, x, u, p: x, lambda t, x, u, p: x, states=1,
+                     inputs=1, outputs=1)
+    return _private(model) - _private(plain)
+
+
+MODEL_PRIVATE = _model_private_names()
+
+
+def _private_reads(path, text=None):
+    """``obj._name`` in `path` for the model's private names, any object
+    but ``self`` (a class of its own may use the same names)."""
+    tree = ast.parse(path.read_text() if text is None else text, str(path))
+    hits = [node for node in ast.walk(tree)
+            if isinstance(node, ast.Attribute) and node.attr in MODEL_PRIVATE
+            and not (isinstance(node.value, ast.Name) and
+                     node.value.id in ('self', 'cls'))]
+    return [f"{path.relative_to(ROOT)}:{node.lineno}: .{node.attr}"
+            for node in sorted(hits, key=lambda n: (n.lineno, n.col_offset))]
+
+
+def _outside_fuzzyt2():
+    for top in ('design', 'ftc', 'benchmarks'):
+        yield from sorted((ROOT / top).rglob('*.py'))
+
+
+@pytest.mark.parametrize('path', list(_outside_fuzzyt2()),
+                         ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_no_private_model_attribute_outside_fuzzyt2(path):
+    bad = _private_reads(path)
+    assert not bad, ("use IT2TSSystem's public views (rule_matrices, "
+                     "output_matrices, structure_matrices, ...) instead "
+                     "of:\n" + "\n".join(bad))
+
+
+def test_the_checker_sees_a_private_read():
+    assert {'_M', '_N', '_g', '_premise'} <= MODEL_PRIVATE
+    assert '_current_params' not in MODEL_PRIVATE      # python-control's
+    probe = ROOT / 'ftc' / 'probe.py'
+    assert _private_reads(probe, "blk.model._M[0]\nmodel._g\n") == [
+        'ftc/probe.py:1: ._M', 'ftc/probe.py:2: ._g']
+    assert _private_reads(probe, "self._M = 1\n") == []
