@@ -15,6 +15,9 @@ structure
     Variable-structure terms A_s, B_s and their schedule.
 system
     `IT2TSSystem`, a `control.NonlinearIOSystem`, and its factory `it2ts`.
+grades
+    `GradeEngine`, the premises compiled once: the fast path of
+    `IT2TSSystem.grades`.
 construct
     Models from a nonlinear system: linearisation, sector nonlinearity,
     approximation-error and Lipschitz estimates.
@@ -29,6 +32,7 @@ from .sets import *          # noqa: F401,F403
 from .rules import *         # noqa: F401,F403
 from .reduction import *     # noqa: F401,F403
 from .structure import *     # noqa: F401,F403
+from .grades import *        # noqa: F401,F403
 from .system import *        # noqa: F401,F403
 from .construct import *     # noqa: F401,F403
 from . import examples       # noqa: F401

@@ -34,9 +34,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._check import finite_scalar, unique_names, vector_length
+from .grades import GradeEngine
 from .reduction import Pair, bmm_grades, km_bounds, weighted_grades
 from .rules import Rule
-from .sets import Complement
 from .structure import VariableStructure
 
 #: Weights v_i of the lower firing strengths (see `it2ts`).
@@ -177,7 +177,11 @@ outputs, name, params
         self._premise = [self._resolve_premise(rule, state_names)
                          for rule in self.rules]
         self._probe_premises(n)
-        self._plan = self._grade_plan()
+        self._grade_engine = GradeEngine(
+            self._premise, reduction, self._const_weights, self.bmm_weight,
+            self.normalized)
+        # The hot path (every evaluation of every block): one lookup.
+        self._fast_grades = self._grade_engine.at_state
         # Stacked [A_i | B_i | a_i] and [C_i | D_i | c_i]: one product per
         # evaluation instead of one per rule.
         self._M = np.stack([np.hstack([r.A, r.B, r.a[:, None]])
@@ -268,8 +272,7 @@ outputs, name, params
                     f"must lie in [0, 1]")
         if not any(callable(v) for v in items):
             const = np.array(items, dtype=float)
-            self._const_weights = const
-            self._const_weights_list = [float(c) for c in const]
+            self._const_weights = [float(c) for c in const]
             return lambda x: const
         self._const_weights = None
 
@@ -390,95 +393,6 @@ outputs, name, params
             ups.append(w_up)
         return np.stack(lows, axis=-1), np.stack(ups, axis=-1)
 
-    def _grade_plan(self):
-        """The premises compiled once for the fast grade paths: each
-        distinct (variable, set) pair is one step ``(var, set, scalar,
-        base)``, a complement pointing at its base set's step, and each
-        rule lists the steps whose grades it multiplies."""
-        steps, index = [], {}
-
-        def step(var, fset):
-            key = (var if isinstance(var, int) else id(var), id(fset))
-            if key not in index:
-                if isinstance(fset, Complement):
-                    steps.append((None, None, None, step(var, fset.base)))
-                else:
-                    steps.append((var, fset, getattr(fset, '_scalar_grades',
-                                                     None), None))
-                index[key] = len(steps) - 1
-            return index[key]
-        rules = [[step(var, fset) for var, fset in premise]
-                 for premise in self._premise]
-        return steps, rules
-
-    def _plan_values(self, x, scalar):
-        """(lower, upper) of every step of the plan at x: one state
-        (`scalar`, on Python floats where a set allows) or rows of X."""
-        vals = []
-        for var, fset, fn, base in self._plan[0]:
-            if base is not None:
-                lo, up = vals[base]
-                vals.append((1.0 - up, 1.0 - lo))
-                continue
-            z = (x[var] if scalar else x[:, var]) if isinstance(var, int) \
-                else var(x)
-            if scalar and fn is not None:
-                vals.append(fn(float(z)))
-            elif scalar:
-                lo, up = fset._grades(np.asarray(z, dtype=float))
-                vals.append((float(lo), float(up)))
-            else:
-                vals.append(fset._grades(np.asarray(z, dtype=float)))
-        return vals
-
-    def _fast_grades(self, x):
-        """Grades at one state (1-D x), without argument checks."""
-        vals = self._plan_values(x, scalar=True)
-        lows, ups = [], []
-        for idx in self._plan[1]:
-            lo = up = 1.0
-            for j in idx:
-                a, b = vals[j]
-                lo *= a
-                up *= b
-            lows.append(lo)
-            ups.append(up)
-        if self.reduction == 'bmm':
-            return sum(bmm_grades(np.array(lows), np.array(ups),
-                                  self.bmm_weight))
-        if self.reduction == 'nie-tan':
-            v = [0.5] * len(lows)
-        elif self._const_weights is not None:
-            v = self._const_weights_list
-        else:
-            return sum(self.normalized(x))
-        h = [vk * lo + (1.0 - vk) * up for vk, lo, up in zip(v, lows, ups)]
-        total = sum(h)
-        if not total > 0:
-            return sum(self.normalized(x))      # raises: no rule fires
-        return np.array(h) / total
-
-    def _batch_grades(self, X):
-        """Grades at the rows of a 2-D X, without argument checks."""
-        if X.shape[0] == 1:
-            return self._fast_grades(X[0])[None, :]
-        v = [0.5] * len(self._premise) if self.reduction == 'nie-tan' \
-            else self._const_weights_list
-        vals = self._plan_values(X, scalar=False)
-        H = np.empty((X.shape[0], len(self._premise)))
-        for k, (vk, idx) in enumerate(zip(v, self._plan[1])):
-            lo = up = 1.0
-            for j in idx:
-                a, b = vals[j]
-                lo = lo * a
-                up = up * b
-            # Weighted type reduction, eq. (9): v lo + (1 - v) up.
-            H[:, k] = vk * lo + (1.0 - vk) * up
-        total = H.sum(axis=1, keepdims=True)
-        if not total.min() > 0:
-            return sum(self.normalized(X))      # raises: no rule fires
-        return H / total
-
     def normalized(
             self,
             x: ArrayLike) -> Pair:
@@ -519,10 +433,8 @@ outputs, name, params
         x = self._checked_x(x)
         if x.ndim == 1:
             return self._fast_grades(x)
-        if x.ndim == 2 and self.reduction != 'bmm' and (
-                self.reduction == 'nie-tan' or
-                self._const_weights is not None):
-            return self._batch_grades(x)
+        if x.ndim == 2 and self._grade_engine.takes_rows:
+            return self._grade_engine.at_rows(x)
         lo, up = self.normalized(x)
         return lo + up
 
