@@ -273,7 +273,7 @@ def sampled(b, T, W, t_fused, r_fused, repeat):
     print(f"sampled loop (Ts = 1 ms, {steps} steps): {t_s:.3f} s; "
           f"fused/sampled {t_fused / t_s:.1f}x [>= 10], [< 1 s]")
     print(f"stack step over 1e5 steps: {per_step * 1e6:.1f} us [< 20]")
-    names = b['blocks']['iso'].sensor_labels
+    names = b['blocks']['iso'].ftc.sensors
     for Ts, resp in ((1e-3, r_s), (1e-2, ftc.simulate_sampled(
             loop, T, b['X0'], U=W, sample_time=1e-2))):
         print(f"diagnosis at Ts = {Ts * 1e3:g} ms: alarm "

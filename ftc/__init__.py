@@ -2,12 +2,17 @@
 
 Every block is a python-control I/O system with named signals, built by a
 ``create_<thing>_iosystem`` function from a `design` result, and the blocks
-connect through `control.interconnect` by those names.
+connect through `control.interconnect` by those names.  What the toolbox
+reads from a block beyond that (feedthrough, events, initial state, bulk
+outputs, what the sampled form needs) each block declares in one attribute,
+``block.ftc`` (`ftc.protocol`).
 
 The paper's equations and where they live: docs/paper_map.md.
 
 Modules
 -------
+protocol
+    The block protocol: `BlockInfo`, `attach`, `block_info`.
 sources
     Sensor faults, disturbance and reference sources, sampled noise.
 plant
@@ -45,6 +50,7 @@ hfv
     never import.
 """
 
+from .protocol import *       # noqa: F401,F403
 from .sources import *        # noqa: F401,F403
 from .plant import *          # noqa: F401,F403
 from .residuals import *      # noqa: F401,F403

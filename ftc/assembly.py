@@ -17,6 +17,8 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .protocol import block_info
+
 __all__ = ['create_ftc_loop', 'initial_state']
 
 _ROLES = ('plant', 'sensors', 'disturbance', 'reference', 'detector',
@@ -67,9 +69,10 @@ def create_ftc_loop(plant: ct.NonlinearIOSystem, sensors: ct.NonlinearIOSystem,
     >>> model = fuzzyt2.examples.paper_two_rule_system()
     >>> plant = ftc.create_plant_iosystem(model, D=[0, 0, 0, 0, 1.0],
     ...     sensors=['V', 'gamma', 'h', 'alpha', 'q'])
-    >>> sens = ftc.create_sensor_iosystem(plant.sensor_names)
+    >>> sensors = plant.ftc.sensors
+    >>> sens = ftc.create_sensor_iosystem(sensors)
     >>> ref = ftc.create_reference_iosystem(
-    ...     np.zeros(5), [f"yd_{s}" for s in plant.sensor_names])
+    ...     np.zeros(5), [f"yd_{s}" for s in sensors])
     >>> dist = ftc.create_disturbance_iosystem(lambda t: 0.0)
     >>> nom = design.nominal_controller(model, active=0.0)
     >>> ctrl = ftc.create_fuzzy_controller_iosystem(model, nom)
@@ -114,6 +117,10 @@ def initial_state(loop: ct.InterconnectedSystem, x0: ArrayLike,
                   yd: ArrayLike | None = None) -> NDArray[np.float64]:
     """Initial state of the loop: observers started at the plant's state.
 
+    Each block's part is its declared ``initial_state(x0, y0, yd)``
+    (`ftc.protocol`), given the plant's state x0, the plant's output y0
+    there and `yd`; zeros for a block that declares none.
+
     Parameters
     ----------
     loop : control.InterconnectedSystem
@@ -135,17 +142,10 @@ def initial_state(loop: ct.InterconnectedSystem, x0: ArrayLike,
     for blk in loop.syslist:
         if blk is plant:
             parts.append(x0)
-        elif blk.nstates == 0:
-            continue
-        elif getattr(blk, 'initial', None) is None:
-            parts.append(np.zeros(blk.nstates))
-        elif blk is loop.blocks.get('controller'):
-            parts.append(blk.initial(y0, yd))
-        elif blk in (loop.blocks.get('estimator'),
-                     loop.blocks.get('pi_observer')):
-            parts.append(blk.initial(x0, y0))
-        else:
-            parts.append(blk.initial(x0))
+        elif blk.nstates:
+            init = block_info(blk).initial_state
+            parts.append(np.zeros(blk.nstates) if init is None else
+                         init(x0, y0, yd))
     X0 = np.concatenate(parts)
     if X0.size != loop.nstates:
         raise ValueError(f"initial state has {X0.size} entries, the loop has "

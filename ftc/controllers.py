@@ -27,6 +27,7 @@ import design as _design
 import fuzzyt2
 
 from .detection import _check_model, _measurements
+from .protocol import attach
 
 __all__ = ['create_fuzzy_controller_iosystem']
 
@@ -73,6 +74,14 @@ def create_fuzzy_controller_iosystem(
     Returns
     -------
     control.NonlinearIOSystem
+        Inputs: the measurements, the references, then (FTC) the
+        compensation and the disturbance estimate (and a structure's
+        scheduling signal); outputs: the model's controls.  States
+        ``<prefix>_nu[j]`` (the adaptive term nu, n) and
+        ``<prefix>_w[j]`` (the derivative filter of e, n).  It declares
+        (``block.ftc``, `ftc.protocol`) its model, its outputs over a time
+        axis and its initial state: nu(0) = 0 and the filter at the
+        initial error ``y0 - yd``.
 
     Examples
     --------
@@ -219,14 +228,12 @@ def create_fuzzy_controller_iosystem(
                    outputs=list(model.input_labels[:m]), name=name,
                    params=dict(model.params))
 
-    def initial(x0=None, yd=None):
-        """nu(0) = 0 and the derivative filter at e(0) (no initial kick)."""
+    def initial_state(x0, y0=None, yd=None):
+        """nu(0) = 0 and the derivative filter at e(0) = y0 - yd (no
+        initial kick)."""
         w0 = np.zeros(n)
-        if x0 is not None and yd is not None:
-            w0 = np.asarray(x0, float) - np.asarray(yd, float)
+        if y0 is not None and yd is not None:
+            w0 = np.asarray(y0, float) - np.asarray(yd, float)
         return np.concatenate([np.zeros(n), w0])
-    blk.initial = initial
-    blk.bulk_output = bulk
-    # What the sampled form (ftc.sampled) reads besides the laws.
-    blk.model, blk.ftc = model, bool(ftc)
-    return blk
+    return attach(blk, bulk_output=bulk, initial_state=initial_state,
+                  model=model, sampled=dict(fault_tolerant=bool(ftc)))

@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike
 import design as _design
 import fuzzyt2
 
+from .protocol import attach
 from .residuals import Evaluation, residual_memo
 
 __all__ = ['create_detection_iosystem']
@@ -104,7 +105,11 @@ def create_detection_iosystem(
         ``xhat = z + H_u y``, for an unknown-input observer), the
         evaluation filter (if any)
         and ``<prefix>_alarmed`` (time spent in alarm);
-        inputs: the model's inputs, then the measurements.
+        inputs: the model's inputs, then the measurements.  It declares
+        (``block.ftc``, `ftc.protocol`) its model, that its outputs read
+        the measurements only (the control too if a rule has D_i), its
+        outputs over a time axis, and its initial state: the estimate at
+        the plant's state x0 (``r(0) = 0``), the filter and clock at 0.
 
     Examples
     --------
@@ -235,21 +240,17 @@ def create_detection_iosystem(
                                                        'alarm', 'latch')] +
                    [f"{prefix}_xhat_{s}" for s in model.state_labels],
                    name=name, params=dict(model.params))
-    blk.bulk_output = bulk
-    blk.evaluation = ev
-    blk.threshold = J if Jc is None else Jc
-    # Inputs the outputs depend on (the fused simulation orders blocks).
-    has_d = any(np.any(rule.D) for rule in model.rules)
-    blk._feedthrough = set(meas) | (set(model.input_labels) if has_d
-                                    else set())
-    blk.state_count = n
-    # What the sampled form (ftc.sampled) reads besides the update law.
-    blk.model, blk.premise, blk.input_gain = model, premise, Hu
-    def initial(x0):
-        """Started at the plant's state x0, as in the paper (r(0) = 0)."""
+
+    def initial_state(x0, y0=None, yd=None):
+        """Started at the plant's state x0, as in the paper (r(0) = 0:
+        with the model's own output there)."""
         x0 = np.asarray(x0, dtype=float)
         z0 = x0 if Hu is None else \
             x0 - Hu @ model.output(0.0, x0, np.zeros(nu))
         return np.concatenate([z0, np.zeros(nev + 1)])
-    blk.initial = initial
-    return blk
+    has_d = any(np.any(rule.D) for rule in model.rules)
+    return attach(
+        blk, feedthrough=meas + (list(model.input_labels) if has_d else []),
+        bulk_output=bulk, initial_state=initial_state, model=model,
+        sampled=dict(premise=premise, evaluation=ev,
+                     threshold=J if Jc is None else Jc, input_gain=Hu))

@@ -36,6 +36,7 @@ import numpy as np
 import design as _design
 
 from .detection import _check_model, _measurements, _premise_source
+from .protocol import attach
 
 __all__ = ['create_augmented_observer_iosystem', 'create_pi_observer_iosystem',
            'set_mask', 'mask_set']
@@ -313,7 +314,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             res[n + p:, cols] = dhat[k][:, cols]
         return res
 
-    def initial(x0, y0=None):
+    def initial_state(x0, y0=None, yd=None):
         """xhat_au(0) = [x0; 0]: xi(0) = [x0; 0] - V y(0)."""
         x0 = np.asarray(x0, dtype=float)
         y0 = model.output(0.0, x0, np.zeros(model.ninputs)) if y0 is None \
@@ -336,16 +337,14 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas +
                    sel_inputs + gate, states=states, outputs=outputs, name=name,
                    params=dict(model.params))
-    blk.initial = initial
-    blk.bulk_output = bulk
-    blk._feedthrough = set(meas) | set(sel_inputs)
     blk.designs = designs
     blk.faulty_sets = faulty_sets
-    blk.sensor_names = sensors
-    # What the sampled form (ftc.sampled) reads besides the update law.
-    blk.model, blk.premise, blk.V, blk.theta = model, premise, V, theta
-    blk.layout, blk.standby, blk.select = (K, per), standby, select
-    return blk
+    return attach(
+        blk, feedthrough=meas + sel_inputs, bulk_output=bulk,
+        initial_state=initial_state, sensors=sensors, model=model,
+        sampled=dict(premise=premise, faulty_sets=faulty_sets,
+                     layout=(K, per), V=V, theta=theta, select=select,
+                     standby=standby))
 
 
 def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
@@ -392,9 +391,16 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
     -------
     control.NonlinearIOSystem
         Outputs ``<prefix>_xhat_<state>``, ``<prefix>_xfw_<sensor>``,
-        ``<prefix>_dhat``; method ``initial(x0)`` for the initial state;
-        attribute ``faulty_sets``, the sets of the stacked designs in the
-        order of the state blocks ``<prefix><k>_...``.
+        ``<prefix>_dhat``.  States: for each stacked design k, in the
+        order of the attribute ``faulty_sets``, ``<prefix><k>_xi[j]`` (xi,
+        N entries: the largest design's augmented size, zero-padded),
+        ``<prefix><k>_dhat[j]`` (q), ``<prefix><k>_w[j]`` (the derivative
+        filter of e_y, p) and ``<prefix><k>_ddf[j]`` (the filtered ddhat,
+        q).  Attribute ``designs``.  It declares (``block.ftc``,
+        `ftc.protocol`) its model, the sensors, that its outputs read the
+        measurements and the decided set only, its outputs over a time
+        axis and its initial state (``xhat_au(0) = [x0; 0]``, from the
+        plant's state and output).
 
     Examples
     --------

@@ -19,6 +19,7 @@ from scipy.signal import lfilter
 import fuzzyt2
 
 from . import _kernel
+from .protocol import block_info
 from .sampled import (_ROLES, SampledStack, _switch_time,
                       create_sampled_iosystem, grade_table, sample_stack)
 
@@ -26,11 +27,13 @@ __all__ = ['simulate_sampled', 'create_sampled_loop', 'calibrate_thresholds']
 
 
 def _plant_arrays(plant, params):
-    model = getattr(plant, 'model', None)
+    info = block_info(plant)
+    model = info.model
     if not isinstance(model, fuzzyt2.IT2TSSystem):
         raise NotImplementedError(
             "simulate_sampled: the fixed-step runner integrates an IT2 T-S "
-            "plant (plant.model); use ftc.simulate for other plants")
+            "plant (the model of ftc.create_plant_iosystem); use "
+            "ftc.simulate for other plants")
     if any(np.any(r.D) for r in model.rules) or model.nonlinear_terms:
         raise NotImplementedError("simulate_sampled: the plant model has "
                                   "feedthrough D_i or nonlinear terms g_i")
@@ -46,7 +49,7 @@ def _plant_arrays(plant, params):
         table=tab['table'], grid=np.array([tab['z0'], tab['dz'],
                                            tab['index']]),
         As=As, Bs=Bs, as_=as_,
-        D=plant.D, switch=np.inf if ts is None else ts), m
+        D=info.sampled['D'], switch=np.inf if ts is None else ts), m
 
 
 def _source_values(blk, times, params):
@@ -73,11 +76,12 @@ def _source_values(blk, times, params):
 def _sensor_tables(sens, times, faults=True):
     """ym = gain * y + offset + F_w w at the sample times, from the fault
     table (every fault is additive, stuck-at replaces y)."""
-    p = len(sens.sensor_names)
+    names = block_info(sens).sensors
+    p = len(names)
     params = dict(sens._current_params)
     gain, off = np.ones((times.size, p)), np.zeros((times.size, p))
     for name, items in (sens.faults if faults else {}).items():
-        j = sens.sensor_names.index(name)
+        j = names.index(name)
         for f in items:
             v0 = np.array([f.value(t, 0.0) for t in times])
             off[:, j] += v0
@@ -273,14 +277,16 @@ def create_sampled_loop(loop, sample_time, params=None, stack=None,
     -------
     control.InterconnectedSystem
         ``dt = Ts``; its states are the plant's, then the stack's; method
-        ``initial(X0)`` maps an initial state of `loop` to them.
+        ``initial_state(X0)`` maps an initial state of `loop` to them (as
+        `SampledStack.initial_state` does for the stack's).
 
     Examples
     --------
     >>> ex = ftc.examples.four_sensor_example()
     >>> sl = ftc.create_sampled_loop(ex.loop, 0.01)
     >>> T = np.arange(0.0, 0.1, 0.01)
-    >>> resp = ct.input_output_response(sl, T, 0.0, X0=sl.initial(ex.X0))
+    >>> resp = ct.input_output_response(sl, T, 0.0,
+    ...                                X0=sl.initial_state(ex.X0))
     >>> sl.dt, resp.outputs.shape[1]
     (0.01, 10)
     """
@@ -326,11 +332,11 @@ def create_sampled_loop(loop, sample_time, params=None, stack=None,
             pidx = np.arange(k0, k0 + blk.nstates)
         k0 += blk.nstates
 
-    def initial(X0):
+    def initial_state(X0):
         """The sampled loop's state from an initial state of `loop`."""
         X0 = np.asarray(X0, dtype=float).reshape(-1)
         return np.concatenate([X0[pidx], stack.initial_state(X0)])
-    sl.initial = initial
+    sl.initial_state = initial_state
     sl.stack = stack
     return sl
 

@@ -65,6 +65,7 @@ import numpy as np
 import design as _design
 
 from .detection import _check_model, _measurements, _premise_source
+from .protocol import attach
 from .residuals import Evaluation, residual_memo
 
 __all__ = ['create_isolation_iosystem', 'STATUS', 'structure_decision']
@@ -312,7 +313,9 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         observer m fired) and ``<prefix>_enabled`` (time since
         enabled).  Attributes ``observers`` (the isolable
         `design.IsolationObserver` list, in the order of the outputs),
-        ``faulty_sets``, ``thresholds`` (M x Q) and ``hold``.
+        ``faulty_sets``, ``thresholds`` (M x Q) and ``hold``; its
+        declarations (``block.ftc``, `ftc.protocol`) are those of
+        `create_detection_iosystem`, with the bank's sensors.
 
     Examples
     --------
@@ -560,29 +563,26 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas + gate,
                    states=states, outputs=labels, name=name,
                    params=dict(model.params))
-    has_d = any(np.any(rule.D) for rule in model.rules)
-    blk._feedthrough = set(meas) | (set(model.input_labels) if has_d
-                                    else set())
-    blk.bulk_output = bulk
     blk.observers = observers
     blk.faulty_sets = [o.faulty for o in observers]
     blk.projections = Pi
-    blk.state_count = M * n
-    # What the sampled form (ftc.sampled) reads besides the update law.
-    blk.model, blk.premise, blk.evaluation = model, premise, ev
-    blk.reconstruction, blk.input_gain, blk.kept = R, Hu, kept
-    blk.expected, blk.nfaults, blk.margin = expected, bank.nfaults, \
-        decision_margin
-    blk.per_channel, blk.enable = per_channel, enable
-    blk.sensor_labels = bank.labels
     blk.thresholds = J
-    def initial(x0):
-        """Observers started at the plant's state x0 (r(0) = 0)."""
-        x0 = np.asarray(x0, dtype=float)
-        y0 = model.output(0.0, x0, np.zeros(nu))
-        z0 = np.einsum('mab,mb->ma', Pi, x0[None] - Hu @ y0)
-        return np.concatenate([z0.reshape(-1), np.zeros(nev + 2 * M + 1)])
-    blk.initial = initial
     blk.hold = hold
-    blk.settle = settle
-    return blk
+
+    def initial_state(x0, y0=None, yd=None):
+        """Observers started at the plant's state x0 (r(0) = 0: with the
+        model's own output there)."""
+        x0 = np.asarray(x0, dtype=float)
+        y_model = model.output(0.0, x0, np.zeros(nu))
+        z0 = np.einsum('mab,mb->ma', Pi, x0[None] - Hu @ y_model)
+        return np.concatenate([z0.reshape(-1), np.zeros(nev + 2 * M + 1)])
+    has_d = any(np.any(rule.D) for rule in model.rules)
+    return attach(
+        blk, feedthrough=meas + (list(model.input_labels) if has_d else []),
+        bulk_output=bulk, initial_state=initial_state, sensors=bank.labels,
+        model=model, sampled=dict(
+            premise=premise, evaluation=ev, observers=observers,
+            reconstruction=R, input_gain=Hu, kept=kept, thresholds=J,
+            expected=expected, nfaults=bank.nfaults, margin=decision_margin,
+            hold=hold, settle=settle, per_channel=per_channel,
+            enable=enable))

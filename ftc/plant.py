@@ -17,6 +17,8 @@ from numpy.typing import ArrayLike
 import fuzzyt2
 from fuzzyt2._check import unique_names
 
+from .protocol import attach, block_info
+
 __all__ = ['create_plant_iosystem', 'create_deviation_iosystem']
 
 
@@ -42,8 +44,10 @@ def create_deviation_iosystem(sys: ct.NonlinearIOSystem, x_ref: ArrayLike,
     Returns
     -------
     control.NonlinearIOSystem
-        Same signal names and parameters as `sys`; attribute ``reference``
-        holds ``(x_ref, u_ref, y_ref)``.
+        Same signal names, states (``x - x_ref``) and parameters as `sys`;
+        attribute ``reference`` holds ``(x_ref, u_ref, y_ref)``.  The
+        feedthrough and events that `sys` declares (`ftc.protocol`) carry
+        over.
 
     Examples
     --------
@@ -78,10 +82,8 @@ def create_deviation_iosystem(sys: ct.NonlinearIOSystem, x_ref: ArrayLike,
                    outputs=list(sys.output_labels),
                    name=name or f"{sys.name}_dev", params=dict(sys.params))
     dev.reference = (xr, ur, yr)
-    for attr in ('event_times', '_feedthrough'):
-        if hasattr(sys, attr):
-            setattr(dev, attr, getattr(sys, attr))
-    return dev
+    info = block_info(sys)
+    return attach(dev, feedthrough=info.feedthrough, events=info.events)
 
 
 def create_plant_iosystem(sys: ct.NonlinearIOSystem,
@@ -108,7 +110,12 @@ def create_plant_iosystem(sys: ct.NonlinearIOSystem,
     -------
     control.NonlinearIOSystem
         Inputs: the system's inputs, then the disturbances; states: the
-        system's; outputs: ``y_<sensor>``.  Attribute ``model`` is `sys`.
+        system's; outputs: ``y_<sensor>``.  It declares (``block.ftc``,
+        `ftc.protocol`) `sys` as its model, the sensors, the switch times
+        of `sys` as events, which inputs its outputs read (those `sys`
+        declares; for an IT2 T-S model, all of them if a rule has D_i,
+        else none), its outputs over a time axis for an IT2 T-S model with
+        ``y = C x``, and D for the sampled form.
 
     Examples
     --------
@@ -154,22 +161,20 @@ def create_plant_iosystem(sys: ct.NonlinearIOSystem,
                      states=list(sys.state_labels),
                      outputs=[f"y_{s}" for s in sensors], name=name,
                      params=dict(sys.params))
-    Cc = sys.common_output_matrix if isinstance(sys, fuzzyt2.IT2TSSystem) \
-        else None
-    if Cc is not None:
-        # y = C x for every rule: all output times in one product.
-        plant.bulk_output = lambda T, X, U, params: Cc @ X
-    plant.model = sys
-    plant.D = Dm
-    plant.sensor_names = sensors
-    plant.event_times = list(getattr(sys, 'event_times', []) or [])
+    fuzzy = isinstance(sys, fuzzyt2.IT2TSSystem)
+    info = block_info(sys)
+    Cc = sys.common_output_matrix if fuzzy else None
     # Outputs depend on u only through a feedthrough D_i; a system that
     # declares its own feedthrough inputs is trusted, any other is assumed
     # to depend on all of them.
-    if hasattr(sys, '_feedthrough'):
-        plant._feedthrough = set(sys._feedthrough)
-    else:
-        has_d = not isinstance(sys, fuzzyt2.IT2TSSystem) or any(
-            np.any(r.D) for r in sys.rules)
-        plant._feedthrough = set(sys.input_labels) if has_d else set()
-    return plant
+    feedthrough = info.feedthrough
+    if feedthrough is None:
+        has_d = not fuzzy or any(np.any(r.D) for r in sys.rules)
+        feedthrough = sys.input_labels if has_d else ()
+    return attach(
+        plant, feedthrough=feedthrough,
+        # y = C x for every rule: all output times in one product.
+        bulk_output=None if Cc is None else (
+            lambda T, X, U, params: Cc @ X),
+        events=list(sys.event_times) if fuzzy else info.events,
+        sensors=sensors, model=sys, sampled=dict(D=Dm))

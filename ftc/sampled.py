@@ -23,7 +23,8 @@ the error), the estimators' outputs per decided set.  What is left to this
 module is what the blocks compute in their output functions: residuals
 from the fuzzy model's output map, their evaluation, the threshold tests,
 the evidence clocks, and the decision, which is `ftc.structure_decision`
-itself.
+itself.  Besides the laws, a block gives what it declares for the sampled
+form (its model and ``sampled`` entries, `ftc.protocol`).
 
 **Discretisation** (departure D33, docs/departures.md).  Per rule pair and
 per mode (structure off/on, standby/live), exact zero-order hold of the
@@ -64,6 +65,7 @@ import fuzzyt2
 
 from . import _kernel
 from .isolation import structure_decision
+from .protocol import block_info
 
 __all__ = ['sample_stack', 'SampledStack', 'load_stack',
            'create_sampled_iosystem', 'grade_table', 'SampleTimeError',
@@ -492,8 +494,10 @@ def _estimator_out(blk, clock):
     decided-set code: the distinct maps and the map of each code."""
     nx, nw = blk.nstates, blk.ninputs
     params = dict(blk._current_params)
-    sel = blk.input_labels.index(blk.select) if blk.select else None
-    p = blk.model.noutputs
+    info = block_info(blk)
+    select = info.sampled['select']
+    sel = blk.input_labels.index(select) if select else None
+    p = info.model.noutputs
     codes = range(1 << p) if sel is not None else [0]
 
     def fn(x, w, code):
@@ -950,7 +954,7 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
                                       f"g_i")
 
     def observer(role, blk, sizes, subnames, modes, mode_inputs, modenames):
-        model = blk.model
+        model = block_info(blk).model
         check_model(blk, model)
         na = sum(sizes)
         L, pairs = _update_law(blk, model, na, modes, mode_inputs, clock,
@@ -976,70 +980,72 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
     ints = {}
     if 'detector' in blocks:
         det = blocks['detector']
-        model = det.model
+        model, sd = block_info(det).model, block_info(det).sampled
         smodes = structure_modes(model)
         n = model.nstates
         observer('detector', det, [n], ['detector'],
                  [(s,) for s in smodes], [],
                  [f"structure {'on' if s else 'off'}" for s in smodes])
-        ev = det.evaluation
-        Jc = det.threshold if isinstance(det.threshold, np.ndarray) else None
+        ev, J = sd['evaluation'], sd['threshold']
+        Jc = J if isinstance(J, np.ndarray) else None
         arrays['det.Hu'] = np.zeros((n, model.noutputs)) if \
-            det.input_gain is None else det.input_gain
+            sd['input_gain'] is None else sd['input_gain']
         arrays['det.Jc'] = np.zeros(0) if Jc is None else Jc
         arrays['det.J'] = np.array([1.0, 0.0, 0.0]) if Jc is not None else \
-            _threshold_law(det.threshold)
+            _threshold_law(J)
         arrays['det.ev'] = np.array([_EVAL[ev.kind], math.exp(-Ts / ev.tau)])
-        ints.update(det_on=1, det_measured=int(det.premise == 'measurement'),
+        ints.update(det_on=1, det_measured=int(sd['premise'] == 'measurement'),
                     det_off=offsets['detector'], det_n=n,
                     det_nu=model.ninputs)
     if 'isolation' in blocks:
         iso = blocks['isolation']
-        model = iso.model
+        model, sd = block_info(iso).model, block_info(iso).sampled
         smodes = structure_modes(model)
         n = model.nstates
-        M = len(iso.faulty_sets)
+        M = len(sd['observers'])
         observer('isolation', iso, [n] * M,
-                 [f"{o.name} (ignores {o.faulty})" for o in iso.observers],
+                 [f"{o.name} (ignores {o.faulty})" for o in sd['observers']],
                  [(s,) for s in smodes], [],
                  [f"structure {'on' if s else 'off'}" for s in smodes])
-        ev = iso.evaluation
-        arrays['iso.R'], arrays['iso.Hu'] = iso.reconstruction, iso.input_gain
-        arrays['iso.kept'] = iso.kept.astype(float)
-        arrays['iso.J'] = iso.thresholds
-        arrays['iso.Jinv'] = np.where(np.isfinite(iso.thresholds),
-                                      1.0 / iso.thresholds, 0.0)
-        arrays['iso.expected'] = np.zeros((0, 0)) if iso.expected is None \
-            else iso.expected
+        ev, J, kept = sd['evaluation'], sd['thresholds'], sd['kept']
+        expected, enable = sd['expected'], sd['enable']
+        arrays['iso.R'], arrays['iso.Hu'] = sd['reconstruction'], \
+            sd['input_gain']
+        arrays['iso.kept'] = kept.astype(float)
+        arrays['iso.J'] = J
+        arrays['iso.Jinv'] = np.where(np.isfinite(J), 1.0 / J, 0.0)
+        arrays['iso.expected'] = np.zeros((0, 0)) if expected is None \
+            else expected
         arrays['iso.ev'] = np.array([_EVAL[ev.kind], math.exp(-Ts / ev.tau),
-                                     iso.hold, iso.settle])
+                                     sd['hold'], sd['settle']])
         arrays['iso.enable_idx'] = np.array(
-            [pos[iso.enable] if iso.enable else -1], dtype=np.int64)
-        meta.update(nfaults=int(iso.nfaults), margin=float(iso.margin))
+            [pos[enable] if enable else -1], dtype=np.int64)
+        meta.update(nfaults=int(sd['nfaults']), margin=float(sd['margin']))
         if M <= _TABLE_OBSERVERS:
             arrays['iso.decisions'] = _decision_table(
-                iso.kept, iso.expected, iso.nfaults, iso.margin)
-        ints.update(iso_on=1, iso_measured=int(iso.premise == 'measurement'),
+                kept, expected, sd['nfaults'], sd['margin'])
+        ints.update(iso_on=1, iso_measured=int(sd['premise'] == 'measurement'),
                     iso_off=offsets['isolation'], iso_n=n,
-                    iso_nu=model.ninputs, iso_perch=int(iso.per_channel))
+                    iso_nu=model.ninputs, iso_perch=int(sd['per_channel']))
     for role in ('estimator', 'pi_observer'):
         if role not in blocks:
             continue
         blk = blocks[role]
-        model = blk.model
-        if blk.theta:
+        model, sd = block_info(blk).model, block_info(blk).sampled
+        standby, select = sd['standby'], sd['select']
+        if sd['theta']:
             raise NotImplementedError(
                 f"sampled stack: block {blk.name!r} uses the fast adaptive "
-                f"compensation (theta = {blk.theta}), not sampled yet")
+                f"compensation (theta = {sd['theta']}), not sampled yet")
         smodes = structure_modes(model)
-        K, per = blk.layout
-        gate = blk.input_labels.index(blk.standby) if blk.standby else None
+        K, per = sd['layout']
+        gate = blk.input_labels.index(standby) if standby else None
         # Modes are (structure, gate) pairs, the gate's fastest (the
         # kernel's index).
         lives = [0.0, 1.0] if gate is not None else [1.0]
         modes = [(s, lv) for s in smodes for lv in lives]
         pre = observer(role, blk, [per] * K,
-                       [f"for {fs}" for fs in blk.faulty_sets],
+                       [f"for {fs}" for fs in sd['faulty_sets']],
                        modes if gate is not None else [m[:1] for m in modes],
                        [gate] if gate is not None else [],
                        [f"structure {'on' if s else 'off'}, "
@@ -1055,16 +1061,16 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
             [[np.argmax(u), nx - np.argmax(u[::-1])] if u.any() else [0, 0]
              for u in used], dtype=np.int64)
         arrays[f"{pre}.slot"] = index
-        arrays[f"{pre}.V"] = np.ascontiguousarray(blk.V[:, :model.nstates])
+        arrays[f"{pre}.V"] = np.ascontiguousarray(sd['V'][:, :model.nstates])
         arrays[f"{pre}.gate_idx"] = np.array(
-            [pos[blk.standby] if blk.standby else -1], dtype=np.int64)
+            [pos[standby] if standby else -1], dtype=np.int64)
         arrays[f"{pre}.sel_idx"] = np.array(
-            [pos[blk.select] if blk.select else -1], dtype=np.int64)
+            [pos[select] if select else -1], dtype=np.int64)
         ints.update({f"{pre}_on": 1, f"{pre}_off": offsets[role],
-                     f"{pre}_measured": int(blk.premise == 'measurement'),
+                     f"{pre}_measured": int(sd['premise'] == 'measurement'),
                      f"{pre}_nlive": len(lives)})
     ctrl = blocks['controller']
-    model = ctrl.model
+    model, sd = block_info(ctrl).model, block_info(ctrl).sampled
     check_model(ctrl, model)
     smodes = structure_modes(model)
     L, _ = _update_law(ctrl, model, ctrl.nstates, [(0.0,)], [], clock, rng)
@@ -1084,8 +1090,8 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
     arrays['ctl.in_idx'] = inputs_of(ctrl)
     arrays['ctl.out_idx'] = outputs_of(ctrl)
     put_table('ctl', model)
-    ints.update(ctl_off=offsets['controller'], ctl_ftc=int(ctrl.ftc),
-                ctl_p=model.noutputs)
+    ints.update(ctl_off=offsets['controller'],
+                ctl_ftc=int(sd['fault_tolerant']), ctl_p=model.noutputs)
     meta['switch_time'] = switch
     meta['spectral_radius'] = radius
     meta['grade_error'] = gerr

@@ -9,9 +9,10 @@ returns a `control.TimeResponseData`.
 ``method='fused'`` runs the same blocks through `FusedLoop`: one pass over
 the blocks per right-hand side, in an order where every block's output is
 computed after the outputs it depends on (the blocks declare which inputs
-their outputs use), instead of python-control's repeated passes until the
-signals stop changing; outputs at the requested times are then computed
-with the same single pass.  Both give the same trajectories.
+their outputs use, `ftc.protocol`), instead of python-control's repeated
+passes until the signals stop changing; outputs at the requested times are
+then computed with the same single pass, all times at once for the blocks
+that declare a bulk output.  Both give the same trajectories.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from scipy.integrate import solve_ivp
 
 from fuzzyt2._check import finite_matrix, finite_scalar
 
+from .protocol import block_info
 from .sources import event_times
 
 __all__ = ['simulate', 'FusedLoop', 'loop_events', 'SimulationError']
@@ -152,13 +154,9 @@ class FusedLoop:
 
     def _depends(self, k, sys):
         """Blocks whose outputs feed the inputs block k's output uses."""
-        ft = getattr(sys, '_feedthrough', None)
-        if ft is None or ft is True:
-            used = list(range(sys.ninputs))
-        elif ft is False:
-            used = []
-        else:
-            used = [j for j, lab in enumerate(sys.input_labels) if lab in ft]
+        ft = block_info(sys).feedthrough
+        used = list(range(sys.ninputs)) if ft is None else \
+            [j for j, lab in enumerate(sys.input_labels) if lab in ft]
         rows = self.C[self.us[k]][used]
         deps = set()
         for j, sl in enumerate(self.ys):
@@ -226,9 +224,10 @@ class FusedLoop:
         """Loop outputs at all times T at once (states X, inputs U with one
         column per time).
 
-        Blocks with a ``bulk_output(T, X, U, params)`` method evaluate all
-        times in one call; the others are called time by time.  The
-        results equal `outputs` at each time up to rounding.
+        Blocks that declare a ``bulk_output(T, X, U, params)``
+        (`ftc.protocol`) evaluate all times in one call; the others are
+        called time by time.  The results equal `outputs` at each time up
+        to rounding.
 
         Examples
         --------
@@ -253,7 +252,7 @@ class FusedLoop:
             blk = subs[k]
             Uk = (self.C[self.us[k]] @ Y) + IU[self.us[k]]
             Xk = X[self.xs[k]]
-            bulk = getattr(blk, 'bulk_output', None)
+            bulk = block_info(blk).bulk_output
             if bulk is not None:
                 Y[self.ys[k]] = bulk(T, Xk, Uk, blk._current_params)
             else:

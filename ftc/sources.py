@@ -6,9 +6,10 @@ Every fault is a deterministic function of time (and, for stuck-at, of the
 true output), so output functions stay pure, as `control.interconnect`
 requires.  Noise is a seeded, sampled input signal built before the
 simulation (`noise_signal`), never drawn inside an output function.  Every
-abrupt change (onsets, intermittent switching) is listed by `event_times`
-so that simulations can be split there instead of letting the adaptive
-integrator step over it.
+abrupt change (onsets, intermittent switching) is declared as the block's
+events (`ftc.protocol`) and listed by `event_times`, so that simulations
+can be split there instead of letting the adaptive integrator step over
+it.
 """
 
 from __future__ import annotations
@@ -21,7 +22,10 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import fuzzyt2
 from fuzzyt2._check import unique_names
+
+from .protocol import attach, block_info
 
 __all__ = ['SensorFault', 'create_sensor_iosystem',
            'create_disturbance_iosystem', 'create_reference_iosystem',
@@ -206,7 +210,9 @@ def create_sensor_iosystem(
     Returns
     -------
     control.NonlinearIOSystem
-        With attribute ``faults`` (the table) and `event_times` support.
+        Static (no states); attribute ``faults`` (the table: sensor name
+        -> list of SensorFault); it declares (``block.ftc``,
+        `ftc.protocol`) the faults' events and the sensor names.
 
     Examples
     --------
@@ -244,11 +250,14 @@ def create_sensor_iosystem(
             yf[idx] += sum(f.value(t, y[idx]) for f in items)
         return yf
 
+    def events(t_final):
+        return [t for items in table.values() for f in items
+                for t in f.events(t_final)]
+
     sys = ct.nlsys(None, out, inputs=inputs + noise_inputs, outputs=outputs,
                    name=name)
     sys.faults = {sensors[k]: v for k, v in table.items()}
-    sys.sensor_names = sensors
-    return sys
+    return attach(sys, events=events, sensors=sensors)
 
 
 def create_disturbance_iosystem(
@@ -264,6 +273,11 @@ def create_disturbance_iosystem(
         Output signal names.
     name : str, optional
 
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Static (no states, no inputs).
+
     Examples
     --------
     >>> dist = ftc.create_disturbance_iosystem(
@@ -274,8 +288,9 @@ def create_disturbance_iosystem(
     if not callable(fn):
         raise TypeError("'fn' must be a callable d(t)")
     outputs = list(outputs)
-    return ct.nlsys(None, lambda t, x, u, p: np.atleast_1d(fn(t)),
-                    inputs=0, outputs=outputs, name=name)
+    # Every block carries its declarations, even when they are the defaults.
+    return attach(ct.nlsys(None, lambda t, x, u, p: np.atleast_1d(fn(t)),
+                           inputs=0, outputs=outputs, name=name))
 
 
 def create_reference_iosystem(
@@ -301,6 +316,12 @@ def create_reference_iosystem(
     start : array_like, optional
         Value the filtered command starts from (default `values`).
     name : str, optional
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Static (no states, no inputs); it declares the step times as its
+        events (`ftc.protocol`).
 
     Examples
     --------
@@ -348,8 +369,7 @@ def create_reference_iosystem(
         return val
 
     sys = ct.nlsys(None, out, inputs=0, outputs=outputs, name=name)
-    sys.events = [t for t, _ in table]
-    return sys
+    return attach(sys, events=[t for t, _ in table])
 
 
 def noise_signal(T: ArrayLike, channels: int = 1, std: ArrayLike = 1.0,
@@ -398,7 +418,8 @@ def event_times(*blocks: ct.InputOutputSystem,
     Parameters
     ----------
     *blocks : control.InputOutputSystem
-        Blocks whose fault onsets, ``events`` or ``event_times`` are read.
+        Blocks whose declared events (`ftc.protocol`) are read; a bare
+        `fuzzyt2.IT2TSSystem` gives its ``event_times``.
     t_final : float, optional
         Only times in ``[0, t_final]`` are returned.
 
@@ -416,9 +437,9 @@ def event_times(*blocks: ct.InputOutputSystem,
     """
     times = set()
     for blk in blocks:
-        for items in getattr(blk, 'faults', {}).values():
-            for f in items:
-                times.update(f.events(t_final))
-        times.update(getattr(blk, 'events', []) or [])
-        times.update(getattr(blk, 'event_times', []) or [])
+        events = block_info(blk).events
+        if events is not None:
+            times.update(events(t_final))
+        elif isinstance(blk, fuzzyt2.IT2TSSystem):
+            times.update(blk.event_times)
     return sorted(t for t in times if 0 <= t <= t_final)

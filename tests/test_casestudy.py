@@ -121,7 +121,7 @@ def test_plant_override_builds_the_winged_cone_in_deviations():
     sc['plant'] = 'nonlinear'
     case = hfv.build_case(sc)
     plant = case.loops['ftc'].blocks['plant']
-    assert plant.model.name == 'hfv_plant'
+    assert plant.ftc.model.name == 'hfv_plant'
     # The start trim is an equilibrium of the deviation plant.
     dx = plant.dynamics(0.0, np.zeros(5), np.zeros(3))
     assert np.max(np.abs(dx)) < 1e-8

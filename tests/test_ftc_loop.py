@@ -263,7 +263,7 @@ def test_isolation_evidence_waits_for_the_enable_input():
     x0 = np.array([0.2, -0.1, 0.3, 0.0])
     # Sensors x1 and x3 off by 2: only the observer ignoring them matches.
     y = x0 + np.array([2.0, 0.0, 2.0, 0.0])
-    X = iso.initial(x0)
+    X = iso.ftc.initial_state(x0)
     k = iso.faulty_sets.index((0, 2))
     M = len(iso.faulty_sets)
     for gate, expect in ((0.0, 0.0), (1.0, 1.0)):
@@ -284,7 +284,7 @@ def test_detector_latches_its_first_alarm():
     labels = det.output_labels
     assert labels[3:5] == ['det_alarm', 'det_latch']
     assert labels[5:] == [f"det_xhat_{s}" for s in STATES]
-    x = det.initial(np.zeros(4))
+    x = det.ftc.initial_state(np.zeros(4))
     assert det.outfcn(0.0, x, np.zeros(6), det.params)[4] == 0.0
     x[-1] = 0.5                       # half a second in alarm so far
     out = det.outfcn(0.0, x, np.zeros(6), det.params)
@@ -304,7 +304,7 @@ def test_bulk_outputs_equal_the_pointwise_ones(ftc_run, noise):
     # Every heavy block brings its own bulk pass.
     for role in ('plant', 'detector', 'isolation', 'estimator',
                  'controller'):
-        assert hasattr(ex.loop.blocks[role], 'bulk_output'), role
+        assert ex.loop.blocks[role].ftc.bulk_output is not None, role
 
 
 def test_estimator_runs_its_standby_gains_until_the_gate_rises():
@@ -339,3 +339,35 @@ def test_estimator_runs_its_standby_gains_until_the_gate_rises():
     with pytest.raises(TypeError, match="'standby' must be a signal name"):
         ftc.create_pi_observer_iosystem(model, design.pi_observer(
             model, D, F=F, decay=0.02, lipschitz=0.01), standby=1)
+
+
+OLD_NAMES = ('_feedthrough', 'bulk_output', 'initial', 'events',
+             'event_times', 'sensor_names', 'sensor_labels', 'state_count',
+             'model', 'premise', 'input_gain', 'reconstruction', 'kept')
+
+
+def test_every_block_declares_through_the_protocol(example):
+    # One attribute, block.ftc, holds what the toolbox reads; none of the
+    # names the blocks used to carry is left on them.
+    for role, blk in example.loop.blocks.items():
+        assert isinstance(blk.ftc, ftc.BlockInfo), role
+        assert not [a for a in OLD_NAMES if hasattr(blk, a)], role
+    blocks = example.loop.blocks
+    assert blocks['plant'].ftc.sensors == tuple(STATES)
+    assert blocks['plant'].ftc.model is example.model
+    assert blocks['detector'].ftc.feedthrough == frozenset(
+        f"ym_{s}" for s in STATES)
+    assert ftc.event_times(blocks['sensors'], blocks['reference'],
+                           t_final=40.0) == [10.0, 15.0]
+    X0 = ftc.initial_state(example.loop, np.ones(4), example.yd)
+    x = blocks['controller'].ftc.initial_state(np.ones(4), np.ones(4),
+                                               example.yd)
+    assert np.array_equal(X0[-8:], x) and np.array_equal(
+        x[4:], np.ones(4) - example.yd)
+
+
+def test_attach_checks_the_feedthrough_names():
+    blk = ftc.create_reference_iosystem([0.0], ['yd'])
+    assert ftc.block_info(blk).feedthrough is None
+    with pytest.raises(ValueError, match=r"\['u'\], which are not inputs"):
+        ftc.attach(blk, feedthrough=['u'])

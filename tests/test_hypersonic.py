@@ -280,7 +280,8 @@ def test_deviation_plant_is_the_winged_cone_about_the_trim():
                        vehicle.dynamics(25.0, x0 + dx, u0 + du,
                                         vehicle.params))
     assert np.allclose(dev.output(0.0, dx, du), dx)
-    assert dev.event_times == vehicle.event_times == [20.0]
+    assert ftc.event_times(dev) == ftc.event_times(vehicle) == [20.0]
+    assert dev.ftc.feedthrough == frozenset()
     with pytest.raises(ValueError, match="'u_ref' must be 2 finite"):
         ftc.create_deviation_iosystem(vehicle, x0, [0.0, np.nan])
 

@@ -147,7 +147,7 @@ def test_decoupled_observers_do_not_see_the_disturbance():
                               disturbance=D)
     iso = ftc.create_isolation_iosystem(model, b, 1.0, evaluation='raw')
     x = np.array([0.3, -0.2, 0.1, 0.4])
-    X = iso.initial(x)
+    X = iso.ftc.initial_state(x)
     # One Euler step of plant and bank under a large disturbance, from
     # matched states: the decoupled observers' errors do not move.
     dt, d = 1e-3, 5.0

@@ -70,18 +70,19 @@ def test_update_is_the_blocks_law(ex):
     # The update matrices read from a block reproduce its own updfcn at a
     # point and grades other than those they were read and checked at.
     blk = ex.isolation
-    model = blk.model
-    L, pairs = sampled._update_law(blk, model, blk.state_count, [(0.0,)],
+    model = blk.ftc.model
+    na = len(blk.observers) * model.nstates       # the observers' states
+    L, pairs = sampled._update_law(blk, model, na, [(0.0,)],
                                    [], sampled._Clock(),
                                    np.random.default_rng(0))
     rng = np.random.default_rng(11)
-    x, w = rng.normal(size=blk.state_count), rng.normal(size=blk.ninputs)
+    x, w = rng.normal(size=na), rng.normal(size=blk.ninputs)
     h = np.array([0.3, 0.7])
     with sampled._Pinned(model) as pin:
         pin.h = h
         want = blk.updfcn(-5.0, np.concatenate(
-            [x, np.zeros(blk.nstates - blk.state_count)]), w,
-            blk._current_params)[:blk.state_count]
+            [x, np.zeros(blk.nstates - na)]), w,
+            blk._current_params)[:na]
     got = np.einsum('p,pab,b->a', sampled._pair_weights(h, pairs), L[0],
                     np.concatenate([x, w, [1.0]]))
     assert np.allclose(got, want, rtol=1e-9, atol=1e-12)
@@ -189,7 +190,7 @@ def test_sampled_loop_through_interconnect(ex):
     sl = ftc.create_sampled_loop(ex.loop, Ts)
     T = np.arange(0.0, 1.0 + Ts / 2, Ts)
     resp = ct.input_output_response(sl, T, np.zeros((sl.ninputs, T.size)),
-                                    X0=sl.initial(ex.X0))
+                                    X0=sl.initial_state(ex.X0))
     fast = ftc.simulate_sampled(ex.loop, T, ex.X0, stack=sl.stack)
     for name in ('y_x1', 'u1', 'det_r', 'est_dhat'):
         a = np.asarray(resp.outputs)[list(sl.output_labels).index(name)]

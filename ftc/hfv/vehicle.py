@@ -33,6 +33,8 @@ from scipy.optimize import least_squares
 
 import fuzzyt2
 
+from ..protocol import attach
+
 __all__ = ['HFV_PARAMS', 'create_hfv_iosystem', 'trim', 'hfv_coefficients',
            'hfv_fuzzy_model']
 
@@ -160,6 +162,10 @@ def create_hfv_iosystem(
     Returns
     -------
     control.NonlinearIOSystem
+        States V, gamma, h, alpha, q (then ``dT``, ``dT_rate`` with the
+        engine).  It declares (``block.ftc``, `ftc.protocol`) that its
+        outputs read no input and, with the area S_s, the switch time as
+        an event.
 
     Examples
     --------
@@ -197,9 +203,8 @@ def create_hfv_iosystem(
     sys = ct.nlsys(upd, lambda t, x, u, p: x[:5], inputs=['de', 'dT'],
                    states=states, outputs=outputs, name=name, params=pars)
     sys.aero, sys.thrust, sys.engine = aero, thrust, engine
-    sys.event_times = [pars['switch_time']] if pars['Ss'] else []
-    sys._feedthrough = set()
-    return sys
+    return attach(sys, feedthrough=(),
+                  events=[pars['switch_time']] if pars['Ss'] else [])
 
 
 def trim(
