@@ -74,6 +74,7 @@ import design as _design
 
 from . import _kernel
 from .detection import _check_model, _measurements, _premise_source
+from .protocol import attach
 from .residuals import Evaluation, residual_memo
 
 __all__ = ['create_isolation_iosystem', 'STATUS', 'structure_decision']
@@ -339,7 +340,9 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         observer m fired) and ``<prefix>_enabled`` (time since
         enabled).  Attributes ``observers`` (the isolable
         `design.IsolationObserver` list, in the order of the outputs),
-        ``faulty_sets``, ``thresholds`` (M x Q) and ``hold``.
+        ``faulty_sets``, ``thresholds`` (M x Q) and ``hold``; its
+        declarations (``block.ftc``, `ftc.protocol`) are those of
+        `create_detection_iosystem`, with the bank's sensors.
 
     Examples
     --------
@@ -433,7 +436,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     P1y = np.zeros((M, r, n, p))
     Qy = np.zeros((M, r, p, p))
     for i in range(r):
-        Mi, Ni = model._M[i], model._N[i]
+        Mi, Ni = model.rule_matrices[i], model.output_matrices[i]
         P1[:, i] = np.concatenate([
             np.matmul(PiT, np.matmul(Mi[:, :n], R)),
             np.broadcast_to(np.matmul(PiT, Mi[:, n:]), (M, n, nu + 1))],
@@ -448,9 +451,10 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     P1yf, Qyf = P1y.reshape(M, r, n * p), Qy.reshape(M, r, p * p)
     HKf = HK.reshape(M, r, n * p)
     if model.structure is not None:
-        PiAsR = np.matmul(PiT, np.matmul(model._A_s, R))
-        PiAsHu = np.matmul(PiT, np.matmul(model._A_s, Hu))
-        PiBs = np.matmul(PiT, model._B_s)
+        A_s, B_s, _ = model.structure_matrices
+        PiAsR = np.matmul(PiT, np.matmul(A_s, R))
+        PiAsHu = np.matmul(PiT, np.matmul(A_s, Hu))
+        PiBs = np.matmul(PiT, B_s)
         Pias = PiT @ model.structure.a_s
 
     def components(E):
@@ -496,7 +500,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         mask, status = decide(evidence, age, np.asarray(enabled, float))
         return ratio, evidence >= hold, mask, status
 
-    Cc = model._C_common
+    Cc = model.common_output_matrix
 
     def _errors(t, x, u):
         Z = x[:M * n].reshape(M, n)
@@ -538,11 +542,11 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         if decoupled:
             dZ = dZ + np.matmul(h[:, None, :], P1yf).reshape(M, n, p) @ y
         if model.structure is not None:
-            s = model._activation(t, u, params)
+            s = model.activation(t, u, params)
             if s:
                 dZ = dZ + s * (np.matmul(PiAsR, w[:, :n, None])[:, :, 0] +
                                PiAsHu @ y + PiBs @ u[:nu] + Pias)
-        for i, g in model._g:
+        for i, g in model.nonlinear_terms:
             gv = np.asarray(g(X, t), dtype=float)
             if gv.shape != X.shape:
                 gv = np.stack([np.asarray(g(xm, t), dtype=float)
@@ -597,30 +601,26 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas + gate,
                    states=states, outputs=labels, name=name,
                    params=dict(model.params))
-    has_d = any(np.any(rule.D) for rule in model.rules)
-    blk._feedthrough = set(meas) | (set(model.input_labels) if has_d
-                                    else set())
-    blk.bulk_output = bulk
     blk.observers = observers
     blk.faulty_sets = [o.faulty for o in observers]
     blk.projections = Pi
-    blk.state_count = M * n
-    # What the sampled form (ftc.sampled) reads besides the update law.
-    blk.model, blk.premise, blk.evaluation = model, premise, ev
-    blk.reconstruction, blk.input_gain, blk.kept = R, Hu, kept
-    blk.expected, blk.nfaults, blk.margin = expected, bank.nfaults, \
-        decision_margin
-    blk.refine = bool(refine)
-    blk.per_channel, blk.enable = per_channel, enable
-    blk.sensor_labels = bank.labels
     blk.thresholds = J
-    def initial(x0):
-        """Observers started at the plant's state x0 (r(0) = 0)."""
-        x0 = np.asarray(x0, dtype=float)
-        y0 = model.output(0.0, x0, np.zeros(nu))
-        z0 = np.einsum('mab,mb->ma', Pi, x0[None] - Hu @ y0)
-        return np.concatenate([z0.reshape(-1), np.zeros(nev + 2 * M + 1)])
-    blk.initial = initial
     blk.hold = hold
-    blk.settle = settle
-    return blk
+
+    def initial_state(x0, y0=None, yd=None):
+        """Observers started at the plant's state x0 (r(0) = 0: with the
+        model's own output there)."""
+        x0 = np.asarray(x0, dtype=float)
+        y_model = model.output(0.0, x0, np.zeros(nu))
+        z0 = np.einsum('mab,mb->ma', Pi, x0[None] - Hu @ y_model)
+        return np.concatenate([z0.reshape(-1), np.zeros(nev + 2 * M + 1)])
+    has_d = any(np.any(rule.D) for rule in model.rules)
+    return attach(
+        blk, feedthrough=meas + (list(model.input_labels) if has_d else []),
+        bulk_output=bulk, initial_state=initial_state, sensors=bank.labels,
+        model=model, sampled=dict(
+            premise=premise, evaluation=ev, observers=observers,
+            reconstruction=R, input_gain=Hu, kept=kept, thresholds=J,
+            expected=expected, nfaults=bank.nfaults, margin=decision_margin,
+            refine=bool(refine), hold=hold, settle=settle,
+            per_channel=per_channel, enable=enable))

@@ -23,7 +23,9 @@ the error), the estimators' outputs per decided set.  What is left to this
 module is what the blocks compute in their output functions: residuals
 from the fuzzy model's output map, their evaluation, the threshold tests,
 the evidence clocks, and the decision, which is the block's own law
-(`ftc.structure_decision`, written once in ``ftc._kernel``).
+(`ftc.structure_decision`, written once in ``ftc._kernel``).  Besides the
+laws, a block gives what it declares for the sampled form (its model and
+``sampled`` entries, `ftc.protocol`).
 
 **Discretisation** (departure D33, docs/departures.md).  Per rule pair and
 per mode (structure off/on, standby/live), exact zero-order hold of the
@@ -63,6 +65,7 @@ import fuzzyt2
 
 from . import _kernel
 from .isolation import candidate_sets
+from .protocol import block_info
 
 __all__ = ['sample_stack', 'SampledStack', 'load_stack',
            'create_sampled_iosystem', 'grade_table', 'SampleTimeError',
@@ -89,7 +92,7 @@ class UnstableRuleWarning(UserWarning):
 def _premise_index(model):
     """The one state every rule's premise reads, or an error."""
     idx = set()
-    for rule, premise in zip(model.rules, model._premise):
+    for rule, premise in zip(model.rules, model.premises):
         if len(premise) != 1 or not isinstance(premise[0][0], int):
             raise NotImplementedError(
                 f"sampled stack: rule {rule.name!r} of {model.name!r} has a "
@@ -177,11 +180,11 @@ class _Pinned:
         m = self.model
         m.grades = lambda x, t=0: np.broadcast_to(
             self.h, np.shape(x)[:-1] + self.h.shape).copy()
-        m._activation = lambda t, u, params: self.s
+        m.activation = lambda t, u, params: self.s
         return self
 
     def __exit__(self, *exc):
-        del self.model.grades, self.model._activation
+        del self.model.grades, self.model.activation
 
 
 class _Clock:
@@ -388,15 +391,17 @@ def _loop_check(ctrl, model, Phi, Gam, cA, cB, lin, opairs, svals, Ts):
     under the control for a sample is where a sample time can be too
     large.  Refuses a radius above 1 where the continuous loop is
     stable."""
-    n, p, m = model.nstates, model.noutputs, model._nu
+    n, p, m = model.nstates, model.noutputs, model.ncontrols
+    Mr, Nr, St = model.rule_matrices, model.output_matrices, \
+        model.structure_matrices
     nxc = Phi.shape[3]
     worst = 0.0
     for si, s in enumerate(svals):
         for q, (i, _) in enumerate(opairs):
-            A = model._M[i][:, :n] + s * (model._A_s if s else 0.0)
-            B = model._M[i][:, n:n + m] + s * (model._B_s if s else 0.0)
+            A = Mr[i][:, :n] + s * (St.A if s else 0.0)
+            B = Mr[i][:, n:n + m] + s * (St.B if s else 0.0)
             Lx, Ly = lin[si, q][:, :nxc], lin[si, q][:, nxc:nxc + p]
-            Cy = model._N[i][:, :n]
+            Cy = Nr[i][:, :n]
             Phip, Gamp = _zoh(A, B, Ts)
             Gy = Gam[0, 0, 0][:, :p]
             cl = np.block([[Phip + Gamp @ Ly @ Cy, Gamp @ Lx],
@@ -489,8 +494,10 @@ def _estimator_out(blk, clock):
     decided-set code: the distinct maps and the map of each code."""
     nx, nw = blk.nstates, blk.ninputs
     params = dict(blk._current_params)
-    sel = blk.input_labels.index(blk.select) if blk.select else None
-    p = blk.model.noutputs
+    info = block_info(blk)
+    select = info.sampled['select']
+    sel = blk.input_labels.index(select) if select else None
+    p = info.model.noutputs
     codes = range(1 << p) if sel is not None else [0]
 
     def fn(x, w, code):
@@ -896,13 +903,13 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
         if any(np.any(r.D) for r in model.rules):
             raise NotImplementedError(f"sampled stack: the model of block "
                                       f"{blk.name!r} has feedthrough D_i")
-        if model._g:
+        if model.nonlinear_terms:
             raise NotImplementedError(f"sampled stack: the model of block "
                                       f"{blk.name!r} has nonlinear terms "
                                       f"g_i")
 
     def observer(role, blk, sizes, subnames, modes, mode_inputs, modenames):
-        model = blk.model
+        model = block_info(blk).model
         check_model(blk, model)
         na = sum(sizes)
         L, pairs = _update_law(blk, model, na, modes, mode_inputs, clock,
@@ -919,82 +926,85 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
         arrays[f"{pre}.in_idx"] = inputs_of(blk)
         arrays[f"{pre}.out_idx"] = outputs_of(blk)
         if pre in ('det', 'iso'):
-            arrays[f"{pre}.Nx"] = model._N[:, :, :model.nstates]
-            arrays[f"{pre}.Nc"] = model._N[:, :, -1]
+            Nr = model.output_matrices
+            arrays[f"{pre}.Nx"] = Nr[:, :, :model.nstates]
+            arrays[f"{pre}.Nc"] = Nr[:, :, -1]
         put_table(pre, model)
         return pre
 
     ints = {}
     if 'detector' in blocks:
         det = blocks['detector']
-        model = det.model
+        model, sd = block_info(det).model, block_info(det).sampled
         smodes = structure_modes(model)
         n = model.nstates
         observer('detector', det, [n], ['detector'],
                  [(s,) for s in smodes], [],
                  [f"structure {'on' if s else 'off'}" for s in smodes])
-        ev = det.evaluation
-        Jc = det.threshold if isinstance(det.threshold, np.ndarray) else None
+        ev, J = sd['evaluation'], sd['threshold']
+        Jc = J if isinstance(J, np.ndarray) else None
         arrays['det.Hu'] = np.zeros((n, model.noutputs)) if \
-            det.input_gain is None else det.input_gain
+            sd['input_gain'] is None else sd['input_gain']
         arrays['det.Jc'] = np.zeros(0) if Jc is None else Jc
         arrays['det.J'] = np.array([1.0, 0.0, 0.0]) if Jc is not None else \
-            _threshold_law(det.threshold)
+            _threshold_law(J)
         arrays['det.ev'] = np.array([_EVAL[ev.kind], math.exp(-Ts / ev.tau)])
-        ints.update(det_on=1, det_measured=int(det.premise == 'measurement'),
+        ints.update(det_on=1, det_measured=int(sd['premise'] == 'measurement'),
                     det_off=offsets['detector'], det_n=n,
                     det_nu=model.ninputs)
     if 'isolation' in blocks:
         iso = blocks['isolation']
-        model = iso.model
+        model, sd = block_info(iso).model, block_info(iso).sampled
         smodes = structure_modes(model)
         n = model.nstates
-        M = len(iso.faulty_sets)
+        M = len(sd['observers'])
         observer('isolation', iso, [n] * M,
-                 [f"{o.name} (ignores {o.faulty})" for o in iso.observers],
+                 [f"{o.name} (ignores {o.faulty})" for o in sd['observers']],
                  [(s,) for s in smodes], [],
                  [f"structure {'on' if s else 'off'}" for s in smodes])
-        ev = iso.evaluation
-        arrays['iso.R'], arrays['iso.Hu'] = iso.reconstruction, iso.input_gain
-        arrays['iso.kept'] = iso.kept.astype(float)
-        arrays['iso.J'] = iso.thresholds
-        arrays['iso.Jinv'] = np.where(np.isfinite(iso.thresholds),
-                                      1.0 / iso.thresholds, 0.0)
-        arrays['iso.expected'] = np.zeros((0, 0)) if iso.expected is None \
-            else iso.expected
+        ev, J, kept = sd['evaluation'], sd['thresholds'], sd['kept']
+        expected, enable = sd['expected'], sd['enable']
+        arrays['iso.R'], arrays['iso.Hu'] = sd['reconstruction'], \
+            sd['input_gain']
+        arrays['iso.kept'] = kept.astype(float)
+        arrays['iso.J'] = J
+        arrays['iso.Jinv'] = np.where(np.isfinite(J), 1.0 / J, 0.0)
+        arrays['iso.expected'] = np.zeros((0, 0)) if expected is None \
+            else expected
         arrays['iso.ev'] = np.array([_EVAL[ev.kind], math.exp(-Ts / ev.tau),
-                                     iso.hold, iso.settle, iso.margin,
-                                     float(iso.refine)])
+                                     sd['hold'], sd['settle'], sd['margin'],
+                                     float(sd['refine'])])
         arrays['iso.enable_idx'] = np.array(
-            [pos[iso.enable] if iso.enable else -1], dtype=np.int64)
-        meta.update(nfaults=int(iso.nfaults), margin=float(iso.margin),
-                    refine=bool(iso.refine))
-        size, masks, sees, weight = candidate_sets(
-            iso.kept, iso.nfaults, iso.expected)
+            [pos[enable] if enable else -1], dtype=np.int64)
+        meta.update(nfaults=int(sd['nfaults']), margin=float(sd['margin']),
+                    refine=bool(sd['refine']))
+        size, masks, sees, weight = candidate_sets(kept, sd['nfaults'],
+                                                   expected)
         arrays['iso.csize'], arrays['iso.cmask'] = size, masks
         arrays['iso.csees'], arrays['iso.cweight'] = sees.astype(np.int64), \
             weight
-        ints.update(iso_on=1, iso_measured=int(iso.premise == 'measurement'),
+        ints.update(iso_on=1, iso_measured=int(sd['premise'] == 'measurement'),
                     iso_off=offsets['isolation'], iso_n=n,
-                    iso_nu=model.ninputs, iso_perch=int(iso.per_channel))
+                    iso_nu=model.ninputs, iso_perch=int(sd['per_channel']))
     for role in ('estimator', 'pi_observer'):
         if role not in blocks:
             continue
         blk = blocks[role]
-        model = blk.model
-        if blk.theta:
+        model, sd = block_info(blk).model, block_info(blk).sampled
+        standby, select = sd['standby'], sd['select']
+        if sd['theta']:
             raise NotImplementedError(
                 f"sampled stack: block {blk.name!r} uses the fast adaptive "
-                f"compensation (theta = {blk.theta}), not sampled yet")
+                f"compensation (theta = {sd['theta']}), not sampled yet")
         smodes = structure_modes(model)
-        K, per = blk.layout
-        gate = blk.input_labels.index(blk.standby) if blk.standby else None
+        K, per = sd['layout']
+        gate = blk.input_labels.index(standby) if standby else None
         # Modes are (structure, gate) pairs, the gate's fastest (the
         # kernel's index).
         lives = [0.0, 1.0] if gate is not None else [1.0]
         modes = [(s, lv) for s in smodes for lv in lives]
         pre = observer(role, blk, [per] * K,
-                       [f"for {fs}" for fs in blk.faulty_sets],
+                       [f"for {fs}" for fs in sd['faulty_sets']],
                        modes if gate is not None else [m[:1] for m in modes],
                        [gate] if gate is not None else [],
                        [f"structure {'on' if s else 'off'}, "
@@ -1010,16 +1020,16 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
             [[np.argmax(u), nx - np.argmax(u[::-1])] if u.any() else [0, 0]
              for u in used], dtype=np.int64)
         arrays[f"{pre}.slot"] = index
-        arrays[f"{pre}.V"] = np.ascontiguousarray(blk.V[:, :model.nstates])
+        arrays[f"{pre}.V"] = np.ascontiguousarray(sd['V'][:, :model.nstates])
         arrays[f"{pre}.gate_idx"] = np.array(
-            [pos[blk.standby] if blk.standby else -1], dtype=np.int64)
+            [pos[standby] if standby else -1], dtype=np.int64)
         arrays[f"{pre}.sel_idx"] = np.array(
-            [pos[blk.select] if blk.select else -1], dtype=np.int64)
+            [pos[select] if select else -1], dtype=np.int64)
         ints.update({f"{pre}_on": 1, f"{pre}_off": offsets[role],
-                     f"{pre}_measured": int(blk.premise == 'measurement'),
+                     f"{pre}_measured": int(sd['premise'] == 'measurement'),
                      f"{pre}_nlive": len(lives)})
     ctrl = blocks['controller']
-    model = ctrl.model
+    model, sd = block_info(ctrl).model, block_info(ctrl).sampled
     check_model(ctrl, model)
     smodes = structure_modes(model)
     L, _ = _update_law(ctrl, model, ctrl.nstates, [(0.0,)], [], clock, rng)
@@ -1039,8 +1049,8 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
     arrays['ctl.in_idx'] = inputs_of(ctrl)
     arrays['ctl.out_idx'] = outputs_of(ctrl)
     put_table('ctl', model)
-    ints.update(ctl_off=offsets['controller'], ctl_ftc=int(ctrl.ftc),
-                ctl_p=model.noutputs)
+    ints.update(ctl_off=offsets['controller'],
+                ctl_ftc=int(sd['fault_tolerant']), ctl_p=model.noutputs)
     meta['switch_time'] = switch
     meta['spectral_radius'] = radius
     meta['grade_error'] = gerr

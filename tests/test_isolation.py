@@ -255,7 +255,7 @@ def test_decoupled_observers_do_not_see_the_disturbance():
                               disturbance=D)
     iso = ftc.create_isolation_iosystem(model, b, 1.0, evaluation='raw')
     x = np.array([0.3, -0.2, 0.1, 0.4])
-    X = iso.initial(x)
+    X = iso.ftc.initial_state(x)
     # One Euler step of plant and bank under a large disturbance, from
     # matched states: the decoupled observers' errors do not move.
     dt, d = 1e-3, 5.0
@@ -263,7 +263,7 @@ def test_decoupled_observers_do_not_see_the_disturbance():
         y = x.copy()
         u = np.concatenate([[0.0, 0.0], y])
         dX = iso.updfcn(0.0, X, u, iso.params)
-        dx = model._dynamics(0.0, x, np.zeros(2), {}) + D * d
+        dx = model.fast_dynamics(0.0, x, np.zeros(2), {}) + D * d
         X, x = X + dt * dX, x + dt * dx
     out = iso.outfcn(0.0, X, np.concatenate([[0.0, 0.0], x]), iso.params)
     ratio = out[:len(iso.observers)]
