@@ -228,8 +228,9 @@ class ResidualBound:
 
 def residual_bound(observer, model, disturbance=None, d_bound=0.0,
                    noise_std=None, noise_sample=0.01, model_error=None,
-                   state_bound=None, evaluation='rms', tau=1.0,
-                   active=(0.0, 1.0), false_alarm=1e-6, margin=1.25):
+                   model_error_signals=None, state_bound=None,
+                   evaluation='rms', tau=1.0, active=(0.0, 1.0),
+                   false_alarm=1e-6, margin=1.25):
     """Per-channel fault-free bound and threshold of an observer's residual.
 
     The residual ``yhat - y`` of an observer of `model` with gains H_i
@@ -240,7 +241,12 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
     the used outputs.  Per channel of the used outputs this gives
 
     * disturbance: ``d_bound * peak_gain(A_cl, D, C_j)``;
-    * model error: ``sum_k model_error_k * peak_gain(A_cl, e_k, C_j)``;
+    * model error: ``sum_k model_error_k * peak_gain(A_cl, e_k, C_j)``
+      for a bound per entry; for model-error signals known along the
+      run's envelope (`model_error_signals`, for instance at every corner
+      of a parameter box), the peak of the evaluated residual they drive
+      through the frozen error dynamics (exact hold of each sample), the
+      largest over the signals;
     * noise: the standard deviation of ``C_j e - n_j`` (sample-and-hold
       noise of variance ``noise_std**2`` read as white noise of intensity
       ``noise_std**2 * noise_sample``; the direct term added by the
@@ -279,6 +285,11 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
     model_error : array_like, shape (n,), optional
         Bound on each entry of the additive model error w (for a plant
         that the model does not match exactly).
+    model_error_signals : (float, array_like), optional
+        ``(dt, W)``: model-error trajectories W of shape (K, n, N),
+        sampled every dt seconds (K cases, such as the corners of a
+        parameter box, along the run's envelope).  Added to the model
+        error's contribution.
     state_bound : array_like, shape (n,), optional
         Bound on each entry of the state over the run (the envelope),
         for the unobserved part of a reduced observer; without it that
@@ -355,6 +366,16 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
     else:
         raise ValueError(f"'evaluation' must be 'rms', 'lowpass' or 'raw', "
                          f"got {evaluation!r}")
+    if model_error_signals is not None:
+        w_dt, Ws = model_error_signals
+        w_dt = float(w_dt)
+        Ws = np.asarray(Ws, dtype=float)
+        if Ws.ndim != 3 or Ws.shape[1] != n or not np.all(np.isfinite(Ws)):
+            raise ValueError(f"'model_error_signals' must be (dt, W) with W "
+                             f"finite, of shape (K, {n}, N)")
+        if not (np.isfinite(w_dt) and w_dt > 0):
+            raise ValueError(f"'model_error_signals' sample time must be "
+                             f"positive, got {w_dt}")
     dist, noise, werr = (np.zeros(len(rows)) for _ in range(3))
     # An unknown-input observer (xhat = z + H_u y, dz = T f + H e) has
     # error dynamics T A_i + H_i C, no d, and reads the noise through H_u.
@@ -381,6 +402,8 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
                     if np.any(into[:, k]):
                         g += xu[k] * peak_gain(A_cl, into[:, k:k + 1], Cr)
                 g += np.abs(C[rows]) @ xu
+            if model_error_signals is not None:
+                g += _driven_peak(A_cl, PiT, Cr, Ws, w_dt, evaluation, tau)
             werr = np.maximum(werr, g)
             if np.any(sd[rows]):
                 # eps = z - Pi T x: d eps = A_cl eps + (A_cl H_u - H) n,
@@ -394,6 +417,32 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
                     (direct ** 2).sum(axis=1)))
     return ResidualBound(tuple(rows), dist, noise, werr, factor,
                          float(margin))
+
+
+def _driven_peak(A, B, C, W, dt, evaluation, tau):
+    """Per output: the peak over time and cases of the evaluated response
+    of ``de = A e + B w(t)``, ``r = C e`` to the held samples of W (K, n,
+    N), from e = 0."""
+    k = A.shape[0]
+    Phi = la.expm(A * dt)
+    Gam = np.linalg.solve(A, (Phi - np.eye(k)) @ B)
+    a = np.exp(-dt / tau)
+    e = np.zeros((k, W.shape[0]))
+    s = np.zeros((C.shape[0], W.shape[0]))
+    peak = np.zeros(C.shape[0])
+    for j in range(W.shape[2]):
+        r = np.abs(C @ e)
+        if evaluation == 'rms':
+            s = a * s + (1 - a) * r ** 2
+            val = np.sqrt(s)
+        elif evaluation == 'lowpass':
+            s = a * s + (1 - a) * r
+            val = s
+        else:
+            val = r
+        peak = np.maximum(peak, val.max(axis=1))
+        e = Phi @ e + Gam @ W[:, :, j].T
+    return peak
 
 
 def fault_sensitivity(observer, model, thresholds, fault_scale,

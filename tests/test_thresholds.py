@@ -120,6 +120,38 @@ def test_fault_sensitivity_of_a_scalar_observer():
         design.fault_sensitivity(obs, model, [0.1], [2.0, 1.0])
 
 
+def test_model_error_signals_add_the_residual_they_drive():
+    # A constant model error w0 on x3 from t = 0: the raw residual rises
+    # to the DC response C A_cl^-1 e3 w0 (monotone for this observer, so
+    # its peak is the value at the end of a long window), checked against
+    # a fine-step integration of the frozen error dynamics.
+    model = _one_rule_model()
+    obs = design.lipschitz_observer(model, decay=0.3, active=0.0,
+                                    outputs=[0, 1])
+    A_cl = model.rules[0].A + obs.gains['H'][0] @ np.eye(3)[[0, 1]]
+    w0 = 0.2
+    W = np.zeros((2, 3, 4001))
+    W[0, 2] = w0
+    W[1, 2] = -0.5 * w0            # the worse of the two cases wins
+    plain = design.residual_bound(obs, model, active=[0.0],
+                                  evaluation='raw', margin=1.0)
+    b = design.residual_bound(obs, model, active=[0.0], evaluation='raw',
+                              margin=1.0, model_error_signals=(0.01, W))
+    dt, x, peak = 1e-4, np.zeros(3), np.zeros(2)
+    Phi = la.expm(A_cl * dt)
+    Gam = np.linalg.solve(A_cl, (Phi - np.eye(3)) @ np.eye(3)[:, 2] * w0)
+    for _ in range(int(40.0 / dt)):
+        x = Phi @ x + Gam
+        peak = np.maximum(peak, np.abs(x[:2]))
+    assert np.allclose(b.model_error - plain.model_error, peak, rtol=1e-3)
+    with pytest.raises(ValueError, match="'model_error_signals' must be"):
+        design.residual_bound(obs, model, active=[0.0],
+                              model_error_signals=(0.01, W[:, :2]))
+    with pytest.raises(ValueError, match="sample time must be positive"):
+        design.residual_bound(obs, model, active=[0.0],
+                              model_error_signals=(0.0, W))
+
+
 @pytest.mark.parametrize('kw, match', [
     (dict(d_bound=-1.0), "'d_bound' must be >= 0"),
     (dict(noise_std=[1.0]), "'noise_std' must be 3 nonnegative"),

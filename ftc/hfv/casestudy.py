@@ -49,6 +49,7 @@ from ..simulation import simulate
 from ..sources import (SensorFault, create_disturbance_iosystem,
                       create_reference_iosystem, create_sensor_iosystem,
                       noise_signal)
+from .envelope import model_error_signals
 from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 
 from .scenario import Scenario
@@ -118,6 +119,10 @@ def design_key(sc: Scenario) -> str:
     diag = sc['diagnosis']
     return json.dumps(dict(
         model=sc['model'], structure=sc['structure'],
+        # The thresholds from bounds count the nonlinear plant's model
+        # error (and it needs the commands of the nominal run).
+        plant=sc['plant'] if diag['thresholds'] == 'bounds' else None,
+        command=sc['command'] if sc['plant'] == 'nonlinear' else None,
         D=sc['disturbance']['D'], d_bound=abs(sc['disturbance']['amplitude']),
         noise=[sc['noise'][k] for k in ('gain', 'std', 'sample')],
         envelope=[sc['desired'], sc['initial']],
@@ -129,7 +134,8 @@ def design_key(sc: Scenario) -> str:
 _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
                      'thresholds', 'margin', 'false_alarm', 'fault_scale',
                      'fault_band', 'fault_ramp', 'hold', 'attenuation',
-                     'pi_attenuation', 'evaluation', 'tau')
+                     'pi_attenuation', 'evaluation', 'tau',
+                     'uncertainty_box', 'isolation_box')
 
 
 def design_case(
@@ -232,17 +238,18 @@ def design_case(
             err.record = md.record      # for the command line's record
             raise err
     say("thresholds of the residual generators")
-    thresholds = _thresholds(sc, md, plain, D, acts)
-    return SimpleNamespace(model=model, plain=plain, info=info, method=md,
-                           structure=structure, key=design_key(sc),
-                           thresholds=thresholds,
-                           design_s=time.perf_counter() - start)
+    out = SimpleNamespace(model=model, plain=plain, info=info, method=md,
+                          structure=structure, key=design_key(sc))
+    out.thresholds = _thresholds(sc, out, D, acts)
+    out.design_s = time.perf_counter() - start
+    return out
 
 
-def _thresholds(sc, md, plain, D, acts):
+def _thresholds(sc, designs, D, acts):
     """Detector and bank thresholds: from each residual's fault-free bound
     (``diagnosis.thresholds = 'bounds'``) or the paper's epsilon."""
     diag = sc['diagnosis']
+    md, plain = designs.method, designs.plain
     if diag['thresholds'] == 'paper':
         return dict(detector=design.threshold(md.detection, diag['epsilon'],
                                               diag['beta']),
@@ -252,12 +259,24 @@ def _thresholds(sc, md, plain, D, acts):
     # typical size of each signal for the transients.
     envelope = np.abs(np.array(sc['desired']) - np.array(sc['initial'])) \
         + SIGNAL_SCALE
-    det, bank = md.residual_bounds(
-        plain, D, d_bound=abs(sc['disturbance']['amplitude']),
-        state_bound=envelope,
+    options = dict(
+        d_bound=abs(sc['disturbance']['amplitude']), state_bound=envelope,
         noise_std=noise, noise_sample=sc['noise']['sample'],
         evaluation=diag['evaluation'], tau=diag['tau'], active=acts,
         false_alarm=diag['false_alarm'], margin=diag['margin'])
+    if sc['plant'] == 'nonlinear':
+        # On the winged cone, the plain T-S model's error along the
+        # nominal run, at every corner of the detector's box and of the
+        # bank's (departure D35).
+        dt, (W_det, W_bank) = model_error_signals(
+            sc, designs, [diag['uncertainty_box'], diag['isolation_box']])
+        det = design.residual_bound(md.detection, plain, D,
+                                    model_error_signals=(dt, W_det),
+                                    **options)
+        bank = md.residual_bounds(plain, D, model_error_signals=(dt, W_bank),
+                                  **options)[1]
+    else:
+        det, bank = md.residual_bounds(plain, D, **options)
     # The bank's fault signature with numbers: how surely each observer
     # fires on the smallest fault of each sensor, of each kind of
     # interest (bias, sinusoid in the band, ramp), through the block's

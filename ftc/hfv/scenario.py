@@ -11,7 +11,9 @@ fault-free bound, with ``margin`` and ``false_alarm``; ``"paper"``: the
 paper's epsilon on residual norms, with the paper's detector), the
 observers' decay rates and whether the residual generators decouple or
 attenuate the disturbance (``diagnosis.attenuation``, weighted by
-``diagnosis.fault_scale``),
+``diagnosis.fault_scale``), the parameter boxes whose model error the
+thresholds count on the nonlinear plant (``diagnosis.uncertainty_box``
+for the detector, ``diagnosis.isolation_box`` for the bank),
 an optional command filter (``command.tau``: 0 gives the paper's step
 commands) and the integrator's tolerances (``integration.rtol``,
 ``integration.atol``).  The package ships ``paper`` (section 4 of the
@@ -333,7 +335,8 @@ def parse_scenario(data: Mapping[str, Any],
                                'estimator_decay', 'standby', 'thresholds',
                                'margin', 'false_alarm', 'fault_scale',
                                'fault_band', 'fault_ramp', 'settle',
-                               'attenuation', 'pi_attenuation'))
+                               'attenuation', 'pi_attenuation',
+                               'uncertainty_box', 'isolation_box'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
                            'diagnosis.evaluation', ('raw', 'lowpass', 'rms')),
@@ -372,7 +375,19 @@ def parse_scenario(data: Mapping[str, Any],
         # the decay; on `paper` a weight of 1 did not help, the V&h
         # baseline is solved in the model's units).
         pi_attenuation=_number(diag.get('pi_attenuation', 0.0),
-                               'diagnosis.pi_attenuation', 0.0))
+                               'diagnosis.pi_attenuation', 0.0),
+        # On the nonlinear plant, the thresholds from bounds count the T-S
+        # model's error along the nominal run at every corner of a
+        # relative box on the seven uncertain parameters (0: the nominal
+        # vehicle only): the detector's box and the bank's.
+        uncertainty_box=_number(diag.get('uncertainty_box', 0.0),
+                                'diagnosis.uncertainty_box', 0.0),
+        isolation_box=_number(diag.get('isolation_box', 0.0),
+                              'diagnosis.isolation_box', 0.0))
+    for key in ('uncertainty_box', 'isolation_box'):
+        if not out['diagnosis'][key] < 1.0:
+            raise ScenarioError(f"scenario: 'diagnosis.{key}' must be "
+                                f"below 1")
     if not out['diagnosis']['false_alarm'] < 0.5:
         raise ScenarioError("scenario: 'diagnosis.false_alarm' must be "
                             "below 0.5")

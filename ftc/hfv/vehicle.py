@@ -59,6 +59,14 @@ def _mach(V, h):
     return V / a
 
 
+def _below_one(dT, below, above):
+    # The thrust law's two branches, for a throttle or an array of them
+    # (the model error is evaluated along whole trajectories at once).
+    if np.ndim(dT) == 0:
+        return below if dT < 1 else above
+    return np.where(np.asarray(dT) < 1, below, above)
+
+
 def hfv_coefficients(V: float, h: float, alpha: float, q: float, de: float,
                      dT: float, aero: str = 'mach15', thrust: str = 'standard',
                      cbar: float = 24.384, ce: float = 0.0292,
@@ -91,12 +99,8 @@ def hfv_coefficients(V: float, h: float, alpha: float, q: float, de: float,
     if aero == 'mach15':
         CL = 0.6203 * alpha
         CD = 0.6450 * alpha ** 2 + 0.0043378 * alpha + 0.003772
-        if dT < 1:
-            CT = 0.02576 * dT
-        elif thrust == 'standard':
-            CT = 0.0224 + 0.00336 * dT
-        else:
-            CT = 0.0224 * dT + 0.00336
+        CT = _below_one(dT, 0.02576 * dT, 0.0224 + 0.00336 * dT
+                        if thrust == 'standard' else 0.0224 * dT + 0.00336)
         CMa = -0.035 * alpha ** 2 + 0.036617 * alpha + 5.3261e-6
         CMq = cbar / (2 * V) * q * (-6.796 * alpha ** 2 + 0.3015 * alpha
                                     - 0.2289)
@@ -106,7 +110,7 @@ def hfv_coefficients(V: float, h: float, alpha: float, q: float, de: float,
         CD = 0.0082 * (171 * alpha ** 2 + 1.15 * alpha + 1) * (
             0.0012 * M ** 2 - 0.054 * M + 1)
         base = 0.0105 * (1 + 17 / M)
-        CT = base * 1.15 * dT if dT < 1 else base * (1 + 0.15 * dT)
+        CT = _below_one(dT, base * 1.15 * dT, base * (1 + 0.15 * dT))
         CMa = 1e-4 * (0.06 - np.exp(-M / 3)) * (-6565 * alpha ** 2 +
                                                  6875 * alpha + 1)
         CMq = cbar / (2 * V) * q * (-0.025 * M + 1.37) * (
