@@ -40,6 +40,10 @@ thresholds
 analysis
     `diagnosability`: which sensor faults a bank can detect, isolate and
     estimate, before any synthesis, with unit-free numbers.
+accuracy
+    `estimation_bound`: how accurately a faulty set's biases can be
+    estimated at all, a Cramer-Rao lower bound from the noise and the
+    set's observability.
 method
     `method_designs`: the method's whole design set, keyed by faulty set.
 """
@@ -59,3 +63,4 @@ from .thresholds import *    # noqa: F401,F403
 from .mfd import *           # noqa: F401,F403
 from .method import *        # noqa: F401,F403
 from .analysis import *      # noqa: F401,F403
+from .accuracy import *      # noqa: F401,F403
