@@ -4,10 +4,12 @@ A scenario states the plant (``fuzzy``: the IT2 T-S model as the paper
 simulates; ``nonlinear``: the winged-cone model), the final time and
 output step, the seed, the fuzzy model's construction, initial and desired
 states (deviations from the reference trim), sensor faults, the input
-disturbance, the output noise, the variable-structure switch, parameter
-uncertainties, the residual evaluation and its thresholds (``diagnosis.
-thresholds = "bounds"``: a threshold per observer and sensor from its
-fault-free bound, with ``margin`` and ``false_alarm``; ``"paper"``: the
+disturbance, the output noise (with ``noise.floor``, the noise the
+accuracy bound assumes at least on each sensor), the variable-structure
+switch, parameter uncertainties, the residual evaluation and its
+thresholds (``diagnosis.thresholds = "bounds"``: a threshold per observer
+and sensor from its fault-free bound, with ``margin`` and
+``false_alarm``; ``"paper"``: the
 paper's epsilon on residual norms, with the paper's detector), the
 observers' decay rates and whether the residual generators decouple or
 attenuate the disturbance (``diagnosis.attenuation``, weighted by
@@ -62,6 +64,14 @@ SENSORS = ('V', 'gamma', 'h', 'alpha', 'q')
 #: the residual generators attenuate the disturbance in these units.
 FAULT_SCALE = (10.0, 0.002, 50.0, 0.005, 0.005)
 
+
+#: Default noise floor per sensor, as a fraction of the smallest fault of
+#: interest (``diagnosis.fault_scale``): the paper's quietest sensor, h
+#: (0.3 m of noise against a 50 m smallest fault).  The accuracy bound
+#: (`design.estimation_bound`) assumes at least this noise on every
+#: channel, since a channel without noise (gamma, alpha and q in
+#: ``paper``) would make it zero.
+NOISE_FLOOR = 0.006
 
 #: The case study measures a fault's estimate from this long after its
 #: onset (`run_case`'s fault RMSE): a fault must start this much before
@@ -307,12 +317,19 @@ def parse_scenario(data: Mapping[str, Any],
         phase=_number(dist.get('phase', 0.0), 'disturbance.phase'))
 
     noise = _table(data.get('noise', {}), 'noise')
-    _known(noise, 'noise', ('gain', 'std', 'sample'))
+    _known(noise, 'noise', ('gain', 'std', 'sample', 'floor'))
     out['noise'] = dict(
         gain=_vector(noise.get('gain', [0.0] * 5), 'noise.gain', 5),
         std=_number(noise.get('std', 1.0), 'noise.std', 0.0),
         sample=_number(noise.get('sample', out['output_step']),
-                       'noise.sample', positive=True))
+                       'noise.sample', positive=True),
+        # The noise the accuracy bound assumes at least, per sensor
+        # (sensor units); by default NOISE_FLOOR times diagnosis.
+        # fault_scale, filled in below.
+        floor=None if 'floor' not in noise else
+        _vector(noise['floor'], 'noise.floor', 5))
+    if out['noise']['floor'] is not None and min(out['noise']['floor']) < 0:
+        raise ScenarioError("scenario: 'noise.floor' must be nonnegative")
 
     struct = _table(data.get('structure', {}), 'structure')
     _known(struct, 'structure', ('kind', 'switch_time'))
@@ -386,6 +403,9 @@ def parse_scenario(data: Mapping[str, Any],
     if out['diagnosis']['max_rate'] <= out['diagnosis']['decay']:
         raise ScenarioError("scenario: 'diagnosis.max_rate' must exceed "
                             "'diagnosis.decay'")
+    if out['noise']['floor'] is None:
+        out['noise']['floor'] = [NOISE_FLOOR * v for v in
+                                 out['diagnosis']['fault_scale']]
     _semantics(out)
     return out
 
