@@ -161,8 +161,8 @@ class AccuracyBound:
 
     def summary(self) -> str:
         """One line per sensor: bound, scored, relative, floor share."""
-        head = (f"{self.name}: {'estimable' if self.estimable else 'not estimable'}"
-                f", conditioning {self.conditioning:.3g}")
+        verdict = 'estimable' if self.estimable else 'not estimable'
+        head = f"{self.name}: {verdict}, conditioning {self.conditioning:.3g}"
         lines = [head]
         for s in self.labels:
             part = f"  {s:8s} bound {self.bound[s]:.4g}"
@@ -399,6 +399,8 @@ def estimation_bounds(
             raise ValueError(f"faulty set {list(c)!r} must name distinct "
                              f"outputs")
         keys.append(tuple(sorted(idx)))
+    if not keys:
+        return {}
     Ts = float(sample_time)
     Tw = float(window)
     if not (np.isfinite(Ts) and Ts > 0):
