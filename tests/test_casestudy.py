@@ -80,6 +80,59 @@ def test_fault_estimates_within_ten_percent(paper_run):
     assert rmse['h'] < 0.1 * 100.0
 
 
+def test_accuracy_bounds_of_every_set_agree_with_the_analysis():
+    # No simulation: the model and the scenario alone.
+    import itertools
+
+    import design
+    sc = hfv.load_scenario('paper')
+    model, info = hfv.hfv_fuzzy_model(structure='derived')
+    sets = [(j,) for j in range(5)] + list(itertools.combinations(
+        range(5), 2))
+    acc = hfv.accuracy_case(sc, model, info['sensors'], sets)
+    assert len(acc['sets']) == 15
+    assert acc['options']['floored'] == ['gamma', 'alpha', 'q']
+    rep = design.diagnosability(
+        model, faults=2, state_scale=hfv.SIGNAL_SCALE,
+        output_scale=hfv.SIGNAL_SCALE, disturbance=sc['disturbance']['D'],
+        active=[0.0, 1.0], labels=info['sensors'])
+    for key, verdict in rep.estimable.items():
+        row = acc['sets'][rep.name(key)]
+        # From the onset alone, the same sets are estimable as by the PBH
+        # test (V&h: an h bias is an altitude offset).
+        assert row['estimable'] == verdict.possible, rep.name(key)
+        for s, h in row['history'].items():
+            # The samples before the onset only add information.
+            assert h is not None
+            if row['scored'][s] is not None:
+                assert h <= row['scored'][s] * (1 + 1e-9)
+    assert acc['sets']['V&h']['conditioning'] < 1e-12
+    # The two estimable pairs whose faults are hardest to tell from a state
+    # trajectory from the onset on: V&alpha and h&alpha.
+    worst = sorted((r['conditioning'], k) for k, r in acc['sets'].items()
+                   if r['estimable'])[:2]
+    assert {k for _, k in worst} == {'V&alpha', 'h&alpha'}
+    # The run's own faults: V from 20 s, h from 25 s; the h bias is then
+    # told from an altitude offset by the 5 s between the onsets.
+    truth = acc['truth']
+    assert truth['set'] == 'V&h' and truth['estimable']
+    assert truth['amplitude'] == {'V': 30.0, 'h': 100.0}
+
+
+def test_measured_fault_rmse_is_above_its_lower_bound(paper_run):
+    results, _ = paper_run
+    est = results['estimation']
+    assert est['bound_set'] == 'V&h'
+    for s, err in est['fault_rmse'].items():
+        assert est['bound'][s] is not None
+        assert est['bound_history'][s] <= est['bound'][s]
+        assert est['bound_history'][s] < err
+    bound = results['analysis']['bound']
+    assert len(bound['sets']) == 15
+    assert bound['options']['time_s'] < 0.1 * \
+        results['timing']['simulation_s']
+
+
 def test_adaptive_observer_beats_pi(paper_run):
     est = paper_run[0]['estimation']
     assert est['disturbance_rmse'] < 0.5 * est['disturbance_rmse_pi']

@@ -51,10 +51,10 @@ from ..sources import (SensorFault, create_disturbance_iosystem,
                       noise_signal)
 from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 
-from .scenario import Scenario
+from .scenario import METRICS_DELAY, Scenario
 
 __all__ = ['design_case', 'design_key', 'build_case', 'run_case',
-           'SIGNAL_SCALE']
+           'accuracy_case', 'SIGNAL_SCALE']
 
 #: Typical sizes of the five signals (m/s, rad, m, rad, rad/s) used to
 #: scale the observer designs and the disturbance law.
@@ -378,6 +378,125 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
         faults=faults, scenario=sc)
 
 
+def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
+                  sets: list[tuple[int, ...]]) -> dict[str, Any]:
+    """Lower bounds on the fault estimates' error, per faulty set
+    (`design.estimation_bounds`, a Cramer-Rao bound for bias faults).
+
+    Each set's biases are estimated from the sensors sampled at the
+    noise's sample time, with the noise of the scenario raised to
+    ``noise.floor`` where it is smaller (gamma, alpha and q have none in
+    ``paper``), the state unknown, and the disturbance on its known
+    direction D an unknown constant plus a sinusoid of the scenario's
+    frequency with unknown amplitude and phase; least favourable over the
+    rules and structure activations of `model`, in the SIGNAL_SCALE
+    coordinates.  Three windows, all with the faults from the first onset
+    t1 of the scenario's faults:
+
+    * ``at_delay``: the samples of the METRICS_DELAY (5 s) after the
+      onset, the state unknown at the onset: what the set's observability
+      allows when the fault estimate starts to be scored;
+    * ``scored``: from the onset to the final time, the RMS over the
+      scored span (from onset + 5 s) of the bound of an estimate at each
+      time from the samples up to it, the number to set beside the fault
+      RMSE; ``relative``: it over ``diagnosis.fault_scale``;
+    * ``history``: the same span, with the fault-free samples from 0 to the
+      onset too (the state then known at the onset, as an estimator that
+      has run since 0 knows it): a lower bound for any estimator of the
+      run, however the model is trusted over the whole run.
+
+    Parameters
+    ----------
+    sc : dict
+        A checked scenario.
+    model : IT2TSSystem
+        The estimators' T-S model.
+    sensors : list of str
+        Output names.
+    sets : list of tuple of int
+        The faulty sets.
+
+    Returns
+    -------
+    dict
+        ``sets`` (set name -> ``estimable``, ``conditioning``,
+        ``at_delay``, ``scored``, ``history``, ``relative`` and
+        ``floor_share`` per sensor; None for a bound that is infinite),
+        ``truth`` (the scenario's faulty set with each fault's own onset:
+        ``set``, ``scored``, ``history``, or None) and ``options``.
+    """
+    noise = np.abs(np.array(sc['noise']['gain'])) * sc['noise']['std']
+    D = np.array(sc['disturbance']['D'], dtype=float)
+    omega = abs(sc['disturbance']['omega'])
+    modes = (0.0, omega) if omega > 0 else (0.0,)
+    acts = [0.0, 1.0] if sc['structure']['kind'] != 'none' else [0.0]
+    scale = sc['diagnosis']['fault_scale']
+    common = dict(
+        noise_std=noise, sample_time=sc['noise']['sample'],
+        disturbance=D if np.any(D) else None, disturbance_modes=modes,
+        noise_floor=sc['noise']['floor'], state_scale=SIGNAL_SCALE,
+        output_scale=SIGNAL_SCALE, active=acts, labels=sensors)
+    onsets, amp = {}, {}
+    for f in sc['faults']:
+        s = f['sensor']
+        onsets[s] = min(onsets.get(s, np.inf), f['onset'])
+        amp[s] = max(amp.get(s, 0.0), abs(f['magnitude']))
+    tf = sc['final_time']
+    Ts = sc['noise']['sample']
+
+    def fin(d):
+        return None if d is None else {
+            k: (float(v) if np.isfinite(v) else None) for k, v in d.items()}
+    first = design.estimation_bounds(model, sets, window=METRICS_DELAY,
+                                     amplitude=scale, **common)
+    run = hist = {}
+    if onsets:
+        t1 = min(onsets.values())
+        run = design.estimation_bounds(
+            model, sets, window=tf - t1,
+            scored_from=min(METRICS_DELAY, tf - t1 - Ts), amplitude=scale,
+            **common)
+        hist = design.estimation_bounds(
+            model, sets, window=tf, onset=t1,
+            scored_from=min(t1 + METRICS_DELAY, tf - Ts), **common)
+    table = {}
+    for c in sets:
+        a, b, h = first[c], run.get(c), hist.get(c)
+        table[a.name] = dict(
+            estimable=a.estimable, conditioning=a.conditioning,
+            at_delay=fin(a.bound), scored=fin(b.scored) if b else None,
+            history=fin(h.scored) if h else None,
+            relative=fin(b.relative_scored) if b else None,
+            floor_share=fin((b or a).floor_share))
+    truth = None
+    key = tuple(sorted(sensors.index(s) for s in onsets))
+    if onsets and len(key) <= max((len(c) for c in sets), default=0):
+        t1 = min(onsets.values())
+        rel = {s: t - t1 for s, t in onsets.items()}
+        b = design.estimation_bound(
+            model, key, window=tf - t1, onset=rel,
+            scored_from={s: min(t + METRICS_DELAY, tf - t1 - Ts)
+                         for s, t in rel.items()}, **common)
+        h = design.estimation_bound(
+            model, key, window=tf, onset=onsets,
+            scored_from={s: min(t + METRICS_DELAY, tf - Ts)
+                         for s, t in onsets.items()}, **common)
+        truth = dict(set=b.name, estimable=b.estimable,
+                     conditioning=b.conditioning, scored=fin(b.scored),
+                     history=fin(h.scored), amplitude=amp)
+    eff = first[sets[0]].noise if sets else list(noise)
+    return dict(sets=table, truth=truth, options=dict(
+        fault='bias on each sensor of the set, from its onset',
+        state='unknown at the window start',
+        disturbance=f"unknown constant and sinusoid of {omega:g} rad/s on D"
+        if np.any(D) else 'none', sample_time=Ts, noise=eff,
+        noise_floor=list(sc['noise']['floor']),
+        floored=first[sets[0]].floored if sets else [],
+        onset=min(onsets.values()) if onsets else None,
+        delay=METRICS_DELAY, final_time=tf, active=acts,
+        scale=SIGNAL_SCALE.tolist(), fault_scale=list(scale)))
+
+
 def run_case(sc: Scenario, solver: str = 'clarabel',
              progress: Callable[[str], object] | None = None,
              designs: SimpleNamespace | None = None,
@@ -502,6 +621,13 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
     pi_available = bool(decided) and \
         case.method.pi_observers.get(decided) is not None
     alarm = alarm_time(resp)
+    # The achievable accuracy of every candidate set (a Cramer-Rao bound,
+    # beside the measured fault RMSE).
+    t2 = time.perf_counter()
+    acc = accuracy_case(sc, case.model, case.sensors,
+                        list(case.method.analysis.estimable))
+    acc['options']['time_s'] = time.perf_counter() - t2
+    truth = acc['truth'] or {}
     results = dict(
         scenario=sc['name'], plant=sc['plant'], seed=sc['seed'],
         design=record,
@@ -518,9 +644,15 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
                        isolable=len(case.bank.isolable) ==
                        len(case.bank.observers)),
         thresholds=case.thresholds,
-        analysis=case.method.analysis.to_dict(),
+        analysis=dict(case.method.analysis.to_dict(),
+                      bound=dict(sets=acc['sets'], options=acc['options'])),
         estimation=dict(
             fault_rmse=fault_rmse,
+            # Lower bounds on it (sensor units, None: not estimable): from
+            # the first onset with the state unknown there, and with the
+            # fault-free samples before it (accuracy_case).
+            bound=truth.get('scored'), bound_history=truth.get('history'),
+            bound_set=truth.get('set'),
             disturbance_rmse=rmse(resp, 'est_dhat', case.disturbance,
                                   after=settle),
             # No PI design for the decided set: no number to compare.
