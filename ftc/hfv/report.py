@@ -44,6 +44,7 @@ import markupsafe
 import numpy as np
 
 from ._equations import design_equations, threshold_equations
+from .scenario import NOISE_FLOOR, SENSORS
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -314,7 +315,6 @@ def scenario_toml(sc: dict[str, Any]) -> str:
     >>> hfv.parse_scenario(tomllib.loads(text)) == sc
     True
     """
-    from .scenario import SENSORS
     top, tables, arrays = [], [], []
     for key, value in sc.items():
         if value is None:
@@ -655,6 +655,51 @@ def _analysis(results):
                 output_scale=an['output_scale'], tol=an['tol'], rows=rows)
 
 
+def _bounds(results, scenario):
+    """The accuracy bounds of results.json as table rows: per faulty set,
+    and for the run's own faults beside their measured RMSE."""
+    an = (results.get('analysis') or {}).get('bound')
+    if not an or not an.get('sets'):
+        return None
+    opts = an['options']
+    sets = []
+    for name, row in an['sets'].items():
+        for k, s in enumerate(row['at_delay']):
+            sets.append(dict(
+                set=name.replace('&', ' & ') if k == 0 else '',
+                rows=len(row['at_delay']) if k == 0 else 0,
+                estimable=row['estimable'], conditioning=row['conditioning'],
+                sensor=s, unit=UNITS.get(s, ''), at_delay=row['at_delay'][s],
+                scored=(row['scored'] or {}).get(s),
+                history=(row['history'] or {}).get(s),
+                relative=(row['relative'] or {}).get(s),
+                floor_share=(row['floor_share'] or {}).get(s)))
+    est = results['estimation']
+    own = []
+    amp = {}
+    for f in scenario['faults']:
+        amp[f['sensor']] = max(amp.get(f['sensor'], 0.0),
+                               abs(f['magnitude']))
+
+    def rel(v, s):
+        return v / amp[s] if v is not None and amp.get(s) else None
+    for s, err in est['fault_rmse'].items():
+        b = (est.get('bound') or {}).get(s)
+        h = (est.get('bound_history') or {}).get(s)
+        own.append(dict(sensor=s, unit=UNITS.get(s, ''), rmse=err, bound=b,
+                        history=h, amplitude=amp.get(s),
+                        rmse_rel=rel(err, s), bound_rel=rel(b, s),
+                        history_rel=rel(h, s)))
+    floor = dict(zip(SENSORS, opts.get('noise_floor', [])))
+    noise = dict(zip(SENSORS, opts.get('noise', [])))
+    return dict(sets=sets, own=own, set=est.get('bound_set'), options=opts,
+                floor_ratio=NOISE_FLOOR,
+                noise=[dict(sensor=s, unit=UNITS[s], used=noise.get(s),
+                            floor=floor.get(s),
+                            floored=s in opts.get('floored', []))
+                       for s in SENSORS if s in noise])
+
+
 def _number(value, spec='.4g'):
     """Template filter: a number, or an em dash for a figure not measured."""
     return fmt(value, spec)
@@ -891,7 +936,7 @@ def write_outputs(results: dict[str, Any], case: SimpleNamespace,
         images=images, eigs=eigs, bank_eigs=bank_eigs, gains=gains,
         more_gains=more,
         sensors=sensors, thresholds=thresholds, structure=structure,
-        analysis=_analysis(results),
+        analysis=_analysis(results), bounds=_bounds(results, case.scenario),
         timeline=timeline, units=_units(case), prov=provenance(solver),
         points=[dict(V=x[0], h=x[2], alpha=x[3], de=u[0], dT=u[1],
                      mu=rule.lipschitz)
