@@ -5,11 +5,12 @@ figures a user judges a diagnosis by: the isolation confusion matrix
 (true faulty set x decided set) and the share decided correctly, the
 detection-delay distribution, the false-alarm rate with a 95 % Wilson
 interval, the decisions that name a sensor before its fault's onset, the
-fault-estimate error relative to the amplitude per sensor and per set,
-the FTC/nominal tracking ratios and the failed cases.  It reads the keys
+fault-estimate error relative to the amplitude per sensor and per set
+(beside the median Cramer-Rao lower bound of each set, when the cases
+carry it), the FTC/nominal tracking ratios and the failed cases.  It reads the keys
 the case study writes today and uses newer ones when present
 (``detection.delay``, ``isolation.timeline``, ``isolation.status``,
-``tracking.faultfree``); a missing key counts as not measured.
+``tracking.faultfree``, ``estimation.bound``); a missing key counts as not measured.
 
 `write` saves ``summary.json`` and a self-contained ``campaign.html``
 (jinja2, figures embedded as PNG).  Figures are drawn with
@@ -104,6 +105,14 @@ def _stats(values):
                 p95=float(np.percentile(v, 95)), max=float(v.max()))
 
 
+def _bound_stats(values):
+    """Median of relative bounds; an infinite one (not estimable from the
+    samples) is counted, not averaged."""
+    finite = [v for v in values if math.isfinite(v)]
+    return dict(n=len(values), median=float(np.median(finite)) if finite
+                else None, not_estimable=len(values) - len(finite))
+
+
 def _onsets(row):
     return {k[len('case.onset.'):]: v for k, v in row.items()
             if k.startswith('case.onset.') and _get(row, k) is not None}
@@ -128,7 +137,11 @@ def summarise(
         ``false_alarms`` (``count``, ``cases``, ``rate``, ``wilson95``);
         ``early_decisions`` (``count``, ``cases``: index, time, sensors);
         ``estimation`` (relative RMSE statistics ``per_sensor`` and
-        ``per_set``); ``tracking`` (FTC/nominal and, when measured,
+        ``per_set``, and beside them, where the cases carry the accuracy
+        bounds, the median relative lower bound per set from the onset,
+        ``bound_per_set``, and with the samples before it,
+        ``history_per_set``, each with its count of cases not estimable
+        from the samples); ``tracking`` (FTC/nominal and, when measured,
         FTC/fault-free ratios for V and h); ``failures`` (index, error).
 
     Examples
@@ -154,6 +167,7 @@ def summarise(
     delays, within, missed, n_faulty = [], 0, 0, 0
     alarms_false, early = [], []
     rel_sensor, rel_set = {}, {}
+    bound_set, history_set = {}, {}
     ratios = {f"{kind}_{s}": [] for kind in ('nominal', 'faultfree')
               for s in ('V', 'h')}
     for r in ok:
@@ -203,6 +217,14 @@ def summarise(
                 continue
             rel_sensor.setdefault(s, []).append(err / amp)
             rel_set.setdefault(truth, []).append(err / amp)
+            # The lower bounds beside it (cases run with them): None for a
+            # set not estimable from the samples.
+            if _get(r, 'estimation.bound_set') is not None:
+                for key, into in (('bound', bound_set),
+                                  ('bound_history', history_set)):
+                    b = _get(r, f"estimation.{key}.{s}")
+                    into.setdefault(truth, []).append(
+                        math.inf if b is None else b / amp)
         for s in ('V', 'h'):
             ftc_ = _get(r, f"tracking.ftc.{s}_rmse")
             for ref in ('nominal', 'faultfree'):
@@ -229,7 +251,11 @@ def summarise(
         early_decisions=dict(count=len(early), cases=early),
         estimation=dict(
             per_sensor={s: _stats(v) for s, v in sorted(rel_sensor.items())},
-            per_set={k: _stats(v) for k, v in sorted(rel_set.items())}),
+            per_set={k: _stats(v) for k, v in sorted(rel_set.items())},
+            bound_per_set={k: _bound_stats(v)
+                           for k, v in sorted(bound_set.items())},
+            history_per_set={k: _bound_stats(v)
+                             for k, v in sorted(history_set.items())}),
         tracking={k: _stats(v) for k, v in ratios.items() if v},
         failures=failed)
 
