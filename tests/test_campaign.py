@@ -338,22 +338,23 @@ def test_summary_sets_the_lower_bounds_beside_the_error():
             'isolation.sensors': ['V', 'h'],
             'estimation.fault_rmse.V': 1.0, 'estimation.fault_rmse.h': 2.0}
     rows = [dict(base, index=0, **{
-        'estimation.bound_set': 'V&h', 'estimation.bound.V': 0.1,
-        'estimation.bound.h': 2.0, 'estimation.bound_history.V': 0.01,
-        'estimation.bound_history.h': 0.1}),
+        'estimation.bound_set': 'V&h', 'estimation.bound_from_onset.V': 0.1,
+        'estimation.bound_from_onset.h': 2.0, 'estimation.bound.V': 0.01,
+        'estimation.bound.h': 0.1}),
         # Not estimable from the onset (the h bias an altitude offset).
         dict(base, index=1, **{
-            'estimation.bound_set': 'V&h', 'estimation.bound.V': None,
-            'estimation.bound.h': None, 'estimation.bound_history.V': 0.02,
-            'estimation.bound_history.h': 0.3}),
+            'estimation.bound_set': 'V&h',
+            'estimation.bound_from_onset.V': None,
+            'estimation.bound_from_onset.h': None,
+            'estimation.bound.V': 0.02, 'estimation.bound.h': 0.3}),
         # A case from before the bounds: not counted.
         dict(base, index=2)]
     est = R.summarise(rows)['estimation']
     assert est['per_set']['V+h']['n'] == 6
-    assert est['bound_per_set']['V+h'] == dict(n=4, median=0.015,
+    assert est['onset_per_set']['V+h'] == dict(n=4, median=0.015,
                                                not_estimable=2)
-    assert est['history_per_set']['V+h']['median'] == pytest.approx(0.0015)
-    assert est['history_per_set']['V+h']['not_estimable'] == 0
+    assert est['bound_per_set']['V+h']['median'] == pytest.approx(0.0015)
+    assert est['bound_per_set']['V+h']['not_estimable'] == 0
 
 
 def test_wilson_interval_matches_the_formula():

@@ -104,8 +104,8 @@ def test_accuracy_bounds_of_every_set_agree_with_the_analysis():
         for s, h in row['history'].items():
             # The samples before the onset only add information.
             assert h is not None
-            if row['scored'][s] is not None:
-                assert h <= row['scored'][s] * (1 + 1e-9)
+            if row['from_onset'][s] is not None:
+                assert h <= row['from_onset'][s] * (1 + 1e-9)
     assert acc['sets']['V&h']['conditioning'] < 1e-12
     # The two estimable pairs whose faults are hardest to tell from a state
     # trajectory from the onset on: V&alpha and h&alpha.
@@ -124,9 +124,10 @@ def test_measured_fault_rmse_is_above_its_lower_bound(paper_run):
     est = results['estimation']
     assert est['bound_set'] == 'V&h'
     for s, err in est['fault_rmse'].items():
-        assert est['bound'][s] is not None
-        assert est['bound_history'][s] <= est['bound'][s]
-        assert est['bound_history'][s] < err
+        # A lower bound holds; the one from the onset alone does not bind
+        # an estimator that carries the state across the onset (V).
+        assert est['bound'][s] <= est['bound_from_onset'][s]
+        assert est['bound'][s] < err
     bound = results['analysis']['bound']
     assert len(bound['sets']) == 15
     assert bound['options']['time_s'] < 0.1 * \

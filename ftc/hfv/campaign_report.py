@@ -138,10 +138,10 @@ def summarise(
         ``early_decisions`` (``count``, ``cases``: index, time, sensors);
         ``estimation`` (relative RMSE statistics ``per_sensor`` and
         ``per_set``, and beside them, where the cases carry the accuracy
-        bounds, the median relative lower bound per set from the onset,
-        ``bound_per_set``, and with the samples before it,
-        ``history_per_set``, each with its count of cases not estimable
-        from the samples); ``tracking`` (FTC/nominal and, when measured,
+        bounds, the median relative lower bound per set,
+        ``bound_per_set``, and that from the samples after the onset
+        alone, ``onset_per_set``, each with its count of cases not
+        estimable from the samples); ``tracking`` (FTC/nominal and, when measured,
         FTC/fault-free ratios for V and h); ``failures`` (index, error).
 
     Examples
@@ -167,7 +167,7 @@ def summarise(
     delays, within, missed, n_faulty = [], 0, 0, 0
     alarms_false, early = [], []
     rel_sensor, rel_set = {}, {}
-    bound_set, history_set = {}, {}
+    bound_set, onset_set = {}, {}
     ratios = {f"{kind}_{s}": [] for kind in ('nominal', 'faultfree')
               for s in ('V', 'h')}
     for r in ok:
@@ -221,7 +221,7 @@ def summarise(
             # set not estimable from the samples.
             if _get(r, 'estimation.bound_set') is not None:
                 for key, into in (('bound', bound_set),
-                                  ('bound_history', history_set)):
+                                  ('bound_from_onset', onset_set)):
                     b = _get(r, f"estimation.{key}.{s}")
                     into.setdefault(truth, []).append(
                         math.inf if b is None else b / amp)
@@ -254,8 +254,8 @@ def summarise(
             per_set={k: _stats(v) for k, v in sorted(rel_set.items())},
             bound_per_set={k: _bound_stats(v)
                            for k, v in sorted(bound_set.items())},
-            history_per_set={k: _bound_stats(v)
-                             for k, v in sorted(history_set.items())}),
+            onset_per_set={k: _bound_stats(v)
+                           for k, v in sorted(onset_set.items())}),
         tracking={k: _stats(v) for k, v in ratios.items() if v},
         failures=failed)
 

@@ -396,14 +396,16 @@ def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
     * ``at_delay``: the samples of the METRICS_DELAY (5 s) after the
       onset, the state unknown at the onset: what the set's observability
       allows when the fault estimate starts to be scored;
-    * ``scored``: from the onset to the final time, the RMS over the
+    * ``from_onset``: from the onset to the final time, the RMS over the
       scored span (from onset + 5 s) of the bound of an estimate at each
-      time from the samples up to it, the number to set beside the fault
-      RMSE; ``relative``: it over ``diagnosis.fault_scale``;
-    * ``history``: the same span, with the fault-free samples from 0 to the
-      onset too (the state then known at the onset, as an estimator that
-      has run since 0 knows it): a lower bound for any estimator of the
-      run, however the model is trusted over the whole run.
+      time from the samples since the onset up to it; ``relative``: it
+      over ``diagnosis.fault_scale``.  An estimator that carries its state
+      estimate across the onset can beat it (the paper's V estimate
+      does);
+    * ``history``: the same span, with the fault-free samples from 0 to
+      the onset too: the lower bound for any estimator of the run (under
+      the frozen models and the disturbance's form), the number to set
+      beside the fault RMSE.
 
     Parameters
     ----------
@@ -420,10 +422,10 @@ def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
     -------
     dict
         ``sets`` (set name -> ``estimable``, ``conditioning``,
-        ``at_delay``, ``scored``, ``history``, ``relative`` and
+        ``at_delay``, ``from_onset``, ``history``, ``relative`` and
         ``floor_share`` per sensor; None for a bound that is infinite),
         ``truth`` (the scenario's faulty set with each fault's own onset:
-        ``set``, ``scored``, ``history``, or None) and ``options``.
+        ``set``, ``from_onset``, ``history``, or None) and ``options``.
     """
     noise = np.abs(np.array(sc['noise']['gain'])) * sc['noise']['std']
     D = np.array(sc['disturbance']['D'], dtype=float)
@@ -464,7 +466,8 @@ def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
         a, b, h = first[c], run.get(c), hist.get(c)
         table[a.name] = dict(
             estimable=a.estimable, conditioning=a.conditioning,
-            at_delay=fin(a.bound), scored=fin(b.scored) if b else None,
+            at_delay=fin(a.bound),
+            from_onset=fin(b.scored) if b else None,
             history=fin(h.scored) if h else None,
             relative=fin(b.relative_scored) if b else None,
             floor_share=fin((b or a).floor_share))
@@ -482,7 +485,7 @@ def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
             scored_from={s: min(t + METRICS_DELAY, tf - Ts)
                          for s, t in onsets.items()}, **common)
         truth = dict(set=b.name, estimable=b.estimable,
-                     conditioning=b.conditioning, scored=fin(b.scored),
+                     conditioning=b.conditioning, from_onset=fin(b.scored),
                      history=fin(h.scored), amplitude=amp)
     eff = first[sets[0]].noise if sets else list(noise)
     return dict(sets=table, truth=truth, options=dict(
@@ -648,10 +651,11 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
                       bound=dict(sets=acc['sets'], options=acc['options'])),
         estimation=dict(
             fault_rmse=fault_rmse,
-            # Lower bounds on it (sensor units, None: not estimable): from
-            # the first onset with the state unknown there, and with the
-            # fault-free samples before it (accuracy_case).
-            bound=truth.get('scored'), bound_history=truth.get('history'),
+            # The lower bound on it (sensor units; accuracy_case): with the
+            # fault-free samples before the onset, and from the first onset
+            # alone, the state unknown there (None: not estimable).
+            bound=truth.get('history'),
+            bound_from_onset=truth.get('from_onset'),
             bound_set=truth.get('set'),
             disturbance_rmse=rmse(resp, 'est_dhat', case.disturbance,
                                   after=settle),

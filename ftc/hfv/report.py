@@ -670,7 +670,7 @@ def _bounds(results, scenario):
                 rows=len(row['at_delay']) if k == 0 else 0,
                 estimable=row['estimable'], conditioning=row['conditioning'],
                 sensor=s, unit=UNITS.get(s, ''), at_delay=row['at_delay'][s],
-                scored=(row['scored'] or {}).get(s),
+                from_onset=(row['from_onset'] or {}).get(s),
                 history=(row['history'] or {}).get(s),
                 relative=(row['relative'] or {}).get(s),
                 floor_share=(row['floor_share'] or {}).get(s)))
@@ -685,11 +685,11 @@ def _bounds(results, scenario):
         return v / amp[s] if v is not None and amp.get(s) else None
     for s, err in est['fault_rmse'].items():
         b = (est.get('bound') or {}).get(s)
-        h = (est.get('bound_history') or {}).get(s)
+        o = (est.get('bound_from_onset') or {}).get(s)
         own.append(dict(sensor=s, unit=UNITS.get(s, ''), rmse=err, bound=b,
-                        history=h, amplitude=amp.get(s),
+                        from_onset=o, amplitude=amp.get(s),
                         rmse_rel=rel(err, s), bound_rel=rel(b, s),
-                        history_rel=rel(h, s)))
+                        from_onset_rel=rel(o, s)))
     floor = dict(zip(SENSORS, opts.get('noise_floor', [])))
     noise = dict(zip(SENSORS, opts.get('noise', [])))
     return dict(sets=sets, own=own, set=est.get('bound_set'), options=opts,
