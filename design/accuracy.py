@@ -309,6 +309,21 @@ class _Information:
                 yield b, R, G, Nf
 
 
+@dataclass
+class _Worst:
+    """A set's least favourable figures over the frozen models so far."""
+    cond: float
+    var: np.ndarray
+    share: np.ndarray
+    vertex: list
+    scored: np.ndarray
+
+    @classmethod
+    def of(cls, size):
+        return cls(np.inf, np.zeros(size), np.zeros(size), [''] * size,
+                   np.zeros(size))
+
+
 def _fault_information(R, G, m):
     """From the factor R of ``[H_n, H_f]``: the faults' regressors with the
     nuisance projected out, Res = (I - P_n) R_f (the information is
@@ -379,7 +394,7 @@ def estimation_bounds(
     v0 = vs[0]
     if v0.C[0] is None:
         raise ValueError("'model' must give its output matrices C")
-    n, p = v0.nstates, v0.noutputs
+    n, p = v0.nstates, v0.C[0].shape[0]
     if labels is None:
         labels = list(v0.output_labels or [f"y{j}" for j in range(p)])
     labels = [str(s) for s in labels]
@@ -453,15 +468,15 @@ def estimation_bounds(
     tk = np.arange(K + 1) * Ts
     # Evaluation times: the window's end, and with a scored span `points`
     # samples over it (each sensor's start among them).
-    ends = {K}
+    grid = {K}
     if t_sc is not None:
         k0 = int(np.ceil(t_sc[[j for c in keys for j in c]].min() / Ts
                          - 1e-9))
-        ends.update(int(k) for k in np.linspace(k0, K, max(int(points), 2))
+        grid.update(int(k) for k in np.linspace(k0, K, max(int(points), 2))
                     .round())
-        ends.update(int(np.ceil(t_sc[j] / Ts - 1e-9))
+        grid.update(int(np.ceil(t_sc[j] / Ts - 1e-9))
                     for c in keys for j in c)
-    ends = sorted(e for e in ends if 0 <= e <= K)
+    ends = sorted(e for e in grid if 0 <= e <= K)
     # Fault regressors of every sensor: e_j from its onset, whitened.
     present = tk[:, None] >= t_on[None, :] - 1e-9 * Ts       # (K+1, p)
     fl = np.array([floor[j] > sigma[j] for j in range(p)])
@@ -469,9 +484,7 @@ def estimation_bounds(
     # Per set, the least favourable over the frozen models: conditioning,
     # variance at the window's end (with its floor share and model), and
     # the mean variance over the scored span.
-    worst = {c: dict(cond=np.inf, var=np.zeros(len(c)), share=np.zeros(
-        len(c)), vertex=[''] * len(c), scored=np.zeros(len(c)))
-        for c in keys}
+    worst = {c: _Worst.of(len(c)) for c in keys}
     for a, v in zip(acts, vs):
         for i, (A, C) in enumerate(zip(v.A, v.C)):
             As = A * sx[None, :] / sx[:, None]
@@ -479,7 +492,7 @@ def estimation_bounds(
             Aa = np.block([[As, Dd @ L], [np.zeros((nq, n)), S]])
             Ca = np.hstack([Cs, np.zeros((p, nq))])
             vname = f"{v.names[i]}, active {a:g}"
-            var_t = {c: {} for c in keys}
+            var_t: dict[tuple, dict[int, tuple]] = {c: {} for c in keys}
             info = _Information(Aa, Ca, Ts, K, w, present, fl)
             for e, R, G, Nf in info.run(ends):
                 Res, M = _fault_information(R, G, m)
@@ -509,12 +522,12 @@ def estimation_bounds(
             for c in keys:
                 var, cond, share = var_t[c][K]
                 W = worst[c]
-                W['cond'] = min(W['cond'], cond)
+                W.cond = min(W.cond, cond)
                 for m_, j in enumerate(c):
-                    if not var[m_] <= W['var'][m_]:
-                        W['var'][m_] = var[m_]
-                        W['share'][m_] = share[m_]
-                        W['vertex'][m_] = vname
+                    if not var[m_] <= W.var[m_]:
+                        W.var[m_] = var[m_]
+                        W.share[m_] = share[m_]
+                        W.vertex[m_] = vname
                 if t_sc is not None:
                     for m_, j in enumerate(c):
                         k0 = int(np.ceil(t_sc[j] / Ts - 1e-9))
@@ -527,7 +540,7 @@ def estimation_bounds(
                         else:
                             x = tk[es]
                             ms = np.trapezoid(vals, x) / (x[-1] - x[0])
-                        W['scored'][m_] = max(W['scored'][m_], ms)
+                        W.scored[m_] = max(W.scored[m_], ms)
     out = {}
     opts = dict(sample_time=Ts, window=Tw, samples=K + 1,
                 onset=t_on.tolist(),
@@ -539,11 +552,11 @@ def estimation_bounds(
     for c in keys:
         W = worst[c]
         names = [labels[j] for j in c]
-        ok = bool(W['cond'] > tol)
-        bound = {s: float(np.sqrt(W['var'][m_]) if ok else np.inf)
+        ok = bool(W.cond > tol)
+        bound = {s: float(np.sqrt(W.var[m_]) if ok else np.inf)
                  for m_, s in enumerate(names)}
         scored = None if t_sc is None else {
-            s: float(np.sqrt(W['scored'][m_]) if ok else np.inf)
+            s: float(np.sqrt(W.scored[m_]) if ok else np.inf)
             for m_, s in enumerate(names)}
         rel = rel_sc = None
         if amp is not None:
@@ -554,11 +567,11 @@ def estimation_bounds(
                           and amp[j] else np.nan for s, j in zip(names, c)}
         out[c] = AccuracyBound(
             faulty=c, labels=names, estimable=ok,
-            conditioning=float(W['cond']), bound=bound, scored=scored,
+            conditioning=float(W.cond), bound=bound, scored=scored,
             relative=rel, relative_scored=rel_sc,
-            floor_share={s: float(W['share'][m_]) for m_, s in
+            floor_share={s: float(W.share[m_]) for m_, s in
                          enumerate(names)},
-            vertex={s: W['vertex'][m_] for m_, s in enumerate(names)},
+            vertex={s: W.vertex[m_] for m_, s in enumerate(names)},
             noise=eff.tolist(), floored=floored, options=opts)
     return out
 

@@ -167,7 +167,8 @@ def summarise(
     delays, within, missed, n_faulty = [], 0, 0, 0
     alarms_false, early = [], []
     rel_sensor, rel_set = {}, {}
-    bound_set, onset_set = {}, {}
+    bound_set: dict[str, list] = {}
+    onset_set: dict[str, list] = {}
     ratios = {f"{kind}_{s}": [] for kind in ('nominal', 'faultfree')
               for s in ('V', 'h')}
     for r in ok:

@@ -438,7 +438,8 @@ def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
         disturbance=D if np.any(D) else None, disturbance_modes=modes,
         noise_floor=sc['noise']['floor'], state_scale=SIGNAL_SCALE,
         output_scale=SIGNAL_SCALE, active=acts, labels=sensors)
-    onsets, amp = {}, {}
+    onsets: dict[str, float] = {}
+    amp: dict[str, float] = {}
     for f in sc['faults']:
         s = f['sensor']
         onsets[s] = min(onsets.get(s, np.inf), f['onset'])
