@@ -310,14 +310,11 @@ def bank_decision(fired, settled, ready, last, size, masks, sees, weight,
         if consistent[c] and size[c] < smallest:
             smallest = size[c]
     if pending:
-        # The quiet observers are not evidence yet: no sensor is named
-        # for the first time, only what the last decision and every
-        # smallest explanation share.
         core = full
         for c in range(C):
             if consistent[c] and size[c] == smallest:
                 core &= masks[c]
-        return core & last, 4
+        return core, 4
     pool = consistent & ~ruled
     if not pool.any():
         pool = consistent.copy()

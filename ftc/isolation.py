@@ -42,9 +42,8 @@ seconds after the enable input rose (the detector's alarm):
   `decision_margin`, otherwise only their common sensors are named
   (``ambiguous``);
 * for `settle` seconds after an observer fires, the quiet ones do not
-  count yet (the others may be about to fire on the same fault), and no
-  sensor is named for the first time: only the sensors of the last
-  decision that every smallest explanation still shares stay named
+  count yet (the others may be about to fire on the same fault): only
+  the sensors every smallest explanation shares are named
   (``confirming``);
 * a decision refines the last set decided (``refine``): while some set
   that contains it explains the firing and no quiet observer surely
@@ -155,9 +154,9 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
         Whether observer m has been fired long enough for the others to
         have reacted to the same fault (the block's `settle`); `fired` by
         default.  While a fired observer has not settled, the quiet ones
-        are not yet evidence and no sensor is named for the first time:
-        only the sensors of `decided` that every smallest explanation of
-        the firing shares stay named (status ``confirming``).
+        are not yet evidence: only the sensors that every smallest
+        explanation of the firing shares are named (status
+        ``confirming``).
     margin : float, optional
         How much less contradicted (in observers' worth of evidence) the
         chosen candidate must be than any other of its size; closer ones
@@ -191,21 +190,21 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
     >>> mask.tolist(), status.tolist()
     ([1, 0], [1, 2])
 
-    The first pattern while the second observer has only just fired:
-    the quiet one is not evidence yet, and nothing is named; had sensor 0
-    been decided before, it would stay named, since both fired observers
-    keep it.
+    The first pattern while the second observer has only just fired: the
+    two fired observers share only sensor 0, which is named, to be
+    confirmed; with only the third fired, sensors 0 and 1 both explain
+    it and nothing is named until the quiet observers count.
 
     >>> settled = np.array([[0], [0], [1]], dtype=bool)
     >>> mask, status = ftc.structure_decision(fired[:, :1], kept, [True],
     ...                                       1, settled=settled)
     >>> mask.tolist(), [ftc.STATUS[s] for s in status]
-    ([0], ['confirming'])
-    >>> mask, status = ftc.structure_decision(fired[:, :1], kept, [True],
-    ...                                       1, settled=settled,
-    ...                                       decided=[ftc.set_mask((0,))])
-    >>> mask.tolist(), [ftc.STATUS[s] for s in status]
     ([1], ['confirming'])
+    >>> mask, status = ftc.structure_decision(
+    ...     np.array([[0], [0], [1]], dtype=bool), kept, [True], 1,
+    ...     settled=np.zeros((3, 1), dtype=bool))
+    >>> mask.tolist(), [ftc.STATUS[s] for s in status]
+    ([0], ['confirming'])
     """
     fired = np.asarray(fired, dtype=bool)
     kept = np.asarray(kept, dtype=bool)

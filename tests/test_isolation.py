@@ -91,22 +91,16 @@ def test_only_a_sure_contradiction_rules_a_set_out():
 def test_quiet_observers_count_only_once_the_fired_ones_settle():
     # Pairs of 5 sensors, a fault on sensor 3: every observer that keeps
     # it fired, one of them only just.  Until it settles the quiet ones
-    # are not evidence and no sensor is named for the first time; a
-    # sensor decided before stays named while every smallest explanation
-    # has it.
+    # are not evidence, and only what every smallest explanation shares
+    # (here sensor 3) is named.
     sets, kept = _bank(5, 2)
     fired = kept[:, 3][:, None].copy()
     settled = fired.copy()
     settled[np.flatnonzero(fired[:, 0])[0], 0] = False
     mask, status = ftc.structure_decision(fired, kept, [True], 2,
                                           settled=settled)
-    assert ftc.STATUS[status[0]] == 'confirming' and mask[0] == 0
-    for before, named in (((3,), (3,)), ((3, 1), (3,)), ((1,), ())):
-        mask, status = ftc.structure_decision(
-            fired, kept, [True], 2, settled=settled,
-            decided=[ftc.set_mask(before)])
-        assert ftc.STATUS[status[0]] == 'confirming'
-        assert ftc.mask_set(mask[0]) == named
+    assert ftc.STATUS[status[0]] == 'confirming'
+    assert ftc.mask_set(mask[0]) == (3,)
     # Before anything settles, one fired observer alone names nothing.
     first = np.zeros_like(fired)
     first[np.flatnonzero(fired[:, 0])[0], 0] = True
@@ -180,12 +174,13 @@ def test_the_block_replays_its_firing_history_from_its_clocks():
                            expected)
     assert (ftc.mask_set(code), status) == ((0, 4), 1)
     # 1 s after the q observers fired they have not settled: V stays
-    # named, q is not named yet (without the history: nothing is).
+    # named, and q too, since the only set with V that explains the new
+    # firing has q (without the history: q alone).
     code, status = _replay(evidence - 2.0, age - 2.0, 8.0, hold, settle,
                            True, kept, expected)
-    assert (ftc.mask_set(code), ftc.STATUS[status]) == ((0,), 'confirming')
-    assert _replay(evidence - 2.0, age - 2.0, 8.0, hold, settle, False, kept,
-                   expected) == (0, 4)
+    assert (ftc.mask_set(code), ftc.STATUS[status]) == ((0, 4), 'confirming')
+    assert ftc.mask_set(_replay(evidence - 2.0, age - 2.0, 8.0, hold, settle,
+                                False, kept, expected)[0]) == (4,)
 
 
 @given(data=st.data())
