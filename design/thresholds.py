@@ -500,6 +500,7 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
     Tu = observer.info.get('input_transform', np.eye(n))
     Hu = observer.info.get('input_gain', np.zeros((n, len(rows))))
     out = np.full(len(rows), np.inf)
+    steps = []
     for vv in vs:
         for i in range(vv.nrules):
             C = vv.C[i][rows]
@@ -512,49 +513,82 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
                 G = C @ R @ np.linalg.solve(1j * wk * np.eye(k) - A_cl, B) \
                     + Dd
                 out = np.minimum(out, np.max(np.abs(G) / J[:, None], axis=0))
-            for rise in ([0.0] if bias else []) + \
-                    ([float(ramp)] if ramp is not None else []):
-                out = np.minimum(out, _step_score(A_cl, B, C @ R, Dd, J,
-                                                  rise, evaluation, tau,
-                                                  hold))
+            steps += [(A_cl, B, C @ R, Dd, rise) for rise in
+                      ([0.0] if bias else []) +
+                      ([float(ramp)] if ramp is not None else [])]
+    for score in _step_scores(steps, J, evaluation, tau, hold):
+        out = np.minimum(out, score)
     full = np.zeros(p)
     full[rows] = out
     return full
 
 
-def _step_score(A, B, C, D, J, rise, evaluation, tau, hold):
-    """Per input column: for a step (`rise` 0) or a ramp rising to 1 in
-    `rise` seconds, the DC ratio of the response to the thresholds J when
-    it stays above them, otherwise the time the evaluated response spends
-    above them, over `hold`."""
-    dc = C @ np.linalg.solve(-A, B) + D
-    ratio = np.max(np.abs(dc) / J[:, None], axis=0)
-    if np.all(ratio >= 1):
-        return ratio
-    # Zero-order-hold steps of the error state, over long enough for the
-    # rise, the slowest mode and the filter to settle.
-    slow = max(-np.max(np.linalg.eigvals(A).real), 1e-6)
-    dt = min(tau, hold, rise or np.inf) / 20.0
-    steps = int(min(rise + max(10.0 / slow, 20.0 * tau, 10.0 * hold),
-                    rise + 600.0) / dt)
-    k = A.shape[0]
-    Phi = la.expm(A * dt)
-    Gam = np.linalg.solve(A, (Phi - np.eye(k)) @ B)
-    a = np.exp(-dt / tau)
-    e = np.zeros_like(B)
-    s = np.zeros((C.shape[0], B.shape[1]))
-    above = np.zeros(B.shape[1])
-    for step in range(steps):
-        level = min(1.0, (step + 0.5) * dt / rise) if rise else 1.0
-        r = np.abs(C @ e + D * level)
-        if evaluation == 'rms':
-            s = a * s + (1 - a) * r ** 2
-            val = np.sqrt(s)
-        elif evaluation == 'lowpass':
-            s = a * s + (1 - a) * r
-            val = s
-        else:
-            val = r
-        above += dt * np.any(val > J[:, None], axis=0)
-        e = Phi @ e + Gam * level
-    return np.maximum(ratio, above / hold)
+#: Steps of `_step_scores` held in memory at once.
+_BLOCK = 4096
+
+
+def _step_scores(cases, J, evaluation, tau, hold):
+    """Per case (A, B, C, D, rise) and input column: for a step (`rise` 0)
+    or a ramp rising to 1 in `rise` seconds, the DC ratio of the response
+    to the thresholds J when it stays above them, otherwise the time the
+    evaluated response spends above them, over `hold`.  The cases share
+    their shapes (one observer's rules and activations)."""
+    from scipy.signal import lfilter    # slow to import: only here
+    scores, live = [], []
+    for A, B, C, D, rise in cases:
+        dc = C @ np.linalg.solve(-A, B) + D
+        scores.append(np.max(np.abs(dc) / J[:, None], axis=0))
+        if np.all(scores[-1] >= 1):
+            continue
+        # Zero-order-hold steps of the error state, over long enough for
+        # the rise, the slowest mode and the filter to settle.
+        slow = max(-np.max(np.linalg.eigvals(A).real), 1e-6)
+        dt = min(tau, hold, rise or np.inf) / 20.0
+        steps = int(min(rise + max(10.0 / slow, 20.0 * tau, 10.0 * hold),
+                        rise + 600.0) / dt)
+        Phi = la.expm(A * dt)
+        live.append(dict(
+            case=len(scores) - 1, C=C, D=D, Phi=Phi, dt=dt,
+            Gam=np.linalg.solve(A, (Phi - np.eye(A.shape[0])) @ B),
+            level=np.minimum(1.0, (np.arange(steps) + 0.5) * dt / rise)
+            if rise else np.ones(steps), a=np.exp(-dt / tau),
+            s=np.zeros((C.shape[0], B.shape[1])), above=np.zeros(B.shape[1])))
+    if not live:
+        return scores
+    # The error states of all cases step together (one batched product a
+    # step: the same products as case by case); the residual, its
+    # evaluation and the time above are then taken over a block of steps
+    # at once, with the floating-point operations of a step-by-step loop
+    # (lfilter's first-order recursion is a s + (1 - a) x, cumsum adds in
+    # order), so every score is the same to the last bit.
+    Phi = np.stack([c['Phi'] for c in live])
+    Gam = np.stack([c['Gam'] for c in live])
+    total = max(c['level'].size for c in live)
+    levels = np.ones((total, len(live)))
+    for m, c in enumerate(live):
+        levels[:c['level'].size, m] = c['level']
+    E = np.zeros((_BLOCK + 1,) + Gam.shape)
+    for k0 in range(0, total, _BLOCK):
+        E[0] = E[-1]
+        GL = Gam * levels[k0:k0 + _BLOCK, :, None, None]
+        for j in range(GL.shape[0]):
+            np.matmul(Phi, E[j], out=E[j + 1])
+            E[j + 1] += GL[j]
+        for m, c in enumerate(live):
+            lev = c['level'][k0:k0 + _BLOCK]
+            if not lev.size:
+                continue
+            val = np.abs(c['C'] @ E[:lev.size, m] + c['D'] *
+                         lev[:, None, None])
+            if evaluation != 'raw':
+                a = c['a']
+                val = lfilter([1 - a], [1.0, -a], val ** 2 if evaluation ==
+                              'rms' else val, axis=0, zi=(a * c['s'])[None])[0]
+                c['s'] = val[-1]
+                if evaluation == 'rms':
+                    val = np.sqrt(val)
+            c['above'] = np.cumsum(np.vstack([c['above'], c['dt'] * np.any(
+                val > J[:, None], axis=1)]), axis=0)[-1]
+    for c in live:
+        scores[c['case']] = np.maximum(scores[c['case']], c['above'] / hold)
+    return scores
