@@ -168,7 +168,12 @@ class ClarabelSolver(Solver):
     ``rel_prim_fsb_tol``/``rel_dual_fsb_tol`` (Clarabel's ``tol_feas``),
     ``abs_ipm_opt_tol`` and ``rel_ipm_opt_tol`` (``tol_gap_abs`` and
     ``tol_gap_rel``).  Other Clarabel settings are given by deriving a
-    configured class with `configured`.
+    configured class with `configured`.  Clarabel runs on one thread
+    (``max_threads = 1``) unless so configured: the toolbox's problems are
+    small, its linear-algebra threads only waited for a core (the paper's
+    design set took a quarter less CPU on one, with the same values to the
+    last bit), and a process forked after a threaded solve would wait
+    forever for the parent's pool.
 
     Parameters
     ----------
@@ -378,6 +383,7 @@ class ClarabelSolver(Solver):
         opts = self.ext.options
         st = clarabel.DefaultSettings()
         st.verbose = self.verbosity() >= 1
+        st.max_threads = 1
         if opts.max_iterations is not None:
             st.max_iter = int(opts.max_iterations)
         if opts.timelimit is not None:
