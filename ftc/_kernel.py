@@ -24,7 +24,14 @@ COMPILED = numba is not None and not os.environ.get('FTC_NO_NUMBA')
 
 
 def _jit(fn):
-    return numba.njit(cache=True, error_model='numpy')(fn) if COMPILED else fn
+    if not COMPILED:
+        return fn
+    try:
+        # Compiled once per machine (the cache sits beside this file, or in
+        # the user's cache directory).
+        return numba.njit(cache=True, error_model='numpy')(fn)
+    except RuntimeError:                # no writable cache directory
+        return numba.njit(error_model='numpy')(fn)
 
 
 def _mv_loops(A, x):

@@ -151,6 +151,25 @@ print(*[m in sys.modules for m in ('control', 'picos', 'ftc', 'design')])
     assert np.allclose(got, np.concatenate(want), rtol=1e-12, atol=1e-14)
 
 
+def test_kernel_compiles_without_a_writable_cache():
+    # Where numba finds no cache directory it can write, the kernel is
+    # compiled for the process instead of failing at import.
+    pytest.importorskip('numba')
+    code = """
+import numba.core.caching as caching
+caching.CacheImpl._locator_classes = []
+import numpy as np
+from ftc import _kernel
+h = _kernel.grades(np.eye(2), np.array([0.0, 1.0, 0.0]), 0.5)
+print(type(_kernel.grades._cache).__name__, h.tolist())
+"""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    env.pop('FTC_NO_NUMBA', None)
+    out = subprocess.run([sys.executable, '-c', code], env=env, check=True,
+                         timeout=300, capture_output=True, text=True)
+    assert out.stdout.split() == ['NullCache', '[0.5,', '0.5]']
+
+
 def test_numpy_fallback_matches_kernel(ex, tmp_path):
     # The same stack stepped without numba gives the compiled results.
     stack = ftc.sample_stack(ex.loop, 0.01)
