@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._parallel import forked_map
 from .analysis import diagnosability
 from .compensation import ftc_conditions
 from .pi_baseline import pi_observer
@@ -221,7 +222,8 @@ def method_designs(model, D, faults=2, sets=None, detection_model=None,
                    nominal_options=None, detection_options=None,
                    bank_options=None, estimator_options=None,
                    pi_options=None, ftc_options=None, analysis_options=None,
-                   labels=None, solver='clarabel', progress=None):
+                   labels=None, solver='clarabel', progress=None,
+                   workers=1):
     """Solve the method's design set for a fuzzy model.
 
     Parameters
@@ -257,6 +259,10 @@ pi_options, ftc_options : dict, optional
     solver : str, optional
     progress : callable, optional
         Called with a short message before each stage.
+    workers : int, optional
+        Processes that solve the faulty sets' designs side by side (forked;
+        the results are those of a serial solve, and ``solve_time_s`` is
+        each design's own wall time).
 
     Returns
     -------
@@ -330,25 +336,31 @@ pi_options, ftc_options : dict, optional
     md = MethodDesign(nominal, detection, bank, labels=labels, record=record,
                       analysis=analysis)
     say(f"Theorem 3, PI observer and FTC for {len(keys)} faulty sets")
-    for key in keys:
+
+    def designs_of(i):
+        """The designs of one faulty set, and their record entries."""
+        key, rec = keys[i], {}
         tag = set_name(key, labels)
         F = fault_matrix(key, p)
-        est = _recorded(record, f"theorem3[{tag}]", lambda F=F, **o:
+        est = _recorded(rec, f"theorem3[{tag}]", lambda **o:
                         augmented_observer(model, D, F=F, solver=solver, **o),
                         variants['estimator'])
-        pio = _recorded(record, f"pi_observer[{tag}]", lambda F=F, **o:
+        pio = _recorded(rec, f"pi_observer[{tag}]", lambda **o:
                         pi_observer(model, D, F=F, solver=solver, **o),
                         variants['pi'])
         for res in (est, pio):
             if res is not None:
                 res.info['faulty'] = key
-        md.estimators[key], md.pi_observers[key] = est, pio
-        md.ftc[key] = None
+        res = None
         if nominal is not None and est is not None:
-            res = _recorded(record, f"ftc[{tag}]", lambda est=est:
+            res = _recorded(rec, f"ftc[{tag}]", lambda:
                             ftc_conditions(model, nominal, est,
                                            solver=solver, **opts['ftc']))
             if res is not None:
-                record[f"ftc[{tag}]"]['h'] = res.info['h']
-            md.ftc[key] = res
+                rec[f"ftc[{tag}]"]['h'] = res.info['h']
+        return est, pio, res, rec
+    for key, (est, pio, res, rec) in zip(keys, forked_map(
+            designs_of, len(keys), workers)):
+        md.estimators[key], md.pi_observers[key], md.ftc[key] = est, pio, res
+        record.update(rec)
     return md

@@ -41,6 +41,32 @@ def test_every_set_is_recorded_under_its_name(method):
         md.key(['x9'])
 
 
+def test_designs_in_worker_processes_are_the_serial_ones(method):
+    # The faulty sets' designs solved side by side (forked workers) are
+    # the serial ones to the last bit, recorded in the same order, with
+    # the infeasible sets recorded as such.
+    model, md = method
+    par = design.method_designs(
+        model, [1.0, 0.0, 0.0, 0.0], faults=2,
+        nominal_options=dict(active=0.0),
+        detection_options=dict(decay=0.3, active=0.0),
+        bank_options=dict(decay=0.3, active=0.0),
+        estimator_options=dict(decay=0.2, form='diagonal'),
+        pi_options=dict(decay=0.2),
+        ftc_options=dict(active=0.0), labels=STATES, workers=2)
+    assert list(par.record) == list(md.record)
+    for key, rec in md.record.items():
+        assert par.record[key]['feasible'] == rec['feasible']
+        assert par.record[key]['margin'] == rec['margin']
+    for table in ('estimators', 'pi_observers', 'ftc'):
+        for key, res in getattr(md, table).items():
+            other = getattr(par, table)[key]
+            assert (res is None) == (other is None)
+            if res is not None:
+                for name, val in res.variables.items():
+                    assert np.array_equal(other.variables[name], val)
+
+
 def test_a_decision_runs_the_design_of_the_decided_set(method):
     # Regression: designs passed by position made a decision for (1,) run
     # the design built for (0,) once (0,) had none.

@@ -33,6 +33,7 @@ from types import SimpleNamespace
 import numpy as np
 
 import design
+from design._parallel import forked_map
 
 from ..assembly import create_ftc_loop, initial_state
 from ..controllers import create_fuzzy_controller_iosystem
@@ -134,7 +135,8 @@ _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
 
 def design_case(
         sc: Scenario, solver: str = 'clarabel',
-        progress: Callable[[str], object] | None = None) -> SimpleNamespace:
+        progress: Callable[[str], object] | None = None,
+        workers: int = 1) -> SimpleNamespace:
     """The IT2 T-S models and the method's design set of a scenario.
 
     Parameters
@@ -144,6 +146,8 @@ def design_case(
     solver : str, optional
     progress : callable, optional
         Called with a short message before each stage.
+    workers : int, optional
+        Processes for the faulty sets' designs (`design.method_designs`).
 
     Returns
     -------
@@ -223,7 +227,7 @@ def design_case(
         ftc_options=dict(active=act, state_scale=scale),
         analysis_options=dict(state_scale=scale, output_scale=scale,
                               band=tuple(diag['fault_band']), active=acts),
-        labels=info['sensors'], solver=solver, progress=say)
+        labels=info['sensors'], solver=solver, progress=say, workers=workers)
     for key in ('theorem1', 'theorem2'):
         if not md.record[key]['feasible']:
             err = design.InfeasibleDesignError(
@@ -276,7 +280,7 @@ def _thresholds(sc, md, plain, D, acts):
 def build_case(sc: Scenario, solver: str = 'clarabel',
                progress: Callable[[str], object] | None = None,
                designs: SimpleNamespace | None = None,
-               faultfree: bool = False) -> SimpleNamespace:
+               faultfree: bool = False, workers: int = 1) -> SimpleNamespace:
     """Model, designs and both loops of a scenario.
 
     Parameters
@@ -294,6 +298,9 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
         Also build the fault-tolerant loop without the faults
         (``loops['faultfree']``): the tracking a fault-free run of the
         same scenario (noise, disturbance, uncertainty) achieves.
+    workers : int, optional
+        Processes for the designs when they are solved here
+        (`design_case`).
 
     Returns
     -------
@@ -310,7 +317,7 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
     (True, 10)
     """
     if designs is None:
-        designs = design_case(sc, solver, progress)
+        designs = design_case(sc, solver, progress, workers)
     elif designs.key != design_key(sc):
         raise ValueError("'designs' were solved for a scenario with another "
                          "model, structure, disturbance direction or "
@@ -382,7 +389,7 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
              progress: Callable[[str], object] | None = None,
              designs: SimpleNamespace | None = None,
              faultfree: bool = True, execution: str = 'continuous',
-             sample_time: float = 1e-3
+             sample_time: float = 1e-3, workers: int = 1
              ) -> tuple[dict[str, Any], SimpleNamespace]:
     """Design, simulate and measure a scenario.
 
@@ -409,6 +416,9 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
         records the choice.
     sample_time : float, optional
         Ts of the discrete execution (s).
+    workers : int, optional
+        Processes (forked) for the designs and for the loops' simulations
+        side by side; the results are those of a serial run.
 
     Returns
     -------
@@ -424,7 +434,8 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
     t0 = time.perf_counter()
     reused = designs is not None
     faultfree = bool(faultfree and sc['faults'])
-    case = build_case(sc, solver, progress, designs, faultfree=faultfree)
+    case = build_case(sc, solver, progress, designs, faultfree=faultfree,
+                      workers=workers)
     t_design = 0.0 if reused else time.perf_counter() - t0
     T = np.arange(0.0, sc['final_time'] + sc['output_step'] / 2,
                   sc['output_step'])
@@ -435,31 +446,44 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
     W = np.interp(T, tw, w[0])[None, :]
     params = {'switch_time': sc['structure']['switch_time']}
     t1 = time.perf_counter()
-    case.responses = {}
-    unstable, stacks = set(), {}
-    for kind in case.loops:
-        say(f"simulating the {kind} loop")
-        loop = case.loops[kind]
-        if execution == 'continuous':
-            case.responses[kind] = simulate(loop, T, case.X0, U=W,
-                                            params=params, method='fused',
-                                            **sc['integration'])
-            continue
-        # The fault-free loop has the FTC loop's blocks: same stack.
-        stack = stacks.get('ftc') if kind == 'faultfree' else None
-        if stack is None:
-            with warnings.catch_warnings(record=True) as caught:
-                # A rule unstable in a block's own law is inherited, not
-                # refused; the results list it.
-                warnings.simplefilter('always', UnstableRuleWarning)
-                stack = sample_stack(loop, sample_time, params)
-            unstable.update(str(w.message) for w in caught
-                            if issubclass(w.category, UnstableRuleWarning))
-            stack = calibrate_thresholds(stack, loop, T, case.X0, U=W,
-                                         params=params)
-        stacks[kind] = stack
-        case.responses[kind] = simulate_sampled(loop, T, case.X0, U=W,
-                                                params=params, stack=stack)
+    # Independent chains, side by side with `workers`: the fault-free loop
+    # runs the FTC loop's stack (same blocks), so it follows that loop.
+    chains = [[k] for k in case.loops] if execution == 'continuous' else \
+        [['nominal'], [k for k in case.loops if k != 'nominal']]
+
+    def simulated(i):
+        """The responses of a chain, its stacks and the unstable rules."""
+        responses, stacks, unstable = {}, {}, set()
+        for kind in chains[i]:
+            say(f"simulating the {kind} loop")
+            loop = case.loops[kind]
+            if execution == 'continuous':
+                responses[kind] = simulate(loop, T, case.X0, U=W,
+                                           params=params, method='fused',
+                                           **sc['integration'])
+                continue
+            stack = stacks.get('ftc') if kind == 'faultfree' else None
+            if stack is None:
+                with warnings.catch_warnings(record=True) as caught:
+                    # A rule unstable in a block's own law is inherited,
+                    # not refused; the results list it.
+                    warnings.simplefilter('always', UnstableRuleWarning)
+                    stack = sample_stack(loop, sample_time, params)
+                unstable.update(
+                    str(w.message) for w in caught
+                    if issubclass(w.category, UnstableRuleWarning))
+                stack = calibrate_thresholds(stack, loop, T, case.X0, U=W,
+                                             params=params)
+            stacks[kind] = stack
+            responses[kind] = simulate_sampled(loop, T, case.X0, U=W,
+                                               params=params, stack=stack)
+        return responses, stacks, unstable
+    responses, stacks, unstable = {}, {}, set()
+    for r, st, un in forked_map(simulated, len(chains), workers):
+        responses.update(r)
+        stacks.update(st)
+        unstable |= un
+    case.responses = {kind: responses[kind] for kind in case.loops}
     t_sim = time.perf_counter() - t1
     case.stacks = stacks
     resp = case.responses['ftc']

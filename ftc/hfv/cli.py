@@ -137,6 +137,10 @@ def _parser():
     run.add_argument('--sample-time', type=float, default=1e-3,
                      metavar='TS', help="sample time of --execution "
                      "discrete, in s (default 0.001)")
+    run.add_argument('--workers', type=int,
+                     help="processes for the designs and the loops side by "
+                     "side (default: the cores the load average leaves "
+                     "idle; 1: one process)")
     _force(run)
     _limits(run)
     chk = sub.add_parser('check', help="check a scenario file")
@@ -364,6 +368,7 @@ def run_design(out, solver='clarabel', faults=2, progress=print):
 
 def _run(args):
     from design import InfeasibleDesignError
+    from design._parallel import idle_cores
 
     from ..sampled import SampleTimeError
     from ..simulation import SimulationError
@@ -373,6 +378,8 @@ def _run(args):
     from .scenario import (ScenarioError, apply_setting, check_cost,
                            parse_scenario, scenario_table)
     _positive_limits(args)
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
     if not (np.isfinite(args.sample_time) and args.sample_time > 0):
         raise UsageError(f"--sample-time must be positive, got "
                          f"{args.sample_time}")
@@ -395,13 +402,16 @@ def _run(args):
     start = time.perf_counter()
 
     def say(msg):
-        print(f"[{time.perf_counter() - start:6.1f} s] {msg}",
-              file=sys.stderr, flush=True)
+        # One write a line: loops simulated side by side say their lines
+        # from their own processes.
+        sys.stderr.write(f"[{time.perf_counter() - start:6.1f} s] {msg}\n")
+        sys.stderr.flush()
     info = dict(scenario=sc['name'], plant=sc['plant'])
     try:
         results, case = run_case(sc, progress=say,
                                  execution=args.execution,
-                                 sample_time=args.sample_time)
+                                 sample_time=args.sample_time,
+                                 workers=args.workers or idle_cores())
     except InfeasibleDesignError as exc:
         # The design record is promised even when a design fails.
         with Staging(out, 'run', info) as tmp:
