@@ -515,6 +515,91 @@ def plant_rhs(M, As, Bs, as_, D, tab, grid, x, u, d, s):
     return dx
 
 
+def _rhs_into(M, As, Bs, as_, D, tab, grid, x, u, d, s, z, h, dx):
+    # plant_rhs into dx, element by element in its order of operations
+    # (z and h are scratch).
+    n, m, G = x.size, u.size, tab.shape[0]
+    v = (x[int(grid[2])] - grid[0]) / grid[1]
+    if not v > 0.0:
+        for c in range(h.size):
+            h[c] = tab[0, c]
+    elif v >= G - 1:
+        for c in range(h.size):
+            h[c] = tab[G - 1, c]
+    else:
+        i = int(v)
+        f = v - i
+        for c in range(h.size):
+            h[c] = (1.0 - f) * tab[i, c] + f * tab[i + 1, c]
+    for a in range(n):
+        z[a] = x[a]
+    for a in range(m):
+        z[n + a] = u[a]
+    z[n + m] = 1.0
+    for r in range(n):
+        dx[r] = 0.0
+    for i in range(h.size):
+        if h[i] != 0.0:
+            for r in range(n):
+                acc = 0.0
+                for j in range(z.size):
+                    acc += M[i, r, j] * z[j]
+                dx[r] += h[i] * acc
+    if s:
+        for r in range(n):
+            a1 = 0.0
+            for j in range(n):
+                a1 += As[r, j] * x[j]
+            a2 = 0.0
+            for j in range(m):
+                a2 += Bs[r, j] * u[j]
+            dx[r] += (a1 + a2) + as_[r]
+    if d.size:
+        for r in range(n):
+            acc = 0.0
+            for j in range(d.size):
+                acc += D[r, j] * d[j]
+            dx[r] += acc
+
+
+def _rk4_loops(M, As, Bs, as_, D, tab, grid, xp, u, d1, d2, d3, s1, s2, s3,
+               Ts, wk, z, h):
+    # The operations of _rk4_numpy element by element, in preallocated
+    # rows of wk: the same numbers without some sixty small arrays a step.
+    k1, k2, k3, k4, xs = wk[0], wk[1], wk[2], wk[3], wk[4]
+    n, h2 = xp.size, 0.5 * Ts
+    _rhs_into(M, As, Bs, as_, D, tab, grid, xp, u, d1, s1, z, h, k1)
+    for r in range(n):
+        xs[r] = xp[r] + h2 * k1[r]
+    _rhs_into(M, As, Bs, as_, D, tab, grid, xs, u, d2, s2, z, h, k2)
+    for r in range(n):
+        xs[r] = xp[r] + h2 * k2[r]
+    _rhs_into(M, As, Bs, as_, D, tab, grid, xs, u, d2, s2, z, h, k3)
+    for r in range(n):
+        xs[r] = xp[r] + Ts * k3[r]
+    _rhs_into(M, As, Bs, as_, D, tab, grid, xs, u, d3, s3, z, h, k4)
+    c = Ts / 6.0
+    for r in range(n):
+        xp[r] = xp[r] + c * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r])
+
+
+def _rk4_numpy(M, As, Bs, as_, D, tab, grid, xp, u, d1, d2, d3, s1, s2, s3,
+               Ts, wk, z, h):
+    k1 = plant_rhs(M, As, Bs, as_, D, tab, grid, xp, u, d1, s1)
+    k2 = plant_rhs(M, As, Bs, as_, D, tab, grid, xp + 0.5 * Ts * k1, u, d2,
+                   s2)
+    k3 = plant_rhs(M, As, Bs, as_, D, tab, grid, xp + 0.5 * Ts * k2, u, d2,
+                   s2)
+    k4 = plant_rhs(M, As, Bs, as_, D, tab, grid, xp + Ts * k3, u, d3, s3)
+    xp[:] = xp + (Ts / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+if COMPILED:
+    _rhs_into = _jit(_rhs_into)
+#: One RK4 step of the plant, xp in place.
+rk4_step = _jit(_rk4_loops) if COMPILED else _rk4_numpy
+
+
 @_jit
 def run(k0, K, t0, rec, xs, xp, bus, outs, srec, prec,
         pM, pNx, pNc, ptab, pgrid, pAs, pBs, pas, pD, pu, pdsrc, py,
@@ -523,6 +608,9 @@ def run(k0, K, t0, rec, xs, xp, bus, outs, srec, prec,
     samples); returns (next step, -1) or (step, undecided pattern)."""
     Ts = stack[1][0]
     xn = np.empty_like(xs)
+    wk = np.empty((5, xp.size))
+    zk = np.empty(pM.shape[2])
+    hk = np.empty(ptab.shape[1])
     for k in range(k0, K + 1):
         t = t0 + k * Ts
         hp = grades(ptab, pgrid, xp[int(pgrid[2])])
@@ -554,14 +642,8 @@ def run(k0, K, t0, rec, xs, xp, bus, outs, srec, prec,
         s1 = t >= pswitch
         s2 = t + 0.5 * Ts >= pswitch
         s3 = t + Ts >= pswitch
-        k1 = plant_rhs(pM, pAs, pBs, pas, pD, ptab, pgrid, xp, u, d1, s1)
-        k2 = plant_rhs(pM, pAs, pBs, pas, pD, ptab, pgrid,
-                       xp + 0.5 * Ts * k1, u, d2, s2)
-        k3 = plant_rhs(pM, pAs, pBs, pas, pD, ptab, pgrid,
-                       xp + 0.5 * Ts * k2, u, d2, s2)
-        k4 = plant_rhs(pM, pAs, pBs, pas, pD, ptab, pgrid,
-                       xp + Ts * k3, u, d3, s3)
-        xp[:] = xp + (Ts / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        rk4_step(pM, pAs, pBs, pas, pD, ptab, pgrid, xp, u, d1, d2, d3, s1,
+                 s2, s3, Ts, wk, zk, hk)
         xs[:] = xn
     return K + 1, -1
 
