@@ -407,11 +407,12 @@ def _run(args):
         sys.stderr.write(f"[{time.perf_counter() - start:6.1f} s] {msg}\n")
         sys.stderr.flush()
     info = dict(scenario=sc['name'], plant=sc['plant'])
+    workers = args.workers or idle_cores()
     try:
         results, case = run_case(sc, progress=say,
                                  execution=args.execution,
                                  sample_time=args.sample_time,
-                                 workers=args.workers or idle_cores())
+                                 workers=workers)
     except InfeasibleDesignError as exc:
         # The design record is promised even when a design fails.
         with Staging(out, 'run', info) as tmp:
@@ -429,7 +430,7 @@ def _run(args):
     say("writing results.json, figures, report.html and the exports "
         "(designs.npz, timeseries.parquet)")
     with Staging(out, 'run', info) as tmp:
-        write_outputs(results, case, tmp)
+        write_outputs(results, case, tmp, workers=workers)
     iso, alarm = results['isolation'], results['detection']['alarm_time']
     said = f"alarm at {alarm:g} s" if alarm is not None else "no alarm"
     said += (f", isolated {iso['sensors']} at {iso['decision_time']:g} s"

@@ -43,6 +43,8 @@ import jinja2
 import markupsafe
 import numpy as np
 
+from design._parallel import forked_map
+
 from ._equations import design_equations, threshold_equations
 
 if TYPE_CHECKING:
@@ -780,8 +782,8 @@ def write_exports(results: dict[str, Any], case: SimpleNamespace,
 
 
 def write_outputs(results: dict[str, Any], case: SimpleNamespace,
-                  out: str | Path,
-                  solver: str = 'clarabel') -> dict[str, Path]:
+                  out: str | Path, solver: str = 'clarabel',
+                  workers: int = 1) -> dict[str, Path]:
     """Write results.json, the figures, scenario.toml, report.html and the
     exports of `write_exports`.
 
@@ -795,6 +797,8 @@ def write_outputs(results: dict[str, Any], case: SimpleNamespace,
         Output directory (created when missing).
     solver : str, optional
         The LMI solver of the run (for the provenance block).
+    workers : int, optional
+        Processes (forked) that render the figures side by side.
 
     Returns
     -------
@@ -810,9 +814,10 @@ def write_outputs(results: dict[str, Any], case: SimpleNamespace,
     paths['scenario'] = out / 'scenario.toml'
     paths['scenario'].write_text(toml_text)
     figs = make_figures(case)
+    names = list(figs)
     images = {}
-    for name, fig in figs.items():
-        data = _png(fig)
+    for name, data in zip(names, forked_map(lambda i: _png(figs[names[i]]),
+                                            len(names), workers)):
         (out / f"{name}.png").write_bytes(data)
         paths[name] = out / f"{name}.png"
         images[name] = base64.b64encode(data).decode('ascii')
