@@ -160,7 +160,7 @@ def test_run_writes_into_place(tmp_path, monkeypatch, capsys):
         return dict(isolation=dict(sensors=['V'], decision_time=21.0),
                     detection=dict(alarm_time=20.01)), None
 
-    def fake_write(results, case, out):
+    def fake_write(results, case, out, **kwargs):
         from pathlib import Path
         (Path(out) / 'results.json').write_text(json.dumps(results))
         (Path(out) / 'report.html').write_text('<html></html>')
