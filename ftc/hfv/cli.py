@@ -50,6 +50,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import argparse
+import contextlib
 import json
 import sys
 import time
@@ -136,6 +137,10 @@ def _parser():
     run.add_argument('--sample-time', type=float, default=1e-3,
                      metavar='TS', help="sample time of --execution "
                      "discrete, in s (default 0.001)")
+    run.add_argument('--workers', type=int,
+                     help="processes for the designs and the loops side by "
+                     "side (default: the cores the load average leaves "
+                     "idle; 1: one process)")
     _force(run)
     _limits(run)
     chk = sub.add_parser('check', help="check a scenario file")
@@ -363,6 +368,7 @@ def run_design(out, solver='clarabel', faults=2, progress=print):
 
 def _run(args):
     from design import InfeasibleDesignError
+    from design._parallel import idle_cores
 
     from ..sampled import SampleTimeError
     from ..simulation import SimulationError
@@ -372,6 +378,8 @@ def _run(args):
     from .scenario import (ScenarioError, apply_setting, check_cost,
                            parse_scenario, scenario_table)
     _positive_limits(args)
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
     if not (np.isfinite(args.sample_time) and args.sample_time > 0):
         raise UsageError(f"--sample-time must be positive, got "
                          f"{args.sample_time}")
@@ -394,13 +402,17 @@ def _run(args):
     start = time.perf_counter()
 
     def say(msg):
-        print(f"[{time.perf_counter() - start:6.1f} s] {msg}",
-              file=sys.stderr, flush=True)
+        # One write a line: loops simulated side by side say their lines
+        # from their own processes.
+        sys.stderr.write(f"[{time.perf_counter() - start:6.1f} s] {msg}\n")
+        sys.stderr.flush()
     info = dict(scenario=sc['name'], plant=sc['plant'])
+    workers = args.workers or idle_cores()
     try:
         results, case = run_case(sc, progress=say,
                                  execution=args.execution,
-                                 sample_time=args.sample_time)
+                                 sample_time=args.sample_time,
+                                 workers=workers)
     except InfeasibleDesignError as exc:
         # The design record is promised even when a design fails.
         with Staging(out, 'run', info) as tmp:
@@ -418,7 +430,7 @@ def _run(args):
     say("writing results.json, figures, report.html and the exports "
         "(designs.npz, timeseries.parquet)")
     with Staging(out, 'run', info) as tmp:
-        write_outputs(results, case, tmp)
+        write_outputs(results, case, tmp, workers=workers)
     iso, alarm = results['isolation'], results['detection']['alarm_time']
     said = f"alarm at {alarm:g} s" if alarm is not None else "no alarm"
     said += (f", isolated {iso['sensors']} at {iso['decision_time']:g} s"
@@ -473,6 +485,23 @@ def _design(args):
           f"{out / 'results.json'}")
 
 
+def _one_blas_thread():
+    """One BLAS thread while a command designs and simulates.
+
+    Every matrix of the method is small (at most a few dozen rows): a
+    second BLAS thread cannot speed a product up, and on a busy machine a
+    call that hands half of a product to it waits for a core (on the
+    2-core machine under load, `ftc.sample_stack` took 1.5 s of CPU with
+    two threads and 0.3 s with one).  The paper's ``results.json`` is the
+    same to the last digit either way.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:                 # pragma: no cover - a dependency
+        return contextlib.nullcontext()
+    return threadpool_limits(1, user_api='blas')
+
+
 def _dispatch(argv):
     from .scenario import ScenarioError
     if argv[:2] == ['campaign', 'mdf']:
@@ -490,11 +519,13 @@ def _dispatch(argv):
         except (CampaignError, ScenarioError) as exc:
             raise UsageError(str(exc)) from exc
     elif args.command == 'run':
-        _run(args)
+        with _one_blas_thread():
+            _run(args)
     elif args.command == 'check':
         _check(args)
     elif args.command == 'design':
-        _design(args)
+        with _one_blas_thread():
+            _design(args)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
