@@ -130,7 +130,7 @@ def test_measured_fault_rmse_is_above_its_lower_bound(paper_run):
         assert est['bound'][s] < err
     bound = results['analysis']['bound']
     assert len(bound['sets']) == 15
-    assert bound['options']['time_s'] < 0.1 * \
+    assert results['timing']['accuracy_s'] < 0.1 * \
         results['timing']['simulation_s']
 
 
