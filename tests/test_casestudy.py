@@ -166,7 +166,8 @@ def test_results_have_the_required_keys(paper_run):
                                          'timeline', 'status'}
     # Thresholds from bounds, one per observer and sensor, in the record.
     assert len(results['thresholds']['bank']) == 10
-    assert set(results['timing']) == {'design_s', 'simulation_s'}
+    assert set(results['timing']) == {'design_s', 'simulation_s',
+                                      'accuracy_s'}
     assert np.isfinite(results['timing']['simulation_s'])
 
 
