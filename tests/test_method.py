@@ -9,6 +9,15 @@ import ftc
 from ftc.examples import four_sensor_model
 
 STATES = ['x1', 'x2', 'x3', 'x4']
+#: The method's design set of the 4-sensor example, disturbance on x1.
+_OPTIONS = dict(
+    D=[1.0, 0.0, 0.0, 0.0], faults=2,
+    nominal_options=dict(active=0.0),
+    detection_options=dict(decay=0.3, active=0.0),
+    bank_options=dict(decay=0.3, active=0.0),
+    estimator_options=dict(decay=0.2, form='diagonal'),
+    pi_options=dict(decay=0.2), ftc_options=dict(active=0.0),
+    labels=STATES)
 
 
 @pytest.fixture(scope='module')
@@ -18,15 +27,7 @@ def method():
     # sensor x1 in the derivative of the residual: the first sets, (0,)
     # and (0, k), have no estimator (the coupled form, D32, has one).
     model = four_sensor_model()
-    md = design.method_designs(
-        model, [1.0, 0.0, 0.0, 0.0], faults=2,
-        nominal_options=dict(active=0.0),
-        detection_options=dict(decay=0.3, active=0.0),
-        bank_options=dict(decay=0.3, active=0.0),
-        estimator_options=dict(decay=0.2, form='diagonal'),
-        pi_options=dict(decay=0.2),
-        ftc_options=dict(active=0.0), labels=STATES)
-    return model, md
+    return model, design.method_designs(model, **_OPTIONS)
 
 
 def test_every_set_is_recorded_under_its_name(method):
@@ -46,14 +47,7 @@ def test_designs_in_worker_processes_are_the_serial_ones(method):
     # the serial ones to the last bit, recorded in the same order, with
     # the infeasible sets recorded as such.
     model, md = method
-    par = design.method_designs(
-        model, [1.0, 0.0, 0.0, 0.0], faults=2,
-        nominal_options=dict(active=0.0),
-        detection_options=dict(decay=0.3, active=0.0),
-        bank_options=dict(decay=0.3, active=0.0),
-        estimator_options=dict(decay=0.2, form='diagonal'),
-        pi_options=dict(decay=0.2),
-        ftc_options=dict(active=0.0), labels=STATES, workers=2)
+    par = design.method_designs(model, **_OPTIONS, workers=2)
     assert list(par.record) == list(md.record)
     for key, rec in md.record.items():
         assert par.record[key]['feasible'] == rec['feasible']
