@@ -123,6 +123,15 @@ def candidate_sets(kept, nfaults, expected=None):
     weight : ndarray, shape (C, M)
         How surely observer m fires on set c: its largest expectation
         over the set's sensors, capped at 1.
+
+    Examples
+    --------
+    Three sensors, observers ignoring one each, at most one fault:
+
+    >>> from ftc.isolation import candidate_sets
+    >>> size, code, sees, weight = candidate_sets(~np.eye(3, dtype=bool), 1)
+    >>> size.tolist(), code.tolist(), sees.astype(int).tolist()
+    ([1, 1, 1], [1, 2, 4], [[0, 1, 1], [1, 0, 1], [1, 1, 0]])
     """
     kept = np.ascontiguousarray(kept, dtype=bool)
     expect = kept.astype(float) if expected is None else np.clip(
