@@ -17,7 +17,11 @@ bulk_output
     ``bulk_output(T, X, U, params) -> Y``: the outputs at all times T at
     once, with one column of X (states), U (inputs) and Y per time; equal
     to the output function at each time up to rounding
-    (`ftc.FusedLoop.bulk_outputs`).  None: time by time.
+    (`ftc.FusedLoop.bulk_outputs`).  None: time by time.  The blocks of
+    `ftc` write their output law once, over arrays with a trailing time
+    axis: the output function calls it with one time, the bulk output
+    with all of them (`matvec` keeps each time's matrix products those of
+    one time).
 initial_state
     ``initial_state(x0, y0=None, yd=None) -> state``: the block's initial
     state from the plant's initial state x0, the plant's output y0 there
@@ -69,6 +73,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import control as ct
+import numpy as np
+from numpy.typing import NDArray
 
 __all__ = ['BlockInfo', 'attach', 'block_info']
 
@@ -197,3 +203,39 @@ def block_info(block: ct.InputOutputSystem) -> BlockInfo:
     """
     info = getattr(block, 'ftc', None)
     return info if isinstance(info, BlockInfo) else _UNDECLARED
+
+
+def matvec(M: NDArray[np.float64],
+           V: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``M v`` at every time of a trailing time axis, each as for one time.
+
+    A law written once over a trailing time axis (see `BlockInfo`) serves
+    the output function with one time and the bulk output with many.  One
+    matrix product over all times (``M @ V``) rounds differently from the
+    product at each time alone (``M @ V[:, t]``); this one computes a
+    matrix-vector product per time, so the law gives at every time the
+    bits it gives for that time alone.
+
+    Parameters
+    ----------
+    M : ndarray, shape (a, b) or (T, a, b)
+        One matrix, or one per time.
+    V : ndarray, shape (b, T)
+        One vector per time.
+
+    Returns
+    -------
+    ndarray, shape (a, T)
+
+    Examples
+    --------
+    >>> M = np.array([[1.0, 2.0, 3.0], [0.5, -1.0, 0.25]])
+    >>> V = np.random.default_rng(0).normal(size=(3, 4))
+    >>> Y = ftc.protocol.matvec(M, V)
+    >>> Y.shape, all(np.array_equal(Y[:, t], M @ V[:, t]) for t in range(4))
+    ((2, 4), True)
+    """
+    # Each time's vector (and matrix) contiguous, as one time's are: BLAS
+    # rounds a strided product differently.
+    return np.matmul(np.ascontiguousarray(M),
+                     np.ascontiguousarray(V.T)[:, :, None])[..., 0].T
