@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 import fuzzyt2
 from fuzzyt2._check import unique_names
 
-from .protocol import attach, block_info
+from .protocol import attach, block_info, matvec
 
 __all__ = ['create_plant_iosystem', 'create_deviation_iosystem']
 
@@ -154,16 +154,27 @@ def create_plant_iosystem(sys: ct.NonlinearIOSystem,
         dx = np.asarray(sys.updfcn(t, x, u[:m], params), dtype=float)
         return dx + Dm @ u[m:] if q else dx
 
-    def out(t, x, u, params):
-        return np.asarray(sys.outfcn(t, x, u[:m], params), dtype=float)
+    fuzzy = isinstance(sys, fuzzyt2.IT2TSSystem)
+    Cc = sys.common_output_matrix if fuzzy else None
+    if Cc is None:
+        law = None
+
+        def out(t, x, u, params):
+            return np.asarray(sys.outfcn(t, x, u[:m], params), dtype=float)
+    else:
+        def law(X):
+            # y = C x for every rule, over a trailing time axis: the output
+            # function (one time) and the bulk pass (all times) call it.
+            return matvec(Cc, X)
+
+        def out(t, x, u, params):
+            return law(x[:, None])[:, 0]
 
     plant = ct.nlsys(upd, out, inputs=list(sys.input_labels) + dist,
                      states=list(sys.state_labels),
                      outputs=[f"y_{s}" for s in sensors], name=name,
                      params=dict(sys.params))
-    fuzzy = isinstance(sys, fuzzyt2.IT2TSSystem)
     info = block_info(sys)
-    Cc = sys.common_output_matrix if fuzzy else None
     # Outputs depend on u only through a feedthrough D_i; a system that
     # declares its own feedthrough inputs is trusted, any other is assumed
     # to depend on all of them.
@@ -173,8 +184,7 @@ def create_plant_iosystem(sys: ct.NonlinearIOSystem,
         feedthrough = sys.input_labels if has_d else ()
     return attach(
         plant, feedthrough=feedthrough,
-        # y = C x for every rule: all output times in one product.
-        bulk_output=None if Cc is None else (
-            lambda T, X, U, params: Cc @ X),
+        bulk_output=None if law is None else (
+            lambda T, X, U, params: law(X)),
         events=list(sys.event_times) if fuzzy else info.events,
         sensors=sensors, model=sys, sampled=dict(D=Dm))
