@@ -16,8 +16,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import math
-
 import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
@@ -25,7 +23,7 @@ from numpy.typing import ArrayLike
 import design as _design
 import fuzzyt2
 
-from .protocol import attach
+from .protocol import attach, matvec
 from .residuals import Evaluation, residual_memo
 
 __all__ = ['create_detection_iosystem']
@@ -161,10 +159,12 @@ def create_detection_iosystem(
         return np.abs(e) if Jc is not None else \
             np.sqrt((e * e).sum(axis=0, keepdims=True))
 
+    Jcol = None if Jc is None else Jc[:, None]
+
     def ratio(val):
-        # Largest evaluated component over its threshold (per channel).
-        return np.max(val / Jc.reshape((p,) + (1,) * (val.ndim - 1)),
-                      axis=0) if Jc is not None else val[0]
+        # Largest evaluated component over its threshold (per channel),
+        # over a trailing time axis.
+        return np.max(val / Jcol, axis=0) if Jc is not None else val[0]
     H = np.stack(observer.gains['H'])                   # (r, n, p)
     meas = _measurements(model, measurements)
     nu = model.ninputs
@@ -191,9 +191,14 @@ def create_detection_iosystem(
     def residual(t, x, u, params):
         return memo(t, x, u)
 
-    def alarm(t, x, c):
-        rev = float(ratio(ev.value(x[n:n + nev], c)))
-        Jt = float(J(t))
+    def alarm(t, filt, c):
+        # Evaluated residual (per channel: the largest ratio to its
+        # threshold), the threshold and the alarm, over a trailing time
+        # axis: the state update (one time) and the outputs share it.
+        rev = ratio(ev.value(filt, c))
+        # A Threshold takes arrays; a constant one returns its value
+        # (broadcast against the times).
+        Jt = J(t)
         return rev, Jt, rev > Jt
 
     def upd(t, x, u, params):
@@ -203,31 +208,41 @@ def create_detection_iosystem(
         c = components(e)
         parts = [dx, ev.derivative(x[n:n + nev], c)]
         # Time spent in alarm: zero until the first alarm, then latched.
-        parts.append([1.0 if alarm(t, x, c)[2] else 0.0])
+        parts.append(alarm(t, x[n:n + nev, None], c[:, None])[2].astype(
+            float))
         return np.concatenate(parts)
+
+    def law(t, e, xhat, x):
+        # The block's output law over a trailing time axis (times t, or
+        # one time; residuals e, estimates xhat, the block's states x):
+        # the output function (one time) and the bulk pass (all times)
+        # call it.
+        rev, Jt, on = alarm(t, x[n:n + nev], components(e))
+        res = np.empty((5 + n, e.shape[-1]))
+        res[0] = np.sqrt(matvec(e.T[:, None, :], e)[0])       # |e|
+        res[1], res[2], res[3] = rev, Jt, on
+        res[4] = x[-1] > 0
+        res[5:] = xhat
+        return res
 
     def out(t, x, u, params):
         _, e, xhat = residual(t, x, u, params)
-        rev, Jt, on = alarm(t, x, components(e))
-        return np.concatenate([[math.sqrt(e @ e), rev, Jt, 1.0 if on else
-                                0.0, 1.0 if x[-1] > 0 else 0.0], xhat])
+        return law(t, e[:, None], xhat[:, None], x[:, None])[:, 0]
 
     Cc = model.common_output_matrix
 
     def bulk(T, X, U, params):
         # The outputs at all times at once (the fused path's bulk pass).
+        Y = U[nu:nu + p]
+        Xh = X[:n] if Hu is None else X[:n] + matvec(Hu, Y)
         if Cc is None:
-            return np.stack([out(t, X[:, j], U[:, j], params)
-                             for j, t in enumerate(T)], axis=1)
-        Xh = X[:n] if Hu is None else X[:n] + Hu @ U[nu:nu + p]
-        e = Cc @ Xh - U[nu:nu + p]
-        r = np.sqrt((e * e).sum(axis=0))
-        rev = ratio(ev.value(X[n:n + nev], components(e)))
-        # A Threshold takes arrays; a constant one returns its value.
-        Jt = np.broadcast_to(np.asarray(J(np.asarray(T, float)), float),
-                             np.shape(T))
-        return np.vstack([r, rev, Jt, (rev > Jt).astype(float),
-                          (X[-1] > 0).astype(float), Xh])
+            # Output maps that differ by rule: the residuals time by time
+            # (with the grades at each time), the law at once.
+            e = np.stack([residual(t, X[:, j], U[:, j], params)[1]
+                          for j, t in enumerate(T)], axis=1)
+        else:
+            e = matvec(Cc, Xh) - Y
+        return law(np.asarray(T, dtype=float), e, Xh, X)
 
     kind = 'xhat' if Hu is None else 'z'
     states = [f"{prefix}_{kind}_{s}" for s in model.state_labels] + \
