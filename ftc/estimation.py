@@ -36,7 +36,7 @@ import numpy as np
 import design as _design
 
 from .detection import _check_model, _measurements, _premise_source
-from .protocol import attach
+from .protocol import attach, matvec
 
 __all__ = ['create_augmented_observer_iosystem', 'create_pi_observer_iosystem',
            'set_mask', 'mask_set']
@@ -174,6 +174,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     slot = np.full(1 << p, -1)
     for mask, k in slots.items():
         slot[mask] = k
+    slots_ = np.append(slot, -1)
     sel_inputs = [] if select is None else [select]
 
     # For fixed grades the update is linear in X = [xi; dhat; w; ddhat_f]
@@ -241,15 +242,6 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     if structure is not None:
         BS[:, iN, -1] = U @ structure.a_s
 
-    def unpack(x):
-        X = x.reshape(K, per)
-        return X[:, :N], X[:, N:N + q], X[:, N + q:N + q + p], X[:, N + q + p:]
-
-    def estimates(x, y):
-        xi, dhat, w, dd = unpack(x)
-        xau = xi + V @ y
-        return xi, dhat, w, dd, xau
-
     def upd(t, x, u, params):
         y = u[nu:nu + p]
         X = x.reshape(K, ex)
@@ -281,38 +273,38 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             dX[:, iq2] += extra / tau
         return dX.reshape(-1)
 
-    def out(t, x, u, params):
-        y = u[nu:nu + p]
-        _, dhat, _, _, xau = estimates(x, y)
+    def law(X, y, code):
+        # The block's output law over a trailing time axis (states X,
+        # measurements y, the decided set's code or None): the output
+        # function (one time) and the bulk pass (all times) call it.
+        nt = X.shape[-1]
+        Xr = X.reshape(K, per, nt)
         if select is None:
-            k = 0
+            ks = np.zeros(nt, dtype=int)
         else:
-            m_ = int(round(u[nu + p]))
-            k = slot[m_] if 0 <= m_ < slot.size else -1
-            if k < 0:
-                return np.zeros(n + p + q)
-        xfw = Fau[k] @ xau[k, n:]
-        return np.concatenate([xau[k, :n], xfw, dhat[k]])
+            # A code outside the table reads the slot past its end: -1.
+            m_ = np.rint(code).astype(int)
+            ks = slots_[np.where((m_ >= 0) & (m_ < slot.size), m_,
+                                 slot.size)]
+        res = np.zeros((n + p + q, nt))
+        which = set(ks.tolist())
+        for k in which - {-1}:
+            cols = slice(None) if len(which) == 1 else ks == k
+            Xk = Xr[k][:, cols]
+            xau = Xk[:N] + matvec(V[k], y[:, cols])
+            res[:n, cols] = xau[:n]
+            res[n:n + p, cols] = matvec(Fau[k], xau[n:])
+            res[n + p:, cols] = Xk[N:N + q]
+        return res
+
+    def out(t, x, u, params):
+        return law(x[:, None], u[nu:nu + p, None],
+                   None if select is None else u[nu + p:nu + p + 1])[:, 0]
 
     def bulk(T, Xs, Us, params):
         # The outputs at all times at once (the fused path's bulk pass).
-        y = Us[nu:nu + p]
-        Xr = Xs.reshape(K, per, -1)
-        xau = Xr[:, :N] + np.einsum('kap,pt->kat', V, y)
-        dhat = Xr[:, N:N + q]
-        if select is None:
-            ks = np.zeros(y.shape[1], dtype=int)
-        else:
-            m_ = np.rint(Us[nu + p]).astype(int)
-            ok = (m_ >= 0) & (m_ < slot.size)
-            ks = np.where(ok, slot[np.clip(m_, 0, slot.size - 1)], -1)
-        res = np.zeros((n + p + q, y.shape[1]))
-        for k in np.unique(ks[ks >= 0]):
-            cols = ks == k
-            res[:n, cols] = xau[k, :n][:, cols]
-            res[n:n + p, cols] = Fau[k] @ xau[k, n:][:, cols]
-            res[n + p:, cols] = dhat[k][:, cols]
-        return res
+        return law(Xs, Us[nu:nu + p], None if select is None else
+                   Us[nu + p])
 
     def initial_state(x0, y0=None, yd=None):
         """xhat_au(0) = [x0; 0]: xi(0) = [x0; 0] - V y(0)."""
