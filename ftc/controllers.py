@@ -27,7 +27,7 @@ import design as _design
 import fuzzyt2
 
 from .detection import _check_model, _measurements
-from .protocol import attach
+from .protocol import attach, matvec
 
 __all__ = ['create_fuzzy_controller_iosystem']
 
@@ -168,7 +168,7 @@ def create_fuzzy_controller_iosystem(
         _, _, e, de, _ = parts(t, x, u, params)
         return np.concatenate([G @ (e + de), de])
 
-    # Blended once per call: since the grades sum to one, sum_i h_i
+    # Blended once per time: since the grades sum to one, sum_i h_i
     # [K_i e + B_i^+ (nu + A_i yd + ...)] = K(h) e + B^+(h) (nu + ...) +
     # (B^+ A)(h) yd, with the per-rule products B_i^+ A_i precomputed.
     Kf = np.asarray(K, float).reshape(r, -1)
@@ -179,48 +179,44 @@ def create_fuzzy_controller_iosystem(
         return Bp.reshape(r, -1), np.matmul(Bp, A).reshape(r, -1)
     cached = {s: blends(s) for s in pinv}
 
-    def out(t, x, u, params):
-        yc, yd, e, de, dhat = parts(t, x, u, params)
-        h = model.grades(yc)
-        s = activation(t, u, params)
-        Bpf, BpAf = cached[s] if s in cached else blends(s)
-        ff = x[:n] + s * (A_s @ yd)
-        gain = (h @ Kf).reshape(m, n)
+    def blend(h, flat):
+        # The blended matrix at each time: (T, m, n) from grades (T, r).
+        return (h[:, None, :] @ flat).reshape(-1, m, n)
+
+    def law(T, X, U, params):
+        # The block's output law over a trailing time axis (times T,
+        # states X, inputs U): the output function (one time) and the bulk
+        # pass (all times) call it.
+        nt = X.shape[-1]
+        yf, yd = U[:p], U[p:2 * p]
+        yc = yf - U[2 * p:3 * p] if ftc else yf
+        e = yc - yd
+        # (T, r); one time through the model's one-state path.
+        h = model.grades(yc[:, 0])[None] if nt == 1 else model.grades(yc.T)
+        gain = blend(h, Kf)
         if ftc:
-            ff = ff + Dm @ dhat
-            gain = gain + (Gamma3 * dhat) @ Gamma4          # eq. (92)
-        return -(gain @ e + (h @ Bpf).reshape(m, n) @ ff +
-                 (h @ BpAf).reshape(m, n) @ yd)
+            dhat = U[3 * p:3 * p + q]
+            gain = gain + (Gamma3 * dhat.T[:, None, :]) @ Gamma4  # eq. (92)
+        s_t = [activation(t, U[:, j], params) for j, t in enumerate(T)]
+        res = np.empty((m, nt))
+        for s in set(s_t):
+            cols = slice(None) if len(s_t) == 1 else \
+                np.array([v == s for v in s_t])
+            Bpf, BpAf = cached[s] if s in cached else blends(s)
+            ff = X[:n, cols] + s * matvec(A_s, yd[:, cols])
+            if ftc:
+                ff = ff + matvec(Dm, dhat[:, cols])
+            res[:, cols] = -(matvec(gain[cols], e[:, cols]) +
+                             matvec(blend(h[cols], Bpf), ff) +
+                             matvec(blend(h[cols], BpAf), yd[:, cols]))
+        return res
+
+    def out(t, x, u, params):
+        return law((t,), x[:, None], u[:, None], params)[:, 0]
 
     def bulk(T, X, U, params):
         # The outputs at all times at once (the fused path's bulk pass).
-        yf, yd = U[:p], U[p:2 * p]
-        if ftc:
-            yc, dhat = yf - U[2 * p:3 * p], U[3 * p:3 * p + q]
-        else:
-            yc, dhat = yf, None
-        e = (yc - yd).T                                   # (T, n)
-        h = model.grades(yc.T)                            # (T, r)
-        s_t = np.array([activation(t, U[:, j], params)
-                        for j, t in enumerate(T)])
-        res = np.zeros((len(T), m))
-        for s in np.unique(s_t):
-            cols = s_t == s
-            Bpf, BpAf = cached[s] if s in cached else blends(s)
-            hc = h[cols]
-            ff = X[:n, cols].T + s * (yd[:, cols].T @ A_s.T)
-            gain = (hc @ Kf).reshape(-1, m, n)
-            if ftc:
-                ff = ff + dhat[:, cols].T @ Dm.T
-                gain = gain + np.einsum('mq,tq,qn->tmn', Gamma3,
-                                        dhat[:, cols].T, Gamma4)
-            res[cols] = -(np.einsum('tmn,tn->tm', gain, e[cols]) +
-                          np.einsum('tmn,tn->tm',
-                                    (hc @ Bpf).reshape(-1, m, n), ff) +
-                          np.einsum('tmn,tn->tm',
-                                    (hc @ BpAf).reshape(-1, m, n),
-                                    yd[:, cols].T))
-        return res.T
+        return law(T, X, U, params)
 
     states = [f"{prefix}_nu[{j}]" for j in range(n)] + \
         [f"{prefix}_w[{j}]" for j in range(n)]
