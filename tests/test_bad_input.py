@@ -349,3 +349,65 @@ def test_blocks_from_another_models_design(other_designs, paper, build,
     model = other_designs['three'] if which == 'three' else paper
     with pytest.raises(ValueError, match=match):
         build(other_designs, model)
+
+
+# -- design: the design routines, before any solve ----------------------------
+
+def textbook(a, b):
+    """Tanaka and Wang's two-rule example (section 3.2)."""
+    return [(np.array([[2.0, -10.0], [1.0, 0.0]]), np.array([[1.0], [0.0]])),
+            (np.array([[a, -10.0], [1.0, 0.0]]), np.array([[b], [0.0]]))]
+
+
+@pytest.mark.parametrize("call, error, message", [
+    (lambda: design.pdc(textbook(2, 1), method='fancy'), ValueError,
+     "'method' must be one of"),
+    (lambda: design.pdc(textbook(2, 1), decay_rate=-1), ValueError,
+     "'decay_rate' must be a nonnegative number"),
+    (lambda: design.pdc(textbook(2, 1), method='relaxed', overlap=5),
+     ValueError, r"'overlap' must lie in \[1, 2\]"),
+    (lambda: design.pdc(textbook(2, 1), solver='nosuch'), ValueError,
+     "unknown solver 'nosuch'"),
+    (lambda: design.pdc(textbook(2, 1), strict_margin=0), ValueError,
+     "'strict_margin' must be positive"),
+    (lambda: design.pdc([(np.eye(2), np.ones((2, 1))),
+                         (np.eye(3), np.ones((3, 1)))]),
+     ct.ControlDimension, "rule 'R2': 'A' has shape"),
+    (lambda: design.pdc([(np.eye(2), [[np.nan], [0]])]), ValueError,
+     "rule 1: 'B' contains NaN"),
+    (lambda: design.pdc([]), ValueError, "'model' has no rules"),
+    (lambda: design.quadratic_stability(textbook(2, 1),
+                                        gains=[np.ones((1, 3))] * 2),
+     ValueError, "gain of rule 'R1' has shape"),
+    (lambda: design.lipschitz_observer(paper_two_rule_system(), decay=0),
+     ValueError, "'decay' must be positive"),
+    (lambda: design.lipschitz_observer(paper_two_rule_system(),
+                                       outputs=[0, 7]),
+     ValueError, "'outputs' must be distinct indices of the 5 outputs"),
+    (lambda: design.lipschitz_observer(textbook(2, 1)), ValueError,
+     "'model' has no output matrices"),
+    (lambda: design.isolation_bank(paper_two_rule_system(), faults=5),
+     ValueError, r"'faults' must satisfy 1 <= m < p = 5"),
+    (lambda: design.pdc_hinf(textbook(2, 1), Bw=np.ones((3, 1)),
+                             Cz=np.ones((1, 2))),
+     ValueError, "'Bw' has 3 rows, the model has 2 states"),
+    (lambda: design.augmented_observer(paper_two_rule_system(), np.ones(4)),
+     ValueError, "'D' must be finite with 5 rows"),
+    (lambda: design.augmented_observer(paper_two_rule_system(), np.ones(5),
+                                       rate_range=(-2, 0)),
+     ValueError, "'rate_range' must satisfy"),
+    (lambda: design.augmented_observer(paper_two_rule_system(), np.ones(5),
+                                       output_scale=[1, 1, 0, 1, 1]),
+     ValueError, "'output_scale' must be 5 positive numbers"),
+    (lambda: design.threshold(design.lipschitz_observer(
+        paper_two_rule_system(), active=0.0), epsilon=0.0),
+     ValueError, "'epsilon' must be positive"),
+    (lambda: design.threshold(design.lipschitz_observer(
+        paper_two_rule_system(), active=0.0), epsilon=0.5, beta=0.5),
+     ValueError, "'beta' must be >= 1"),
+    (lambda: design.mfd_pdc(paper_two_rule_system(), {'h': (0, 1)}),
+     ValueError, "'region' must give a range for the premise variables"),
+])
+def test_bad_input_fails_before_solving(call, error, message):
+    with pytest.raises(error, match=message):
+        call()

@@ -155,11 +155,6 @@ def test_a_failed_or_foreign_design_is_rejected(example):
                                              example.designs.detection)
 
 
-def test_m_not_below_p_is_rejected(example):
-    with pytest.raises(ValueError, match="'faults' must satisfy 1 <= m < p"):
-        design.isolation_bank(example.model, faults=4)
-
-
 def test_unconnected_input_is_named(example):
     ex = example
     with pytest.raises(ValueError, match="input 'd' of block 'plant' has "

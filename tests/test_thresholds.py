@@ -8,6 +8,7 @@ import scipy.linalg as la
 
 import design
 import fuzzyt2
+from fuzzyt2.examples import paper_two_rule_system
 
 
 def test_peak_gain_of_a_double_pole_is_one_over_a_squared():
@@ -132,3 +133,14 @@ def test_residual_bound_refuses_bad_options(kw, match):
     obs = design.lipschitz_observer(model, decay=0.3, active=0.0)
     with pytest.raises(ValueError, match=match):
         design.residual_bound(obs, model, active=[0.0], **kw)
+
+
+def test_thresholds():
+    sys = paper_two_rule_system()
+    obs = design.lipschitz_observer(sys, decay=0.2, active=0.0)
+    J = design.threshold(obs, epsilon=0.5, beta=2.0, r0=1.0)
+    t = np.array([0.0, 1.0, 5.0])
+    expected = 2.0 * np.sqrt(obs.info['cond_P']) * np.exp(
+        -obs.info['lambda'] * t / 2) + 0.5
+    np.testing.assert_allclose(J(t), expected)
+    assert design.threshold(obs, epsilon=0.5)(3.0) == 0.5

@@ -1,5 +1,7 @@
-"""What a run exports loads back: `DesignResult.save` / `load` round trips
-every matrix, the status and the checks of each kind of design."""
+"""Design results (`design.DesignResult`): what a run exports loads back
+(`DesignResult.save` / `load` round trips every matrix, the status and the
+checks of each kind of design), and the dictionary and summary of the
+reports."""
 
 import numpy as np
 import pytest
@@ -53,3 +55,17 @@ def test_a_loaded_gain_drives_the_same_controller(example, tmp_path):
         np.testing.assert_array_equal(K, K2)
     for rule, K in zip(example.model.rules, back.gains['K']):
         assert np.all(np.linalg.eigvals(rule.A - rule.B @ K).real < 0)
+
+
+def textbook(a, b):
+    """Tanaka and Wang's two-rule example (section 3.2)."""
+    return [(np.array([[2.0, -10.0], [1.0, 0.0]]), np.array([[1.0], [0.0]])),
+            (np.array([[a, -10.0], [1.0, 0.0]]), np.array([[b], [0.0]]))]
+
+
+def test_result_serialises_for_reports():
+    res = design.pdc(textbook(2.5, 25.0))
+    d = res.to_dict()
+    assert d['feasible'] and d['margin'] < 0 and d['solve_time_s'] >= 0
+    assert {c['condition'] for c in d['checks']} >= {'G_ii < 0'}
+    assert 'PDC (basic conditions)' in res.summary()
