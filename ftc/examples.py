@@ -6,9 +6,9 @@ x1 from t = 10 s and a sinusoid ``0.5 sin(t)`` on sensor x3 from t = 15 s;
 and all blocks: detection, the bank of 6 isolation observers, the
 parallel augmented observers and PI observers, and the nominal or FTC
 controller.  Any two healthy sensors observe the state (the coupling is
-cyclic), so every pair is isolable; the pairs that include x4 have no
-estimator, since the disturbance enters x4 and is then indistinguishable
-from its fault.
+cyclic), so every pair is isolable.  The disturbance enters x4, so a fault
+on the x4 sensor hides it from the estimator's law: the sets that include
+x4 get Theorem 3's coupled form.
 """
 
 from __future__ import annotations
