@@ -18,7 +18,6 @@ import pytest
 
 from ftc import hfv
 from ftc.hfv import campaign as C
-from ftc.hfv import campaign_report as R
 from ftc.hfv.cli import main
 
 pytestmark = pytest.mark.filterwarnings(
@@ -284,59 +283,6 @@ def test_another_spec_in_the_same_directory_is_refused(tmp_path):
     assert fresh['ran'] == 3
 
 
-def test_summary_statistics():
-    rows = [
-        # Correct, detected after 0.5 s; the timeline names h too early.
-        {'index': 0, 'status': 'ok', 'case.faulty': ['V', 'h'],
-         'case.onset.V': 20.0, 'case.onset.h': 25.0,
-         'case.amplitude.V': 10.0, 'case.amplitude.h': 100.0,
-         'detection.alarm_time': 20.5, 'detection.false_alarms': 0,
-         'isolation.sensors': ['V', 'h'],
-         'isolation.timeline': [{'time': 21.0, 'sensors': ['V']},
-                                {'time': 24.0, 'sensors': ['V', 'h']}],
-         'estimation.fault_rmse.V': 1.0, 'estimation.fault_rmse.h': 2.0,
-         'tracking.ftc.V_rmse': 1.0, 'tracking.nominal.V_rmse': 4.0},
-        # Wrong set, a false alarm before the onset, delay unmeasured.
-        {'index': 1, 'status': 'ok', 'case.faulty': ['q'],
-         'case.onset.q': 20.0, 'case.amplitude.q': 0.01,
-         'detection.alarm_time': 3.0, 'detection.false_alarms': 1,
-         'detection.delay': 2.5, 'isolation.sensors': ['alpha'],
-         'isolation.decision_time': 23.0,
-         'isolation.status': 'decided'},
-        # Fault-free with an alarm: a false alarm; nothing decided.
-        {'index': 2, 'status': 'ok', 'case.faulty': [],
-         'detection.alarm_time': 40.0, 'isolation.sensors': None},
-        {'index': 3, 'status': 'failed', 'error': 'boom'},
-    ]
-    s = R.summarise(pd.DataFrame(rows))
-    assert (s['cases'], s['ok'], s['failed']) == (4, 3, 1)
-    iso = s['isolation']
-    assert iso['confusion'] == {'V+h': {'V+h': 1}, 'q': {'alpha': 1},
-                                'none': {'none': 1}}
-    assert iso['share_correct'] == pytest.approx(2 / 3)
-    assert iso['status'] == {'decided': 1}
-    assert s['detection']['delays']['median'] == pytest.approx(1.5)
-    assert s['detection']['within_1s'] == 0.5
-    fa = s['false_alarms']
-    assert fa['cases'] == [1, 2] and fa['rate'] == pytest.approx(2 / 3)
-    lo, hi = R.wilson(2, 3)
-    assert fa['wilson95'] == [lo, hi] and lo < 2 / 3 < hi
-    # A sensor that never fails, named at any time, is named before its
-    # own fault's onset.
-    assert s['early_decisions']['cases'] == [
-        dict(index=0, time=24.0, sensors=['h']),
-        dict(index=1, time=23.0, sensors=['alpha'])]
-    assert s['estimation']['per_sensor']['V']['median'] == 0.1
-    assert s['estimation']['per_set']['V+h']['max'] == 0.1
-    assert s['tracking']['nominal_V']['median'] == 0.25
-    assert s['failures'] == [dict(index=3, error='boom')]
-
-
-def test_wilson_interval_matches_the_formula():
-    lo, hi = R.wilson(5, 50)
-    assert (round(lo, 4), round(hi, 4)) == (0.0435, 0.2136)
-
-
 def test_mdf_bisects_to_the_detection_boundary():
     def runner(sc, designs):
         f = sc['faults'][0]
@@ -443,3 +389,16 @@ def test_command_line_errors_exit_2_with_one_line(argv, message, tmp_path,
     assert pytest.importorskip('re').search(message, err), err
     assert time.perf_counter() - start < 10.0
     assert not (tmp_path / 'cases.jsonl').exists()
+
+
+def test_campaign_spec_takes_the_execution():
+    from ftc.hfv import campaign
+    spec = campaign.parse_spec({'base': 'paper', 'execution': 'discrete',
+                                'sample_time': 0.01})
+    assert (spec['execution'], spec['sample_time']) == ('discrete', 0.01)
+    run = campaign._runner(spec, None)
+    assert run.keywords == dict(execution='discrete', sample_time=0.01)
+    with pytest.raises(campaign.CampaignError, match="'execution'"):
+        campaign.parse_spec({'base': 'paper', 'execution': 'fast'})
+    with pytest.raises(campaign.CampaignError, match="'sample_time'"):
+        campaign.parse_spec({'base': 'paper', 'sample_time': 0})

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 import design
 import ftc
-from ftc.examples import four_sensor_model
+from ftc.examples import four_sensor_example, four_sensor_model
 
 
 def _bank(p, m):
@@ -274,3 +274,63 @@ def test_decoupled_observers_do_not_see_the_disturbance():
         else:
             assert 'input_gain' not in obs.result.info
             assert ratio[m] > 1e-3, obs.name
+
+
+@pytest.fixture(scope='module')
+def example():
+    return four_sensor_example(ftc=True)
+
+
+def test_bank_update_matches_its_equations_after_a_primed_memo(example):
+    # The fused path evaluates the bank's outputs before the control input
+    # is known; the state update must still use the actual input.
+    # Observers that decouple the disturbance read xhat = z + H_u y and
+    # update dz = T f(xhat) + H e.
+    iso, model = example.isolation, example.model
+    M, n, p, nu = len(iso.observers), 4, 4, 2
+    rng = np.random.default_rng(0)
+    x, u = rng.normal(size=iso.nstates), rng.normal(size=iso.ninputs)
+    iso._out(1.0, x, np.concatenate([np.zeros(nu), u[nu:]]))
+    got = iso._rhs(1.0, x, u)[:M * n].reshape(M, n)
+    Z = x[:M * n].reshape(M, n)
+    y = u[nu:nu + p]
+    X, T = Z.copy(), np.stack([np.eye(n)] * M)
+    for m, obs in enumerate(iso.observers):
+        if 'input_gain' in obs.result.info:
+            X[m] += obs.result.info['input_gain'] @ y[list(obs.kept)]
+            T[m] = obs.result.info['input_transform']
+    assert any('input_gain' in o.result.info for o in iso.observers)
+    h = model.grades(X)
+    f = model.batch_dynamics(1.0, X, u[:nu], {}, h=h)
+    want = np.einsum('mab,mb->ma', T, f)
+    E = model.batch_output(X, u[:nu], h=h) - y
+    for m, obs in enumerate(iso.observers):
+        gain = np.zeros((n, p))
+        gain[:, list(obs.kept)] = sum(h[m, i] * obs.result.gains['H'][i]
+                                      for i in range(model.nrules))
+        want[m] += gain @ E[m]
+    np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_isolation_evidence_waits_for_the_enable_input():
+    ex = four_sensor_example()
+    model, bank = ex.model, ex.designs.bank
+    iso = ftc.create_isolation_iosystem(model, bank, thresholds=0.3,
+                                        evaluation='raw', enable='det_latch')
+    assert iso.input_labels[-1] == 'det_latch'
+    x0 = np.array([0.2, -0.1, 0.3, 0.0])
+    # Sensors x1 and x3 off by 2: only the observer ignoring them matches.
+    y = x0 + np.array([2.0, 0.0, 2.0, 0.0])
+    X = iso.ftc.initial_state(x0)
+    k = iso.faulty_sets.index((0, 2))
+    M = len(iso.faulty_sets)
+    for gate, expect in ((0.0, 0.0), (1.0, 1.0)):
+        u = np.concatenate([[0.0, 0.0], y, [gate]])
+        dX = iso.updfcn(0.0, X, u, iso.params)
+        evidence, age, enabled = dX[-2 * M - 1:-M - 1], dX[-M - 1:-1], dX[-1]
+        assert not age.any()            # nothing has fired yet
+        assert enabled == expect
+        # Only the observer ignoring both faulty sensors stays under its
+        # threshold; every other one gathers evidence once enabled.
+        assert evidence[k] == 0.0
+        assert evidence.sum() == expect * (M - 1)

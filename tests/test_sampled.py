@@ -1,21 +1,17 @@
 """The sampled stack (ftc.sampled) on the 4-sensor example: the same laws
 as the continuous blocks, diagnosis equal to the continuous loop at 1 ms
-and 10 ms, export, python-control forms, and the refusals."""
+and 10 ms, export, and the refusals.  The fixed-step runner's
+python-control form and the threshold floors are tested in
+tests/test_fixedstep.py, the exported kernel in tests/test_kernel.py."""
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
-import control as ct
 import numpy as np
 import pytest
 
 import ftc
 from ftc import sampled
 
-ROOT = Path(__file__).resolve().parents[1]
 HORIZON = 25.0          # x1 bias from 10 s, x3 sinusoid from 15 s
 
 
@@ -122,82 +118,6 @@ def test_export_and_load(ex, tmp_path):
         x = a[0]
 
 
-def test_exported_gains_step_without_control_or_picos(ex, tmp_path):
-    # A fresh interpreter loads ftc/_kernel.py by path and the saved gains,
-    # steps them without python-control, PICOS or the rest of the
-    # toolbox, and gives the stack's results.  In numpy: numba's cache of
-    # this checkout's kernel would name (and import) the package.
-    stack = ftc.sample_stack(ex.loop, 0.01)
-    stack.save(tmp_path / 'gains')
-    x0 = stack.initial_state(ex.X0)
-    np.save(tmp_path / 'x0.npy', x0)
-    want = stack.step(x0, np.ones(4), 0.5, ex.yd)
-    code = f"""
-import sys, importlib.util, numpy as np
-spec = importlib.util.spec_from_file_location(
-    'kernel', {str(ROOT / 'ftc' / '_kernel.py')!r})
-kernel = importlib.util.module_from_spec(spec); spec.loader.exec_module(kernel)
-gains = kernel.Gains({str(tmp_path / 'gains')!r})
-x, u, d = gains.step(np.load({str(tmp_path / 'x0.npy')!r}), np.ones(4), 0.5,
-                     {ex.yd.tolist()!r})
-np.save({str(tmp_path / 'out.npy')!r}, np.concatenate([x, u, d]))
-print(*[m in sys.modules for m in ('control', 'picos', 'ftc', 'design')])
-"""
-    env = dict(os.environ, FTC_NO_NUMBA='1')
-    out = subprocess.run([sys.executable, '-c', code], capture_output=True,
-                         text=True, timeout=300, check=True,
-                         env=env).stdout.split()
-    assert out == ['False'] * 4
-    got = np.load(tmp_path / 'out.npy')
-    assert np.allclose(got, np.concatenate(want), rtol=1e-12, atol=1e-14)
-
-
-def test_numpy_fallback_matches_kernel(ex, tmp_path):
-    # The same stack stepped without numba gives the compiled results.
-    stack = ftc.sample_stack(ex.loop, 0.01)
-    stack.save(tmp_path / 'gains')
-    x = stack.initial_state(ex.X0)
-    ys = np.random.default_rng(2).normal(size=(20, 4))
-    ref = []
-    for k, y in enumerate(ys):
-        x, u, d = stack.step(x, y, 0.01 * k, ex.yd)
-        ref.append(np.concatenate([x, u, d]))
-    np.save(tmp_path / 'ys.npy', ys)
-    code = f"""
-import numpy as np, ftc
-stack = ftc.load_stack({str(tmp_path / 'gains')!r})
-assert not ftc.HAVE_NUMBA
-x = stack.initial_state(np.load({str(tmp_path / 'x0.npy')!r}))
-out = []
-for k, y in enumerate(np.load({str(tmp_path / 'ys.npy')!r})):
-    x, u, d = stack.step(x, y, 0.01 * k, {ex.yd.tolist()!r})
-    out.append(np.concatenate([x, u, d]))
-np.save({str(tmp_path / 'out.npy')!r}, np.array(out))
-"""
-    np.save(tmp_path / 'x0.npy', ex.X0)
-    env = dict(os.environ, FTC_NO_NUMBA='1', PYTHONPATH=str(ROOT))
-    subprocess.run([sys.executable, '-c', code], env=env, check=True,
-                   timeout=300, capture_output=True)
-    got = np.load(tmp_path / 'out.npy')
-    assert np.allclose(got, np.array(ref), rtol=1e-10, atol=1e-12)
-
-
-def test_sampled_loop_through_interconnect(ex):
-    # The discrete-time python-control loop gives the fast runner's
-    # trajectory (both hold the control; the runner also samples the
-    # disturbance at the half steps and reads tabulated grades).
-    Ts = 0.01
-    sl = ftc.create_sampled_loop(ex.loop, Ts)
-    T = np.arange(0.0, 1.0 + Ts / 2, Ts)
-    resp = ct.input_output_response(sl, T, np.zeros((sl.ninputs, T.size)),
-                                    X0=sl.initial_state(ex.X0))
-    fast = ftc.simulate_sampled(ex.loop, T, ex.X0, stack=sl.stack)
-    for name in ('y_x1', 'u1', 'det_r', 'est_dhat'):
-        a = np.asarray(resp.outputs)[list(sl.output_labels).index(name)]
-        b = ftc.signal(fast, name)
-        assert np.allclose(a, b, rtol=1e-3, atol=1e-5), name
-
-
 def test_too_large_sample_time_is_refused(ex):
     with pytest.raises(ftc.SampleTimeError, match=r"rule R\d .*spectral "
                        r"radius \d+\.\d+ > 1"):
@@ -216,27 +136,3 @@ def test_arguments_are_named(ex):
         stack.step(stack.initial_state(ex.X0), np.zeros(4), 0.0)
     with pytest.raises(ValueError, match="'y_measured'"):
         stack.step(stack.initial_state(ex.X0), np.zeros(3), 0.0, ex.yd)
-
-
-def test_calibration_only_raises_thresholds(ex):
-    stack = ftc.sample_stack(ex.loop, 0.01)
-    cal = ftc.calibrate_thresholds(stack, ex.loop, np.linspace(0, 5, 51),
-                                   ex.X0)
-    for key in ('det.Jc', 'iso.J'):
-        a, b = stack.arrays[key], cal.arrays[key]
-        fin = np.isfinite(a)
-        assert np.all(b[fin] >= a[fin])
-    assert set(cal.meta['floor']) == {'detector', 'isolation'}
-
-
-def test_campaign_spec_takes_the_execution():
-    from ftc.hfv import campaign
-    spec = campaign.parse_spec({'base': 'paper', 'execution': 'discrete',
-                                'sample_time': 0.01})
-    assert (spec['execution'], spec['sample_time']) == ('discrete', 0.01)
-    run = campaign._runner(spec, None)
-    assert run.keywords == dict(execution='discrete', sample_time=0.01)
-    with pytest.raises(campaign.CampaignError, match="'execution'"):
-        campaign.parse_spec({'base': 'paper', 'execution': 'fast'})
-    with pytest.raises(campaign.CampaignError, match="'sample_time'"):
-        campaign.parse_spec({'base': 'paper', 'sample_time': 0})

@@ -1,0 +1,100 @@
+"""The augmented and PI observer blocks (`ftc.estimation`): the standby
+gains until the gate rises, the decided set's design in the outputs, one
+output law for one time and for all, and the set codes."""
+
+import numpy as np
+import pytest
+
+import design
+import ftc
+import fuzzyt2
+
+
+def test_estimator_runs_its_standby_gains_until_the_gate_rises():
+    model = fuzzyt2.examples.paper_two_rule_system()
+    D = [0, 0, 0, 0, np.pi / 60]
+    F = np.zeros((5, 2))
+    F[0, 0] = F[2, 1] = 1
+    res = design.augmented_observer(model, D, F=F, decay=0.02,
+                                    lipschitz=0.01, standby=True)
+    gated = ftc.create_augmented_observer_iosystem(model, res,
+                                                   standby='det_latch')
+    plain = ftc.create_augmented_observer_iosystem(model, res)
+    # A design whose own gains are the standby ones: what gate 0 must run.
+    swapped = design.DesignResult(res.design, dict(res.gains), {}, 'ok',
+                                  'none', 0.0, info=dict(res.info))
+    swapped.gains.update(M=res.gains['standby']['M'],
+                         N=res.gains['standby']['N'],
+                         Gamma2=res.gains['standby']['Gamma2'])
+    standby = ftc.create_augmented_observer_iosystem(model, swapped)
+    assert gated.input_labels[-1] == 'det_latch'
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=gated.nstates)
+    u = rng.normal(size=plain.ninputs)
+    for gate, ref in ((1.0, plain), (0.0, standby)):
+        np.testing.assert_allclose(
+            gated.updfcn(25.0, x, np.append(u, gate), gated.params),
+            ref.updfcn(25.0, x, u, ref.params), rtol=1e-12, atol=1e-12)
+    bare = design.augmented_observer(model, D, F=F, decay=0.02,
+                                     lipschitz=0.01)
+    with pytest.raises(ValueError, match="no standby gains"):
+        ftc.create_augmented_observer_iosystem(model, bare, standby='g')
+    with pytest.raises(TypeError, match="'standby' must be a signal name"):
+        ftc.create_pi_observer_iosystem(model, design.pi_observer(
+            model, D, F=F, decay=0.02, lipschitz=0.01), standby=1)
+
+
+def test_set_codes():
+    assert ftc.set_mask([2, 0, 2]) == 5 and ftc.set_mask(()) == 0
+    assert ftc.mask_set(6) == (1, 2) and ftc.mask_set(0) == ()
+    assert ftc.mask_set(ftc.set_mask((0, 3))) == (0, 3)
+
+
+@pytest.fixture(scope='module')
+def example():
+    return ftc.examples.four_sensor_example()
+
+
+def _expected(est, x, y, key):
+    """The outputs of the design of set `key`, from its gains alone."""
+    res = est.designs[est.faulty_sets.index(key)]
+    V, Cau = res.gains['V'], res.gains['C_au']
+    n, q = 4, 1
+    N = max(d.gains['M'][0].shape[0] for d in est.designs)
+    per = N + q + 4 + q
+    k = est.faulty_sets.index(key)
+    X = x[k * per:(k + 1) * per]
+    xau = X[:V.shape[0]] + V @ y
+    return np.concatenate([xau[:n], Cau[:, n:] @ xau[n:], X[N:N + q]])
+
+
+@pytest.mark.parametrize('role', ['estimator', 'pi_observer'])
+def test_the_outputs_are_the_decided_sets_design(example, role):
+    est = example.loop.blocks[role]
+    rng = np.random.default_rng(8)
+    x, y = rng.normal(size=est.nstates), rng.normal(size=4)
+    nu = 2
+    for key in est.faulty_sets:
+        u = np.concatenate([np.zeros(nu), y, [ftc.set_mask(key)]])
+        np.testing.assert_allclose(est.outfcn(0.0, x, u, est.params),
+                                   _expected(est, x, y, key), rtol=1e-12,
+                                   atol=1e-14)
+    # Nothing decided, a set without a design (three sensors, beyond the
+    # bank's two) or a code outside the table: no estimates.
+    assert (0, 1, 2) not in est.faulty_sets
+    for code in (0, ftc.set_mask((0, 1, 2)), 99):
+        u = np.concatenate([np.zeros(nu), y, [code]])
+        assert not np.any(est.outfcn(0.0, x, u, est.params))
+
+
+@pytest.mark.parametrize('role', ['estimator', 'pi_observer'])
+def test_the_output_law_is_one_for_one_time_and_for_all(example, role):
+    est = example.loop.blocks[role]
+    rng = np.random.default_rng(9)
+    codes = [0] + [ftc.set_mask(k) for k in est.faulty_sets] + [9, 99]
+    T = np.linspace(0.0, 1.0, len(codes))
+    X = rng.normal(size=(est.nstates, T.size))
+    U = np.vstack([rng.normal(size=(6, T.size)), [codes]])
+    point = np.stack([est.outfcn(t, X[:, j], U[:, j], est.params)
+                      for j, t in enumerate(T)], axis=1)
+    assert np.array_equal(est.ftc.bulk_output(T, X, U, est.params), point)

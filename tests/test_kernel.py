@@ -1,0 +1,81 @@
+"""The per-step kernel of the sampled stack (`ftc/_kernel.py`) on the
+4-sensor example: loaded by path it steps exported gains without
+python-control, PICOS or the toolbox, and its numpy fallback gives the
+compiled results."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ftc
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope='module')
+def ex():
+    return ftc.examples.four_sensor_example()
+
+
+def test_exported_gains_step_without_control_or_picos(ex, tmp_path):
+    # A fresh interpreter loads ftc/_kernel.py by path and the saved gains,
+    # steps them without python-control, PICOS or the rest of the
+    # toolbox, and gives the stack's results.  In numpy: numba's cache of
+    # this checkout's kernel would name (and import) the package.
+    stack = ftc.sample_stack(ex.loop, 0.01)
+    stack.save(tmp_path / 'gains')
+    x0 = stack.initial_state(ex.X0)
+    np.save(tmp_path / 'x0.npy', x0)
+    want = stack.step(x0, np.ones(4), 0.5, ex.yd)
+    code = f"""
+import sys, importlib.util, numpy as np
+spec = importlib.util.spec_from_file_location(
+    'kernel', {str(ROOT / 'ftc' / '_kernel.py')!r})
+kernel = importlib.util.module_from_spec(spec); spec.loader.exec_module(kernel)
+gains = kernel.Gains({str(tmp_path / 'gains')!r})
+x, u, d = gains.step(np.load({str(tmp_path / 'x0.npy')!r}), np.ones(4), 0.5,
+                     {ex.yd.tolist()!r})
+np.save({str(tmp_path / 'out.npy')!r}, np.concatenate([x, u, d]))
+print(*[m in sys.modules for m in ('control', 'picos', 'ftc', 'design')])
+"""
+    env = dict(os.environ, FTC_NO_NUMBA='1')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True,
+                         text=True, timeout=300, check=True,
+                         env=env).stdout.split()
+    assert out == ['False'] * 4
+    got = np.load(tmp_path / 'out.npy')
+    assert np.allclose(got, np.concatenate(want), rtol=1e-12, atol=1e-14)
+
+
+def test_numpy_fallback_matches_kernel(ex, tmp_path):
+    # The same stack stepped without numba gives the compiled results.
+    stack = ftc.sample_stack(ex.loop, 0.01)
+    stack.save(tmp_path / 'gains')
+    x = stack.initial_state(ex.X0)
+    ys = np.random.default_rng(2).normal(size=(20, 4))
+    ref = []
+    for k, y in enumerate(ys):
+        x, u, d = stack.step(x, y, 0.01 * k, ex.yd)
+        ref.append(np.concatenate([x, u, d]))
+    np.save(tmp_path / 'ys.npy', ys)
+    code = f"""
+import numpy as np, ftc
+stack = ftc.load_stack({str(tmp_path / 'gains')!r})
+assert not ftc.HAVE_NUMBA
+x = stack.initial_state(np.load({str(tmp_path / 'x0.npy')!r}))
+out = []
+for k, y in enumerate(np.load({str(tmp_path / 'ys.npy')!r})):
+    x, u, d = stack.step(x, y, 0.01 * k, {ex.yd.tolist()!r})
+    out.append(np.concatenate([x, u, d]))
+np.save({str(tmp_path / 'out.npy')!r}, np.array(out))
+"""
+    np.save(tmp_path / 'x0.npy', ex.X0)
+    env = dict(os.environ, FTC_NO_NUMBA='1', PYTHONPATH=str(ROOT))
+    subprocess.run([sys.executable, '-c', code], env=env, check=True,
+                   timeout=300, capture_output=True)
+    got = np.load(tmp_path / 'out.npy')
+    assert np.allclose(got, np.array(ref), rtol=1e-10, atol=1e-12)
