@@ -1,5 +1,6 @@
-"""The command line says what it is and what it ships: ``--version`` and
-the shipped scenarios in ``--help``."""
+"""The command line (`ftc.hfv.cli`) says what it is and what it ships:
+``--version`` and the shipped scenarios in ``--help``.  Its output safety
+and error reporting are tested in tests/test_cli_safety.py."""
 
 import pytest
 

@@ -1,5 +1,5 @@
-"""The winged-cone model: trims against the reference values, the
-structure of its linearisation, parameters and bad input."""
+"""The winged-cone model (`ftc.hfv.vehicle`): trims against the reference
+values, the structure of its linearisation, parameters and bad input."""
 
 import numpy as np
 import pytest
