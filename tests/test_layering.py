@@ -2,9 +2,12 @@
 fuzzyt2 <- design <- ftc <- ftc.hfv (the case study), never an arrow back;
 ``import ftc`` brings neither the case study nor its file and template
 libraries.  Outside fuzzyt2 no module reads a private attribute of an
-`fuzzyt2.IT2TSSystem`: the blocks use its documented views."""
+`fuzzyt2.IT2TSSystem`: the blocks use its documented views.  The tests
+mirror the modules: every module of fuzzyt2, design, ftc and ftc.hfv has
+its test file, ``tests/test_<module>.py``."""
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -143,3 +146,46 @@ def test_the_checker_sees_a_private_read():
     assert _private_reads(probe, "blk.model._M[0]\nmodel._g\n") == [
         'ftc/probe.py:1: ._M', 'ftc/probe.py:2: ._g']
     assert _private_reads(probe, "self._M = 1\n") == []
+
+
+# -- the tests mirror the modules ---------------------------------------------
+
+def _modules():
+    """Every module of the packages (not ``__init__`` or ``__main__``)."""
+    return [path for path in _sources()
+            if path.name not in ('__init__.py', '__main__.py')]
+
+
+def _test_file(path, modules=None):
+    """The test file of the module at `path`: ``tests/test_<name>.py``,
+    the name without a leading underscore; where modules of two packages
+    share a name, ``tests/test_<package>_<name>.py``."""
+    def name(p):
+        return p.stem.lstrip('_')
+    modules = _modules() if modules is None else modules
+    shared = sum(name(m) == name(path) for m in modules) > 1
+    stem = f"{path.parent.name}_{name(path)}" if shared else name(path)
+    return f"tests/test_{stem}.py"
+
+
+@pytest.mark.parametrize('path', _modules(),
+                         ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_every_module_has_its_test_file(path):
+    rel = _test_file(path)
+    test = ROOT / rel
+    assert test.is_file(), (f"{path.relative_to(ROOT)} has no test file: "
+                            f"add {rel} (tests mirror the modules)")
+    assert re.search(r'^def test_', test.read_text(), re.MULTILINE), \
+        f"{rel} defines no test"
+
+
+def test_the_checker_names_the_test_files():
+    ftc_dir, fz = ROOT / 'ftc', ROOT / 'fuzzyt2'
+    mods = [ftc_dir / '_kernel.py', ftc_dir / 'hfv' / 'vehicle.py',
+            ftc_dir / 'examples.py', fz / 'examples.py', fz / 'sets.py']
+    assert [_test_file(m, mods) for m in mods] == [
+        'tests/test_kernel.py', 'tests/test_vehicle.py',
+        'tests/test_ftc_examples.py', 'tests/test_fuzzyt2_examples.py',
+        'tests/test_sets.py']
+    assert ROOT / 'ftc' / '__main__.py' not in _modules()
+    assert ROOT / 'ftc' / 'hfv' / 'casestudy.py' in _modules()
