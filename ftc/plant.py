@@ -163,12 +163,12 @@ def create_plant_iosystem(sys: ct.NonlinearIOSystem,
             return np.asarray(sys.outfcn(t, x, u[:m], params), dtype=float)
     else:
         def law(X):
-            # y = C x for every rule, over a trailing time axis: the output
-            # function (one time) and the bulk pass (all times) call it.
+            # y = C x for every rule, over a trailing time axis (the bulk
+            # pass: all times) or for one state (the output function).
             return matvec(Cc, X)
 
         def out(t, x, u, params):
-            return law(x[:, None])[:, 0]
+            return law(x)
 
     plant = ct.nlsys(upd, out, inputs=list(sys.input_labels) + dist,
                      states=list(sys.state_labels),

@@ -220,12 +220,13 @@ def matvec(M: NDArray[np.float64],
     ----------
     M : ndarray, shape (a, b) or (T, a, b)
         One matrix, or one per time.
-    V : ndarray, shape (b, T)
-        One vector per time.
+    V : ndarray, shape (b, T) or (b,)
+        One vector per time (or one vector, without a time axis: then
+        ``M @ V``).
 
     Returns
     -------
-    ndarray, shape (a, T)
+    ndarray, shape (a, T) or (a,)
 
     Examples
     --------
@@ -235,6 +236,11 @@ def matvec(M: NDArray[np.float64],
     >>> Y.shape, all(np.array_equal(Y[:, t], M @ V[:, t]) for t in range(4))
     ((2, 4), True)
     """
+    if V.ndim == 1:
+        return M @ V
+    if V.shape[1] == 1:
+        # One time (the output function's call): the product itself.
+        return (M.reshape(M.shape[-2:]) @ V[:, 0])[:, None]
     # Each time's vector (and matrix) contiguous, as one time's are: BLAS
     # rounds a strided product differently.
     return np.matmul(np.ascontiguousarray(M),
