@@ -185,14 +185,13 @@ def create_fuzzy_controller_iosystem(
 
     def law(T, X, U, params):
         # The block's output law over a trailing time axis (times T,
-        # states X, inputs U): the output function (one time) and the bulk
-        # pass (all times) call it.
+        # states X, inputs U), each time's products as the output function
+        # forms them.
         nt = X.shape[-1]
         yf, yd = U[:p], U[p:2 * p]
         yc = yf - U[2 * p:3 * p] if ftc else yf
         e = yc - yd
-        # (T, r); one time through the model's one-state path.
-        h = model.grades(yc[:, 0])[None] if nt == 1 else model.grades(yc.T)
+        h = model.grades(yc.T)                            # (T, r)
         gain = blend(h, Kf)
         if ftc:
             dhat = U[3 * p:3 * p + q]
@@ -212,7 +211,21 @@ def create_fuzzy_controller_iosystem(
         return res
 
     def out(t, x, u, params):
-        return law((t,), x[:, None], u[:, None], params)[:, 0]
+        # The law at one time, on vectors (the output function runs at
+        # every evaluation of the loop; through the law's time axis it
+        # costs half as much again, 3 % of the 4-sensor loop's right-hand
+        # side).  tests/test_controllers.py holds the two to 1e-12.
+        yc, yd, e, de, dhat = parts(t, x, u, params)
+        h = model.grades(yc)
+        s = activation(t, u, params)
+        Bpf, BpAf = cached[s] if s in cached else blends(s)
+        ff = x[:n] + s * (A_s @ yd)
+        gain = (h @ Kf).reshape(m, n)
+        if ftc:
+            ff = ff + Dm @ dhat
+            gain = gain + (Gamma3 * dhat) @ Gamma4          # eq. (92)
+        return -(gain @ e + (h @ Bpf).reshape(m, n) @ ff +
+                 (h @ BpAf).reshape(m, n) @ yd)
 
     def bulk(T, X, U, params):
         # The outputs at all times at once (the fused path's bulk pass).

@@ -9,6 +9,7 @@ import design
 import ftc
 import fuzzyt2
 from ftc.examples import four_sensor_example
+from fuzzyt2.examples import paper_two_rule_system
 
 
 @pytest.fixture(scope='module')
@@ -67,14 +68,25 @@ def test_ftc_law_by_hand():
     assert ctrl.input_labels[-1] == 'est_dhat'
 
 
-@pytest.mark.parametrize('tolerant', [True, False])
-def test_the_output_law_is_one_for_one_time_and_for_all(tolerant):
-    # The bulk pass gives the output function's values at each time (its
-    # grades of many rows may differ from those of one in the last bit).
-    ex = four_sensor_example(ftc=tolerant)
-    ctrl = ex.controller
+def _structured_controller():
+    # The teaching model with the paper's structure, switched on at 20 s.
+    model = paper_two_rule_system(structure='paper')
+    nom = design.nominal_controller(model, g1=0.05)
+    return ftc.create_fuzzy_controller_iosystem(model, nom, ftc=True,
+                                                D=[0, 0, 0, 0, 1.0])
+
+
+@pytest.mark.parametrize('which', ['nominal', 'ftc', 'structured'])
+@pytest.mark.parametrize('times', [1, 9])
+def test_the_output_functions_fast_path_agrees_with_the_law(which, times):
+    # The output function keeps a one-time form of the law for speed; the
+    # law over a time axis (the bulk pass) gives its values at each time
+    # (the grades of many rows may differ from those of one in the last
+    # bit), before and after the structure's switch.
+    ctrl = _structured_controller() if which == 'structured' else \
+        four_sensor_example(ftc=which == 'ftc').controller
     rng = np.random.default_rng(6)
-    T = np.linspace(0.0, 3.0, 9)
+    T = np.linspace(30.0, 10.0, times)
     X = rng.normal(size=(ctrl.nstates, T.size))
     U = rng.normal(size=(ctrl.ninputs, T.size))
     point = np.stack([ctrl.outfcn(t, X[:, j], U[:, j], ctrl.params)
