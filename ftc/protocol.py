@@ -21,7 +21,9 @@ bulk_output
     `ftc` write their output law once, over arrays with a trailing time
     axis: the output function calls it with one time, the bulk output
     with all of them (`matvec` keeps each time's matrix products those of
-    one time).
+    one time).  Where that costs the output function, which runs at every
+    evaluation of a loop, too much (the controller), it keeps a one-time
+    form of the law that the block's tests hold to it.
 initial_state
     ``initial_state(x0, y0=None, yd=None) -> state``: the block's initial
     state from the plant's initial state x0, the plant's output y0 there
