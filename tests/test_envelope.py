@@ -1,0 +1,111 @@
+"""The T-S model's error against the winged cone (`ftc.hfv.envelope`):
+its signals against the vehicle's and the model's own right-hand sides,
+the corners that bound every parameter inside the box, and the refusals."""
+
+import itertools
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import design
+from ftc import hfv
+from ftc.hfv import envelope
+from ftc.hfv.scenario import _UNCERTAIN
+from ftc.hfv.vehicle import create_hfv_iosystem, hfv_fuzzy_model
+
+
+@pytest.fixture(scope='module')
+def case():
+    # The nonlinear scenario cut to 24 s (past the switch at 20 s), with
+    # the parts of `design_case` the signals use: the models, their
+    # operating points and the nominal controller.
+    sc = dict(hfv.load_scenario('nonlinear'), final_time=24.0)
+    m, st = sc['model'], sc['structure']
+    spec = dict(reference=tuple(m['reference']),
+                points=[tuple(p) for p in m['points']],
+                premise=m['premise'], structure=st['kind'],
+                switch_time=st['switch_time'], aero=m['aero'],
+                thrust=m['thrust'])
+    model, info = hfv_fuzzy_model(curvature=m['curvature'], **spec)
+    plain = hfv_fuzzy_model(operating=info, **spec)[0]
+    nominal = design.nominal_controller(model, active=1.0)
+    designs = SimpleNamespace(model=model, plain=plain, info=info,
+                              structure=st['kind'],
+                              method=SimpleNamespace(nominal=nominal))
+    return sc, designs
+
+
+def _vehicle(sc, theta):
+    m = sc['model']
+    return create_hfv_iosystem(
+        m['aero'], m['thrust'], sensors=False,
+        params=dict(theta, switch_time=sc['structure']['switch_time']))
+
+
+def test_signals_are_the_vehicle_minus_the_plain_model(case, monkeypatch):
+    # On states and controls of our choosing (the run replaced), each
+    # corner's signal is the winged cone's right-hand side at that corner
+    # minus the plain T-S model's own right-hand side, column by column.
+    sc, designs = case
+    xr, ur = (np.asarray(designs.info[k], dtype=float)
+              for k in ('x_ref', 'u_ref'))
+    rng = np.random.default_rng(3)
+    T = np.array([0.0, 5.0, 19.9, 20.0, 23.0])
+    X = rng.normal(size=(5, T.size)) * np.array(
+        [[5.0], [1e-3], [2e-3], [1e-3], [50.0]])
+    U = rng.normal(size=(ur.size, T.size)) * 0.01
+    monkeypatch.setattr(envelope, '_nominal_run',
+                        lambda *a: (T, X, U))
+    step, (W0, W) = envelope.model_error_signals(sc, designs, [0.0, 0.05],
+                                                 step=0.25)
+    assert step == 0.25
+    assert W0.shape == (1, 5, T.size) and W.shape == (2 ** 7, 5, T.size)
+    corners = list(itertools.product((-0.05, 0.05), repeat=len(_UNCERTAIN)))
+    params = dict(switch_time=sc['structure']['switch_time'])
+    for c, signs in [(0, None), (5, corners[5]), (127, corners[127])]:
+        plant = _vehicle(sc, {} if signs is None else
+                         dict(zip(_UNCERTAIN, signs)))
+        got = W0[0] if signs is None else W[c]
+        for k, t in enumerate(T):
+            f = plant.updfcn(t, X[:, k] + xr, U[:, k] + ur, plant.params)
+            f_ts = designs.plain.dynamics(t, X[:, k], U[:, k], params)
+            assert np.allclose(got[:, k], f - f_ts, rtol=1e-9, atol=1e-12)
+
+
+def test_the_corners_bound_every_parameter_inside_the_box(case):
+    # The reason corners suffice: at each state the error's entries over
+    # the box are extreme at its corners.  Random interior parameters stay
+    # inside the corners' range along the real nominal run.
+    sc, designs = case
+    box, step = 0.1, 0.5
+    _, (W,) = envelope.model_error_signals(sc, designs, [box], step=step)
+    assert W.shape == (2 ** 7, 5, int(24.0 / step) + 1)
+    assert np.isfinite(W).all()
+    lo, hi = W.min(axis=0), W.max(axis=0)
+    xr, ur = (np.asarray(designs.info[k], dtype=float)
+              for k in ('x_ref', 'u_ref'))
+    # The run's states, as the module computes them.
+    nominal = _vehicle(sc, {})
+    T, X, U = envelope._nominal_run(
+        sc, designs, envelope.create_deviation_iosystem(
+            nominal, xr, ur, name='hfv_plant'), step)
+    params = dict(switch_time=sc['structure']['switch_time'])
+    rng = np.random.default_rng(7)
+    for _ in range(4):
+        theta = dict(zip(_UNCERTAIN, rng.uniform(-box, box, len(_UNCERTAIN))))
+        plant = _vehicle(sc, theta)
+        for k in (0, 20, 41, 48):
+            x, u = X[:, k] + xr, U[:, k] + ur
+            w = plant.updfcn(T[k], x, u, plant.params) - \
+                designs.plain.dynamics(T[k], X[:, k], U[:, k], params)
+            tol = 1e-9 * (1.0 + np.abs(w))
+            assert np.all(w >= lo[:, k] - tol), (theta, k)
+            assert np.all(w <= hi[:, k] + tol), (theta, k)
+
+
+@pytest.mark.parametrize('boxes', [[-0.1], [1.0], [np.nan], [0.0, np.inf]])
+def test_boxes_outside_zero_to_one_are_refused_before_any_work(boxes):
+    # No scenario or design is read before the check.
+    with pytest.raises(ValueError, match=r"'boxes' must be in \[0, 1\)"):
+        envelope.model_error_signals(None, None, boxes)
