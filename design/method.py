@@ -165,7 +165,8 @@ class MethodDesign:
                 for o in (self.bank or []) if o.isolable}
         return det, bank
 
-    def fault_signatures(self, model, bounds, fault_scale, **options):
+    def fault_signatures(self, model, bounds, fault_scale, times=False,
+                         **options):
         """The bank's fault signature with numbers (`fault_sensitivity`).
 
         Parameters
@@ -177,18 +178,26 @@ class MethodDesign:
             of `residual_bounds`).
         fault_scale : array_like
             Smallest fault of interest per sensor.
+        times : bool, optional
+            Also the observers' response times per sensor.
         **options
             Passed to `fault_sensitivity` (``band``, ``active``).
 
         Returns
         -------
         dict
-            Faulty set -> sensitivity per sensor (0 for the ignored ones).
+            Faulty set -> sensitivity per sensor (0 for the ignored ones);
+            with `times`, a pair of such dicts (sensitivities, response
+            times in s).
         """
-        return {o.faulty: fault_sensitivity(o.result, model,
-                                            bounds[o.faulty], fault_scale,
-                                            **options)
-                for o in (self.bank or []) if o.isolable}
+        out = {o.faulty: fault_sensitivity(o.result, model,
+                                           bounds[o.faulty], fault_scale,
+                                           times=times, **options)
+               for o in (self.bank or []) if o.isolable}
+        if not times:
+            return out
+        return ({k: v[0] for k, v in out.items()},
+                {k: v[1] for k, v in out.items()})
 
 
 def _recorded(record, key, fn, variants=None):

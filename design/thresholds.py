@@ -448,7 +448,7 @@ def _driven_peak(A, B, C, W, dt, evaluation, tau):
 def fault_sensitivity(observer, model, thresholds, fault_scale,
                       band=(0.5, 2.0), bias=True, ramp=None,
                       evaluation='rms', tau=1.0, hold=1.0,
-                      active=(0.0, 1.0), points=41):
+                      active=(0.0, 1.0), points=41, times=False):
     """How surely a sensor fault lifts an observer's residual over its
     thresholds: the observer's row of the fault signature, with numbers.
 
@@ -501,10 +501,18 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
         Structure activations to cover.
     points : int, optional
         Frequencies sampled in the band.
+    times : bool, optional
+        Also return, per sensor, the observer's response time: the
+        latest over the frozen rules, activations and step kinds (bias,
+        ramp) of the time from the fault's onset until the block fires,
+        or, where it does not, until its residual was last over the
+        thresholds.  Until then the observer's silence is not evidence
+        against the fault (the decision waits for it).
 
     Returns
     -------
     ndarray, shape (p,)
+        The scores; with `times`, a pair (scores, response times in s).
 
     Examples
     --------
@@ -565,29 +573,42 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
             steps += [(A_cl, B, C @ R, Dd, rise) for rise in
                       ([0.0] if bias else []) +
                       ([float(ramp)] if ramp is not None else [])]
-    for score in _step_scores(steps, J, evaluation, tau, hold):
+    scored = _step_scores(steps, J, evaluation, tau, hold, times=times)
+    for score in (scored[0] if times else scored):
         out = np.minimum(out, score)
     full = np.zeros(p)
     full[rows] = out
-    return full
+    if not times:
+        return full
+    late = np.zeros(p)
+    late[rows] = np.max(scored[1], axis=0) if steps else 0.0
+    return full, late
 
 
 #: Steps of `_step_scores` held in memory at once.
 _BLOCK = 4096
 
 
-def _step_scores(cases, J, evaluation, tau, hold):
+def _step_scores(cases, J, evaluation, tau, hold, times=False):
     """Per case (A, B, C, D, rise) and input column: for a step (`rise` 0)
     or a ramp rising to 1 in `rise` seconds, the DC ratio of the response
     to the thresholds J when it stays above them, otherwise the time the
     evaluated response spends above them, over `hold`.  The cases share
-    their shapes (one observer's rules and activations)."""
+    their shapes (one observer's rules and activations).
+
+    With `times`, also the response time per case and column: when the
+    time above the thresholds reaches `hold` (the block fires), or, for a
+    response that never fires, when it was last above them (0 if never):
+    after it, the response's silence says all it will say."""
     from scipy.signal import lfilter    # slow to import: only here
-    scores, live = [], []
+    scores, live, when = [], [], []
     for A, B, C, D, rise in cases:
         dc = C @ np.linalg.solve(-A, B) + D
         scores.append(np.max(np.abs(dc) / J[:, None], axis=0))
-        if np.all(scores[-1] >= 1):
+        when.append(np.zeros(B.shape[1]))
+        # Above its thresholds for good: the DC ratio is the score.
+        held = bool(np.all(scores[-1] >= 1))
+        if held and not times:
             continue
         # Zero-order-hold steps of the error state, over long enough for
         # the rise, the slowest mode and the filter to settle.
@@ -597,13 +618,14 @@ def _step_scores(cases, J, evaluation, tau, hold):
                         rise + 600.0) / dt)
         Phi = la.expm(A * dt)
         live.append(dict(
-            case=len(scores) - 1, C=C, D=D, Phi=Phi, dt=dt,
+            case=len(scores) - 1, held=held, C=C, D=D, Phi=Phi, dt=dt,
             Gam=np.linalg.solve(A, (Phi - np.eye(A.shape[0])) @ B),
             level=np.minimum(1.0, (np.arange(steps) + 0.5) * dt / rise)
             if rise else np.ones(steps), a=np.exp(-dt / tau),
-            s=np.zeros((C.shape[0], B.shape[1])), above=np.zeros(B.shape[1])))
+            s=np.zeros((C.shape[0], B.shape[1])), above=np.zeros(B.shape[1]),
+            fired=np.full(B.shape[1], np.nan), last=np.zeros(B.shape[1])))
     if not live:
-        return scores
+        return (scores, when) if times else scores
     # The error states of all cases step together (one batched product a
     # step: the same products as case by case); the residual, its
     # evaluation and the time above are then taken over a block of steps
@@ -636,8 +658,22 @@ def _step_scores(cases, J, evaluation, tau, hold):
                 c['s'] = val[-1]
                 if evaluation == 'rms':
                     val = np.sqrt(val)
-            c['above'] = np.cumsum(np.vstack([c['above'], c['dt'] * np.any(
-                val > J[:, None], axis=1)]), axis=0)[-1]
+            over = np.any(val > J[:, None], axis=1)
+            cum = np.cumsum(np.vstack([c['above'], c['dt'] * over]), axis=0)
+            if times:
+                t = (k0 + 1 + np.arange(lev.size)) * c['dt']
+                hit = cum[1:] >= hold - 1e-12
+                first = np.argmax(hit, axis=0)
+                new = np.isnan(c['fired']) & hit.any(axis=0)
+                c['fired'][new] = t[first[new]]
+                seen = over.any(axis=0)
+                lastk = lev.size - 1 - np.argmax(over[::-1], axis=0)
+                c['last'][seen] = t[lastk[seen]]
+            c['above'] = cum[-1]
     for c in live:
-        scores[c['case']] = np.maximum(scores[c['case']], c['above'] / hold)
-    return scores
+        if not c['held']:
+            scores[c['case']] = np.maximum(scores[c['case']],
+                                           c['above'] / hold)
+        when[c['case']] = np.where(np.isnan(c['fired']), c['last'],
+                                   c['fired'])
+    return (scores, when) if times else scores

@@ -268,13 +268,18 @@ def target(kind, c):
 # One law for the isolation block, the sampled step and the exported gains
 # (`ftc.structure_decision` documents it).  The candidates are the sets
 # of at most nfaults sensors: their sizes, codes, which observers see each
-# (sees[c, m]) and how surely each observer fires on each (weight[c, m]).
+# (sees[c, m]), how surely each observer fires on each (weight[c, m]) and
+# how long it takes to (wait[c, m]).
 
 @_jit
-def bank_decision(fired, settled, ready, last, size, masks, sees, weight,
-                  full, margin):
+def bank_decision(fired, settled, ready, last, young, size, masks, sees,
+                  weight, wait, full, margin):
     """(code, status) of one firing pattern; `last` is the set decided
-    before (0 for none), which the decision refines while it can."""
+    before (0 for none), which the decision refines while it can, and
+    `young` the time since the latest firing: a quiet observer that
+    surely fires on a candidate rules it out once it has had its
+    response time; until then the candidate is not admitted (it is not
+    named alone)."""
     C, M = sees.shape
     some_fired = False
     pending = False
@@ -287,6 +292,7 @@ def bank_decision(fired, settled, ready, last, size, masks, sees, weight,
         return 0, 0
     consistent = np.zeros(C, dtype=np.bool_)
     ruled = np.zeros(C, dtype=np.bool_)
+    early = np.zeros(C, dtype=np.bool_)
     against = np.zeros(C)
     some = False
     for c in range(C):
@@ -298,7 +304,10 @@ def bank_decision(fired, settled, ready, last, size, masks, sees, weight,
             else:
                 against[c] += weight[c, m]
                 if weight[c, m] >= 1.0 - 1e-9:
-                    ruled[c] = True
+                    if young >= wait[c, m]:
+                        ruled[c] = True
+                    else:
+                        early[c] = True
         consistent[c] = ok
         some = some or ok
     if not some:
@@ -311,24 +320,31 @@ def bank_decision(fired, settled, ready, last, size, masks, sees, weight,
         if keep:
             for c in range(C):
                 consistent[c] = consistent[c] and (masks[c] & last) == last
+    # While an observer has just fired, the quiet ones are no evidence
+    # yet; afterwards a quiet one that surely fires on a candidate rules
+    # it out, once the candidate's observers have had time to react.
+    pool = consistent.copy()
+    if not pending:
+        pool &= ~ruled
+        if not pool.any():
+            pool = consistent.copy()
     big = size.max() + 1
-    smallest = big
-    for c in range(C):
-        if consistent[c] and size[c] < smallest:
-            smallest = size[c]
-    if pending:
-        core = full
-        for c in range(C):
-            if consistent[c] and size[c] == smallest:
-                core &= masks[c]
-        return core, 4
-    pool = consistent & ~ruled
-    if not pool.any():
-        pool = consistent.copy()
     least = big
     for c in range(C):
         if pool[c] and size[c] < least:
             least = size[c]
+    unripe = False
+    for c in range(C):
+        if pool[c] and size[c] == least and early[c]:
+            unripe = True
+    if pending or unripe:
+        # Named: what every smallest explanation shares, or, while one of
+        # them is not yet admitted, what every explanation shares.
+        core = full
+        for c in range(C):
+            if pool[c] and (unripe or size[c] == least):
+                core &= masks[c]
+        return core, 4
     best = np.inf
     for c in range(C):
         if pool[c] and size[c] == least and against[c] < best:
@@ -345,21 +361,27 @@ def bank_decision(fired, settled, ready, last, size, masks, sees, weight,
 
 @_jit
 def refined_decision(evidence, age, enabled, hold, settle, refine, size,
-                     masks, sees, weight, full, margin):
+                     masks, sees, weight, wait, full, margin):
     """(code, status) from the bank's clocks: observer m fired when its
     evidence reached `hold`, `age[m]` seconds ago, and settled `settle`
     seconds later; the bank became ready `enabled - hold` seconds ago.
     With `refine`, the patterns since the alarm are replayed in order,
     each decision refining the last one decided (the clocks hold the
-    whole history, so the block needs no memory state)."""
+    whole history, so the block needs no memory state); the replay stops
+    at every firing, settling and response time (`wait`) after a firing."""
     M = evidence.size
     fired = evidence >= hold
     settled = fired & (age >= settle)
     ready = enabled >= hold
+    youngest = np.inf
+    for m in range(M):
+        if fired[m] and age[m] < youngest:
+            youngest = age[m]
     if not refine:
-        return bank_decision(fired, settled, ready, 0, size, masks, sees,
-                             weight, full, margin)
-    ago = np.empty(2 * M + 1)
+        return bank_decision(fired, settled, ready, 0, youngest, size,
+                             masks, sees, weight, wait, full, margin)
+    L = np.unique(wait)
+    ago = np.empty(M * (L.size + 1) + M + 1)
     k = 0
     for m in range(M):
         if fired[m]:
@@ -368,6 +390,10 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
             if age[m] >= settle:
                 ago[k] = age[m] - settle
                 k += 1
+            for j in range(L.size):
+                if L[j] > 0.0 and age[m] >= L[j]:
+                    ago[k] = age[m] - L[j]
+                    k += 1
     if ready:
         ago[k] = enabled - hold
         k += 1
@@ -384,9 +410,14 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
             continue
         prev = d
         f = fired & (age >= d - tol)
+        yd = np.inf
+        for m in range(M):
+            if f[m] and age[m] - d < yd:
+                yd = age[m] - d
         code, status = bank_decision(f, f & (age - settle >= d - tol),
-                                     enabled - hold >= d - tol, last, size,
-                                     masks, sees, weight, full, margin)
+                                     enabled - hold >= d - tol, last,
+                                     yd + tol, size, masks, sees, weight,
+                                     wait, full, margin)
         if status == 1:
             last = code
     return code, status
@@ -404,7 +435,7 @@ def _with_one(v):
 def step(t, bus, x, xn, ints, floats,
          dPhi, dGam, dpairs, din, dout, dNx, dNc, dtab, dgrid, dHu, dJc, dJ, dev,
          iPhi, iGam, ipairs, iin, iout, iNx, iNc, itab, igrid, iR, iHu, ikept, iJ,
-         iJinv, iev, ien, icsize, icmask, icsees, icweight,
+         iJinv, iev, ien, icsize, icmask, icsees, icweight, icwait,
          ePhi, eGam, epairs, ein, eout, etab, egrid, eCx, eCw, eC0, ecols,
          eslot, eV,
          egate, esel,
@@ -482,7 +513,7 @@ def step(t, bus, x, xn, ints, floats,
         code, status = refined_decision(
             x[base:base + M], x[base + M:base + 2 * M], x[base + 2 * M],
             iev[2], iev[3], iev[5] > 0.5, icsize, icmask, icsees, icweight,
-            (1 << p) - 1, iev[4])
+            icwait, (1 << p) - 1, iev[4])
         bus[iout[2 * M]] = code
         bus[iout[2 * M + 1]] = status
     # -- estimator and PI observer outputs (per decided set)
@@ -777,7 +808,8 @@ SPEC = {
             ('Nc', 2, _F), ('table', 2, _F), ('grid', 1, _F), ('R', 3, _F),
             ('Hu', 3, _F), ('kept', 2, _F), ('J', 2, _F), ('Jinv', 2, _F),
             ('ev', 1, _F), ('enable_idx', 1, _I), ('csize', 1, _I),
-            ('cmask', 1, _I), ('csees', 2, _I), ('cweight', 2, _F)],
+            ('cmask', 1, _I), ('csees', 2, _I), ('cweight', 2, _F),
+            ('cwait', 2, _F)],
     'est': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
             ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
             ('grid', 1, _F), ('Cx', 3, _F), ('Cw', 3, _F), ('C0', 2, _F),

@@ -86,9 +86,10 @@ STATUS = {0: 'waiting', 1: 'decided',
 
 
 @functools.lru_cache(maxsize=32)
-def _candidates(kept, shape, nfaults, expect):
+def _candidates(kept, shape, nfaults, expect, times):
     kept = np.frombuffer(kept, dtype=bool).reshape(shape)
     expect = np.frombuffer(expect, dtype=float).reshape(shape)
+    times = np.frombuffer(times, dtype=float).reshape(shape)
     p = shape[1]
     sets = [c for m in range(1, nfaults + 1)
             for c in itertools.combinations(range(p), m)]
@@ -97,14 +98,19 @@ def _candidates(kept, shape, nfaults, expect):
         member[c, list(s)] = True
     sees = (member.astype(int) @ kept.T.astype(int)) > 0        # C, M
     weight = np.max(member[:, None, :] * expect[None], axis=2)   # C, M
+    # How long observer m takes to fire on set c: on the sensor that gives
+    # its weight (the slowest of those that do).
+    top = member[:, None, :] & (expect[None] >= weight[:, :, None] - 1e-12)
+    wait = np.max(np.where(top, times[None], 0.0), axis=2)       # C, M
     out = (member.sum(axis=1).astype(np.int64),
-           (member @ (1 << np.arange(p))).astype(np.int64), sees, weight)
+           (member @ (1 << np.arange(p))).astype(np.int64), sees, weight,
+           wait)
     for a in out:
         a.setflags(write=False)
     return out
 
 
-def candidate_sets(kept, nfaults, expected=None):
+def candidate_sets(kept, nfaults, expected=None, times=None):
     """The candidate faulty sets of a bank, as the decision reads them.
 
     Parameters
@@ -113,6 +119,9 @@ def candidate_sets(kept, nfaults, expected=None):
     nfaults : int
     expected : array_like, shape (M, p), optional
         As in `structure_decision` (`kept` by default).
+    times : array_like, shape (M, p), optional
+        Response time of observer m to a fault of sensor j (s,
+        `design.fault_sensitivity` with ``times=True``); 0 by default.
 
     Returns
     -------
@@ -123,25 +132,37 @@ def candidate_sets(kept, nfaults, expected=None):
     weight : ndarray, shape (C, M)
         How surely observer m fires on set c: its largest expectation
         over the set's sensors, capped at 1.
+    wait : ndarray, shape (C, M)
+        Response time of observer m to set c: that of the sensor of c
+        that gives its weight.
 
     Examples
     --------
     Three sensors, observers ignoring one each, at most one fault:
 
     >>> from ftc.isolation import candidate_sets
-    >>> size, code, sees, weight = candidate_sets(~np.eye(3, dtype=bool), 1)
+    >>> size, code, sees, weight, wait = candidate_sets(
+    ...     ~np.eye(3, dtype=bool), 1, times=[[0, 1, 2], [3, 0, 1], [2, 4, 0]])
     >>> size.tolist(), code.tolist(), sees.astype(int).tolist()
     ([1, 1, 1], [1, 2, 4], [[0, 1, 1], [1, 0, 1], [1, 1, 0]])
+    >>> wait.tolist()
+    [[0.0, 3.0, 2.0], [1.0, 0.0, 4.0], [2.0, 1.0, 0.0]]
     """
     kept = np.ascontiguousarray(kept, dtype=bool)
     expect = kept.astype(float) if expected is None else np.clip(
         np.asarray(expected, dtype=float), 0.0, 1.0) * kept
+    wait = np.zeros(kept.shape) if times is None else np.broadcast_to(
+        np.asarray(times, dtype=float), kept.shape) * kept
+    if not np.all(np.isfinite(wait)) or np.any(wait < 0):
+        raise ValueError("'times' must be finite and nonnegative")
     return _candidates(kept.tobytes(), kept.shape, int(nfaults),
-                       np.ascontiguousarray(expect).tobytes())
+                       np.ascontiguousarray(expect).tobytes(),
+                       np.ascontiguousarray(wait, dtype=float).tobytes())
 
 
 def structure_decision(fired, kept, ready, nfaults, expected=None,
-                       settled=None, margin=0.25, decided=None):
+                       settled=None, margin=0.25, decided=None, times=None,
+                       young=None):
     """The decided set from the firing pattern, over a time axis.
 
     Parameters
@@ -179,6 +200,18 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
         {V, h}; otherwise it is reconsidered from the firing alone.  The
         block replays its firing history to know it
         (``ftc._kernel.refined_decision``).
+    times : array_like, shape (M, p), optional
+        Response time of observer m to a fault of sensor j (s); with
+        `young`, a quiet observer that surely fires on a candidate set
+        rules it out only once it has had that time since the latest
+        firing.  Until then the candidate is not admitted: it is not named
+        alone, only the sensors that every explanation of the firing
+        shares are (status ``confirming``), so a set whose slow observers
+        are yet to react is not named in place of another (the field's
+        decision latency).
+    young : array_like, shape (T,), optional
+        Time since the latest firing at each time (s); every candidate is
+        admitted by default.
 
     Returns
     -------
@@ -223,21 +256,47 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
     last = np.zeros(ready.shape, dtype=np.int64) if decided is None else \
         np.broadcast_to(np.asarray(decided, dtype=np.int64).reshape(-1),
                         ready.shape)
-    cand = candidate_sets(kept, nfaults, expected)
+    young = np.full(ready.shape, np.inf) if young is None else \
+        np.broadcast_to(np.asarray(young, dtype=float).reshape(-1),
+                        ready.shape)
+    cand = candidate_sets(kept, nfaults, expected, times)
+    steps = np.unique(np.append(cand[4], 0.0))
     full = (1 << kept.shape[1]) - 1
     mask = np.zeros(ready.shape, dtype=int)
     status = np.zeros(ready.shape, dtype=int)
     memo = {}
     for k in range(ready.size):
-        # The patterns change a few times per run: each is decided once.
+        # The patterns change a few times per run: each is decided once
+        # (per admitted latency).
         f, s = fired[:, k], settled[:, k]
-        key = (f.tobytes(), s.tobytes(), bool(ready[k]), int(last[k]))
+        y = steps[np.searchsorted(steps, young[k], side='right') - 1] \
+            if young[k] >= steps[0] else -1.0
+        key = (f.tobytes(), s.tobytes(), bool(ready[k]), int(last[k]), y)
         if key not in memo:
             memo[key] = _kernel.bank_decision(
                 np.ascontiguousarray(f), np.ascontiguousarray(s),
-                bool(ready[k]), int(last[k]), *cand, full, float(margin))
+                bool(ready[k]), int(last[k]), float(y), *cand[:4], cand[4],
+                full, float(margin))
         mask[k], status[k] = memo[key]
     return mask, status
+
+
+def _per_observer(table, label, observers, p):
+    """A mapping faulty set -> p nonnegative numbers as an (M, p) array
+    in the observers' order (None stays None)."""
+    if table is None:
+        return None
+    keyed = {tuple(sorted(int(k) for k in key)): np.asarray(
+        val, dtype=float).reshape(-1) for key, val in table.items()}
+    out = np.zeros((len(observers), p))
+    for m, obs in enumerate(observers):
+        val = keyed.get(obs.faulty)
+        if val is None or val.size != p or not np.all(np.isfinite(val)) \
+                or np.any(val < 0):
+            raise ValueError(f"'{label}' must give {p} nonnegative "
+                             f"numbers for the observer {obs.name}")
+        out[m] = val
+    return out
 
 
 def _thresholds(observers, thresholds, p):
@@ -284,7 +343,8 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
                               tau=1.0, hold=1.0, settle=None,
                               decision_margin=0.25, refine=True,
                               measurements=None, premise='estimate',
-                              enable=None, signatures=None, prefix='iso',
+                              enable=None, signatures=None,
+                              response_times=None, prefix='iso',
                               name='isolation'):
     """Isolation bank block: residuals, thresholds and the set decision.
 
@@ -333,6 +393,13 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         the smallest fault of each sensor.  It weighs the quiet observers'
         contradictions in the decision; without it every kept sensor
         counts fully.
+    response_times : mapping, optional
+        Faulty set -> per-sensor response time of that observer (s,
+        `design.MethodDesign.fault_signatures` with ``times=True``): a
+        candidate set is admitted only once the observers that surely
+        fire on its sensors have had their time since the latest firing
+        (`structure_decision`'s `times`).  Without it every candidate is
+        admitted at once.
     prefix : str, optional
         Outputs ``<prefix>_r[m]`` (largest evaluated residual over
         threshold of observer m), ``<prefix>_fired[m]``, ``<prefix>_set``
@@ -382,18 +449,8 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
                              f"{len(obs.result.gains['H'])} gains, 'model' "
                              f"has {r} rules")
     J, per_channel = _thresholds(observers, thresholds, p)
-    expected = None
-    if signatures is not None:
-        keyed = {tuple(sorted(int(k) for k in key)): np.asarray(
-            val, dtype=float).reshape(-1) for key, val in signatures.items()}
-        expected = np.zeros((M, p))
-        for m, obs in enumerate(observers):
-            val = keyed.get(obs.faulty)
-            if val is None or val.size != p or not np.all(np.isfinite(val)) \
-                    or np.any(val < 0):
-                raise ValueError(f"'signatures' must give {p} nonnegative "
-                                 f"numbers for the observer {obs.name}")
-            expected[m] = val
+    expected = _per_observer(signatures, 'signatures', observers, p)
+    times = _per_observer(response_times, 'response_times', observers, p)
     Q = J.shape[1]
     Jinv = np.where(np.isfinite(J), 1.0 / J, 0.0)    # ignored channels: 0
     if not (np.isfinite(hold) and hold > 0):
@@ -474,15 +531,17 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         k_ = kept.reshape(kept.shape + (1,) * (E.ndim - 2))
         return np.sqrt((E * E * k_).sum(axis=1, keepdims=True))
 
-    cand = candidate_sets(kept, bank.nfaults, expected)
+    cand = candidate_sets(kept, bank.nfaults, expected, times)
+    steps = np.unique(cand[4])
     full = (1 << p) - 1
     decisions = {}
 
     def decide(evidence, age, enabled):
         # The decision at each time from the clocks (`_kernel`'s law).
         # Between two events the firing history is the same and so is the
-        # decision: it is keyed by the pattern and the events' order,
-        # which the clocks' offsets from the enable clock fix.
+        # decision: it is keyed by the pattern, the events' order, which
+        # the clocks' offsets from the enable clock fix, and the latencies
+        # the latest firing has passed.
         fired = evidence >= hold
         settled = fired & (age >= settle)
         ready = enabled >= hold
@@ -491,7 +550,8 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         for k in np.flatnonzero(fired.any(axis=0) & ready):
             f = fired[:, k]
             key = (f.tobytes(), settled[:, k].tobytes(), tuple(np.round(
-                (age[f, k] - enabled[k]), 9)))
+                (age[f, k] - enabled[k]), 9)), int(np.searchsorted(
+                    steps, age[f, k].min() + 1e-9, side='right')))
             if key not in decisions:
                 decisions[key] = _kernel.refined_decision(
                     np.ascontiguousarray(evidence[:, k]),
@@ -630,6 +690,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         model=model, sampled=dict(
             premise=premise, evaluation=ev, observers=observers,
             reconstruction=R, input_gain=Hu, kept=kept, thresholds=J,
-            expected=expected, nfaults=bank.nfaults, margin=decision_margin,
+            expected=expected, times=times, nfaults=bank.nfaults,
+            margin=decision_margin,
             refine=bool(refine), hold=hold, settle=settle,
             per_channel=per_channel, enable=enable))

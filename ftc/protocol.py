@@ -55,7 +55,8 @@ sampled
       isolable `design.IsolationObserver` list), ``reconstruction`` (R_m,
       M x n x n), ``input_gain`` (H_u, M x n x p), ``kept`` (M x p, the
       sensors each observer keeps), ``thresholds`` (M x Q), ``expected``
-      (the fault signatures, M x p, or None), ``nfaults``, ``margin``,
+      (the fault signatures, M x p, or None), ``times`` (the observers'
+      response times, M x p, or None), ``nfaults``, ``margin``,
       ``refine``, ``hold``, ``settle``, ``per_channel`` and ``enable`` (the gate
       input's name, or None);
     * augmented and PI observers: ``premise``, ``faulty_sets``, ``layout``

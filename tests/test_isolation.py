@@ -147,12 +147,12 @@ def test_a_decided_sensor_stays_named_while_a_set_with_it_explains():
 
 
 def _replay(evidence, age, enabled, hold, settle, refine, kept, expected,
-            margin=0.25):
+            margin=0.25, times=None):
     from ftc import _kernel
     from ftc.isolation import candidate_sets
     return _kernel.refined_decision(
         np.asarray(evidence, float), np.asarray(age, float), float(enabled),
-        hold, settle, refine, *candidate_sets(kept, 2, expected),
+        hold, settle, refine, *candidate_sets(kept, 2, expected, times),
         (1 << kept.shape[1]) - 1, margin)
 
 
@@ -185,25 +185,33 @@ def test_the_block_replays_its_firing_history_from_its_clocks():
 
 @given(data=st.data())
 def test_the_replay_equals_deciding_sample_by_sample(data):
-    # Random firing histories on a time grid: the decision that each
-    # sample takes from the set last decided (structure_decision's
-    # `decided`) equals the block's replay of its clocks at the end.
+    # Random firing histories and response times on a time grid: the
+    # decision that each sample takes from the set last decided
+    # (structure_decision's `decided`) and the time since the latest
+    # firing equals the block's replay of its clocks at the end.
     sets, kept, expected = _absorbing_bank()
     M, dt, hold, settle = len(sets), 0.5, 1.0, 1.0
     steps = 24
     on = data.draw(st.integers(0, 4))
     fire = [data.draw(st.one_of(st.none(), st.integers(on + 2, steps - 1)))
             for _ in range(M)]
+    times = None
+    if data.draw(st.booleans()):
+        times = dt * np.array(data.draw(st.lists(
+            st.sampled_from([0, 1, 3, 7]), min_size=M * 5,
+            max_size=M * 5))).reshape(M, 5)
     last, decided = 0, []
     for k in range(steps):
-        t = k * dt
         fired = np.array([f is not None and f <= k for f in fire])
         settled = np.array([f is not None and (k - f) * dt >= settle
                             for f in fire])
+        young = min([(k - f) * dt for f in fire if f is not None and f <= k],
+                    default=np.inf)
         ready = k >= on and (k - on) * dt >= hold
         mask, status = ftc.structure_decision(
             fired[:, None], kept, [ready], 2, expected,
-            settled=settled[:, None], decided=[last])
+            settled=settled[:, None], decided=[last], times=times,
+            young=[young])
         if status[0] == 1:
             last = int(mask[0])
         decided.append((int(mask[0]), int(status[0])))
@@ -214,7 +222,49 @@ def test_the_replay_equals_deciding_sample_by_sample(data):
                          for f in fire])
     enabled = (k - on) * dt
     assert _replay(evidence, age, enabled, hold, settle, True, kept,
-                   expected) == decided[-1]
+                   expected, times=times) == decided[-1]
+
+
+def test_a_set_is_not_named_before_its_slow_observers_could_react():
+    # Sensors V, gamma, h, alpha, q; observers ignore pairs.  A V and h
+    # ramp has fired the three observers that keep h and q, or V and q:
+    # {q} is the only single sensor they all keep.  The one quiet observer
+    # that surely fires on q (it ignores V and h) takes 5 s to react to a
+    # q ramp, so until then its silence is no evidence and q is not named
+    # on its own; afterwards it rules q out.
+    sets, kept = _bank(5, 2)
+    fired = np.zeros(len(sets), dtype=bool)
+    for s in [(0, 1), (1, 3), (2, 3)]:
+        fired[sets.index(s)] = True
+    # No other quiet observer would surely fire on anything.
+    expected = 0.5 * kept
+    expected[sets.index((0, 2)), 4] = 1.0
+    times = np.ones(kept.shape)
+    times[sets.index((0, 2)), 4] = 5.0
+
+    def decide(young, times, settled=True):
+        mask, status = ftc.structure_decision(
+            fired[:, None], kept, [True], 2, expected,
+            settled=np.full((len(sets), 1), settled) & fired[:, None],
+            times=times, young=[young])
+        return ftc.mask_set(mask[0]), ftc.STATUS[status[0]]
+    # Without response times, q is named while the fired ones settle.
+    assert decide(0.5, None, settled=False) == ((4,), 'confirming')
+    # With them, nothing is named alone, settled or not, for 5 s ...
+    assert decide(0.5, times, settled=False) == ((), 'confirming')
+    assert decide(2.0, times) == ((), 'confirming')
+    # ... and then q is ruled out: a pair is decided without it.
+    named, status = decide(5.0, times)
+    assert 4 not in named and status in ('decided', 'ambiguous')
+    assert decide(5.0, times) == decide(50.0, times)
+
+
+def test_response_times_must_be_finite_and_nonnegative():
+    from ftc.isolation import candidate_sets
+    kept = ~np.eye(3, dtype=bool)
+    for bad in (-np.ones((3, 3)), np.full((3, 3), np.nan)):
+        with pytest.raises(ValueError, match="'times' must be finite"):
+            candidate_sets(kept, 1, times=bad)
 
 
 @pytest.fixture(scope='module')

@@ -257,7 +257,8 @@ def _thresholds(sc, designs, D, acts):
     if diag['thresholds'] == 'paper':
         return dict(detector=design.threshold(md.detection, diag['epsilon'],
                                               diag['beta']),
-                    bank=diag['epsilon'], signatures=None, bounds=None)
+                    bank=diag['epsilon'], signatures=None,
+                    response_times=None, bounds=None)
     noise = np.abs(np.array(sc['noise']['gain'])) * sc['noise']['std']
     # The run's state envelope (deviations): the commanded change plus a
     # typical size of each signal for the transients.
@@ -285,14 +286,17 @@ def _thresholds(sc, designs, D, acts):
     # fires on the smallest fault of each sensor, of each kind of
     # interest (bias, sinusoid in the band, ramp), through the block's
     # own evaluation and firing rule.
-    signatures = md.fault_signatures(
+    # And how long each takes to fire (the decision's latency).
+    signatures, times = md.fault_signatures(
         plain, bank, diag['fault_scale'], band=tuple(diag['fault_band']),
         bias=True, ramp=diag['fault_ramp'], evaluation=diag['evaluation'],
-        tau=diag['tau'], hold=diag['hold'], active=acts)
+        tau=diag['tau'], hold=diag['hold'], active=acts, times=True)
     return dict(detector=det, bank=bank, signatures=signatures,
+                response_times=times,
                 bounds=dict(detector=det.to_dict(), bank={
                     design.set_name(k, md.labels): dict(
-                        b.to_dict(), sensitivity=signatures[k].tolist())
+                        b.to_dict(), sensitivity=signatures[k].tolist(),
+                        response_time=times[k].tolist())
                     for k, b in bank.items()}))
 
 
@@ -384,7 +388,9 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
                 evaluation=diag['evaluation'], tau=diag['tau'],
                 hold=diag['hold'], settle=diag['settle'],
                 premise='measurement', enable='det_latch',
-                signatures=designs.thresholds['signatures']),
+                signatures=designs.thresholds['signatures'],
+                response_times=designs.thresholds['response_times']
+                if diag['latency'] else None),
             estimator=create_augmented_observer_iosystem(
                 model, md.estimators, select='iso_set', sensors=sensors,
                 premise='measurement', standby=gate),

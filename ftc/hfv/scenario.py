@@ -352,6 +352,7 @@ def parse_scenario(data: Mapping[str, Any],
                                'estimator_decay', 'standby', 'thresholds',
                                'margin', 'false_alarm', 'fault_scale',
                                'fault_band', 'fault_ramp', 'settle',
+                               'latency',
                                'attenuation', 'pi_attenuation',
                                'uncertainty_box', 'isolation_box'))
     out['diagnosis'] = dict(
@@ -385,6 +386,10 @@ def parse_scenario(data: Mapping[str, Any],
         fault_ramp=_number(diag.get('fault_ramp', 10.0),
                            'diagnosis.fault_ramp', positive=True),
         settle=_number(diag.get('settle', 2.0), 'diagnosis.settle', 0.0),
+        # A candidate set is admitted only once the observers that surely
+        # fire on its sensors have had their response time since the
+        # latest firing (false: every candidate at once, after `settle`).
+        latency=_flag(diag.get('latency', True), 'diagnosis.latency'),
         attenuation=_flag(diag.get('attenuation', True),
                           'diagnosis.attenuation'),
         # Weight of the PI baseline's bound on the gain from d-dot to its
