@@ -121,6 +121,33 @@ def test_fault_sensitivity_of_a_scalar_observer():
         design.fault_sensitivity(obs, model, [0.1], [2.0, 1.0])
 
 
+def test_response_times_of_a_scalar_observer():
+    # The observer of the test above, a bias f on its sensor, the raw
+    # residual: above J from t = 0 until T (formula above).
+    model = fuzzyt2.it2ts([fuzzyt2.Rule({}, [[-1.0]], [[1.0]], [[1.0]])])
+    k, f, J = 3.0, 2.0, 0.9
+    obs = design.DesignResult('demo', {'H': [np.array([[-k]])]}, {}, 'ok',
+                              'none', 0.0, info=dict(outputs=[0]))
+    T = -np.log(((1 + k) * J / f - 1) / k) / (1 + k)
+
+    def times(J, hold):
+        opts = dict(band=None, evaluation='raw', hold=hold, active=[0.0])
+        s, t = design.fault_sensitivity(obs, model, [J], [f], times=True,
+                                        **opts)
+        # The scores are those without the times, to the bit.
+        assert np.array_equal(s, design.fault_sensitivity(
+            obs, model, [J], [f], **opts))
+        return t[0]
+    # Above J for T = 0.33 s: with hold 0.1 s it fires at 0.1 s; with
+    # hold 1 s it never fires, and its silence is final after T.
+    assert T == pytest.approx(0.3304, abs=1e-4)
+    dt = 0.1 / 20
+    assert times(J, 0.1) == pytest.approx(0.1, abs=dt)
+    assert times(J, 1.0) == pytest.approx(T, abs=1.0 / 20)
+    # Above J for good (DC ratio 5): it fires after hold.
+    assert times(0.1, 0.5) == pytest.approx(0.5, abs=0.5 / 20)
+
+
 def test_model_error_signals_add_the_residual_they_drive():
     # A constant model error w0 on x3 from t = 0: the raw residual rises
     # to the DC response C A_cl^-1 e3 w0 (monotone for this observer, so
