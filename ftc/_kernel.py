@@ -268,24 +268,46 @@ def target(kind, c):
 # One law for the isolation block, the sampled step and the exported gains
 # (`ftc.structure_decision` documents it).  The candidates are the sets
 # of at most nfaults sensors: their sizes, codes, which observers see each
-# (sees[c, m]), how surely each observer fires on each (weight[c, m]) and
-# how long it takes to (wait[c, m]).
+# (sees[c, m]), how surely each observer fires on each (weight[c, m]),
+# through which of its sensors (top[c, m]) and how long it takes to
+# (wait[c, m]); kept[m, j] is the structure matrix.
 
 @_jit
-def bank_decision(fired, settled, ready, last, young, size, masks, sees,
-                  weight, wait, full, margin):
+def _since_needed(c, j, fired, ages, masks, kept, youngest):
+    """Time since the first firing that candidate c explains only by its
+    sensor j (an observer that keeps j and none of c's other sensors):
+    a fault on j began before it.  The latest firing if there is none."""
+    M, p = kept.shape
+    start = -1.0
+    for m in range(M):
+        if fired[m] and kept[m, j] and ages[m] > start:
+            alone = True
+            for i in range(p):
+                if i != j and (masks[c] >> i) & 1 and kept[m, i]:
+                    alone = False
+            if alone:
+                start = ages[m]
+    return youngest if start < 0.0 else start
+
+
+@_jit
+def bank_decision(fired, settled, ready, last, ages, size, masks, sees,
+                  weight, wait, top, kept, full, margin):
     """(code, status) of one firing pattern; `last` is the set decided
     before (0 for none), which the decision refines while it can, and
-    `young` the time since the latest firing: a quiet observer that
+    `ages` the time since each observer fired: a quiet observer that
     surely fires on a candidate rules it out once it has had its
-    response time; until then the candidate is not admitted (it is not
-    named alone)."""
+    response time since the candidate's fault on that sensor began;
+    until then the candidate is not admitted (it is not named alone)."""
     C, M = sees.shape
     some_fired = False
     pending = False
+    youngest = np.inf
     for m in range(M):
         if fired[m]:
             some_fired = True
+            if ages[m] < youngest:
+                youngest = ages[m]
             if not settled[m]:
                 pending = True
     if not ready or not some_fired:
@@ -304,7 +326,8 @@ def bank_decision(fired, settled, ready, last, young, size, masks, sees,
             else:
                 against[c] += weight[c, m]
                 if weight[c, m] >= 1.0 - 1e-9:
-                    if young >= wait[c, m]:
+                    if _since_needed(c, top[c, m], fired, ages, masks, kept,
+                                     youngest) >= wait[c, m]:
                         ruled[c] = True
                     else:
                         early[c] = True
@@ -361,7 +384,7 @@ def bank_decision(fired, settled, ready, last, young, size, masks, sees,
 
 @_jit
 def refined_decision(evidence, age, enabled, hold, settle, refine, size,
-                     masks, sees, weight, wait, full, margin):
+                     masks, sees, weight, wait, top, kept, full, margin):
     """(code, status) from the bank's clocks: observer m fired when its
     evidence reached `hold`, `age[m]` seconds ago, and settled `settle`
     seconds later; the bank became ready `enabled - hold` seconds ago.
@@ -373,13 +396,9 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
     fired = evidence >= hold
     settled = fired & (age >= settle)
     ready = enabled >= hold
-    youngest = np.inf
-    for m in range(M):
-        if fired[m] and age[m] < youngest:
-            youngest = age[m]
     if not refine:
-        return bank_decision(fired, settled, ready, 0, youngest, size,
-                             masks, sees, weight, wait, full, margin)
+        return bank_decision(fired, settled, ready, 0, age, size, masks,
+                             sees, weight, wait, top, kept, full, margin)
     L = np.unique(wait)
     ago = np.empty(M * (L.size + 1) + M + 1)
     k = 0
@@ -410,14 +429,10 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
             continue
         prev = d
         f = fired & (age >= d - tol)
-        yd = np.inf
-        for m in range(M):
-            if f[m] and age[m] - d < yd:
-                yd = age[m] - d
         code, status = bank_decision(f, f & (age - settle >= d - tol),
                                      enabled - hold >= d - tol, last,
-                                     yd + tol, size, masks, sees, weight,
-                                     wait, full, margin)
+                                     age - d + tol, size, masks, sees,
+                                     weight, wait, top, kept, full, margin)
         if status == 1:
             last = code
     return code, status
@@ -435,7 +450,7 @@ def _with_one(v):
 def step(t, bus, x, xn, ints, floats,
          dPhi, dGam, dpairs, din, dout, dNx, dNc, dtab, dgrid, dHu, dJc, dJ, dev,
          iPhi, iGam, ipairs, iin, iout, iNx, iNc, itab, igrid, iR, iHu, ikept, iJ,
-         iJinv, iev, ien, icsize, icmask, icsees, icweight, icwait,
+         iJinv, iev, ien, icsize, icmask, icsees, icweight, icwait, ictop,
          ePhi, eGam, epairs, ein, eout, etab, egrid, eCx, eCw, eC0, ecols,
          eslot, eV,
          egate, esel,
@@ -513,7 +528,7 @@ def step(t, bus, x, xn, ints, floats,
         code, status = refined_decision(
             x[base:base + M], x[base + M:base + 2 * M], x[base + 2 * M],
             iev[2], iev[3], iev[5] > 0.5, icsize, icmask, icsees, icweight,
-            icwait, (1 << p) - 1, iev[4])
+            icwait, ictop, ikept > 0.5, (1 << p) - 1, iev[4])
         bus[iout[2 * M]] = code
         bus[iout[2 * M + 1]] = status
     # -- estimator and PI observer outputs (per decided set)
@@ -809,7 +824,7 @@ SPEC = {
             ('Hu', 3, _F), ('kept', 2, _F), ('J', 2, _F), ('Jinv', 2, _F),
             ('ev', 1, _F), ('enable_idx', 1, _I), ('csize', 1, _I),
             ('cmask', 1, _I), ('csees', 2, _I), ('cweight', 2, _F),
-            ('cwait', 2, _F)],
+            ('cwait', 2, _F), ('ctop', 2, _I)],
     'est': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
             ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
             ('grid', 1, _F), ('Cx', 3, _F), ('Cw', 3, _F), ('C0', 2, _F),

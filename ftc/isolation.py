@@ -100,11 +100,14 @@ def _candidates(kept, shape, nfaults, expect, times):
     weight = np.max(member[:, None, :] * expect[None], axis=2)   # C, M
     # How long observer m takes to fire on set c: on the sensor that gives
     # its weight (the slowest of those that do).
-    top = member[:, None, :] & (expect[None] >= weight[:, :, None] - 1e-12)
-    wait = np.max(np.where(top, times[None], 0.0), axis=2)       # C, M
+    best = member[:, None, :] & (expect[None] >= weight[:, :, None] - 1e-12)
+    slow = np.where(best, times[None] + 1.0, 0.0)                 # C, M, p
+    top = np.argmax(slow, axis=2).astype(np.int64)               # C, M
+    wait = np.take_along_axis(times[None].repeat(len(sets), 0), top[..., None],
+                              axis=2)[..., 0] * (slow.max(axis=2) > 0)
     out = (member.sum(axis=1).astype(np.int64),
            (member @ (1 << np.arange(p))).astype(np.int64), sees, weight,
-           wait)
+           wait, top)
     for a in out:
         a.setflags(write=False)
     return out
@@ -135,13 +138,15 @@ def candidate_sets(kept, nfaults, expected=None, times=None):
     wait : ndarray, shape (C, M)
         Response time of observer m to set c: that of the sensor of c
         that gives its weight.
+    top : ndarray of int, shape (C, M)
+        That sensor (the slowest, among equal weights).
 
     Examples
     --------
     Three sensors, observers ignoring one each, at most one fault:
 
     >>> from ftc.isolation import candidate_sets
-    >>> size, code, sees, weight, wait = candidate_sets(
+    >>> size, code, sees, weight, wait, top = candidate_sets(
     ...     ~np.eye(3, dtype=bool), 1, times=[[0, 1, 2], [3, 0, 1], [2, 4, 0]])
     >>> size.tolist(), code.tolist(), sees.astype(int).tolist()
     ([1, 1, 1], [1, 2, 4], [[0, 1, 1], [1, 0, 1], [1, 1, 0]])
@@ -162,7 +167,7 @@ def candidate_sets(kept, nfaults, expected=None, times=None):
 
 def structure_decision(fired, kept, ready, nfaults, expected=None,
                        settled=None, margin=0.25, decided=None, times=None,
-                       young=None):
+                       ages=None):
     """The decided set from the firing pattern, over a time axis.
 
     Parameters
@@ -202,16 +207,19 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
         (``ftc._kernel.refined_decision``).
     times : array_like, shape (M, p), optional
         Response time of observer m to a fault of sensor j (s); with
-        `young`, a quiet observer that surely fires on a candidate set
-        rules it out only once it has had that time since the latest
-        firing.  Until then the candidate is not admitted: it is not named
-        alone, only the sensors that every explanation of the firing
-        shares are (status ``confirming``), so a set whose slow observers
-        are yet to react is not named in place of another (the field's
-        decision latency).
-    young : array_like, shape (T,), optional
-        Time since the latest firing at each time (s); every candidate is
-        admitted by default.
+        `ages`, a quiet observer that surely fires on a candidate set (on
+        its sensor j) rules it out only once it has had that time since
+        the set's fault on j began: since the first firing that the set
+        explains only by j (an observer that keeps j and none of its
+        other sensors), or the latest firing if there is none.  Until
+        then the candidate is not admitted: it is not named alone, only
+        the sensors that every explanation of the firing shares are
+        (status ``confirming``), so a set whose slow observers are yet to
+        react is not named in place of another (the field's decision
+        latency).
+    ages : array_like, shape (M, T), optional
+        Time since observer m fired, at each time (s; read where it has
+        fired); every candidate is admitted by default.
 
     Returns
     -------
@@ -256,27 +264,31 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
     last = np.zeros(ready.shape, dtype=np.int64) if decided is None else \
         np.broadcast_to(np.asarray(decided, dtype=np.int64).reshape(-1),
                         ready.shape)
-    young = np.full(ready.shape, np.inf) if young is None else \
-        np.broadcast_to(np.asarray(young, dtype=float).reshape(-1),
-                        ready.shape)
+    ages = np.full(fired.shape, np.inf) if ages is None else \
+        np.broadcast_to(np.asarray(ages, dtype=float), fired.shape)
     cand = candidate_sets(kept, nfaults, expected, times)
-    steps = np.unique(np.append(cand[4], 0.0))
+    steps = np.unique(cand[4])
     full = (1 << kept.shape[1]) - 1
     mask = np.zeros(ready.shape, dtype=int)
     status = np.zeros(ready.shape, dtype=int)
     memo = {}
     for k in range(ready.size):
         # The patterns change a few times per run: each is decided once
-        # (per admitted latency).
+        # (per set of response times the fired observers have passed).
         f, s = fired[:, k], settled[:, k]
-        y = steps[np.searchsorted(steps, young[k], side='right') - 1] \
-            if young[k] >= steps[0] else -1.0
-        key = (f.tobytes(), s.tobytes(), bool(ready[k]), int(last[k]), y)
+        a = np.where(f, ages[:, k], 0.0)
+        passed = np.searchsorted(steps, a, side='right')
+        key = (f.tobytes(), s.tobytes(), bool(ready[k]), int(last[k]),
+               passed.tobytes())
         if key not in memo:
+            # Each age at the largest response time it has passed: the
+            # decision reads ages only against those.
+            floor = np.where(passed > 0, steps[np.maximum(passed - 1, 0)],
+                             -1.0)
             memo[key] = _kernel.bank_decision(
                 np.ascontiguousarray(f), np.ascontiguousarray(s),
-                bool(ready[k]), int(last[k]), float(y), *cand[:4], cand[4],
-                full, float(margin))
+                bool(ready[k]), int(last[k]), np.where(f, floor, 0.0),
+                *cand, kept, full, float(margin))
         mask[k], status[k] = memo[key]
     return mask, status
 
@@ -540,8 +552,8 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         # The decision at each time from the clocks (`_kernel`'s law).
         # Between two events the firing history is the same and so is the
         # decision: it is keyed by the pattern, the events' order, which
-        # the clocks' offsets from the enable clock fix, and the latencies
-        # the latest firing has passed.
+        # the clocks' offsets from the enable clock fix, and the response
+        # times each firing has passed.
         fired = evidence >= hold
         settled = fired & (age >= settle)
         ready = enabled >= hold
@@ -550,13 +562,13 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         for k in np.flatnonzero(fired.any(axis=0) & ready):
             f = fired[:, k]
             key = (f.tobytes(), settled[:, k].tobytes(), tuple(np.round(
-                (age[f, k] - enabled[k]), 9)), int(np.searchsorted(
-                    steps, age[f, k].min() + 1e-9, side='right')))
+                (age[f, k] - enabled[k]), 9)), np.searchsorted(
+                    steps, age[f, k] + 1e-9, side='right').tobytes())
             if key not in decisions:
                 decisions[key] = _kernel.refined_decision(
                     np.ascontiguousarray(evidence[:, k]),
                     np.ascontiguousarray(age[:, k]), float(enabled[k]),
-                    float(hold), settle, bool(refine), *cand, full,
+                    float(hold), settle, bool(refine), *cand, kept, full,
                     float(decision_margin))
             mask[k], status[k] = decisions[key]
         return mask, status

@@ -730,7 +730,7 @@ class SampledStack:
         (``(i, -1)``: rule i with weight h_i), the grade ``table`` over
         the premise ``grid`` (first value, step, state index), the
         output maps ``Nx``, ``Nc``, the thresholds, the bank's candidate
-        sets (``csize``, ``cmask``, ``csees``, ``cweight``, ``cwait``), the
+        sets (``csize``, ``cmask``, ``csees``, ``cweight``, ``cwait``, ``ctop``), the
         estimators' output maps per decided-set code and the controller's
         law (``c``, ``L``, quadratic terms ``qab``, ``qv``); ``in_idx``
         and ``out_idx`` place each block's inputs and outputs on the bus
@@ -978,12 +978,12 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
             [pos[enable] if enable else -1], dtype=np.int64)
         meta.update(nfaults=int(sd['nfaults']), margin=float(sd['margin']),
                     refine=bool(sd['refine']))
-        size, masks, sees, weight, wait = candidate_sets(
+        size, masks, sees, weight, wait, top = candidate_sets(
             kept, sd['nfaults'], expected, sd.get('times'))
         arrays['iso.csize'], arrays['iso.cmask'] = size, masks
         arrays['iso.csees'], arrays['iso.cweight'] = sees.astype(np.int64), \
             weight
-        arrays['iso.cwait'] = wait
+        arrays['iso.cwait'], arrays['iso.ctop'] = wait, top
         ints.update(iso_on=1, iso_measured=int(sd['premise'] == 'measurement'),
                     iso_off=offsets['isolation'], iso_n=n,
                     iso_nu=model.ninputs, iso_perch=int(sd['per_channel']))

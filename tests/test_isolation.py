@@ -153,7 +153,7 @@ def _replay(evidence, age, enabled, hold, settle, refine, kept, expected,
     return _kernel.refined_decision(
         np.asarray(evidence, float), np.asarray(age, float), float(enabled),
         hold, settle, refine, *candidate_sets(kept, 2, expected, times),
-        (1 << kept.shape[1]) - 1, margin)
+        kept, (1 << kept.shape[1]) - 1, margin)
 
 
 def test_the_block_replays_its_firing_history_from_its_clocks():
@@ -205,13 +205,13 @@ def test_the_replay_equals_deciding_sample_by_sample(data):
         fired = np.array([f is not None and f <= k for f in fire])
         settled = np.array([f is not None and (k - f) * dt >= settle
                             for f in fire])
-        young = min([(k - f) * dt for f in fire if f is not None and f <= k],
-                    default=np.inf)
+        ages = np.array([(k - f) * dt if f is not None and f <= k else 0.0
+                         for f in fire])
         ready = k >= on and (k - on) * dt >= hold
         mask, status = ftc.structure_decision(
             fired[:, None], kept, [ready], 2, expected,
             settled=settled[:, None], decided=[last], times=times,
-            young=[young])
+            ages=ages[:, None])
         if status[0] == 1:
             last = int(mask[0])
         decided.append((int(mask[0]), int(status[0])))
@@ -242,11 +242,12 @@ def test_a_set_is_not_named_before_its_slow_observers_could_react():
     times = np.ones(kept.shape)
     times[sets.index((0, 2)), 4] = 5.0
 
-    def decide(young, times, settled=True):
+    def decide(age, times, settled=True):
+        # All three fired `age` seconds ago.
         mask, status = ftc.structure_decision(
             fired[:, None], kept, [True], 2, expected,
             settled=np.full((len(sets), 1), settled) & fired[:, None],
-            times=times, young=[young])
+            times=times, ages=np.full((len(sets), 1), age))
         return ftc.mask_set(mask[0]), ftc.STATUS[status[0]]
     # Without response times, q is named while the fired ones settle.
     assert decide(0.5, None, settled=False) == ((4,), 'confirming')
