@@ -144,6 +144,12 @@ def test_weakly_coupled_pairs_get_verified_designs_in_both_forms():
     assert np.max(np.linalg.eigvals(_law_error(res.gains)[0]).real) < \
         -0.1 + 1e-6
     assert 100 < np.linalg.norm(res.gains['Gamma2']) <= 1e3 * (1 + 1e-6)
+    # FTC's eq. (99) on the law's error has the same ill-conditioned
+    # Lyapunov matrix: solved congruent by the estimator's own P.
+    ftc_ = design.ftc_conditions(model, design.nominal_controller(model),
+                                 res)
+    assert 'preconditioned' in ftc_.info
+    assert all(d > 0 for d in ftc_.info['delta']) and ftc_.info['h'] > 0
 
 
 def _paper_vh():
