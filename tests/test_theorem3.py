@@ -215,21 +215,26 @@ def test_scaled_design_returns_consistent_gains_in_model_units(maker):
 
 
 def test_scaled_design_verdicts_do_not_depend_on_units():
-    # Faults on V and gamma leave h, alpha and q: every mode is observable
-    # (scaled, the PBH margin at 0 is 1e-2 of the largest singular value),
-    # but in m/s, m and rad the margin falls under the relative tolerance.
+    # Faults on V and gamma leave h, alpha and q: every mode is observable.
+    # Relative to the largest singular value, the PBH margin of the modes
+    # at 0 is 9e-3 scaled but 8e-10 in m/s, m and rad, under the 1e-9
+    # tolerance.  The structural verdicts are taken on the balanced pair
+    # (9e-4 in the model's units), so the units no longer refuse the set.
     model, _ = hfv.hfv_fuzzy_model(structure='derived', premise='speed')
     scale = hfv.casestudy.SIGNAL_SCALE
     D = [0, 0, 0, 0, np.pi / 60]
     F = np.zeros((5, 2))
     F[0, 0] = F[1, 1] = 1
     kw = dict(F=F, decay=0.1, active=[0.0, 1.0], output_scale=scale)
-    with pytest.raises(ValueError, match="not detectable"):
-        design.augmented_observer(model, D, **kw)
     res = design.augmented_observer(model, D, state_scale=scale, **kw)
     assert res.info['unobservable']['dimension'] == 0
     assert all(np.max(np.linalg.eigvals(m).real) < -0.1 + 1e-6
                for m in res.gains['M'])
+    U, _, Cau = design.augmented_matrices(model.rules[0].C, F)
+    A = U @ np.hstack([model.rules[0].A, np.zeros((5, 2))])
+    assert design.observability(A, Cau)['modes'].size == 3
+    assert design.observability(A, Cau, balance=True)['modes'].size == 0
+    design.check_decay([('R1', A, Cau)], 0.1, 'model units')
     with pytest.raises(ValueError, match="'state_scale' must be 5 positive"):
         design.augmented_observer(model, D, state_scale=[1.0, -1.0, 1, 1, 1],
                                   **kw)
