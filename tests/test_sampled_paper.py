@@ -57,23 +57,36 @@ def test_paper_diagnosis_equals_continuous(paper, Ts):
     # tracking RMSE within 1 %.
     loop, params = paper['loop'], paper['params']
     with warnings.catch_warnings():
-        # The PI baseline of one pair is unstable at its rules in its own
-        # continuous law; the sampled form says so.
-        warnings.simplefilter('ignore', ftc.UnstableRuleWarning)
+        # A rule unstable in a block's own law would be warned about.
+        warnings.simplefilter('error', ftc.UnstableRuleWarning)
         stack = ftc.sample_stack(loop, Ts, params)
     stack = ftc.calibrate_thresholds(stack, loop, paper['T'],
                                      paper['case'].X0, U=paper['W'],
                                      params=params)
     resp = ftc.simulate_sampled(loop, paper['T'], paper['case'].X0,
                                 U=paper['W'], params=params, stack=stack)
-    decided = ftc.isolation_decision(paper['cont'],
-                                     paper['case'].sensors)[1]
+    sensors = paper['case'].sensors
+    decided = max(ftc.isolation_decision(r, sensors)[1]
+                  for r in (paper['cont'], resp))
     a = _figures(paper['cont'], paper, decided)
     b = _figures(resp, paper, decided)
     assert a['alarm'] is not None and \
         abs(a['alarm'] - b['alarm']) <= 0.01 + Ts + 1e-9
     assert a['iso_set'] == b['iso_set'] == ['V', 'h']
-    assert abs(a['iso_t'] - b['iso_t']) <= 0.1
+    # The decision within 0.1 s when the same observers fire.  The one
+    # that ignores V and q fires on the h sinusoid only just (its score
+    # for h is 0): at 10 ms it stays quiet, and the bank then waits for
+    # the observer that ignores V and h to have had its response time to
+    # a q ramp before it rules {V, q} out (departure D24's latency).
+    M = sum(o.isolable for o in paper['case'].bank)
+    fired = [tuple(bool(ftc.signal(r, f'iso_fired[{m}]')[-1])
+                   for m in range(M)) for r in (paper['cont'], resp)]
+    wait = max(float(np.max(t)) for t in
+               paper['designs'].thresholds['response_times'].values())
+    tol = 0.1 if fired[0] == fired[1] else wait + 0.1
+    assert abs(a['iso_t'] - b['iso_t']) <= tol, (fired, a['iso_t'],
+                                                 b['iso_t'])
+    assert b['iso_t'] > paper['sc']['faults'][1]['onset']
     for key in ('fault_V', 'fault_h'):
         assert abs(a[key] - b[key]) <= 0.05 * a[key], (key, a[key], b[key])
     for key in ('track_V', 'track_h'):
@@ -90,10 +103,10 @@ def test_run_case_discrete(paper):
     assert results['execution']['mode'] == 'discrete'
     assert results['execution']['sample_time'] == 0.01
     assert results['isolation']['sensors'] == ['V', 'h']
-    # The PI baseline of {V, alpha} is unstable at its rules in its own
-    # continuous law: inherited, listed, not refused.
-    assert any("'pi_observer'" in m and '(0, 3)' in m
-               for m in results['execution']['unstable_rules'])
+    # Rules unstable in a block's own law would be listed here (inherited,
+    # not refused); since {V, alpha}'s PI baseline is designed in scaled
+    # coordinates and verified, no block of the paper's loop has one.
+    assert results['execution']['unstable_rules'] == []
     assert abs(results['detection']['alarm_time'] -
                ftc.alarm_time(paper['cont'])) <= 0.02 + 1e-9
     with pytest.raises(ValueError, match="'execution'"):
