@@ -337,24 +337,36 @@ class LMIProblem:
                 break
             solution, values, status, stime = again
             checks = self.verify(values, tol)
+        self._reject(checks, lambda chk: not chk.ok,
+                     f"the solver reported {status} but the returned values "
+                     f"violate this condition (also with larger strict "
+                     f"margins)")
+        solver_name = solver if isinstance(solver, str) else \
+            getattr(solver, '__name__', str(solver))
+        # Clarabel's own figures (iterations, internal solve time).
+        return self._result(values, gains, info, {
+            k: v for k, v in (solution.info or {}).items()
+            if k.startswith('clarabel_')}, status, solver_name, stime, checks)
+
+    def _reject(self, checks, failed, detail):
+        """Raise `InfeasibleDesignError` for the first check that `failed`."""
         for chk in checks:
-            if not chk.ok:
+            if failed(chk):
                 raise InfeasibleDesignError(
                     self.design, 'verification', chk.condition, chk.rule,
-                    chk.margin, detail=f"the solver reported {status} but "
-                    f"the returned values violate this condition (also "
-                    f"with larger strict margins)")
+                    chk.margin, detail=detail)
+
+    def _result(self, values, gains, info, solver_info, status, solver,
+                stime, checks, **extra_info):
+        """The verified values as a `DesignResult`, with the gains and
+        info of `gains(values)` and `info`."""
         gain_dict, extra = ({}, {}) if gains is None else gains(values)
         result_info = dict(info or {})
         result_info.update(extra)
-        # Clarabel's own figures (iterations, internal solve time).
-        result_info['solver_info'] = {
-            k: v for k, v in (solution.info or {}).items()
-            if k.startswith('clarabel_')}
-        solver_name = solver if isinstance(solver, str) else \
-            getattr(solver, '__name__', str(solver))
-        return DesignResult(self.design, gain_dict, values, status,
-                            solver_name, stime, checks, result_info)
+        result_info['solver_info'] = solver_info
+        result_info.update(extra_info)
+        return DesignResult(self.design, gain_dict, values, status, solver,
+                            stime, checks, result_info)
 
     def solve_equivalent(
             self, other: LMIProblem,
@@ -413,28 +425,21 @@ class LMIProblem:
                           **options)
         values = back(res.variables)
         original = self.verify(values, tol)
-        for chk in original:
-            # Rounding in forming T A T^-1 is the one way the two can
-            # disagree: a margin above the rounding level of this problem's
-            # own matrix says the change of coordinates lost the solution.
-            if not chk.ok and chk.margin > _DECIDED * (chk.scale or 1.0):
-                raise InfeasibleDesignError(
-                    self.design, 'verification', chk.condition, chk.rule,
-                    chk.margin, detail=f"the values solved as "
-                    f"{other.design!r} violate this condition beyond "
-                    f"rounding")
-        gain_dict, extra = ({}, {}) if gains is None else gains(values)
-        result_info = dict(info or {})
-        result_info.update(extra)
-        result_info['solver_info'] = res.info.get('solver_info', {})
-        result_info['preconditioned'] = dict(
-            reason=reason, solved=other.design, original_checks=original)
+        # Rounding in forming T A T^-1 is the one way the two can disagree:
+        # a margin above the rounding level of this problem's own matrix
+        # says the change of coordinates lost the solution.
+        self._reject(original, lambda chk: not chk.ok and chk.margin >
+                     _DECIDED * (chk.scale or 1.0),
+                     f"the values solved as {other.design!r} violate this "
+                     f"condition beyond rounding")
+        pre = dict(reason=reason, solved=other.design,
+                   original_checks=original)
         if transform is not None:
-            result_info['preconditioned']['transform'] = np.asarray(
-                transform, dtype=float)
-        return DesignResult(self.design, gain_dict, values, res.status,
+            pre['transform'] = np.asarray(transform, dtype=float)
+        return self._result(values, gains, info,
+                            res.info.get('solver_info', {}), res.status,
                             res.solver, res.solve_time, res.checks,
-                            result_info)
+                            preconditioned=pre)
 
     def _raise_infeasible(self, status, solver, strict_margin, options,
                           diagnose):
