@@ -41,8 +41,7 @@ from numpy.typing import ArrayLike
 
 from .lmi import LMIProblem, lipschitz_block
 from .models import vertices
-from .result import (Check, DesignResult, InfeasibleDesignError,
-                     SolverLimitError)
+from .result import Check, DesignResult
 
 from .models import Model
 
@@ -87,11 +86,8 @@ def ftc_conditions(model: Model, nominal: DesignResult,
         coordinates the estimator was solved in, ``e_au = diag(s) e_s``
         with ``s = estimator.info['scaling']``, and on its observable
         part when the estimator is reduced), ``kappa_f2``; ``info``:
-        ``varsigma`` and ``delta`` per rule, ``h`` (eq. 104), and
-        ``preconditioned`` where (99) was solved congruent by a Lyapunov
-        matrix of the estimator's error (its Lyapunov matrix is too
-        ill-conditioned for the solver as posed when the estimator's pair
-        is weakly observable); the sub-designs' checks are included.
+        ``varsigma`` and ``delta`` per rule, ``h`` (eq. 104); the
+        sub-designs' checks are included.
 
     Examples
     --------
@@ -175,45 +171,28 @@ def ftc_conditions(model: Model, nominal: DesignResult,
 
     # (99): P_f2, kappa_f2.
     lip = bool(np.any(mu > 0))
-
-    def eq99(name, Ms_, terms_):
-        lp = LMIProblem(name)
-        lp.symmetric('P', N)
-        lp.positive('P_f2 >= I', lambda alg, x: x['P'] - np.eye(N),
-                    strict=False)
-        if lip:
-            lp.scalar('kappa')
-            lp.positive('kappa > 0', lambda alg, x: alg.scale(x['kappa'],
-                                                              np.eye(1)))
-        for i in range(r):
-            lp.negative('eq. (99)', lambda alg, x, i=i: lipschitz_block(
-                alg, x, alg.he(alg.mm(x['P'], Ms_[i])), alg.mm(
-                    x['P'], terms_[i][0]), mu[i] if lip else None,
-                terms_[i][0].shape[1], terms_[i][1]), rule=v.names[i])
-        return lp
-
-    lp = eq99("eq. (99) (estimation part of the FTC Lyapunov function)", Mt,
-              terms)
-    solved = {'M': Mt, 'terms': terms}
-    try:
-        est = lp.solve(solver=solver, **options)
-    except SolverLimitError:
-        raise
-    except InfeasibleDesignError as exc:
-        est = _eq99_congruent(lp, eq99, exc, Mt, terms, _lyapunov_guesses(
-            estimator, Mt), solved, solver, options)
+    lp = LMIProblem("eq. (99) (estimation part of the FTC Lyapunov function)")
+    lp.symmetric('P', N)
+    lp.positive('P_f2 >= I', lambda alg, x: x['P'] - np.eye(N), strict=False)
+    if lip:
+        lp.scalar('kappa')
+        lp.positive('kappa > 0', lambda alg, x: alg.scale(x['kappa'],
+                                                          np.eye(1)))
+    for i in range(r):
+        lp.negative('eq. (99)', lambda alg, x, i=i: lipschitz_block(
+            alg, x, alg.he(alg.mm(x['P'], Mt[i])), alg.mm(
+                x['P'], terms[i][0]), mu[i] if lip else None,
+            terms[i][0].shape[1], terms[i][1]), rule=v.names[i])
+    est = lp.solve(solver=solver, **options)
     P2 = est.variables['P']
     kap = est.variables.get('kappa', 0.0)
-    # delta_i of eq. (100), in the coordinates (99) was solved in: with
-    # z = T e and T'T >= I, ||z|| >= ||e||, so it is a valid delta.
-    Pd = solved.get('P', P2)
     delta = []
     for i in range(r):
-        Mi, (UE, arg) = solved['M'][i], solved['terms'][i]
-        body = Mi.T @ Pd + Pd @ Mi
+        body = Mt[i].T @ P2 + P2 @ Mt[i]
         if lip:
+            UE, arg = terms[i]
             body = body + kap * mu[i] ** 2 * arg.T @ arg + \
-                Pd @ UE @ UE.T @ Pd / kap
+                P2 @ UE @ UE.T @ P2 / kap
         delta.append(float(-np.linalg.eigvalsh(0.5 * (body + body.T))[-1]))
 
     # (102): P_f1 and the largest varsigma, at dhat = -d0 and +d0.
@@ -263,64 +242,4 @@ def ftc_conditions(model: Model, nominal: DesignResult,
         dict(P_f1=P1, P_f2=P2, kappa_f2=kap), est.status,
         est.solver, est.solve_time + trk.solve_time, checks,
         dict(varsigma=varsigma, delta=delta, h=float(h), d0=d0))
-    if 'preconditioned' in est.info:
-        res.info['preconditioned'] = {est.design: est.info['preconditioned']}
     return res.require_ok()
-
-
-
-def _lyapunov_guesses(estimator, Ms):
-    """Lyapunov matrices of the error matrices `Ms` to precondition (99)
-    with: the estimator's own (the coupled form's P, or step 1's P_1,
-    where its size matches) and the mean of the solutions of
-    ``M_i' P + P M_i = -I``."""
-    N = Ms[0].shape[0]
-    out = []
-    for key in ('P', 'step1_P1'):
-        P = estimator.variables.get(key)
-        if P is not None and np.shape(P) == (N, N):
-            out.append(np.asarray(P, dtype=float))
-    if all(np.max(np.linalg.eigvals(m_).real) < 0 for m_ in Ms):
-        out.append(sum(la.solve_continuous_lyapunov(m_.T, -np.eye(N))
-                       for m_ in Ms) / len(Ms))
-    return out
-
-
-def _eq99_congruent(lp, eq99, exc, Mt, terms, guesses, solved, solver,
-                    options):
-    """(99) solved congruent by T (``z = T e``), ``T'T`` a Lyapunov
-    matrix of the error matrices (`_lyapunov_guesses`, the first that
-    solves) scaled to ``T'T >= I``, so that ``P_z >= I`` gives ``P_f2 =
-    T' P_z T >= I``.  A weakly observable estimator's error needs an
-    ill-conditioned P_f2 (1e8 on the winged cone with V and alpha
-    faulty), which the solver cannot resolve as posed.  Fills `solved`
-    with the solved coordinates' matrices and P."""
-    status = []
-    for P0 in guesses:
-        P0 = 0.5 * (P0 + P0.T)
-        low = np.linalg.eigvalsh(P0)[0]
-        if not (np.all(np.isfinite(P0)) and low > 0):
-            continue
-        T = la.cholesky(P0 / low)
-        Ti = np.linalg.inv(T)
-        Mz = [T @ m_ @ Ti for m_ in Mt]
-        tz = [(T @ UE, arg @ Ti) for UE, arg in terms]
-        lpz = eq99(f"{lp.design} (Lyapunov coordinates)", Mz, tz)
-        seen = {}
-
-        def back(x):
-            seen['P'] = x['P']
-            return dict(x, P=T.T @ x['P'] @ T)
-        try:
-            res = lp.solve_equivalent(lpz, back, str(exc), solver,
-                                      transform=T, **options)
-        except InfeasibleDesignError as again:
-            status.append(again.status)
-            continue
-        solved.update(M=Mz, terms=tz, P=seen['P'])
-        return res
-    if status:
-        exc.args = (f"{exc}; also infeasible congruent by the error's "
-                    f"Lyapunov matrices (solver status: "
-                    f"{', '.join(status)})",)
-    raise exc from None

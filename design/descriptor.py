@@ -234,17 +234,12 @@ def _reduction(pairs, coupling_tol, tol=1e-9):
     """Observable-part projection of augmented pairs (identity if none).
 
     Returns (T_o, T_u, modes): rows of T_o span the complement of the
-    union of the pairs' unobservable subspaces (columns of T_u).  A pair
-    is reduced only if it also has an unobservable subspace balanced
-    (`observability` with ``balance``): in badly chosen units a weakly
-    observable mode falls under the tolerance, and the reduction would
-    leave an observable mode unestimated.
+    union of the pairs' unobservable subspaces (columns of T_u).
     """
     bases, modes = [], []
     for _, A, C in pairs:
         info = observability(A, C, tol)
-        if info['unobservable'].size and observability(
-                A, C, tol, balance=True)['unobservable'].size:
+        if info['unobservable'].size:
             bases.append(info['unobservable'])
             modes += list(info['modes'])
     N = pairs[0][1].shape[0]

@@ -8,13 +8,6 @@ returned values and raises `InfeasibleDesignError` unless the solver
 reported success and every check passes.  When the solver reports
 infeasibility and the conditions are tagged by rule, each rule's conditions
 are solved alone to name the rule that fails.
-
-`observer_lmi` builds the observer-gain problem the observer designs share.
-With ``precondition=True`` a failed solve is tried once more in the
-coordinates of a Riccati observer (`_whitening`), where the Lyapunov matrix
-of a weakly observable pair is not ill-conditioned; the values are mapped
-back (`LMIProblem.solve_equivalent`: checked where they were solved, and
-in the original coordinates up to rounding).
 """
 
 from __future__ import annotations
@@ -25,7 +18,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 import picos
-import scipy.linalg as la
 
 from .algebra import NUMPY_ALGEBRA, PICOS_ALGEBRA
 from ._options import number, solve_options
@@ -45,11 +37,6 @@ ObserverCase = tuple[str, int, NDArray[np.float64], NDArray[np.float64]]
 LipschitzMap = tuple[NDArray[np.float64], 'NDArray[np.float64] | None']
 
 __all__ = ['LMIProblem', 'lipschitz_block', 'observer_lmi']
-
-
-#: Relative margin (margin over the matrix's size) above which a failed
-#: check is decided, not rounding (`LMIProblem.solve_equivalent`).
-_DECIDED = 1e-12
 
 
 class _Condition:
@@ -337,109 +324,24 @@ class LMIProblem:
                 break
             solution, values, status, stime = again
             checks = self.verify(values, tol)
-        self._reject(checks, lambda chk: not chk.ok,
-                     f"the solver reported {status} but the returned values "
-                     f"violate this condition (also with larger strict "
-                     f"margins)")
-        solver_name = solver if isinstance(solver, str) else \
-            getattr(solver, '__name__', str(solver))
-        # Clarabel's own figures (iterations, internal solve time).
-        return self._result(values, gains, info, {
-            k: v for k, v in (solution.info or {}).items()
-            if k.startswith('clarabel_')}, status, solver_name, stime, checks)
-
-    def _reject(self, checks, failed, detail):
-        """Raise `InfeasibleDesignError` for the first check that `failed`."""
         for chk in checks:
-            if failed(chk):
+            if not chk.ok:
                 raise InfeasibleDesignError(
                     self.design, 'verification', chk.condition, chk.rule,
-                    chk.margin, detail=detail)
-
-    def _result(self, values, gains, info, solver_info, status, solver,
-                stime, checks, **extra_info):
-        """The verified values as a `DesignResult`, with the gains and
-        info of `gains(values)` and `info`."""
+                    chk.margin, detail=f"the solver reported {status} but "
+                    f"the returned values violate this condition (also "
+                    f"with larger strict margins)")
         gain_dict, extra = ({}, {}) if gains is None else gains(values)
         result_info = dict(info or {})
         result_info.update(extra)
-        result_info['solver_info'] = solver_info
-        result_info.update(extra_info)
-        return DesignResult(self.design, gain_dict, values, status, solver,
-                            stime, checks, result_info)
-
-    def solve_equivalent(
-            self, other: LMIProblem,
-            back: Callable[[dict[str, Any]], dict[str, Any]], reason: str,
-            solver: str | type[picos.solvers.Solver] = 'clarabel',
-            strict_margin: float = 1e-07, tol: float = 1e-07,
-            gains: Recover | None = None,
-            info: Mapping[str, Any] | None = None,
-            transform: ArrayLike | None = None,
-            **options: Any) -> DesignResult:
-        """Solve `other`, this problem in other coordinates, and return
-        this problem's result at ``back(values)``.
-
-        For a problem whose solution is too ill-conditioned for the solver
-        as posed but not after a change of coordinates ``z = T e`` (a
-        congruence of every condition).  `back` maps `other`'s decision
-        values to this problem's.  The checks are `other`'s, evaluated
-        with numpy where the solution is well-conditioned: evaluated in
-        this problem's coordinates, a margin can sit below the rounding
-        error of the matrix it is the eigenvalue of (relative margins of
-        1e-16 on the winged cone), and decide nothing.  This problem's own
-        checks at the mapped values are kept in ``info['preconditioned']``
-        (``original_checks``) with `reason` (why it was not solved
-        directly), the name of `other` and `transform`; one that fails
-        by more than 1e-12 of its matrix's size, far above rounding,
-        rejects the result.
-
-        Parameters
-        ----------
-        other : LMIProblem
-            The same conditions in other coordinates.
-        back : callable
-            ``back(values of other) -> values of this problem``.
-        reason : str
-            Why this problem is not solved directly (the error it raised).
-        solver, strict_margin, tol, gains, info
-            As in `solve` (`gains` and `info` for this problem's result).
-        transform : array_like, optional
-            The change of coordinates, kept in the result's info.
-        **options
-            PICOS options, as in `solve`.
-
-        Returns
-        -------
-        DesignResult
-            This problem's, with `other`'s status, time and checks.
-
-        Raises
-        ------
-        InfeasibleDesignError
-            When `other` is infeasible or fails its checks, or a check of
-            this problem fails beyond rounding.
-        """
-        options.pop('diagnose', None)
-        res = other.solve(solver, strict_margin, tol, diagnose=False,
-                          **options)
-        values = back(res.variables)
-        original = self.verify(values, tol)
-        # Rounding in forming T A T^-1 is the one way the two can disagree:
-        # a margin above the rounding level of this problem's own matrix
-        # says the change of coordinates lost the solution.
-        self._reject(original, lambda chk: not chk.ok and chk.margin >
-                     _DECIDED * (chk.scale or 1.0),
-                     f"the values solved as {other.design!r} violate this "
-                     f"condition beyond rounding")
-        pre = dict(reason=reason, solved=other.design,
-                   original_checks=original)
-        if transform is not None:
-            pre['transform'] = np.asarray(transform, dtype=float)
-        return self._result(values, gains, info,
-                            res.info.get('solver_info', {}), res.status,
-                            res.solver, res.solve_time, res.checks,
-                            preconditioned=pre)
+        # Clarabel's own figures (iterations, internal solve time).
+        result_info['solver_info'] = {
+            k: v for k, v in (solution.info or {}).items()
+            if k.startswith('clarabel_')}
+        solver_name = solver if isinstance(solver, str) else \
+            getattr(solver, '__name__', str(solver))
+        return DesignResult(self.design, gain_dict, values, status,
+                            solver_name, stime, checks, result_info)
 
     def _raise_infeasible(self, status, solver, strict_margin, options,
                           diagnose):
@@ -474,8 +376,7 @@ def observer_lmi(
         bound_P: bool = False, max_rate: float | None = None,
         maps: Sequence[LipschitzMap] | None = None,
         disturbance: tuple[ArrayLike, ArrayLike] | None = None,
-        attenuation_weight: float = 1.0,
-        precondition: bool = False) -> LMIProblem:
+        attenuation_weight: float = 1.0) -> LMIProblem:
     """The observer-gain problem shared by the observer designs.
 
     Find ``P >= I`` and gains ``Y_j`` such that, for every case
@@ -526,23 +427,6 @@ def observer_lmi(
         ``dV/dt <= g |d|^2 - |z|^2``.
     attenuation_weight : float, optional
         Weight of g against the gain bound rho (and pbar).
-    precondition : bool, optional
-        When the solve fails (any status but a time or iteration limit),
-        solve the same conditions once more in the coordinates ``z = T e``
-        of a Riccati observer (`_whitening`), with the bounded-real block's
-        input and output scaled to unit norm there, and map the values
-        back.  A weakly observable pair needs a Lyapunov matrix whose
-        condition number is about the square of the pair's relative
-        observability margin (1e7 on the winged cone once V and alpha are
-        faulty); the interior-point solver cannot resolve it, and reports
-        the problem infeasible.  The conditions in ``z`` are congruent to
-        the original ones, and the map back (the congruence, the d block's
-        scaling and ``P >= I`` restored by a factor >= 1) keeps every one:
-        the returned point meets the problem as posed, verified as in
-        `LMIProblem.solve_equivalent`.  Only the objective is measured in
-        ``z`` (``rho`` and ``pbar`` are then the bounds the returned values
-        attain).  ``info['preconditioned']`` records why the direct solve
-        failed.
 
     Returns
     -------
@@ -569,14 +453,7 @@ def observer_lmi(
                          f"got {max_rate!r}")
     mu = np.asarray(mu, dtype=float)
     lip = bool(np.any(mu > 0))
-    if precondition:
-        lp = _ObserverProblem(title, dict(
-            cases=list(cases), G=np.asarray(G, dtype=float), decay=decay,
-            mu=mu, gains=gains, ngains=ngains, bound_P=bound_P,
-            max_rate=max_rate, maps=None if maps is None else list(maps),
-            disturbance=disturbance, attenuation_weight=attenuation_weight))
-    else:
-        lp = LMIProblem(title)
+    lp = LMIProblem(title)
     lp.symmetric('P', k)
     lp.scalar('rho')
     for j in range(ngains):
@@ -641,134 +518,3 @@ def observer_lmi(
         return val
     lp.minimize(objective)
     return lp
-
-
-def _whitening(cases: Sequence[ObserverCase],
-               decay: float) -> NDArray[np.float64] | None:
-    """``T`` with ``z = T e``: coordinates where a Lyapunov matrix of the
-    cases' observers is about the identity (None where there is none).
-
-    Each case's Riccati observer of ``(A + decay I, C)`` (Q = I, R = I)
-    has the error covariance X with ``(A + decay I - X C' C) X + X (...)'
-    = -(I + X C' C X)``, so ``X^-1`` is a Lyapunov matrix of that case
-    with decay rate ``decay``.  ``T' T`` is their mean, normalised to
-    ``T' T >= I`` (so that ``P_z >= I`` gives ``P >= I``).  The Riccati
-    equation needs no LMI solver, so it does not share the solver's
-    trouble with an ill-conditioned P.
-    """
-    Ps = []
-    for _, _, A, C in cases:
-        k = A.shape[0]
-        try:
-            X = la.solve_continuous_are((A + decay * np.eye(k)).T, C.T,
-                                        np.eye(k), np.eye(C.shape[0]))
-            Ps.append(np.linalg.inv(0.5 * (X + X.T)))
-        except (np.linalg.LinAlgError, ValueError):
-            return None
-    P0 = sum(Ps) / len(Ps)
-    P0 = 0.5 * (P0 + P0.T)
-    low = np.linalg.eigvalsh(P0)[0]
-    if not (np.all(np.isfinite(P0)) and low > 0):
-        return None
-    return la.cholesky(P0 / low)
-
-
-class _ObserverProblem(LMIProblem):
-    """An `observer_lmi` problem whose failed solve is tried once more in
-    the coordinates of `_whitening` (``precondition=True``)."""
-
-    def __init__(self, design: str, spec: dict[str, Any]) -> None:
-        super().__init__(design)
-        self._spec = spec
-
-    def solve(self, solver: str | type[picos.solvers.Solver] = 'clarabel',
-              strict_margin: float = 1e-07, tol: float = 1e-07,
-              diagnose: bool = True, gains: Recover | None = None,
-              info: Mapping[str, Any] | None = None,
-              **options: Any) -> DesignResult:
-        try:
-            return super().solve(solver, strict_margin, tol, diagnose, gains,
-                                 info, **options)
-        except SolverLimitError:
-            raise
-        except InfeasibleDesignError as exc:
-            T = _whitening(self._spec['cases'], self._spec['decay'])
-            if T is None:
-                raise
-            try:
-                return self._solve_in(T, exc, solver, strict_margin, tol,
-                                      gains, info, options)
-            except InfeasibleDesignError as again:
-                exc.args = (f"{exc}; also infeasible in the coordinates of "
-                            f"a Riccati observer (solver status: "
-                            f"{again.status})",)
-                raise exc from None
-
-    def _solve_in(self, T, exc, solver, strict_margin, tol, gains, info,
-                  options):
-        """Solve in ``z = T e``, map back, verify in the original
-        coordinates (see `observer_lmi`'s `precondition`)."""
-        sp = self._spec
-        Ti = np.linalg.inv(T)
-        cases = [(lab, j, T @ A @ Ti, C @ Ti) for lab, j, A, C in sp['cases']]
-        maps = sp['maps'] or [(sp['G'], None)] * len(cases)
-        # ||arg e|| = ||arg T^-1 z||; without arg, ||e|| = ||T^-1 z||.
-        maps = [(T @ GE, Ti if arg is None else np.asarray(arg) @ Ti)
-                for GE, arg in maps]
-        b = c = 1.0
-        dist = None
-        if sp['disturbance'] is not None:
-            Bd, Cz = (np.atleast_2d(np.asarray(a, dtype=float))
-                      for a in sp['disturbance'])
-            Bz, Cq = T @ Bd, Cz @ Ti
-            b = float(np.linalg.norm(Bz, 2)) or 1.0
-            c = float(np.linalg.norm(Cq, 2)) or 1.0
-            dist = (Bz / b, Cq / c)
-        lpz = observer_lmi(
-            f"{self.design} (Riccati coordinates)", cases, T @ sp['G'],
-            sp['decay'], sp['mu'], sp['gains'], sp['ngains'],
-            bound_P=sp['bound_P'], max_rate=sp['max_rate'], maps=maps,
-            disturbance=dist, attenuation_weight=sp['attenuation_weight'])
-        names = [f"{sp['gains']}{j}" for j in range(sp['ngains'])]
-
-        def back(x):
-            # Undo the unit-norm d block (factor c^2, g by b^2 c^2) and the
-            # congruence by T.
-            f = c ** 2
-            values = dict(x)
-            P = f * (T.T @ x['P'] @ T)
-            values['P'] = 0.5 * (P + P.T)
-            for name in names:
-                values[name] = f * (T.T @ x[name])
-            if 'kappa' in x:
-                values['kappa'] = f * x['kappa']
-            if 'g' in x:
-                values['g'] = f * b ** 2 * x['g']
-            # (s P, s Y, s kappa, s g) meets every condition for s >= 1
-            # (the one term not scaled, C_z' C_z, is positive semidefinite):
-            # restore P >= I.
-            s = max(1.0, 1.0 / float(np.linalg.eigvalsh(values['P'])[0]))
-            for name in ['P', 'kappa', 'g'] + names:
-                if name in values:
-                    values[name] = s * values[name]
-            values['rho'] = max(float(np.linalg.norm(values[n], 2))
-                                for n in names)
-            if sp['bound_P']:
-                values['pbar'] = float(np.linalg.eigvalsh(values['P'])[-1])
-            return values
-        return self.solve_equivalent(lpz, back, str(exc), solver,
-                                     strict_margin, tol, gains, info,
-                                     transform=T, **options)
-
-
-def _preconditioned_steps(*results: DesignResult,
-                          tag: str | None = None) -> dict[str, Any]:
-    """``{step's design: its info['preconditioned']}`` over the results
-    (the LMI steps of one design) that were solved in other coordinates
-    (`LMIProblem.solve_equivalent`); `tag` prefixes the keys."""
-    out = {}
-    for res in results:
-        pre = res.info.get('preconditioned')
-        if pre is not None and 'reason' in pre:
-            out[f"{tag}: {res.design}" if tag else res.design] = pre
-    return out

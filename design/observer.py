@@ -61,43 +61,8 @@ def _scales(scale, size, argname):
     return s
 
 
-def _balanced(A, C):
-    """``(D^-1 A D, S C D)`` and D: the state scaled by the diagonal D
-    that balances ``[[A, 0], [C, 0]]`` (LAPACK's gebal, powers of 2, so
-    the similarity is exact) and every output row of C scaled to unit
-    norm.  Both scalings keep every mode and whether it is observable,
-    and balancing removes the units: scaling the states or outputs of
-    (A, C) first gives about the same balanced pair.
-
-    Balancing cannot scale a state that drives others but is driven by
-    none (a zero off-diagonal row of A: an integrator, a constant fault):
-    its column alone carries its units.  Its column of ``[A; C]`` is
-    scaled to the largest column of the others.
-    """
-    n, p = A.shape[0], C.shape[0]
-    M = np.block([[A, np.zeros((n, p))], [C, np.zeros((p, p))]])
-    # Entries at the rounding level of M (a projection's leftovers) must
-    # not set a scale: balancing would blow them up to the size of the rest.
-    M = np.where(np.abs(M) > 1e-12 * np.abs(M).max(), M, 0.0)
-    _, (scale, _) = la.matrix_balance(M, permute=False, separate=True)
-    d = scale[:n].copy()
-    off = M[:, :n] * (1.0 / np.concatenate([d, np.ones(p)]))[:, None] * \
-        d[None, :]
-    off[np.arange(n), np.arange(n)] = 0.0
-    col = np.linalg.norm(off, axis=0)
-    free = (np.linalg.norm(off[:n], axis=1) == 0) & (col > 0)
-    if np.any(free) and not np.all(free | (col == 0)):
-        top = col[~free].max()
-        d[free] *= 2.0 ** np.round(np.log2(top / col[free]))
-    Ab = A * (1.0 / d)[:, None] * d[None, :]
-    Cb = C * d[None, :]
-    rows = np.linalg.norm(Cb, axis=1)
-    Cb = Cb / np.where(rows > 0, rows, 1.0)[:, None]
-    return Ab, Cb, d
-
-
-def observability(A: ArrayLike, C: ArrayLike, tol: float = 1e-09,
-                  balance: bool = False) -> dict[str, Any]:
+def observability(A: ArrayLike, C: ArrayLike,
+                  tol: float = 1e-09) -> dict[str, Any]:
     """Observability and detectability of (A, C) by the PBH test.
 
     Parameters
@@ -106,14 +71,6 @@ def observability(A: ArrayLike, C: ArrayLike, tol: float = 1e-09,
     C : array_like, shape (p, n)
     tol : float, optional
         Relative singular-value tolerance of the rank decisions.
-    balance : bool, optional
-        Decide on the balanced pair (`_balanced`: the states scaled by the
-        powers of 2 that balance ``[[A, 0], [C, 0]]``, the outputs to unit
-        rows), so that the verdicts do not depend on the units.  Relative
-        to the largest singular value, a mode of the winged cone is
-        observable at 3e-4 balanced or scaled, but at 5e-10 in m/s, m and
-        rad, under the tolerance.  The basis is returned in the
-        coordinates of (A, C).
 
     Returns
     -------
@@ -134,17 +91,12 @@ def observability(A: ArrayLike, C: ArrayLike, tol: float = 1e-09,
     A = np.atleast_2d(np.asarray(A, dtype=float))
     C = np.atleast_2d(np.asarray(C, dtype=float))
     n = A.shape[0]
-    d = None
-    if balance and A.size and C.size:
-        A, C, d = _balanced(A, C)
     O = np.vstack([C @ np.linalg.matrix_power(A, k) for k in range(n)])
     sv = la.svdvals(O) if O.size else np.zeros(n)
     top = sv[0] if sv.size and sv[0] > 0 else 1.0
     rank = int(np.sum(sv > tol * top))
     _, _, Vt = la.svd(O) if O.size else (None, None, np.eye(n))
     basis = Vt[rank:].T
-    if d is not None and basis.size:
-        basis = la.orth(d[:, None] * basis)     # x = D xb
     modes = []
     for lam in np.linalg.eigvals(A):
         pbh = np.vstack([lam * np.eye(n) - A, C.astype(complex)])
@@ -174,8 +126,7 @@ def check_decay(pairs: Sequence[tuple[str, ArrayLike, ArrayLike]],
     design : str
         Name used in the message.
     tol : float, optional
-        Relative tolerance of the PBH test (see `observability`), on the
-        balanced pairs: the verdict does not depend on the units.
+        Relative tolerance of the PBH test (see `observability`).
 
     Raises
     ------
@@ -193,7 +144,7 @@ unobservable mode -0.05, so no gain gives a decay rate above 0.05; 'decay' \
 = 0.1 is out of reach
     """
     for label, A, C in pairs:
-        info = observability(A, C, tol, balance=True)
+        info = observability(A, C, tol)
         for lam in info['modes']:
             limit = -float(np.real(lam))
             if limit <= 0:

@@ -18,7 +18,7 @@ import scipy.linalg as la
 
 from ._options import number
 from .descriptor import _setup, _reduction, _tagged, _zero_fault_rows
-from .lmi import observer_lmi, _preconditioned_steps
+from .lmi import observer_lmi
 from .models import Model
 from .observer import check_decay
 from .result import Check, DesignResult
@@ -69,10 +69,7 @@ state_scale, standby, solver
     -------
     DesignResult
         ``gains``: ``M``, ``N``, ``R`` and ``GammaI`` (per rule), ``M_s``,
-        ``N_s``, ``U``, ``V``, ``C_au``; ``info['preconditioned']``: the
-        LMIs solved in a Riccati observer's coordinates because the
-        solver could not resolve them as posed (`design.observer_lmi`'s
-        ``precondition``), with why.
+        ``N_s``, ``U``, ``V``, ``C_au``.
 
     Examples
     --------
@@ -124,10 +121,8 @@ state_scale, standby, solver
         disturbance=None if weight is None else (
             To @ np.vstack([np.zeros((N, q)), np.eye(q)]),
             np.hstack([np.zeros((q, N)), np.eye(q)]) @ To.T),
-        attenuation_weight=1.0 if weight is None else weight,
-        precondition=True)
+        attenuation_weight=1.0 if weight is None else weight)
     res = lp.solve(solver=solver, **options)
-    res.info['preconditioned'] = _preconditioned_steps(res)
     if weight is not None:
         res.info['attenuation'] = float(np.sqrt(max(res.variables['g'],
                                                     0.0)))
@@ -183,8 +178,8 @@ def _pi_standby(res, pairs, Ubar, Cbar, Syi, UA, V, base, acts, alpha,
          for i, (lab, A, _) in enumerate(pairs0)], To @ Ubar, alpha,
         [mu[i] for i in range(r) for _ in acts], 'Y', r,
         maps=[base.lipschitz_terms(i, To @ Ubar @ scl.Sxi, scl.Sx @ np.eye(
-            n, Cbar.shape[1]) @ To.T) for i in range(r) for _ in acts],
-        precondition=True).solve(solver=solver, **options)
+            n, Cbar.shape[1]) @ To.T) for i in range(r) for _ in acts]).solve(
+            solver=solver, **options)
     Pi = np.linalg.inv(sb.variables['P'])
     Lbar = [To.T @ Pi @ sb.variables[f"Y{i}"] @ Sfi for i in range(r)]
     R0 = [lb[:N] for lb in Lbar]
@@ -201,6 +196,4 @@ def _pi_standby(res, pairs, Ubar, Cbar, Syi, UA, V, base, acts, alpha,
         GammaI=[lb[N:, :p] for lb in Lbar],
         GammaF=[lb[N:, p:] for lb in Lbar])
     res.info['standby'] = dict(steps=[sb.to_dict()])
-    res.info['preconditioned'].update(
-        _preconditioned_steps(sb, tag='standby'))
     return _tagged(checks, 'standby')

@@ -41,12 +41,6 @@ the scale.  The full condition is then checked with numpy at every vertex.
 Where a faulty sensor hides the disturbance from the law (``C_au U D``
 rank deficient) the block-diagonal P_e has no solution; ``form='coupled'``
 solves the same law with a coupled Lyapunov function (departure D32).
-
-A weakly observable pair (the winged cone once V and alpha are faulty)
-needs Lyapunov matrices too ill-conditioned for the solver as posed: a
-step that fails is solved once more in the coordinates of a Riccati
-observer (step 1, stage 1; `design.observer_lmi`'s ``precondition``) or,
-with stage 1's P fixed, congruent by it (stage 2), and checked there.
 """
 
 from __future__ import annotations
@@ -56,17 +50,15 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-import scipy.linalg as la
 
 from .algebra import NUMPY_ALGEBRA
 from ._options import number
 from .descriptor import _setup, _reduction, _tagged, _zero_fault_rows
-from .lmi import (LMIProblem, lipschitz_block, observer_lmi,
-                  _preconditioned_steps)
+from .lmi import LMIProblem, lipschitz_block, observer_lmi
 from .models import Model
 from .observer import check_decay
 from .result import (Check, DesignResult, InfeasibleDesignError,
-                     SolverLimitError, StructuralInfeasibilityError)
+                     StructuralInfeasibilityError)
 
 __all__ = ['augmented_observer']
 
@@ -179,11 +171,8 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
         ``R``, ``Gamma2``); ``variables``: ``P1``, ``P2``,
         ``S2 = tau I`` (and ``kappa``) of step 2; ``info``: ``sigma``
         (``lambda_min(-Xi)`` per rule and vertex), ``eta2``, ``bound``
-        (eq. 89), ``steps``, ``preconditioned`` (the LMI steps the solver
-        could not resolve as posed, solved in better coordinates: step
-        name -> why, the transform and the step's own checks; departure
-        D32).  Step 2 maximises tau in ``Xi <= -tau I`` with ``S2 = tau
-        I``, so the margin and the bound improve together.
+        (eq. 89), ``steps``.  Step 2 maximises tau in ``Xi <= -tau I`` with
+        ``S2 = tau I``, so the margin and the bound improve together.
 
     Examples
     --------
@@ -321,9 +310,6 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
             Gamma2=G0)
         res.info['standby'] = dict(sigma=sigma0, steps=sb.info['steps'] + [
             sb.to_dict()])
-        res.info['preconditioned'].update(
-            (f"standby: {k}", v)
-            for k, v in sb.info['preconditioned'].items())
         checks += _tagged(sb.checks, 'standby')
     res.checks = checks
     scl.physical(res.gains)
@@ -450,7 +436,7 @@ def _diagonal_design(titles, cases, C_full, To, U, UD, Cau, Syi, UA, UAs,
     step1 = observer_lmi(
         titles[0], [(lab, i, A, C_full @ To.T) for lab, i, A in cases],
         To @ U, alpha, [mu[i] for _, i, _ in cases], 'Z', r,
-        maps=terms1, precondition=True).solve(solver=solver, **options)
+        maps=terms1).solve(solver=solver, **options)
     P1i = np.linalg.inv(step1.variables['P'])
     # No gain into the unobservable subspace: R = T_o' R~.
     R = [To.T @ P1i @ step1.variables[f"Z{i}"] for i in range(r)]
@@ -463,7 +449,6 @@ def _diagonal_design(titles, cases, C_full, To, U, UD, Cau, Syi, UA, UAs,
     res.require_ok()
     q = UD.shape[1]
     res.info['steps'] = [step1.to_dict()]
-    res.info['preconditioned'] = _preconditioned_steps(step1, res)
     return (res, R, res.variables['L'] @ Syi,
             _sigma(xi, res.variables, r, acts, rhos, base.names),
             dict(P2=np.eye(q), S2=res.variables['tau'] * np.eye(q),
@@ -519,9 +504,7 @@ def _coupled_step(title, label, cases, C_R, S, UD, Cz, nrules, alpha, mu,
     d-dot to the fault-estimate error ``Cz e`` minimised with the gains'
     norm).  Stage 2 keeps its P and finds the gains of the PD structure
     nearest stage 1's with ``He(P (Abar_i - Lbar_i Cbar)) + 2 alpha P < 0``
-    and ``||Gamma_2|| <= bound`` (where the solver fails on that P, the
-    same conditions congruent by ``P = T'T``: `_stage2_congruent`).
-    Returns stage 2's result, ``R_i``,
+    and ``||Gamma_2|| <= bound``.  Returns stage 2's result, ``R_i``,
     ``Gamma_2`` and the condition ``xi(alg, x, c, decay)``.
     """
     No, q = UD.shape
@@ -539,11 +522,20 @@ def _coupled_step(title, label, cases, C_R, S, UD, Cz, nrules, alpha, mu,
         f"{title}, stage 1 (free gains)", [
             (lab, j, Ab, Cbar) for (lab, j, _), Ab in zip(cases, Abar)],
         maps[0][0], alpha, mu, 'Y', nrules, max_rate=max_rate,
-        maps=maps, disturbance=brl, precondition=True).solve(
-            solver=solver, **options)
+        maps=maps, disturbance=brl).solve(solver=solver, **options)
     P = first.variables['P']
     Pinv = np.linalg.inv(P)
     free = [Pinv @ first.variables[f"Y{j}"] for j in range(nrules)]
+
+    lp = LMIProblem(f"{title}, stage 2 (common Gamma_2, P fixed)")
+    lp.scalar('t')
+    lp.matrix('Gamma', (q, p))
+    for j in range(nrules):
+        lp.matrix(f"R{j}", (No, pr))
+    if lip:
+        lp.scalar('kappa')
+        lp.positive('kappa > 0', lambda alg, x: alg.scale(x['kappa'],
+                                                          np.eye(1)))
 
     def gain(alg, x, j):
         return alg.block([[x[f"R{j}"]], [alg.mm(x['Gamma'], S)]])
@@ -555,92 +547,30 @@ def _coupled_step(title, label, cases, C_R, S, UD, Cz, nrules, alpha, mu,
         return lipschitz_block(alg, x, body, P @ GE, mu[c] if lip else None,
                                GE.shape[1], arg)
 
-    def stage2(name, cond):
-        lp = LMIProblem(name)
-        lp.scalar('t')
-        lp.matrix('Gamma', (q, p))
-        for j in range(nrules):
-            lp.matrix(f"R{j}", (No, pr))
-        if lip:
-            lp.scalar('kappa')
-            lp.positive('kappa > 0', lambda alg, x: alg.scale(x['kappa'],
-                                                              np.eye(1)))
-        for c, (lab, _, _) in enumerate(cases):
-            lp.negative(label, lambda alg, x, c=c: cond(alg, x, c, alpha),
-                        rule=lab)
-        for j in range(nrules):
-            lp.positive(f"||[R'_{j}; Gamma_2 S] - stage 1's gain|| <= t",
-                        lambda alg, x, j=j: alg.block([
-                            [alg.scale(x['t'], np.eye(pr)),
-                             (gain(alg, x, j) - free[j]).T],
-                            [gain(alg, x, j) - free[j],
-                             alg.scale(x['t'], np.eye(No + q))]]),
-                        strict=False)
-        lp.positive(f"||Gamma_2|| <= {gamma_bound:g}",
-                    lambda alg, x: alg.block([
-                        [gamma_bound * np.eye(p), x['Gamma'].T],
-                        [x['Gamma'], gamma_bound * np.eye(q)]]), strict=False)
-        lp.minimize(lambda alg, x: x['t'])
-        return lp
-
-    lp = stage2(f"{title}, stage 2 (common Gamma_2, P fixed)", xi)
-    try:
-        res = lp.solve(solver=solver, **options)
-    except SolverLimitError:
-        raise
-    except InfeasibleDesignError as exc:
-        # Stage 1's P may be too ill-conditioned for the solver (a weakly
-        # observable pair, see observer_lmi's precondition): the same
-        # conditions congruent by T^-1, P = T'T, have P = I.
-        res = _stage2_congruent(lp, stage2, exc, P, Abar, Cbar, maps, mu,
-                                lip, cases, gain, solver, options)
+    for c, (lab, _, _) in enumerate(cases):
+        lp.negative(label, lambda alg, x, c=c: xi(alg, x, c, alpha), rule=lab)
+    for j in range(nrules):
+        lp.positive(f"||[R'_{j}; Gamma_2 S] - stage 1's gain|| <= t",
+                    lambda alg, x, j=j: alg.block([
+                        [alg.scale(x['t'], np.eye(pr)),
+                         (gain(alg, x, j) - free[j]).T],
+                        [gain(alg, x, j) - free[j],
+                         alg.scale(x['t'], np.eye(No + q))]]), strict=False)
+    lp.positive(f"||Gamma_2|| <= {gamma_bound:g}", lambda alg, x: alg.block([
+        [gamma_bound * np.eye(p), x['Gamma'].T],
+        [x['Gamma'], gamma_bound * np.eye(q)]]), strict=False)
+    lp.minimize(lambda alg, x: x['t'])
+    res = lp.solve(solver=solver, **options)
     x = res.variables
     x['P'] = P
     Gamma2 = x['Gamma']
     R = [x[f"R{j}"] - UD @ Gamma2 @ S for j in range(nrules)]
     res.checks = first.checks + res.checks
     res.info['steps'] = [first.to_dict()]
-    res.info['preconditioned'] = _preconditioned_steps(first, res)
     # Stage 1's L2 bound (stage 2 moves the gains by t).
     res.info['attenuation'] = float(np.sqrt(max(first.variables['g'], 0.0)))
     res.info['gain_change'] = float(x['t'])
     return res, R, Gamma2, xi
-
-
-def _stage2_congruent(lp, stage2, exc, P, Abar, Cbar, maps, mu, lip, cases,
-                      gain, solver, options):
-    """Stage 2 of `_coupled_step` solved in ``z = T e`` with ``P = T'T``.
-
-    The condition ``He(P (Abar - K Cbar)) + 2 alpha P`` (with its Lipschitz
-    block) is congruent by ``diag(T^-1, I)`` to ``He(T Abar T^-1 - T K
-    Cbar T^-1) + 2 alpha I``: the same decision variables, objective and
-    feasible set, without stage 1's ill-conditioned P in the data.  The
-    values are verified against `lp`, the condition as posed.
-    """
-    try:
-        T = la.cholesky(P)
-    except np.linalg.LinAlgError:
-        raise exc from None
-    Ti = np.linalg.inv(T)
-    Az = [T @ Ab @ Ti for Ab in Abar]
-    Cz = Cbar @ Ti
-    mz = [(T @ GE, Ti if arg is None else arg @ Ti) for GE, arg in maps]
-
-    def xi_z(alg, x, c, decay):
-        body = alg.he(Az[c] - alg.mm(T, gain(alg, x, cases[c][1]), Cz)) \
-            + 2 * decay * np.eye(len(T))
-        GE, arg = mz[c]
-        return lipschitz_block(alg, x, body, GE, mu[c] if lip else None,
-                               GE.shape[1], arg)
-
-    lpz = stage2(f"{lp.design} (P = I coordinates)", xi_z)
-    try:
-        return lp.solve_equivalent(lpz, dict, str(exc), solver,
-                                   transform=T, **options)
-    except InfeasibleDesignError as again:
-        exc.args = (f"{exc}; also infeasible with P = I by congruence "
-                    f"(solver status: {again.status})",)
-        raise exc from None
 
 
 def _error_matrix(A, R, C_R, C_G, UD, Gamma2):

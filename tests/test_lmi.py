@@ -1,7 +1,6 @@
-"""The LMI building blocks (`design.lipschitz_block`, `design.observer_lmi`):
-a structured Lipschitz term keeps its bound in any state units, checked by
-a sampled S-procedure independent of the block's algebra; a weakly
-observable pair is solved in the coordinates of a Riccati observer."""
+"""The LMI building blocks (`design.lipschitz_block`): a structured
+Lipschitz term keeps its bound in any state units, checked by a sampled
+S-procedure independent of the block's algebra."""
 
 import numpy as np
 import pytest
@@ -52,28 +51,3 @@ def test_structured_lipschitz_bound_survives_state_scaling():
             dV = 2 * e @ P @ Acl @ e + 2 * e @ P @ (np.linalg.inv(S) @ E
                                                     )[:, 0] * phi
             assert dV < 0
-
-
-def test_a_weakly_observable_pair_is_solved_in_riccati_coordinates():
-    # dx1 = 0, dx2 = eps x1 - x2, y = x2: observable for any eps != 0, but
-    # with A - L C = [[0, -l1], [eps, -1 - l2]] the product of the two
-    # eigenvalues is eps l1, so a decay of 0.1 needs l1 >= 0.01 / eps =
-    # 1e3, and the Lyapunov matrix that certifies it is ill-conditioned
-    # (about 1e14): Clarabel 0.11 reports the problem PrimalInfeasible.
-    # In the Riccati observer's coordinates it is solved, and the values
-    # mapped back meet every condition (checked there, where the margins
-    # are above rounding).
-    eps, alpha = 1e-5, 0.1
-    A = np.array([[0.0, 0.0], [eps, -1.0]])
-    C = np.array([[0.0, 1.0]])
-    args = ('weak pair', [('R1', 0, A, C)], np.eye(2), alpha, [0.0], 'Y', 1)
-    with pytest.raises(InfeasibleDesignError):
-        design.observer_lmi(*args).solve()
-    res = design.observer_lmi(*args, precondition=True).solve()
-    assert res.checks and all(c.ok for c in res.checks)
-    assert 'PrimalInfeasible' in res.info['preconditioned']['reason']
-    P = res.variables['P']
-    L = np.linalg.solve(P, res.variables['Y0'])
-    assert np.max(np.linalg.eigvals(A - L @ C).real) < -alpha
-    assert eps * L[0, 0] >= alpha ** 2
-    assert np.linalg.eigvalsh(P)[0] >= 1 - 1e-9          # P >= I kept

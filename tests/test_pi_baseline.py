@@ -1,12 +1,10 @@
 """The PI observer baseline (`design.pi_observer`): with the bounded-real
-block it follows a moving disturbance, within the L2 bound it reports; a
-weakly coupled pair gets a verified baseline."""
+block it follows a moving disturbance, within the L2 bound it reports."""
 
 import numpy as np
 import pytest
 
 import design
-import fuzzyt2
 from fuzzyt2.examples import paper_two_rule_system
 
 
@@ -39,29 +37,3 @@ def test_pi_baseline_with_attenuation_follows_a_moving_disturbance():
         assert peak <= fast.info['attenuation'] * (1 + 1e-3)
     with pytest.raises(ValueError, match="'attenuation' must be positive"):
         design.pi_observer(sys, D, F=F, attenuation=-1.0)
-
-
-def _weak_chain(eps=1e-4):
-    # dx1 = u, dx2 = eps x1 - x2, dx3 = x2 - x3 (+ d): every state is
-    # measured and sensor 1 is faulty, so x1 (and the fault) is seen only
-    # through eps.
-    A = np.array([[0.0, 0.0, 0.0], [eps, -1.0, 0.0], [0.0, 1.0, -1.0]])
-    return fuzzyt2.it2ts([fuzzyt2.Rule({}, A, np.array([[1.0], [0.0],
-                                                         [0.0]]),
-                                       np.eye(3))])
-
-
-def test_a_weakly_coupled_pair_gets_a_verified_baseline():
-    # The x1 mode at 0 is moved to -0.3 only through eps = 1e-4: the
-    # Lyapunov matrix is too ill-conditioned for the solver as posed
-    # (PrimalInfeasible before), not in the Riccati coordinates.
-    F = np.eye(3)[:, [0]]
-    res = design.pi_observer(_weak_chain(), [0, 0, 1.0], F=F, decay=0.3)
-    assert res.checks and all(c.ok for c in res.checks)
-    assert list(res.info['preconditioned']) == [res.design]
-    g = res.gains
-    for M, GI in zip(g['M'], g['GammaI']):
-        # The error of [e_au; e_d], from the gains alone (model units).
-        Ae = np.block([[M, g['U'] @ g['D']],
-                       [-GI @ g['C_au'], np.zeros((1, 1))]])
-        assert np.max(np.linalg.eigvals(Ae).real) < -0.3 + 1e-6

@@ -1,16 +1,13 @@
 """The adaptive augmented observer (Theorem 3, `design.augmented_observer`):
 its error system is stable at every vertex, the coupled form where the
 faulty sensor hides the disturbance, the reduced estimator of the winged
-cone, standby gains, gains in model units whatever the solved units (the
-last two for the PI baseline too), and verified designs, in both forms, for
-a weakly coupled pair whose Lyapunov matrices the solver cannot resolve as
-posed."""
+cone, standby gains, and gains in model units whatever the solved units
+(the last two for the PI baseline too)."""
 
 import numpy as np
 import pytest
 
 import design
-import fuzzyt2
 from design import StructuralInfeasibilityError
 from ftc import hfv
 from fuzzyt2.examples import paper_two_rule_system
@@ -98,60 +95,6 @@ def test_winged_cone_v_h_faults_get_a_reduced_estimator():
     assert res.info['projection'].shape == (5, 7)
 
 
-def _weak_chain(eps=1e-4):
-    # dx1 = u, dx2 = eps x1 - x2, dx3 = x2 - x3: every state is measured
-    # and sensor 1 is faulty, so x1 and its fault are told apart only
-    # through eps (the winged cone's V through gamma once V and alpha are
-    # faulty, 1e-4 relative in its scaled observability matrix).
-    A = np.array([[0.0, 0.0, 0.0], [eps, -1.0, 0.0], [0.0, 1.0, -1.0]])
-    return fuzzyt2.it2ts([fuzzyt2.Rule({}, A, np.array([[1.0], [0.0],
-                                                         [0.0]]),
-                                       np.eye(3))])
-
-
-def _law_error(g):
-    """The PD law's error matrices of eq. (78) (rho = 0), from the gains."""
-    UD, G, C = g['U'] @ g['D'], g['Gamma2'], g['C_au']
-    return [np.block([[M, UD], [-G @ C @ (np.eye(len(M)) + M),
-                                -G @ C @ UD]]) for M in g['M']]
-
-
-def test_weakly_coupled_pairs_get_verified_designs_in_both_forms():
-    # The mode of x1 at 0 is moved only through eps = 1e-4: the Lyapunov
-    # matrices are too ill-conditioned for the solver as posed, and both
-    # designs used to fail (stage 1 of the coupled form PrimalInfeasible).
-    # Solved in better coordinates, each is verified; the decay is checked
-    # here on the gains alone.
-    model, F = _weak_chain(), np.eye(3)[:, [0]]
-    # d drives x3, seen by sensor 3: the paper's diagonal form, with
-    # step 1 (the e_au gains) solved in the Riccati observer's coordinates.
-    res = design.augmented_observer(model, [0, 0, 1.0], F=F, decay=0.3)
-    assert res.info['form'] == 'diagonal'
-    assert list(res.info['preconditioned']) == [
-        'Theorem 3 step 1 (e_au dynamics, Z_i = P_1 R_i)']
-    assert all(c.ok for c in res.checks)
-    assert np.max(np.linalg.eigvals(res.gains['M'][0]).real) < -0.3 + 1e-6
-    assert np.max(np.linalg.eigvals(_law_error(res.gains)[0]).real) < 0
-    # d drives x1 itself: the coupled form (D32).  Stage 1 (with the
-    # bounded-real block) is solved in the Riccati coordinates, stage 2
-    # congruent by stage 1's P; the whole error decays at 0.1.  The PD
-    # structure needs ||Gamma_2|| of about 300.
-    res = design.augmented_observer(model, [1.0, 0, 0], F=F, decay=0.1,
-                                    gamma_bound=1e3)
-    assert res.info['form'] == 'coupled'
-    assert len(res.info['preconditioned']) == 2
-    assert all(c.ok for c in res.checks)
-    assert np.max(np.linalg.eigvals(_law_error(res.gains)[0]).real) < \
-        -0.1 + 1e-6
-    assert 100 < np.linalg.norm(res.gains['Gamma2']) <= 1e3 * (1 + 1e-6)
-    # FTC's eq. (99) on the law's error has the same ill-conditioned
-    # Lyapunov matrix: solved congruent by the estimator's own P.
-    ftc_ = design.ftc_conditions(model, design.nominal_controller(model),
-                                 res)
-    assert 'preconditioned' in ftc_.info
-    assert all(d > 0 for d in ftc_.info['delta']) and ftc_.info['h'] > 0
-
-
 def _paper_vh():
     """The paper's two-rule model, its D and the V, h fault directions."""
     F = np.zeros((5, 2))
@@ -215,26 +158,21 @@ def test_scaled_design_returns_consistent_gains_in_model_units(maker):
 
 
 def test_scaled_design_verdicts_do_not_depend_on_units():
-    # Faults on V and gamma leave h, alpha and q: every mode is observable.
-    # Relative to the largest singular value, the PBH margin of the modes
-    # at 0 is 9e-3 scaled but 8e-10 in m/s, m and rad, under the 1e-9
-    # tolerance.  The structural verdicts are taken on the balanced pair
-    # (9e-4 in the model's units), so the units no longer refuse the set.
+    # Faults on V and gamma leave h, alpha and q: every mode is observable
+    # (scaled, the PBH margin at 0 is 1e-2 of the largest singular value),
+    # but in m/s, m and rad the margin falls under the relative tolerance.
     model, _ = hfv.hfv_fuzzy_model(structure='derived', premise='speed')
     scale = hfv.casestudy.SIGNAL_SCALE
     D = [0, 0, 0, 0, np.pi / 60]
     F = np.zeros((5, 2))
     F[0, 0] = F[1, 1] = 1
     kw = dict(F=F, decay=0.1, active=[0.0, 1.0], output_scale=scale)
+    with pytest.raises(ValueError, match="not detectable"):
+        design.augmented_observer(model, D, **kw)
     res = design.augmented_observer(model, D, state_scale=scale, **kw)
     assert res.info['unobservable']['dimension'] == 0
     assert all(np.max(np.linalg.eigvals(m).real) < -0.1 + 1e-6
                for m in res.gains['M'])
-    U, _, Cau = design.augmented_matrices(model.rules[0].C, F)
-    A = U @ np.hstack([model.rules[0].A, np.zeros((5, 2))])
-    assert design.observability(A, Cau)['modes'].size == 3
-    assert design.observability(A, Cau, balance=True)['modes'].size == 0
-    design.check_decay([('R1', A, Cau)], 0.1, 'model units')
     with pytest.raises(ValueError, match="'state_scale' must be 5 positive"):
         design.augmented_observer(model, D, state_scale=[1.0, -1.0, 1, 1, 1],
                                   **kw)
