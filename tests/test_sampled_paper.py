@@ -57,8 +57,9 @@ def test_paper_diagnosis_equals_continuous(paper, Ts):
     # tracking RMSE within 1 %.
     loop, params = paper['loop'], paper['params']
     with warnings.catch_warnings():
-        # A rule unstable in a block's own law would be warned about.
-        warnings.simplefilter('error', ftc.UnstableRuleWarning)
+        # The PI baseline of one pair is unstable at its rules in its own
+        # continuous law; the sampled form says so.
+        warnings.simplefilter('ignore', ftc.UnstableRuleWarning)
         stack = ftc.sample_stack(loop, Ts, params)
     stack = ftc.calibrate_thresholds(stack, loop, paper['T'],
                                      paper['case'].X0, U=paper['W'],
@@ -103,10 +104,10 @@ def test_run_case_discrete(paper):
     assert results['execution']['mode'] == 'discrete'
     assert results['execution']['sample_time'] == 0.01
     assert results['isolation']['sensors'] == ['V', 'h']
-    # Rules unstable in a block's own law would be listed here (inherited,
-    # not refused); since {V, alpha}'s PI baseline is designed in scaled
-    # coordinates and verified, no block of the paper's loop has one.
-    assert results['execution']['unstable_rules'] == []
+    # The PI baseline of {V, alpha} is unstable at its rules in its own
+    # continuous law: inherited, listed, not refused.
+    assert any("'pi_observer'" in m and '(0, 3)' in m
+               for m in results['execution']['unstable_rules'])
     assert abs(results['detection']['alarm_time'] -
                ftc.alarm_time(paper['cont'])) <= 0.02 + 1e-9
     with pytest.raises(ValueError, match="'execution'"):

@@ -52,6 +52,8 @@ def write(tmp_path, text):
      "'diagnosis.max_rate' must exceed"),
     ("[model]\ncurvature = -0.1\n", "'model.curvature' must be >= 0"),
     ("[diagnosis]\nstandby = 1\n", "'diagnosis.standby' must be true or false"),
+    ("[diagnosis]\nlatency = \"yes\"\n",
+     "'diagnosis.latency' must be true or false"),
 ])
 def test_malformed_scenarios_name_the_key(tmp_path, text, message):
     path = write(tmp_path, text)
