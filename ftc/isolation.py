@@ -101,10 +101,9 @@ def _candidates(kept, shape, nfaults, expect, times):
     # How long observer m takes to fire on set c: on the sensor that gives
     # its weight (the slowest of those that do).
     best = member[:, None, :] & (expect[None] >= weight[:, :, None] - 1e-12)
-    slow = np.where(best, times[None] + 1.0, 0.0)                 # C, M, p
-    top = np.argmax(slow, axis=2).astype(np.int64)               # C, M
-    wait = np.take_along_axis(times[None].repeat(len(sets), 0), top[..., None],
-                              axis=2)[..., 0] * (slow.max(axis=2) > 0)
+    top = np.argmax(np.where(best, times[None] + 1.0, 0.0),
+                    axis=2).astype(np.int64)                     # C, M
+    wait = times[np.arange(shape[0])[None, :], top]               # C, M
     out = (member.sum(axis=1).astype(np.int64),
            (member @ (1 << np.arange(p))).astype(np.int64), sees, weight,
            wait, top)
