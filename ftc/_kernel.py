@@ -280,10 +280,10 @@ def _since_needed(c, j, fired, ages, masks, kept, youngest):
     M, p = kept.shape
     start = -1.0
     for m in range(M):
-        if fired[m] and kept[m, j] and ages[m] > start:
+        if fired[m] and kept[m, j] > 0.5 and ages[m] > start:
             alone = True
             for i in range(p):
-                if i != j and (masks[c] >> i) & 1 and kept[m, i]:
+                if i != j and (masks[c] >> i) & 1 and kept[m, i] > 0.5:
                     alone = False
             if alone:
                 start = ages[m]
@@ -326,8 +326,11 @@ def bank_decision(fired, settled, ready, last, ages, size, masks, sees,
             else:
                 against[c] += weight[c, m]
                 if weight[c, m] >= 1.0 - 1e-9:
-                    if _since_needed(c, top[c, m], fired, ages, masks, kept,
-                                     youngest) >= wait[c, m]:
+                    # Every start is at least the latest firing's age, so
+                    # the search is needed only for a longer wait.
+                    if wait[c, m] <= youngest or _since_needed(
+                            c, top[c, m], fired, ages, masks, kept,
+                            youngest) >= wait[c, m]:
                         ruled[c] = True
                     else:
                         early[c] = True
@@ -399,7 +402,9 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
     if not refine:
         return bank_decision(fired, settled, ready, 0, age, size, masks,
                              sees, weight, wait, top, kept, full, margin)
-    L = np.unique(wait)
+    # The distinct response times (none to replay without them).
+    L = np.unique(wait) if wait.size and wait.max() > 0.0 else \
+        np.zeros(0)
     ago = np.empty(M * (L.size + 1) + M + 1)
     k = 0
     for m in range(M):
@@ -423,16 +428,19 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
     last = 0
     code, status = 0, 0
     prev = np.inf
+    ages = np.empty(M)
     for j in range(k):
         d = order[j]
         if prev - d <= tol:                  # the same instant
             continue
         prev = d
         f = fired & (age >= d - tol)
+        for m in range(M):
+            ages[m] = age[m] - d + tol
         code, status = bank_decision(f, f & (age - settle >= d - tol),
                                      enabled - hold >= d - tol, last,
-                                     age - d + tol, size, masks, sees,
-                                     weight, wait, top, kept, full, margin)
+                                     ages, size, masks, sees, weight, wait,
+                                     top, kept, full, margin)
         if status == 1:
             last = code
     return code, status
@@ -528,7 +536,7 @@ def step(t, bus, x, xn, ints, floats,
         code, status = refined_decision(
             x[base:base + M], x[base + M:base + 2 * M], x[base + 2 * M],
             iev[2], iev[3], iev[5] > 0.5, icsize, icmask, icsees, icweight,
-            icwait, ictop, ikept > 0.5, (1 << p) - 1, iev[4])
+            icwait, ictop, ikept, (1 << p) - 1, iev[4])
         bus[iout[2 * M]] = code
         bus[iout[2 * M + 1]] = status
     # -- estimator and PI observer outputs (per decided set)
