@@ -26,8 +26,14 @@ def _timed(spec, out, cases, workers, scheduler):
                        scheduler=scheduler, progress=False, report=False)
     wall = time.perf_counter() - start
     (rec,) = json.loads((Path(out) / 'designs.json').read_text()).values()
-    failed = int((res['table']['status'] != 'ok').sum())
-    return wall - rec['design_s'], rec['design_s'], failed, res['table']
+    table = res['table']
+    bad = table[table['status'] != 'ok']
+    if len(bad):
+        # A throughput of failed cases measures nothing: say why and stop.
+        raise SystemExit(f"{scheduler}, {workers} workers: {len(bad)} of "
+                         f"{len(table)} cases failed; the first: "
+                         f"{bad['error'].iloc[0]}")
+    return wall - rec['design_s'], rec['design_s'], 0, table
 
 
 def main(argv=None):

@@ -447,6 +447,26 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
 
 
 @_jit
+def plausibility(xfw, limit):
+    """The weight of a decided set's compensation, one per time (column
+    of `xfw`, the fault estimates per sensor): 1 while every estimate is
+    within its sensor's `limit`, fading linearly to 0 at twice it, where
+    the estimate is no fault the diagnosis was designed for and
+    compensating it could only harm.  Continuous, so the loop gets no
+    switch; `limit` inf leaves a sensor unchecked."""
+    p, nt = xfw.shape
+    g = np.ones(nt)
+    for t in range(nt):
+        r = 0.0
+        for j in range(p):
+            v = abs(xfw[j, t]) / limit[j]
+            if v > r or v != v:         # NaN: no estimate to trust
+                r = np.inf if v != v else v
+        g[t] = min(1.0, max(0.0, 2.0 - r))
+    return g
+
+
+@_jit
 def _with_one(v):
     out = np.empty(v.size + 1)
     out[:-1] = v
@@ -461,10 +481,10 @@ def step(t, bus, x, xn, ints, floats,
          iJinv, iev, ien, icsize, icmask, icsees, icweight, icwait, ictop,
          ePhi, eGam, epairs, ein, eout, etab, egrid, eCx, eCw, eC0, ecols,
          eslot, eV,
-         egate, esel,
+         egate, esel, elimit,
          pPhi, pGam, ppairs, pin, pout, ptab, pgrid, pCx, pCw, pC0, pcols,
          pslot, pV,
-         pgate, psel,
+         pgate, psel, plimit,
          cPhi, cGam, cc, cL, cqab, cqv, cpairs, cin, cout, ctab, cgrid):
     """One sample: outputs into bus, the next state into xn."""
     Ts, switch = floats[0], floats[1]
@@ -542,10 +562,10 @@ def step(t, bus, x, xn, ints, floats,
     # -- estimator and PI observer outputs (per decided set)
     if ints[11]:
         _estimator_out(ints[12], bus, x, ePhi, ein, eout, eCx, eCw, eC0,
-                       ecols, eslot, esel)
+                       ecols, eslot, esel, eV, elimit)
     if ints[16]:
         _estimator_out(ints[17], bus, x, pPhi, pin, pout, pCx, pCw, pC0,
-                       pcols, pslot, psel)
+                       pcols, pslot, psel, pV, plimit)
     # -- controller output
     off = ints[20]
     pc = ints[22]
@@ -615,7 +635,7 @@ def step(t, bus, x, xn, ints, floats,
 
 @_jit
 def _estimator_out(off, bus, x, Phi, ind, outd, Cx, Cw, C0, cols, slot,
-                   sel):
+                   sel, V, limit):
     code = 0
     if sel[0] >= 0:
         code = int(np.floor(bus[sel[0]] + 0.5))
@@ -626,6 +646,12 @@ def _estimator_out(off, bus, x, Phi, ind, outd, Cx, Cw, C0, cols, slot,
         # Each map reads one design's states (its columns).
         vals = mv_cols(Cx[k], x, off, cols[k, 0], cols[k, 1]) + \
             mv(Cw[k], bus[ind]) + C0[k]
+        # [xhat (n); x_fw (p); dhat]: the estimates the controller
+        # compensates fade where they are implausible.
+        n, p = V.shape[1], limit.size
+        g = plausibility(vals[n:n + p].copy().reshape(p, 1), limit)[0]
+        if g < 1.0:
+            vals[n:] *= g
     for k in range(outd.size):
         bus[outd[k]] = vals[k]
 
@@ -837,7 +863,7 @@ SPEC = {
             ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
             ('grid', 1, _F), ('Cx', 3, _F), ('Cw', 3, _F), ('C0', 2, _F),
             ('cols', 2, _I), ('slot', 1, _I), ('V', 3, _F), ('gate_idx', 1, _I),
-            ('sel_idx', 1, _I)],
+            ('sel_idx', 1, _I), ('limit', 1, _F)],
     'ctl': [('Phi', 5, _F), ('Gam', 5, _F), ('c', 3, _F), ('L', 4, _F),
             ('qab', 2, _I), ('qv', 4, _F), ('opairs', 2, _I),
             ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),

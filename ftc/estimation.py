@@ -35,6 +35,7 @@ import numpy as np
 
 import design as _design
 
+from . import _kernel
 from .detection import _check_model, _measurements, _premise_source
 from .protocol import attach, matvec
 
@@ -133,9 +134,25 @@ def _padded(gains, N, n):
     return out
 
 
+def _limits(fault_limit, p):
+    """The plausible fault size per sensor (inf: unchecked)."""
+    if fault_limit is None:
+        return np.full(p, np.inf)
+    lim = np.asarray(fault_limit, dtype=float)
+    if lim.shape != (p,):
+        raise ValueError(f"'fault_limit' must have one entry per output "
+                         f"({p}), got shape {lim.shape}")
+    if np.isnan(lim).any() or not (lim > 0).all():
+        raise ValueError(f"'fault_limit' must be positive (inf: no "
+                         f"limit), got {lim.tolist()}")
+    return lim
+
+
 def _build(model, designs, law, tau, theta, measurements, select, prefix,
-           name, sensors, premise='estimate', standby=None):
+           name, sensors, premise='estimate', standby=None,
+           fault_limit=None):
     _check_model(model)
+    limit = _limits(fault_limit, model.noutputs)
     if standby is not None and not isinstance(standby, str):
         raise TypeError(f"'standby' must be a signal name, got {standby!r}")
     measured = _premise_source(model, premise)
@@ -273,10 +290,12 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             dX[:, iq2] += extra / tau
         return dX.reshape(-1)
 
-    def law(X, y, code):
+    def law(X, y, code, fade=True):
         # The block's output law over a trailing time axis (states X,
         # measurements y, the decided set's code or None): the output
-        # function (one time) and the bulk pass (all times) call it.
+        # function (one time) and the bulk pass (all times) call it.  The
+        # sampled form reads the affine part (fade False) and fades in
+        # its kernel (the same `plausibility`).
         nt = X.shape[-1]
         Xr = X.reshape(K, per, nt)
         if select is None:
@@ -295,11 +314,17 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             res[:n, cols] = xau[:n]
             res[n:n + p, cols] = matvec(Fau[k], xau[n:])
             res[n + p:, cols] = Xk[N:N + q]
+            if fade and np.isfinite(limit).any():
+                # An implausible estimate withdraws the set's fault and
+                # disturbance estimates (what the controller compensates).
+                res[n:, cols] *= _kernel.plausibility(
+                    np.ascontiguousarray(res[n:n + p, cols]), limit)
         return res
 
-    def out(t, x, u, params):
+    def out(t, x, u, params, fade=True):
         return law(x[:, None], u[nu:nu + p, None],
-                   None if select is None else u[nu + p:nu + p + 1])[:, 0]
+                   None if select is None else u[nu + p:nu + p + 1],
+                   fade)[:, 0]
 
     def bulk(T, Xs, Us, params):
         # The outputs at all times at once (the fused path's bulk pass).
@@ -336,14 +361,16 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
         initial_state=initial_state, sensors=sensors, model=model,
         sampled=dict(premise=premise, faulty_sets=faulty_sets,
                      layout=(K, per), V=V, theta=theta, select=select,
-                     standby=standby))
+                     standby=standby, fault_limit=limit,
+                     affine_output=lambda t, x, u, params: out(
+                         t, x, u, params, fade=False)))
 
 
 def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
                                        measurements=None, select=None,
                                        sensors=None, premise='estimate',
-                                       standby=None, prefix='est',
-                                       name='estimator'):
+                                       standby=None, fault_limit=None,
+                                       prefix='est', name='estimator'):
     """Adaptive augmented observer block (Theorem 3, eqs. 61, 69, 90).
 
     Parameters
@@ -377,6 +404,16 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
         carries over, so the estimates of the faulty sensors' states are
         dead-reckoned from the alarm on, not from t = 0.  Without it the
         designs run as designed from the start (the paper).
+    fault_limit : array_like, optional
+        The largest plausible fault per output, in its units (inf: no
+        limit).  While a decided set's fault estimate exceeds its limit,
+        that set's fault and disturbance estimates (what the FTC
+        controller compensates) fade linearly to zero at twice the limit
+        (`ftc._kernel.plausibility`): an estimate that large is no fault
+        the diagnosis was designed for, most likely the estimate of a
+        wrongly decided set, and compensating it can only harm.  The
+        fade is continuous and memoryless: it gives way again if the
+        estimate comes back.  Default: no limit (the paper).
     prefix, name : str, optional
 
     Returns
@@ -406,13 +443,14 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
     """
     return _build(model, designs, 'pd', float(tau), float(theta),
                   measurements, select, prefix, name, sensors, premise,
-                  standby)
+                  standby, fault_limit)
 
 
 def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,
                                 select=None, sensors=None,
                                 premise='estimate', standby=None,
-                                prefix='pi', name='pi_observer'):
+                                fault_limit=None, prefix='pi',
+                                name='pi_observer'):
     """PI observer block (constant-disturbance baseline, `design.pi_observer`).
 
     Same signals and options as `create_augmented_observer_iosystem`, with
@@ -423,6 +461,8 @@ def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,
     model, designs, tau, measurements, select, sensors, premise, standby
         As in `create_augmented_observer_iosystem`, with
         `design.pi_observer` results as `designs`.
+    fault_limit : array_like, optional
+        As in `create_augmented_observer_iosystem`.
     prefix, name : str, optional
 
     Examples
@@ -435,4 +475,5 @@ def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,
     'pi_dhat'
     """
     return _build(model, designs, 'pi', float(tau), 0.0, measurements,
-                  select, prefix, name, sensors, premise, standby)
+                  select, prefix, name, sensors, premise, standby,
+                  fault_limit)

@@ -499,12 +499,15 @@ def _estimator_out(blk, clock):
     sel = blk.input_labels.index(select) if select else None
     p = info.model.noutputs
     codes = range(1 << p) if sel is not None else [0]
+    # The output law without its plausibility fade, which the kernel
+    # applies (`ftc._kernel.plausibility`, on the exported ``limit``).
+    affine = info.sampled.get('affine_output', blk.outfcn)
 
     def fn(x, w, code):
         w = w.copy()
         if sel is not None:
             w[sel] = code
-        return np.asarray(blk.outfcn(clock(), x, w, params), dtype=float)
+        return np.asarray(affine(clock(), x, w, params), dtype=float)
     # Codes that give the same outputs at a random point share their map
     # (the decided set's design, or none): each map is read once.
     rng = np.random.default_rng(7)
@@ -731,7 +734,8 @@ class SampledStack:
         the premise ``grid`` (first value, step, state index), the
         output maps ``Nx``, ``Nc``, the thresholds, the bank's candidate
         sets (``csize``, ``cmask``, ``csees``, ``cweight``, ``cwait``, ``ctop``), the
-        estimators' output maps per decided-set code and the controller's
+        estimators' output maps per decided-set code with each sensor's
+        plausible fault ``limit`` (`ftc._kernel.plausibility`), the controller's
         law (``c``, ``L``, quadratic terms ``qab``, ``qv``); ``in_idx``
         and ``out_idx`` place each block's inputs and outputs on the bus
         of signals ``bus_labels``.  The JSON holds the sample time, the
@@ -1024,6 +1028,7 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
         arrays[f"{pre}.V"] = np.ascontiguousarray(sd['V'][:, :model.nstates])
         arrays[f"{pre}.gate_idx"] = np.array(
             [pos[standby] if standby else -1], dtype=np.int64)
+        arrays[f"{pre}.limit"] = np.asarray(sd['fault_limit'], float)
         arrays[f"{pre}.sel_idx"] = np.array(
             [pos[select] if select else -1], dtype=np.int64)
         ints.update({f"{pre}_on": 1, f"{pre}_off": offsets[role],

@@ -98,3 +98,41 @@ def test_the_output_law_is_one_for_one_time_and_for_all(example, role):
     point = np.stack([est.outfcn(t, X[:, j], U[:, j], est.params)
                       for j, t in enumerate(T)], axis=1)
     assert np.array_equal(est.ftc.bulk_output(T, X, U, est.params), point)
+
+
+@pytest.mark.parametrize('role', ['estimator', 'pi_observer'])
+def test_implausible_estimates_fade_the_compensation(example, role):
+    est = example.loop.blocks[role]
+    factory = ftc.create_augmented_observer_iosystem if role == \
+        'estimator' else ftc.create_pi_observer_iosystem
+    designs = dict(zip(est.faulty_sets, est.designs))
+    rng = np.random.default_rng(10)
+    x, y = rng.normal(size=est.nstates), rng.normal(size=4)
+    key = est.faulty_sets[-1]
+    u = np.concatenate([np.zeros(2), y, [ftc.set_mask(key)]])
+    raw = est.outfcn(0.0, x, u, est.params)
+    n, p = 4, 4
+    j = int(np.argmax(np.abs(raw[n:n + p])))
+    for ratio, weight in ((0.9, 1.0), (1.5, 0.5), (2.5, 0.0)):
+        # Only sensor j limited, at |its estimate| / ratio.
+        limit = np.full(p, np.inf)
+        limit[j] = abs(raw[n + j]) / ratio
+        blk = factory(example.model, designs, select='iso_set',
+                      fault_limit=limit)
+        out = blk.outfcn(0.0, x, u, blk.params)
+        # The state estimate stays; the fault and disturbance estimates,
+        # which the controller compensates, fade.
+        np.testing.assert_allclose(out[:n], raw[:n], rtol=1e-12)
+        np.testing.assert_allclose(out[n:], weight * raw[n:], rtol=1e-12,
+                                   atol=1e-15)
+        T = np.array([0.0, 1.0])
+        X, U = np.stack([x, x], axis=1), np.stack([u, 0 * u], axis=1)
+        bulk = blk.ftc.bulk_output(T, X, U, blk.params)
+        assert np.array_equal(bulk[:, 0], out)
+        assert not np.any(bulk[:, 1])          # nothing decided
+    for bad, match in (([1.0, 2.0], "must have one entry per output"),
+                       ([1.0, -1.0, 1.0, 1.0], "must be positive"),
+                       ([1.0, np.nan, 1.0, 1.0], "must be positive")):
+        with pytest.raises(ValueError, match=f"'fault_limit' {match}"):
+            factory(example.model, designs, select='iso_set',
+                    fault_limit=bad)

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 import ftc
 
@@ -98,3 +100,28 @@ np.save({str(tmp_path / 'out.npy')!r}, np.array(out))
                    timeout=300, capture_output=True)
     got = np.load(tmp_path / 'out.npy')
     assert np.allclose(got, np.array(ref), rtol=1e-10, atol=1e-12)
+
+
+def test_plausibility_weights_by_the_largest_relative_estimate():
+    from ftc import _kernel
+    limit = np.array([1.0, 2.0, np.inf])
+    # Columns: within both limits; 1.5 times the second's; 2.5 times the
+    # first's; a NaN estimate; anything on the unchecked sensor.
+    xfw = np.array([[0.9, 0.2, -2.5, np.nan, 0.0],
+                    [-1.0, -3.0, 0.0, 0.0, 0.0],
+                    [5.0, 0.0, 0.0, 0.0, 1e300]])
+    g = _kernel.plausibility(xfw, limit)
+    np.testing.assert_allclose(g, [1.0, 0.5, 0.0, 0.0, 1.0], rtol=0,
+                               atol=1e-15)
+
+
+@given(st.floats(0.0, 10.0), st.floats(1.0, 3.0))
+def test_plausibility_falls_with_the_estimate(a, k):
+    # Continuous and never rising as every estimate grows by k.
+    from ftc import _kernel
+    limit = np.array([0.5, 4.0])
+    x = np.array([[a], [-3 * a]])
+    g0, g1 = _kernel.plausibility(x, limit)[0], _kernel.plausibility(
+        k * x, limit)[0]
+    assert 0.0 <= g1 <= g0 <= 1.0
+    assert g0 == pytest.approx(min(1.0, max(0.0, 2.0 - 2.0 * a)))

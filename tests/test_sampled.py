@@ -99,6 +99,29 @@ def test_diagnosis_equals_continuous(ex, grid, continuous, Ts):
         assert abs(a[key] - b[key]) <= 0.05 * a[key] + 2e-3, key
 
 
+def test_the_plausibility_fade_is_the_same_sampled(ex, grid):
+    # x1's bias (1.0 from 10 s) limited at 0.6: once {x1, x3} is decided
+    # the compensated estimate is e (2 - e / 0.6), 0.2-0.45 for an
+    # estimate e of 0.9-1.1, in both forms (the kernel fades the affine
+    # output map it exports, with the block's own `plausibility`).
+    est = ftc.create_augmented_observer_iosystem(
+        ex.model, dict(zip(ex.estimator.faulty_sets,
+                           ex.estimator.designs)), select='iso_set',
+        fault_limit=[0.6, np.inf, np.inf, np.inf])
+    loop = ftc.create_ftc_loop(
+        ex.plant, ex.sensors, ex.controller, disturbance=ex.disturbance_block,
+        reference=ex.reference, detector=ex.detector,
+        isolation=ex.isolation, estimator=est, pi_observer=ex.pi_observer)
+    tail = grid >= HORIZON - 2.0
+    means = []
+    for resp in (ftc.simulate(loop, grid, ex.X0, method='fused'),
+                 ftc.simulate_sampled(loop, grid, ex.X0, sample_time=0.01)):
+        assert ftc.isolation_decision(resp, ex.states)[0] == ['x1', 'x3']
+        means.append(np.mean(ftc.signal(resp, 'est_xfw_x1')[tail]))
+    assert 0.2 <= means[0] <= 0.45
+    assert abs(means[0] - means[1]) <= 0.02
+
+
 def test_export_and_load(ex, tmp_path):
     stack = ftc.sample_stack(ex.loop, 0.01)
     npz, js = stack.save(tmp_path / 'gains')

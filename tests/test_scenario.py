@@ -54,6 +54,10 @@ def write(tmp_path, text):
     ("[diagnosis]\nstandby = 1\n", "'diagnosis.standby' must be true or false"),
     ("[diagnosis]\nlatency = \"yes\"\n",
      "'diagnosis.latency' must be true or false"),
+    ("[diagnosis]\nfault_limit = [1, 1, 1, 1]\n",
+     "'diagnosis.fault_limit' must have 5 entries"),
+    ("[diagnosis]\nfault_limit = [1, 1, 0, 1, 1]\n",
+     "'diagnosis.fault_limit' must be positive"),
 ])
 def test_malformed_scenarios_name_the_key(tmp_path, text, message):
     path = write(tmp_path, text)
@@ -86,3 +90,12 @@ def test_command_line_as_a_process_has_no_traceback(tmp_path):
     assert proc.returncode == 2
     assert 'Traceback' not in proc.stderr
     assert proc.stderr.count('\n') == 1
+
+
+def test_fault_limit_defaults_to_a_multiple_of_the_fault_scale(tmp_path):
+    sc = hfv.load_scenario(write(tmp_path, "[diagnosis]\nfault_scale = "
+                                 "[1, 2, 3, 4, 5]\n"))
+    assert sc['diagnosis']['fault_limit'] == [10.0, 20.0, 30.0, 40.0, 50.0]
+    sc = hfv.load_scenario(write(tmp_path, "[diagnosis]\nfault_limit = "
+                                 "[1, 2, 3, 4, 5]\n"))
+    assert sc['diagnosis']['fault_limit'] == [1.0, 2.0, 3.0, 4.0, 5.0]

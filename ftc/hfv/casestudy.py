@@ -393,10 +393,12 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
                 if diag['latency'] else None),
             estimator=create_augmented_observer_iosystem(
                 model, md.estimators, select='iso_set', sensors=sensors,
-                premise='measurement', standby=gate),
+                premise='measurement', standby=gate,
+                fault_limit=diag['fault_limit']),
             pi_observer=create_pi_observer_iosystem(
                 model, md.pi_observers, select='iso_set', sensors=sensors,
-                premise='measurement', standby=gate),
+                premise='measurement', standby=gate,
+                fault_limit=diag['fault_limit']),
             controller=create_fuzzy_controller_iosystem(
                 model, md.nominal, ftc=tolerant, D=D))
         loops[kind] = create_ftc_loop(**blocks)
