@@ -7,15 +7,24 @@ same workers (goal: under 10 %), and the design time, solved once per
 campaign (a per-case design would cost it ``cases`` times).  The times
 are wall times of `ftc.hfv.campaign.run` minus its one design solve, so
 they measure the case throughput; all three runs draw the same cases.
+The machine's own ceiling is measured in the same run, before and after
+the campaigns: identical CPU-bound jobs (small matrix products in a
+Python loop, like a case's simulation) alone and one per worker at once.
+Cores that slow down when all of them are busy (shared or throttled
+virtual cores) cap any campaign's efficiency at that ceiling, so the
+campaign's efficiency is also printed as a fraction of it.
 
 Usage: ``python benchmarks/campaign.py [--cases 16] [--workers 2]``.
 """
 
 import argparse
 import json
+import multiprocessing
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 from ftc.hfv import campaign
 
@@ -36,6 +45,26 @@ def _timed(spec, out, cases, workers, scheduler):
     return wall - rec['design_s'], rec['design_s'], 0, table
 
 
+def _reference_job(_=None):
+    rng = np.random.default_rng(0)
+    a, x = rng.normal(size=(40, 40)) / 40.0, np.ones(40)
+    start = time.perf_counter()
+    for _ in range(300_000):
+        x = a @ x
+        x /= np.linalg.norm(x)
+    return time.perf_counter() - start
+
+
+def _ceiling(workers):
+    """Efficiency of `workers` identical jobs at once against one."""
+    alone = _reference_job()
+    with multiprocessing.get_context('fork').Pool(workers) as pool:
+        start = time.perf_counter()
+        pool.map(_reference_job, range(workers))
+        together = time.perf_counter() - start
+    return alone / together
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--cases', type=int, default=16)
@@ -48,6 +77,7 @@ def main(argv=None):
             (f"Dask LocalCluster, {args.workers} workers", args.workers,
              'dask-local')]
     times, tables = {}, {}
+    ceilings = [_ceiling(args.workers)]
     with tempfile.TemporaryDirectory() as tmp:
         for n, (label, workers, scheduler) in enumerate(runs):
             cases_s, design_s, failed, table = _timed(
@@ -57,12 +87,16 @@ def main(argv=None):
             print(f"{label:32s} {cases_s:7.1f} s for {args.cases} cases "
                   f"({60 * args.cases / cases_s:5.1f} cases/min, {failed} "
                   f"failed); design solved once: {design_s:.1f} s")
+    ceilings.append(_ceiling(args.workers))
+    ceiling = float(np.mean(ceilings))
     eff = times[0] / (args.workers * times[1])
     over = times[2] / times[1] - 1.0
     same = all(tables[0][c].equals(tables[k][c]) for k in (1, 2)
                for c in ('detection.alarm_time', 'isolation.sensors'))
     print(f"parallel efficiency on {args.workers} workers: {eff:.2f} "
-          f"(goal >= 0.8)")
+          f"(goal >= 0.8); the machine's ceiling for {args.workers} "
+          f"identical jobs: {ceiling:.2f} (before {ceilings[0]:.2f}, after "
+          f"{ceilings[1]:.2f}), so {eff / ceiling:.2f} of it")
     print(f"Dask overhead against the process pool: {100 * over:+.1f} % "
           f"(goal < 10 %)")
     print(f"design time counted once: {design_s:.1f} s per campaign "
