@@ -396,6 +396,14 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
     whole history, so the block needs no memory state); the replay stops
     at every firing, settling and response time (`wait`) after a firing."""
     M = evidence.size
+    # Nothing fired: no pattern decides anything (bank_decision's first
+    # return at every instant), and nothing needs to be replayed.
+    some_fired = False
+    for m in range(M):
+        if evidence[m] >= hold:
+            some_fired = True
+    if not some_fired:
+        return 0, 0
     fired = evidence >= hold
     settled = fired & (age >= settle)
     ready = enabled >= hold
