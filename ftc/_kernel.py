@@ -385,16 +385,26 @@ def bank_decision(fired, settled, ready, last, ages, size, masks, sees,
     return common, (1 if chosen == 1 else 3)
 
 
+def response_delays(wait):
+    """The distinct positive response times of a bank's candidates
+    (`wait`), ascending: the delays after each firing at which the replay
+    of `refined_decision` decides again.  Computed once per bank."""
+    wait = np.asarray(wait, dtype=float)
+    return np.ascontiguousarray(np.unique(wait[wait > 0.0]))
+
+
 @_jit
 def refined_decision(evidence, age, enabled, hold, settle, refine, size,
-                     masks, sees, weight, wait, top, kept, full, margin):
+                     masks, sees, weight, wait, top, delays, kept, full,
+                     margin):
     """(code, status) from the bank's clocks: observer m fired when its
     evidence reached `hold`, `age[m]` seconds ago, and settled `settle`
     seconds later; the bank became ready `enabled - hold` seconds ago.
     With `refine`, the patterns since the alarm are replayed in order,
     each decision refining the last one decided (the clocks hold the
     whole history, so the block needs no memory state); the replay stops
-    at every firing, settling and response time (`wait`) after a firing."""
+    at every firing, settling and response time after a firing (`delays`,
+    the distinct positive values of `wait`: `response_delays`)."""
     M = evidence.size
     # Nothing fired: no pattern decides anything (bank_decision's first
     # return at every instant), and nothing needs to be replayed.
@@ -410,10 +420,7 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
     if not refine:
         return bank_decision(fired, settled, ready, 0, age, size, masks,
                              sees, weight, wait, top, kept, full, margin)
-    # The distinct response times (none to replay without them).
-    L = np.unique(wait) if wait.size and wait.max() > 0.0 else \
-        np.zeros(0)
-    ago = np.empty(M * (L.size + 1) + M + 1)
+    ago = np.empty(M * (delays.size + 2) + 1)
     k = 0
     for m in range(M):
         if fired[m]:
@@ -422,9 +429,9 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
             if age[m] >= settle:
                 ago[k] = age[m] - settle
                 k += 1
-            for j in range(L.size):
-                if L[j] > 0.0 and age[m] >= L[j]:
-                    ago[k] = age[m] - L[j]
+            for j in range(delays.size):
+                if age[m] >= delays[j]:
+                    ago[k] = age[m] - delays[j]
                     k += 1
     if ready:
         ago[k] = enabled - hold
@@ -467,6 +474,7 @@ def step(t, bus, x, xn, ints, floats,
          dPhi, dGam, dpairs, din, dout, dNx, dNc, dtab, dgrid, dHu, dJc, dJ, dev,
          iPhi, iGam, ipairs, iin, iout, iNx, iNc, itab, igrid, iR, iHu, ikept, iJ,
          iJinv, iev, ien, icsize, icmask, icsees, icweight, icwait, ictop,
+         icdelays,
          ePhi, eGam, epairs, ein, eout, etab, egrid, eCx, eCw, eC0, ecols,
          eslot, eV,
          egate, esel,
@@ -544,7 +552,7 @@ def step(t, bus, x, xn, ints, floats,
         code, status = refined_decision(
             x[base:base + M], x[base + M:base + 2 * M], x[base + 2 * M],
             iev[2], iev[3], iev[5] > 0.5, icsize, icmask, icsees, icweight,
-            icwait, ictop, ikept, (1 << p) - 1, iev[4])
+            icwait, ictop, icdelays, ikept, (1 << p) - 1, iev[4])
         bus[iout[2 * M]] = code
         bus[iout[2 * M + 1]] = status
     # -- estimator and PI observer outputs (per decided set)
@@ -840,7 +848,7 @@ SPEC = {
             ('Hu', 3, _F), ('kept', 2, _F), ('J', 2, _F), ('Jinv', 2, _F),
             ('ev', 1, _F), ('enable_idx', 1, _I), ('csize', 1, _I),
             ('cmask', 1, _I), ('csees', 2, _I), ('cweight', 2, _F),
-            ('cwait', 2, _F), ('ctop', 2, _I)],
+            ('cwait', 2, _F), ('ctop', 2, _I), ('cdelays', 1, _F)],
     'est': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
             ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
             ('grid', 1, _F), ('Cx', 3, _F), ('Cw', 3, _F), ('C0', 2, _F),
@@ -863,6 +871,10 @@ INTS = ['det_on', 'det_measured', 'det_off', 'det_n', 'det_nu', 'iso_on',
 def pack(arrays, meta):
     """The kernel's positional arguments; absent blocks get empty arrays
     of the same types, so that one compiled kernel serves every stack."""
+    if 'iso.cwait' in arrays and 'iso.cdelays' not in arrays:
+        # Gains saved before the bank's response delays were exported.
+        arrays = dict(arrays)
+        arrays['iso.cdelays'] = response_delays(arrays['iso.cwait'])
     args = []
     for pre in ('det', 'iso', 'est', 'pio', 'ctl'):
         for key, ndim, dt in SPEC[pre]:

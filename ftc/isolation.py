@@ -544,6 +544,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
 
     cand = candidate_sets(kept, bank.nfaults, expected, times)
     steps = np.unique(cand[4])
+    delays = _kernel.response_delays(cand[4])
     full = (1 << p) - 1
     decisions = {}
 
@@ -567,8 +568,8 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
                 decisions[key] = _kernel.refined_decision(
                     np.ascontiguousarray(evidence[:, k]),
                     np.ascontiguousarray(age[:, k]), float(enabled[k]),
-                    float(hold), settle, bool(refine), *cand, kept, full,
-                    float(decision_margin))
+                    float(hold), settle, bool(refine), *cand, delays, kept,
+                    full, float(decision_margin))
             mask[k], status[k] = decisions[key]
         return mask, status
 

@@ -730,7 +730,8 @@ class SampledStack:
         (``(i, -1)``: rule i with weight h_i), the grade ``table`` over
         the premise ``grid`` (first value, step, state index), the
         output maps ``Nx``, ``Nc``, the thresholds, the bank's candidate
-        sets (``csize``, ``cmask``, ``csees``, ``cweight``, ``cwait``, ``ctop``), the
+        sets (``csize``, ``cmask``, ``csees``, ``cweight``, ``cwait``, ``ctop``)
+        and their distinct response times (``cdelays``), the
         estimators' output maps per decided-set code and the controller's
         law (``c``, ``L``, quadratic terms ``qab``, ``qv``); ``in_idx``
         and ``out_idx`` place each block's inputs and outputs on the bus
@@ -984,6 +985,7 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
         arrays['iso.csees'], arrays['iso.cweight'] = sees.astype(np.int64), \
             weight
         arrays['iso.cwait'], arrays['iso.ctop'] = wait, top
+        arrays['iso.cdelays'] = _kernel.response_delays(wait)
         ints.update(iso_on=1, iso_measured=int(sd['premise'] == 'measurement'),
                     iso_off=offsets['isolation'], iso_n=n,
                     iso_nu=model.ninputs, iso_perch=int(sd['per_channel']))

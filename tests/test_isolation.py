@@ -150,9 +150,10 @@ def _replay(evidence, age, enabled, hold, settle, refine, kept, expected,
             margin=0.25, times=None):
     from ftc import _kernel
     from ftc.isolation import candidate_sets
+    cand = candidate_sets(kept, 2, expected, times)
     return _kernel.refined_decision(
         np.asarray(evidence, float), np.asarray(age, float), float(enabled),
-        hold, settle, refine, *candidate_sets(kept, 2, expected, times),
+        hold, settle, refine, *cand, _kernel.response_delays(cand[4]),
         kept, (1 << kept.shape[1]) - 1, margin)
 
 
