@@ -299,6 +299,17 @@ def bank_decision(fired, settled, ready, last, ages, size, masks, sees,
     surely fires on a candidate rules it out once it has had its
     response time since the candidate's fault on that sensor began;
     until then the candidate is not admitted (it is not named alone)."""
+    C = sees.shape[0]
+    return _bank_decision(fired, settled, ready, last, ages, size, masks,
+                          sees, weight, wait, top, kept, full, margin,
+                          np.empty((4, C), dtype=np.bool_), np.empty(C))
+
+
+@_jit
+def _bank_decision(fired, settled, ready, last, ages, size, masks, sees,
+                   weight, wait, top, kept, full, margin, flags, against):
+    """`bank_decision` in the work arrays flags (4, C) and against (C),
+    which a replay allocates once."""
     C, M = sees.shape
     some_fired = False
     pending = False
@@ -312,12 +323,12 @@ def bank_decision(fired, settled, ready, last, ages, size, masks, sees,
                 pending = True
     if not ready or not some_fired:
         return 0, 0
-    consistent = np.zeros(C, dtype=np.bool_)
-    ruled = np.zeros(C, dtype=np.bool_)
-    early = np.zeros(C, dtype=np.bool_)
-    against = np.zeros(C)
+    consistent, ruled, early, pool = flags[0], flags[1], flags[2], flags[3]
     some = False
     for c in range(C):
+        ruled[c] = False
+        early[c] = False
+        against[c] = 0.0
         ok = True
         for m in range(M):
             if fired[m]:
@@ -349,11 +360,13 @@ def bank_decision(fired, settled, ready, last, ages, size, masks, sees,
     # While an observer has just fired, the quiet ones are no evidence
     # yet; afterwards a quiet one that surely fires on a candidate rules
     # it out, once the candidate's observers have had time to react.
-    pool = consistent.copy()
-    if not pending:
-        pool &= ~ruled
-        if not pool.any():
-            pool = consistent.copy()
+    left = False
+    for c in range(C):
+        pool[c] = consistent[c] and (pending or not ruled[c])
+        left = left or pool[c]
+    if not left:
+        for c in range(C):
+            pool[c] = consistent[c]
     big = size.max() + 1
     least = big
     for c in range(C):
@@ -417,9 +430,12 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
     fired = evidence >= hold
     settled = fired & (age >= settle)
     ready = enabled >= hold
+    flags = np.empty((4, size.size), dtype=np.bool_)
+    against = np.empty(size.size)
     if not refine:
-        return bank_decision(fired, settled, ready, 0, age, size, masks,
-                             sees, weight, wait, top, kept, full, margin)
+        return _bank_decision(fired, settled, ready, 0, age, size, masks,
+                              sees, weight, wait, top, kept, full, margin,
+                              flags, against)
     ago = np.empty(M * (delays.size + 2) + 1)
     k = 0
     for m in range(M):
@@ -443,19 +459,22 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
     last = 0
     code, status = 0, 0
     prev = np.inf
+    f = np.empty(M, dtype=np.bool_)
+    s = np.empty(M, dtype=np.bool_)
     ages = np.empty(M)
     for j in range(k):
         d = order[j]
         if prev - d <= tol:                  # the same instant
             continue
         prev = d
-        f = fired & (age >= d - tol)
         for m in range(M):
+            f[m] = fired[m] and age[m] >= d - tol
+            s[m] = f[m] and age[m] - settle >= d - tol
             ages[m] = age[m] - d + tol
-        code, status = bank_decision(f, f & (age - settle >= d - tol),
-                                     enabled - hold >= d - tol, last,
-                                     ages, size, masks, sees, weight, wait,
-                                     top, kept, full, margin)
+        code, status = _bank_decision(f, s, enabled - hold >= d - tol, last,
+                                      ages, size, masks, sees, weight, wait,
+                                      top, kept, full, margin, flags,
+                                      against)
         if status == 1:
             last = code
     return code, status
