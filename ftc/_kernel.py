@@ -272,6 +272,11 @@ def target(kind, c):
 # through which of its sensors (top[c, m]) and how long it takes to
 # (wait[c, m]); kept[m, j] is the structure matrix.
 
+#: The weight from which an observer surely fires on a candidate: its
+#: silence, after its response time, rules the candidate out.
+SURE = 1.0 - 1e-9
+
+
 @_jit
 def _since_needed(c, j, fired, ages, masks, kept, youngest):
     """Time since the first firing that candidate c explains only by its
@@ -336,7 +341,7 @@ def _bank_decision(fired, settled, ready, last, ages, size, masks, sees,
                     ok = False
             else:
                 against[c] += weight[c, m]
-                if weight[c, m] >= 1.0 - 1e-9:
+                if weight[c, m] >= SURE:
                     # Every start is at least the latest firing's age, so
                     # the search is needed only for a longer wait.
                     if wait[c, m] <= youngest or _since_needed(
@@ -398,12 +403,15 @@ def _bank_decision(fired, settled, ready, last, ages, size, masks, sees,
     return common, (1 if chosen == 1 else 3)
 
 
-def response_delays(wait):
+def response_delays(weight, wait):
     """The distinct positive response times of a bank's candidates
-    (`wait`), ascending: the delays after each firing at which the replay
-    of `refined_decision` decides again.  Computed once per bank."""
+    (`wait`) to the observers that surely fire on them (`weight`; the
+    decision reads no other), ascending: the delays after each firing at
+    which the replay of `refined_decision` decides again.  Computed once
+    per bank."""
     wait = np.asarray(wait, dtype=float)
-    return np.ascontiguousarray(np.unique(wait[wait > 0.0]))
+    sure = np.asarray(weight, dtype=float) >= SURE
+    return np.ascontiguousarray(np.unique(wait[sure & (wait > 0.0)]))
 
 
 @_jit
@@ -417,7 +425,8 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
     each decision refining the last one decided (the clocks hold the
     whole history, so the block needs no memory state); the replay stops
     at every firing, settling and response time after a firing (`delays`,
-    the distinct positive values of `wait`: `response_delays`)."""
+    `response_delays`): between two such instants the decision's inputs
+    are the same, and a pattern decided again gives the same decision."""
     M = evidence.size
     # Nothing fired: no pattern decides anything (bank_decision's first
     # return at every instant), and nothing needs to be replayed.
@@ -893,7 +902,8 @@ def pack(arrays, meta):
     if 'iso.cwait' in arrays and 'iso.cdelays' not in arrays:
         # Gains saved before the bank's response delays were exported.
         arrays = dict(arrays)
-        arrays['iso.cdelays'] = response_delays(arrays['iso.cwait'])
+        arrays['iso.cdelays'] = response_delays(arrays['iso.cweight'],
+                                                arrays['iso.cwait'])
     args = []
     for pre in ('det', 'iso', 'est', 'pio', 'ctl'):
         for key, ndim, dt in SPEC[pre]:

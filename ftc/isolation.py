@@ -544,7 +544,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
 
     cand = candidate_sets(kept, bank.nfaults, expected, times)
     steps = np.unique(cand[4])
-    delays = _kernel.response_delays(cand[4])
+    delays = _kernel.response_delays(cand[3], cand[4])
     full = (1 << p) - 1
     decisions = {}
 

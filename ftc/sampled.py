@@ -985,7 +985,7 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
         arrays['iso.csees'], arrays['iso.cweight'] = sees.astype(np.int64), \
             weight
         arrays['iso.cwait'], arrays['iso.ctop'] = wait, top
-        arrays['iso.cdelays'] = _kernel.response_delays(wait)
+        arrays['iso.cdelays'] = _kernel.response_delays(weight, wait)
         ints.update(iso_on=1, iso_measured=int(sd['premise'] == 'measurement'),
                     iso_off=offsets['isolation'], iso_n=n,
                     iso_nu=model.ninputs, iso_perch=int(sd['per_channel']))

@@ -153,7 +153,7 @@ def _replay(evidence, age, enabled, hold, settle, refine, kept, expected,
     cand = candidate_sets(kept, 2, expected, times)
     return _kernel.refined_decision(
         np.asarray(evidence, float), np.asarray(age, float), float(enabled),
-        hold, settle, refine, *cand, _kernel.response_delays(cand[4]),
+        hold, settle, refine, *cand, _kernel.response_delays(cand[3], cand[4]),
         kept, (1 << kept.shape[1]) - 1, margin)
 
 
