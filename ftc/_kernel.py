@@ -476,10 +476,20 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
         if prev - d <= tol:                  # the same instant
             continue
         prev = d
+        some = False
+        pending = False
         for m in range(M):
             f[m] = fired[m] and age[m] >= d - tol
             s[m] = f[m] and age[m] - settle >= d - tol
             ages[m] = age[m] - d + tol
+            some = some or f[m]
+            pending = pending or (f[m] and not s[m])
+        # Only a set decided (status 1: the bank ready, some observer
+        # fired, all fired ones settled) is refined later: a pattern that
+        # cannot give one is decided only at the present instant.
+        if not (some and not pending and enabled - hold >= d - tol) and \
+                prev - order[k - 1] > tol:
+            continue
         code, status = _bank_decision(f, s, enabled - hold >= d - tol, last,
                                       ages, size, masks, sees, weight, wait,
                                       top, kept, full, margin, flags,
