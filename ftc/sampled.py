@@ -729,9 +729,9 @@ class SampledStack:
         (on the block's inputs and a trailing 1), the rule ``pairs``
         (``(i, -1)``: rule i with weight h_i), the grade ``table`` over
         the premise ``grid`` (first value, step, state index), the
-        output maps ``Nx``, ``Nc``, the thresholds, the bank's candidate
-        sets (``csize``, ``cmask``, ``csees``, ``cweight``, ``cwait``, ``ctop``)
-        and their distinct response times (``cdelays``), the
+        output maps ``Nx``, ``Nc``, the thresholds, the bank's distinct
+        response times (``cdelays``, `ftc._kernel.response_delays`) and candidate
+        sets (``csize``, ``cmask``, ``csees``, ``cweight``, ``cwait``, ``ctop``), the
         estimators' output maps per decided-set code and the controller's
         law (``c``, ``L``, quadratic terms ``qab``, ``qv``); ``in_idx``
         and ``out_idx`` place each block's inputs and outputs on the bus
