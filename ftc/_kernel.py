@@ -471,25 +471,42 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
     f = np.empty(M, dtype=np.bool_)
     s = np.empty(M, dtype=np.bool_)
     ages = np.empty(M)
+    seen = -1                                # fired observers counted
+    explained = False
     for j in range(k):
         d = order[j]
         if prev - d <= tol:                  # the same instant
             continue
         prev = d
-        some = False
+        nf = 0
         pending = False
         for m in range(M):
             f[m] = fired[m] and age[m] >= d - tol
             s[m] = f[m] and age[m] - settle >= d - tol
             ages[m] = age[m] - d + tol
-            some = some or f[m]
+            if f[m]:
+                nf += 1
             pending = pending or (f[m] and not s[m])
         # Only a set decided (status 1: the bank ready, some observer
-        # fired, all fired ones settled) is refined later: a pattern that
-        # cannot give one is decided only at the present instant.
-        if not (some and not pending and enabled - hold >= d - tol) and \
-                prev - order[k - 1] > tol:
-            continue
+        # fired, all fired ones settled, some candidate explaining them)
+        # is refined later: a pattern that cannot give one is decided
+        # only at the present instant.
+        if prev - order[k - 1] > tol:
+            if nf == 0 or pending or not enabled - hold >= d - tol:
+                continue
+            if nf != seen:
+                # The fired set only grows along the replay: whether a
+                # candidate explains it changes only when it does.
+                seen = nf
+                explained = False
+                for c in range(size.size):
+                    ok = True
+                    for m in range(M):
+                        if f[m] and not sees[c, m]:
+                            ok = False
+                    explained = explained or ok
+            if not explained:
+                continue
         code, status = _bank_decision(f, s, enabled - hold >= d - tol, last,
                                       ages, size, masks, sees, weight, wait,
                                       top, kept, full, margin, flags,
