@@ -272,6 +272,11 @@ def target(kind, c):
 # through which of its sensors (top[c, m]) and how long it takes to
 # (wait[c, m]); kept[m, j] is the structure matrix.
 
+#: The weight from which an observer surely fires on a candidate: its
+#: silence, after its response time, rules the candidate out.
+SURE = 1.0 - 1e-9
+
+
 @_jit
 def _since_needed(c, j, fired, ages, masks, kept, youngest):
     """Time since the first firing that candidate c explains only by its
@@ -299,6 +304,17 @@ def bank_decision(fired, settled, ready, last, ages, size, masks, sees,
     surely fires on a candidate rules it out once it has had its
     response time since the candidate's fault on that sensor began;
     until then the candidate is not admitted (it is not named alone)."""
+    C = sees.shape[0]
+    return _bank_decision(fired, settled, ready, last, ages, size, masks,
+                          sees, weight, wait, top, kept, full, margin,
+                          np.empty((4, C), dtype=np.bool_), np.empty(C))
+
+
+@_jit
+def _bank_decision(fired, settled, ready, last, ages, size, masks, sees,
+                   weight, wait, top, kept, full, margin, flags, against):
+    """`bank_decision` in the work arrays flags (4, C) and against (C),
+    which a replay allocates once."""
     C, M = sees.shape
     some_fired = False
     pending = False
@@ -312,12 +328,12 @@ def bank_decision(fired, settled, ready, last, ages, size, masks, sees,
                 pending = True
     if not ready or not some_fired:
         return 0, 0
-    consistent = np.zeros(C, dtype=np.bool_)
-    ruled = np.zeros(C, dtype=np.bool_)
-    early = np.zeros(C, dtype=np.bool_)
-    against = np.zeros(C)
+    consistent, ruled, early, pool = flags[0], flags[1], flags[2], flags[3]
     some = False
     for c in range(C):
+        ruled[c] = False
+        early[c] = False
+        against[c] = 0.0
         ok = True
         for m in range(M):
             if fired[m]:
@@ -325,7 +341,7 @@ def bank_decision(fired, settled, ready, last, ages, size, masks, sees,
                     ok = False
             else:
                 against[c] += weight[c, m]
-                if weight[c, m] >= 1.0 - 1e-9:
+                if weight[c, m] >= SURE:
                     # Every start is at least the latest firing's age, so
                     # the search is needed only for a longer wait.
                     if wait[c, m] <= youngest or _since_needed(
@@ -349,11 +365,13 @@ def bank_decision(fired, settled, ready, last, ages, size, masks, sees,
     # While an observer has just fired, the quiet ones are no evidence
     # yet; afterwards a quiet one that surely fires on a candidate rules
     # it out, once the candidate's observers have had time to react.
-    pool = consistent.copy()
-    if not pending:
-        pool &= ~ruled
-        if not pool.any():
-            pool = consistent.copy()
+    left = False
+    for c in range(C):
+        pool[c] = consistent[c] and (pending or not ruled[c])
+        left = left or pool[c]
+    if not left:
+        for c in range(C):
+            pool[c] = consistent[c]
     big = size.max() + 1
     least = big
     for c in range(C):
@@ -385,27 +403,49 @@ def bank_decision(fired, settled, ready, last, ages, size, masks, sees,
     return common, (1 if chosen == 1 else 3)
 
 
+def response_delays(weight, wait):
+    """The distinct positive response times of a bank's candidates
+    (`wait`) to the observers that surely fire on them (`weight`; the
+    decision reads no other), ascending: the delays after each firing at
+    which the replay of `refined_decision` decides again.  Computed once
+    per bank."""
+    wait = np.asarray(wait, dtype=float)
+    sure = np.asarray(weight, dtype=float) >= SURE
+    return np.ascontiguousarray(np.unique(wait[sure & (wait > 0.0)]))
+
+
 @_jit
 def refined_decision(evidence, age, enabled, hold, settle, refine, size,
-                     masks, sees, weight, wait, top, kept, full, margin):
+                     masks, sees, weight, wait, top, delays, kept, full,
+                     margin):
     """(code, status) from the bank's clocks: observer m fired when its
     evidence reached `hold`, `age[m]` seconds ago, and settled `settle`
     seconds later; the bank became ready `enabled - hold` seconds ago.
     With `refine`, the patterns since the alarm are replayed in order,
     each decision refining the last one decided (the clocks hold the
     whole history, so the block needs no memory state); the replay stops
-    at every firing, settling and response time (`wait`) after a firing."""
+    at every firing, settling and response time after a firing (`delays`,
+    `response_delays`): between two such instants the decision's inputs
+    are the same, and a pattern decided again gives the same decision."""
     M = evidence.size
+    # Nothing fired: no pattern decides anything (bank_decision's first
+    # return at every instant), and nothing needs to be replayed.
+    some_fired = False
+    for m in range(M):
+        if evidence[m] >= hold:
+            some_fired = True
+    if not some_fired:
+        return 0, 0
     fired = evidence >= hold
     settled = fired & (age >= settle)
     ready = enabled >= hold
+    flags = np.empty((4, size.size), dtype=np.bool_)
+    against = np.empty(size.size)
     if not refine:
-        return bank_decision(fired, settled, ready, 0, age, size, masks,
-                             sees, weight, wait, top, kept, full, margin)
-    # The distinct response times (none to replay without them).
-    L = np.unique(wait) if wait.size and wait.max() > 0.0 else \
-        np.zeros(0)
-    ago = np.empty(M * (L.size + 1) + M + 1)
+        return _bank_decision(fired, settled, ready, 0, age, size, masks,
+                              sees, weight, wait, top, kept, full, margin,
+                              flags, against)
+    ago = np.empty(M * (delays.size + 2) + 1)
     k = 0
     for m in range(M):
         if fired[m]:
@@ -414,9 +454,9 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
             if age[m] >= settle:
                 ago[k] = age[m] - settle
                 k += 1
-            for j in range(L.size):
-                if L[j] > 0.0 and age[m] >= L[j]:
-                    ago[k] = age[m] - L[j]
+            for j in range(delays.size):
+                if age[m] >= delays[j]:
+                    ago[k] = age[m] - delays[j]
                     k += 1
     if ready:
         ago[k] = enabled - hold
@@ -428,19 +468,49 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
     last = 0
     code, status = 0, 0
     prev = np.inf
+    f = np.empty(M, dtype=np.bool_)
+    s = np.empty(M, dtype=np.bool_)
     ages = np.empty(M)
+    seen = -1                                # fired observers counted
+    explained = False
     for j in range(k):
         d = order[j]
         if prev - d <= tol:                  # the same instant
             continue
         prev = d
-        f = fired & (age >= d - tol)
+        nf = 0
+        pending = False
         for m in range(M):
+            f[m] = fired[m] and age[m] >= d - tol
+            s[m] = f[m] and age[m] - settle >= d - tol
             ages[m] = age[m] - d + tol
-        code, status = bank_decision(f, f & (age - settle >= d - tol),
-                                     enabled - hold >= d - tol, last,
-                                     ages, size, masks, sees, weight, wait,
-                                     top, kept, full, margin)
+            if f[m]:
+                nf += 1
+            pending = pending or (f[m] and not s[m])
+        # Only a set decided (status 1: the bank ready, some observer
+        # fired, all fired ones settled, some candidate explaining them)
+        # is refined later: a pattern that cannot give one is decided
+        # only at the present instant.
+        if prev - order[k - 1] > tol:
+            if nf == 0 or pending or not enabled - hold >= d - tol:
+                continue
+            if nf != seen:
+                # The fired set only grows along the replay: whether a
+                # candidate explains it changes only when it does.
+                seen = nf
+                explained = False
+                for c in range(size.size):
+                    ok = True
+                    for m in range(M):
+                        if f[m] and not sees[c, m]:
+                            ok = False
+                    explained = explained or ok
+            if not explained:
+                continue
+        code, status = _bank_decision(f, s, enabled - hold >= d - tol, last,
+                                      ages, size, masks, sees, weight, wait,
+                                      top, kept, full, margin, flags,
+                                      against)
         if status == 1:
             last = code
     return code, status
@@ -479,6 +549,7 @@ def step(t, bus, x, xn, ints, floats,
          dPhi, dGam, dpairs, din, dout, dNx, dNc, dtab, dgrid, dHu, dJc, dJ, dev,
          iPhi, iGam, ipairs, iin, iout, iNx, iNc, itab, igrid, iR, iHu, ikept, iJ,
          iJinv, iev, ien, icsize, icmask, icsees, icweight, icwait, ictop,
+         icdelays,
          ePhi, eGam, epairs, ein, eout, etab, egrid, eCx, eCw, eC0, ecols,
          eslot, eV,
          egate, esel, elimit,
@@ -556,7 +627,7 @@ def step(t, bus, x, xn, ints, floats,
         code, status = refined_decision(
             x[base:base + M], x[base + M:base + 2 * M], x[base + 2 * M],
             iev[2], iev[3], iev[5] > 0.5, icsize, icmask, icsees, icweight,
-            icwait, ictop, ikept, (1 << p) - 1, iev[4])
+            icwait, ictop, icdelays, ikept, (1 << p) - 1, iev[4])
         bus[iout[2 * M]] = code
         bus[iout[2 * M + 1]] = status
     # -- estimator and PI observer outputs (per decided set)
@@ -858,7 +929,7 @@ SPEC = {
             ('Hu', 3, _F), ('kept', 2, _F), ('J', 2, _F), ('Jinv', 2, _F),
             ('ev', 1, _F), ('enable_idx', 1, _I), ('csize', 1, _I),
             ('cmask', 1, _I), ('csees', 2, _I), ('cweight', 2, _F),
-            ('cwait', 2, _F), ('ctop', 2, _I)],
+            ('cwait', 2, _F), ('ctop', 2, _I), ('cdelays', 1, _F)],
     'est': [('Phi', 5, _F), ('Gam', 5, _F), ('pairs', 2, _I),
             ('in_idx', 1, _I), ('out_idx', 1, _I), ('table', 2, _F),
             ('grid', 1, _F), ('Cx', 3, _F), ('Cw', 3, _F), ('C0', 2, _F),
@@ -881,6 +952,11 @@ INTS = ['det_on', 'det_measured', 'det_off', 'det_n', 'det_nu', 'iso_on',
 def pack(arrays, meta):
     """The kernel's positional arguments; absent blocks get empty arrays
     of the same types, so that one compiled kernel serves every stack."""
+    if 'iso.cwait' in arrays and 'iso.cdelays' not in arrays:
+        # Gains saved before the bank's response delays were exported.
+        arrays = dict(arrays)
+        arrays['iso.cdelays'] = response_delays(arrays['iso.cweight'],
+                                                arrays['iso.cwait'])
     args = []
     for pre in ('det', 'iso', 'est', 'pio', 'ctl'):
         for key, ndim, dt in SPEC[pre]:

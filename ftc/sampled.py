@@ -732,7 +732,8 @@ class SampledStack:
         (on the block's inputs and a trailing 1), the rule ``pairs``
         (``(i, -1)``: rule i with weight h_i), the grade ``table`` over
         the premise ``grid`` (first value, step, state index), the
-        output maps ``Nx``, ``Nc``, the thresholds, the bank's candidate
+        output maps ``Nx``, ``Nc``, the thresholds, the bank's distinct
+        response times (``cdelays``, `ftc._kernel.response_delays`) and candidate
         sets (``csize``, ``cmask``, ``csees``, ``cweight``, ``cwait``, ``ctop``), the
         estimators' output maps per decided-set code with each sensor's
         plausible fault ``limit`` (`ftc._kernel.plausibility`), the controller's
@@ -988,6 +989,7 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
         arrays['iso.csees'], arrays['iso.cweight'] = sees.astype(np.int64), \
             weight
         arrays['iso.cwait'], arrays['iso.ctop'] = wait, top
+        arrays['iso.cdelays'] = _kernel.response_delays(weight, wait)
         ints.update(iso_on=1, iso_measured=int(sd['premise'] == 'measurement'),
                     iso_off=offsets['isolation'], iso_n=n,
                     iso_nu=model.ninputs, iso_perch=int(sd['per_channel']))
