@@ -267,6 +267,8 @@ def sampled(b, T, W, t_fused, r_fused, repeat):
     ins = np.stack([ftc.signal(r_s, s) for s in stack.input_labels], axis=1)
     ins = np.resize(ins, (100_000, ins.shape[1]))
     x0 = stack.initial_state(b['X0'])
+    # The first run compiles (a cold numba cache): not timed either.
+    stack.run(ins[:10, :5], 0.0, ins[:10, 5:], x0)
     start = time.perf_counter()
     stack.run(ins[:, :5], 0.0, ins[:, 5:], x0)
     per_step = (time.perf_counter() - start) / ins.shape[0]
