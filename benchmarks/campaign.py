@@ -49,20 +49,24 @@ def _reference_job(_=None):
     rng = np.random.default_rng(0)
     a, x = rng.normal(size=(40, 40)) / 40.0, np.ones(40)
     start = time.perf_counter()
-    for _ in range(300_000):
+    for _ in range(150_000):
         x = a @ x
         x /= np.linalg.norm(x)
     return time.perf_counter() - start
 
 
-def _ceiling(workers):
-    """Efficiency of `workers` identical jobs at once against one."""
-    alone = _reference_job()
+def _ceiling(workers, repeat=5):
+    """Efficiency of `workers` identical jobs at once against one: the
+    median of `repeat` paired measurements (a single pair of 2 s jobs
+    read anything from 0.77 to 1.41 on a shared machine)."""
+    ratios = []
     with multiprocessing.get_context('fork').Pool(workers) as pool:
-        start = time.perf_counter()
-        pool.map(_reference_job, range(workers))
-        together = time.perf_counter() - start
-    return alone / together
+        for _ in range(repeat):
+            alone = _reference_job()
+            start = time.perf_counter()
+            pool.map(_reference_job, range(workers))
+            ratios.append(alone / (time.perf_counter() - start))
+    return float(np.median(ratios))
 
 
 def main(argv=None):
