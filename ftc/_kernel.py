@@ -408,7 +408,16 @@ def response_delays(weight, wait):
     (`wait`) to the observers that surely fire on them (`weight`; the
     decision reads no other), ascending: the delays after each firing at
     which the replay of `refined_decision` decides again.  Computed once
-    per bank."""
+    per bank.
+
+    Examples
+    --------
+    >>> from ftc import _kernel
+    >>> weight = np.array([[1.0, 0.4], [1.0, 1.0]])
+    >>> wait = np.array([[2.0, 5.0], [0.0, 2.0]])
+    >>> _kernel.response_delays(weight, wait)
+    array([2.])
+    """
     wait = np.asarray(wait, dtype=float)
     sure = np.asarray(weight, dtype=float) >= SURE
     return np.ascontiguousarray(np.unique(wait[sure & (wait > 0.0)]))
@@ -523,7 +532,15 @@ def plausibility(xfw, limit):
     within its sensor's `limit`, fading linearly to 0 at twice it, where
     the estimate is no fault the diagnosis was designed for and
     compensating it could only harm.  Continuous, so the loop gets no
-    switch; `limit` inf leaves a sensor unchecked."""
+    switch; `limit` inf leaves a sensor unchecked.
+
+    Examples
+    --------
+    >>> from ftc import _kernel
+    >>> xfw = np.array([[0.5, 1.5, 3.0], [0.0, 0.0, 0.0]])
+    >>> _kernel.plausibility(xfw, np.array([1.0, np.inf]))
+    array([1. , 0.5, 0. ])
+    """
     p, nt = xfw.shape
     g = np.ones(nt)
     for t in range(nt):

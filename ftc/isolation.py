@@ -543,7 +543,6 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         return np.sqrt((E * E * k_).sum(axis=1, keepdims=True))
 
     cand = candidate_sets(kept, bank.nfaults, expected, times)
-    steps = np.unique(cand[4])
     delays = _kernel.response_delays(cand[3], cand[4])
     full = (1 << p) - 1
     decisions = {}
@@ -563,7 +562,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
             f = fired[:, k]
             key = (f.tobytes(), settled[:, k].tobytes(), tuple(np.round(
                 (age[f, k] - enabled[k]), 9)), np.searchsorted(
-                    steps, age[f, k] + 1e-9, side='right').tobytes())
+                    delays, age[f, k] + 1e-9, side='right').tobytes())
             if key not in decisions:
                 decisions[key] = _kernel.refined_decision(
                     np.ascontiguousarray(evidence[:, k]),

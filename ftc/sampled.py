@@ -501,7 +501,7 @@ def _estimator_out(blk, clock):
     codes = range(1 << p) if sel is not None else [0]
     # The output law without its plausibility fade, which the kernel
     # applies (`ftc._kernel.plausibility`, on the exported ``limit``).
-    affine = info.sampled.get('affine_output', blk.outfcn)
+    affine = info.sampled['affine_output']
 
     def fn(x, w, code):
         w = w.copy()
