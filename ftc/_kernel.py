@@ -528,11 +528,12 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
 @_jit
 def plausibility(xfw, limit):
     """The weight of a decided set's compensation, one per time (column
-    of `xfw`, the fault estimates per sensor): 1 while every estimate is
-    within its sensor's `limit`, fading linearly to 0 at twice it, where
-    the estimate is no fault the diagnosis was designed for and
-    compensating it could only harm.  Continuous, so the loop gets no
-    switch; `limit` inf leaves a sensor unchecked.
+    of `xfw`, the set's estimates: its state estimate, then its fault
+    estimates per sensor): 1 while every estimate is within its `limit`,
+    fading linearly to 0 at twice it, where the estimator puts the plant
+    where it cannot be and compensating its estimates could only harm.
+    Continuous, so the loop gets no switch; `limit` inf leaves an entry
+    unchecked.
 
     Examples
     --------
@@ -735,9 +736,11 @@ def _estimator_out(off, bus, x, Phi, ind, outd, Cx, Cw, C0, cols, slot,
         vals = mv_cols(Cx[k], x, off, cols[k, 0], cols[k, 1]) + \
             mv(Cw[k], bus[ind]) + C0[k]
         # [xhat (n); x_fw (p); dhat]: the estimates the controller
-        # compensates fade where they are implausible.
-        n, p = V.shape[1], limit.size
-        g = plausibility(vals[n:n + p].copy().reshape(p, 1), limit)[0]
+        # compensates fade where the state or fault estimates are
+        # implausible (`limit` covers the first n + p).
+        n = V.shape[1]
+        g = plausibility(vals[:limit.size].copy().reshape(limit.size, 1),
+                         limit)[0]
         if g < 1.0:
             vals[n:] *= g
     for k in range(outd.size):
@@ -974,6 +977,14 @@ def pack(arrays, meta):
         arrays = dict(arrays)
         arrays['iso.cdelays'] = response_delays(arrays['iso.cweight'],
                                                 arrays['iso.cwait'])
+    for pre in ('est', 'pio'):
+        lim, V = arrays.get(f"{pre}.limit"), arrays.get(f"{pre}.V")
+        if lim is not None and V is not None and lim.size == V.shape[2]:
+            # Gains saved when only the fault estimates were checked: the
+            # states go unchecked.
+            arrays = dict(arrays)
+            arrays[f"{pre}.limit"] = np.concatenate(
+                [np.full(V.shape[1], np.inf), lim])
     args = []
     for pre in ('det', 'iso', 'est', 'pio', 'ctl'):
         for key, ndim, dt in SPEC[pre]:

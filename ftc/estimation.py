@@ -134,25 +134,33 @@ def _padded(gains, N, n):
     return out
 
 
-def _limits(fault_limit, p):
-    """The plausible fault size per sensor (inf: unchecked)."""
-    if fault_limit is None:
-        return np.full(p, np.inf)
-    lim = np.asarray(fault_limit, dtype=float)
-    if lim.shape != (p,):
-        raise ValueError(f"'fault_limit' must have one entry per output "
-                         f"({p}), got shape {lim.shape}")
+def _limit(value, size, label, per):
+    """A plausible size per entry (inf: unchecked)."""
+    if value is None:
+        return np.full(size, np.inf)
+    lim = np.asarray(value, dtype=float)
+    if lim.shape != (size,):
+        raise ValueError(f"'{label}' must have one entry per {per} "
+                         f"({size}), got shape {lim.shape}")
     if np.isnan(lim).any() or not (lim > 0).all():
-        raise ValueError(f"'fault_limit' must be positive (inf: no "
+        raise ValueError(f"'{label}' must be positive (inf: no "
                          f"limit), got {lim.tolist()}")
     return lim
 
 
+def _limits(state_limit, fault_limit, n, p):
+    """What the plausibility check reads, ``[xhat (n); x_fw (p)]``
+    against one limit each."""
+    return np.concatenate([_limit(state_limit, n, 'state_limit', 'state'),
+                           _limit(fault_limit, p, 'fault_limit', 'output')])
+
+
 def _build(model, designs, law, tau, theta, measurements, select, prefix,
            name, sensors, premise='estimate', standby=None,
-           fault_limit=None):
+           state_limit=None, fault_limit=None):
     _check_model(model)
-    limit = _limits(fault_limit, model.noutputs)
+    limit = _limits(state_limit, fault_limit, model.nstates,
+                    model.noutputs)
     if standby is not None and not isinstance(standby, str):
         raise TypeError(f"'standby' must be a signal name, got {standby!r}")
     measured = _premise_source(model, premise)
@@ -316,9 +324,10 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             res[n + p:, cols] = Xk[N:N + q]
             if fade and np.isfinite(limit).any():
                 # An implausible estimate withdraws the set's fault and
-                # disturbance estimates (what the controller compensates).
+                # disturbance estimates (what the controller compensates);
+                # the state estimate itself is left as it is.
                 res[n:, cols] *= _kernel.plausibility(
-                    np.ascontiguousarray(res[n:n + p, cols]), limit)
+                    np.ascontiguousarray(res[:n + p, cols]), limit)
         return res
 
     def out(t, x, u, params, fade=True):
@@ -361,7 +370,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
         initial_state=initial_state, sensors=sensors, model=model,
         sampled=dict(premise=premise, faulty_sets=faulty_sets,
                      layout=(K, per), V=V, theta=theta, select=select,
-                     standby=standby, fault_limit=limit,
+                     standby=standby, limit=limit,
                      affine_output=lambda t, x, u, params: out(
                          t, x, u, params, fade=False)))
 
@@ -369,8 +378,9 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
 def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
                                        measurements=None, select=None,
                                        sensors=None, premise='estimate',
-                                       standby=None, fault_limit=None,
-                                       prefix='est', name='estimator'):
+                                       standby=None, state_limit=None,
+                                       fault_limit=None, prefix='est',
+                                       name='estimator'):
     """Adaptive augmented observer block (Theorem 3, eqs. 61, 69, 90).
 
     Parameters
@@ -404,16 +414,22 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
         carries over, so the estimates of the faulty sensors' states are
         dead-reckoned from the alarm on, not from t = 0.  Without it the
         designs run as designed from the start (the paper).
+    state_limit : array_like, optional
+        The largest plausible state per state entry, in its units (inf: no
+        limit): the envelope the vehicle can be in at all.  While the
+        decided set's state estimate leaves it, that set's fault and
+        disturbance estimates (what the FTC controller compensates) fade
+        linearly to zero at twice the limit (`ftc._kernel.plausibility`):
+        an estimator that puts the plant where it cannot be has been
+        handed the wrong set, and compensating its estimates can only
+        harm.  A real fault, however large, leaves the state estimate
+        where the plant is.  The fade is continuous and memoryless: it
+        gives way again if the estimate comes back.  The state estimate
+        itself is not faded.  Default: no limit (the paper).
     fault_limit : array_like, optional
-        The largest plausible fault per output, in its units (inf: no
-        limit).  While a decided set's fault estimate exceeds its limit,
-        that set's fault and disturbance estimates (what the FTC
-        controller compensates) fade linearly to zero at twice the limit
-        (`ftc._kernel.plausibility`): an estimate that large is no fault
-        the diagnosis was designed for, most likely the estimate of a
-        wrongly decided set, and compensating it can only harm.  The
-        fade is continuous and memoryless: it gives way again if the
-        estimate comes back.  Default: no limit (the paper).
+        The same check on the fault estimates, per output (inf: no
+        limit), for a user who knows how large a sensor's fault can be.
+        Default: no limit.
     prefix, name : str, optional
 
     Returns
@@ -443,14 +459,14 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
     """
     return _build(model, designs, 'pd', float(tau), float(theta),
                   measurements, select, prefix, name, sensors, premise,
-                  standby, fault_limit)
+                  standby, state_limit, fault_limit)
 
 
 def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,
                                 select=None, sensors=None,
                                 premise='estimate', standby=None,
-                                fault_limit=None, prefix='pi',
-                                name='pi_observer'):
+                                state_limit=None, fault_limit=None,
+                                prefix='pi', name='pi_observer'):
     """PI observer block (constant-disturbance baseline, `design.pi_observer`).
 
     Same signals and options as `create_augmented_observer_iosystem`, with
@@ -461,7 +477,7 @@ def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,
     model, designs, tau, measurements, select, sensors, premise, standby
         As in `create_augmented_observer_iosystem`, with
         `design.pi_observer` results as `designs`.
-    fault_limit : array_like, optional
+    state_limit, fault_limit : array_like, optional
         As in `create_augmented_observer_iosystem`.
     prefix, name : str, optional
 
@@ -476,4 +492,4 @@ def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,
     """
     return _build(model, designs, 'pi', float(tau), 0.0, measurements,
                   select, prefix, name, sensors, premise, standby,
-                  fault_limit)
+                  state_limit, fault_limit)

@@ -735,8 +735,9 @@ class SampledStack:
         output maps ``Nx``, ``Nc``, the thresholds, the bank's distinct
         response times (``cdelays``, `ftc._kernel.response_delays`) and candidate
         sets (``csize``, ``cmask``, ``csees``, ``cweight``, ``cwait``, ``ctop``), the
-        estimators' output maps per decided-set code with each sensor's
-        plausible fault ``limit`` (`ftc._kernel.plausibility`), the controller's
+        estimators' output maps per decided-set code with the plausible
+        size of each state and fault estimate (``limit``,
+        `ftc._kernel.plausibility`), the controller's
         law (``c``, ``L``, quadratic terms ``qab``, ``qv``); ``in_idx``
         and ``out_idx`` place each block's inputs and outputs on the bus
         of signals ``bus_labels``.  The JSON holds the sample time, the
@@ -1030,7 +1031,7 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
         arrays[f"{pre}.V"] = np.ascontiguousarray(sd['V'][:, :model.nstates])
         arrays[f"{pre}.gate_idx"] = np.array(
             [pos[standby] if standby else -1], dtype=np.int64)
-        arrays[f"{pre}.limit"] = np.asarray(sd['fault_limit'], float)
+        arrays[f"{pre}.limit"] = np.asarray(sd['limit'], float)
         arrays[f"{pre}.sel_idx"] = np.array(
             [pos[select] if select else -1], dtype=np.int64)
         ints.update({f"{pre}_on": 1, f"{pre}_off": offsets[role],

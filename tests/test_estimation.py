@@ -113,26 +113,35 @@ def test_implausible_estimates_fade_the_compensation(example, role):
     raw = est.outfcn(0.0, x, u, est.params)
     n, p = 4, 4
     j = int(np.argmax(np.abs(raw[n:n + p])))
+    i = int(np.argmax(np.abs(raw[:n])))
     for ratio, weight in ((0.9, 1.0), (1.5, 0.5), (2.5, 0.0)):
-        # Only sensor j limited, at |its estimate| / ratio.
-        limit = np.full(p, np.inf)
-        limit[j] = abs(raw[n + j]) / ratio
-        blk = factory(example.model, designs, select='iso_set',
-                      fault_limit=limit)
-        out = blk.outfcn(0.0, x, u, blk.params)
-        # The state estimate stays; the fault and disturbance estimates,
-        # which the controller compensates, fade.
-        np.testing.assert_allclose(out[:n], raw[:n], rtol=1e-12)
-        np.testing.assert_allclose(out[n:], weight * raw[n:], rtol=1e-12,
-                                   atol=1e-15)
-        T = np.array([0.0, 1.0])
-        X, U = np.stack([x, x], axis=1), np.stack([u, 0 * u], axis=1)
-        bulk = blk.ftc.bulk_output(T, X, U, blk.params)
-        assert np.array_equal(bulk[:, 0], out)
-        assert not np.any(bulk[:, 1])          # nothing decided
+        # Only fault j limited, at |its estimate| / ratio; then only
+        # state i.
+        fault_limit, state_limit = np.full(p, np.inf), np.full(n, np.inf)
+        fault_limit[j] = abs(raw[n + j]) / ratio
+        state_limit[i] = abs(raw[i]) / ratio
+        for limits in (dict(fault_limit=fault_limit),
+                       dict(state_limit=state_limit)):
+            blk = factory(example.model, designs, select='iso_set',
+                          **limits)
+            out = blk.outfcn(0.0, x, u, blk.params)
+            # The state estimate stays; the fault and disturbance
+            # estimates, which the controller compensates, fade.
+            np.testing.assert_allclose(out[:n], raw[:n], rtol=1e-12)
+            np.testing.assert_allclose(out[n:], weight * raw[n:],
+                                       rtol=1e-12, atol=1e-15)
+            T = np.array([0.0, 1.0])
+            X, U = np.stack([x, x], axis=1), np.stack([u, 0 * u], axis=1)
+            bulk = blk.ftc.bulk_output(T, X, U, blk.params)
+            assert np.array_equal(bulk[:, 0], out)
+            assert not np.any(bulk[:, 1])          # nothing decided
     for bad, match in (([1.0, 2.0], "must have one entry per output"),
                        ([1.0, -1.0, 1.0, 1.0], "must be positive"),
                        ([1.0, np.nan, 1.0, 1.0], "must be positive")):
         with pytest.raises(ValueError, match=f"'fault_limit' {match}"):
             factory(example.model, designs, select='iso_set',
                     fault_limit=bad)
+    with pytest.raises(ValueError, match="'state_limit' must have one "
+                       "entry per state"):
+        factory(example.model, designs, select='iso_set',
+                state_limit=[1.0])

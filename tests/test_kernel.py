@@ -125,3 +125,17 @@ def test_plausibility_falls_with_the_estimate(a, k):
         k * x, limit)[0]
     assert 0.0 <= g1 <= g0 <= 1.0
     assert g0 == pytest.approx(min(1.0, max(0.0, 2.0 - 2.0 * a)))
+
+
+def test_gains_with_fault_limits_only_leave_the_states_unchecked():
+    # Gains exported when the fade read the fault estimates alone carry p
+    # limits; the kernel's check reads [xhat (n); x_fw (p)], so `pack`
+    # puts n unchecked states in front.
+    from ftc import _kernel
+    old = {'est.V': np.zeros((2, 3, 2)), 'est.limit': np.array([1.0, 2.0])}
+    args = _kernel.pack(old, {'ints': {}, 'sample_time': 0.01})['arrays']
+    where = [f"{pre}.{key}" for pre in ('det', 'iso', 'est', 'pio', 'ctl')
+             for key, _, _ in _kernel.SPEC[pre]].index('est.limit')
+    np.testing.assert_array_equal(args[where],
+                                  [np.inf, np.inf, np.inf, 1.0, 2.0])
+    assert old['est.limit'].size == 2          # the caller's arrays stay

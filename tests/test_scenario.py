@@ -4,6 +4,7 @@ through the loader and through the command line (exit code 2)."""
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from ftc import hfv
@@ -58,6 +59,10 @@ def write(tmp_path, text):
      "'diagnosis.fault_limit' must have 5 entries"),
     ("[diagnosis]\nfault_limit = [1, 1, 0, 1, 1]\n",
      "'diagnosis.fault_limit' must be positive"),
+    ("[diagnosis]\nstate_limit = [1, 1, 1]\n",
+     "'diagnosis.state_limit' must have 5 entries"),
+    ("[diagnosis]\nstate_limit = [1, -1, 1, 1, 1]\n",
+     "'diagnosis.state_limit' must be positive"),
 ])
 def test_malformed_scenarios_name_the_key(tmp_path, text, message):
     path = write(tmp_path, text)
@@ -92,10 +97,19 @@ def test_command_line_as_a_process_has_no_traceback(tmp_path):
     assert proc.stderr.count('\n') == 1
 
 
-def test_fault_limit_defaults_to_a_multiple_of_the_fault_scale(tmp_path):
-    sc = hfv.load_scenario(write(tmp_path, "[diagnosis]\nfault_scale = "
-                                 "[1, 2, 3, 4, 5]\n"))
-    assert sc['diagnosis']['fault_limit'] == [10.0, 20.0, 30.0, 40.0, 50.0]
+def test_the_estimators_limits_default_to_the_state_envelope(tmp_path):
+    # No fault limit, and the state limited to 20 times the run's
+    # envelope (the commanded change plus each signal's typical size).
+    sc = hfv.load_scenario('paper')
+    assert sc['diagnosis']['fault_limit'] is None
+    assert sc['diagnosis']['state_limit'] is None
+    case = hfv.build_case(sc)
+    est = case.loops['ftc'].blocks['estimator']
+    expected = hfv.STATE_LIMIT * np.array([200.0, 0.01, 2000.0, 0.01, 0.01])
+    np.testing.assert_allclose(est.ftc.sampled['limit'][:5], expected)
+    assert np.all(np.isinf(est.ftc.sampled['limit'][5:]))
     sc = hfv.load_scenario(write(tmp_path, "[diagnosis]\nfault_limit = "
-                                 "[1, 2, 3, 4, 5]\n"))
+                                 "[1, 2, 3, 4, 5]\nstate_limit = "
+                                 "[6, 7, 8, 9, 10]\n"))
     assert sc['diagnosis']['fault_limit'] == [1.0, 2.0, 3.0, 4.0, 5.0]
+    assert sc['diagnosis']['state_limit'] == [6.0, 7.0, 8.0, 9.0, 10.0]

@@ -56,7 +56,8 @@ from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 from .scenario import METRICS_DELAY, Scenario
 
 __all__ = ['design_case', 'design_key', 'build_case', 'run_case',
-           'accuracy_case', 'SIGNAL_SCALE']
+           'accuracy_case', 'state_envelope', 'SIGNAL_SCALE',
+           'STATE_LIMIT']
 
 #: Typical sizes of the five signals (m/s, rad, m, rad, rad/s) used to
 #: scale the observer designs and the disturbance law.
@@ -68,6 +69,27 @@ SIGNAL_SCALE = np.array([100.0, 0.01, 1000.0, 0.01, 0.01])
 #: would look negligible to the LMI and the pitch disturbance alone would
 #: cross epsilon = 0.5.
 RESIDUAL_SCALE = np.array([1.0, 0.01, 1.0, 0.01, 0.01])
+
+#: The estimators' plausible state (``diagnosis.state_limit``), as a
+#: multiple of the run's state envelope (`state_envelope`): 0.2 rad on
+#: gamma and alpha, 0.2 rad/s on q for the paper's commands, beyond which
+#: the T-S model describes no flight.  An estimator whose state estimate
+#: leaves it has been handed the wrong set, and its compensation fades
+#: (`ftc.create_augmented_observer_iosystem`, departure D36).
+STATE_LIMIT = 20.0
+
+
+def state_envelope(sc: Scenario) -> np.ndarray:
+    """A run's state envelope (deviations): the commanded change plus a
+    typical size of each signal for the transients (`SIGNAL_SCALE`).
+
+    Examples
+    --------
+    >>> hfv.state_envelope(hfv.load_scenario('paper')).tolist()
+    [200.0, 0.01, 2000.0, 0.01, 0.01]
+    """
+    return np.abs(np.array(sc['desired']) - np.array(sc['initial'])) \
+        + SIGNAL_SCALE
 
 
 def _plant_model(sc, model, info, structure):
@@ -260,10 +282,7 @@ def _thresholds(sc, designs, D, acts):
                     bank=diag['epsilon'], signatures=None,
                     response_times=None, bounds=None)
     noise = np.abs(np.array(sc['noise']['gain'])) * sc['noise']['std']
-    # The run's state envelope (deviations): the commanded change plus a
-    # typical size of each signal for the transients.
-    envelope = np.abs(np.array(sc['desired']) - np.array(sc['initial'])) \
-        + SIGNAL_SCALE
+    envelope = state_envelope(sc)
     options = dict(
         d_bound=abs(sc['disturbance']['amplitude']), state_bound=envelope,
         noise_std=noise, noise_sample=sc['noise']['sample'],
@@ -354,6 +373,10 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
     diag = sc['diagnosis']
     standby = diag['standby']
     bank = md.bank
+    # The estimators' plausibility (departure D36).
+    limits = dict(state_limit=diag['state_limit'] or
+                  (STATE_LIMIT * state_envelope(sc)).tolist(),
+                  fault_limit=diag['fault_limit'])
 
     faults = {}
     for f in sc['faults']:
@@ -393,12 +416,10 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
                 if diag['latency'] else None),
             estimator=create_augmented_observer_iosystem(
                 model, md.estimators, select='iso_set', sensors=sensors,
-                premise='measurement', standby=gate,
-                fault_limit=diag['fault_limit']),
+                premise='measurement', standby=gate, **limits),
             pi_observer=create_pi_observer_iosystem(
                 model, md.pi_observers, select='iso_set', sensors=sensors,
-                premise='measurement', standby=gate,
-                fault_limit=diag['fault_limit']),
+                premise='measurement', standby=gate, **limits),
             controller=create_fuzzy_controller_iosystem(
                 model, md.nominal, ftc=tolerant, D=D))
         loops[kind] = create_ftc_loop(**blocks)

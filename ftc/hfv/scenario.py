@@ -67,13 +67,6 @@ SENSORS = ('V', 'gamma', 'h', 'alpha', 'q')
 FAULT_SCALE = (10.0, 0.002, 50.0, 0.005, 0.005)
 
 
-#: The largest plausible fault per sensor, as a multiple of the smallest
-#: fault of interest (``diagnosis.fault_limit``): the campaigns' largest
-#: faults are 4-8 times ``fault_scale``, and an estimate may overshoot its
-#: fault at onset.  A decided set's compensation fades from this size to
-#: nothing at twice it (`ftc.create_augmented_observer_iosystem`).
-FAULT_LIMIT = 10.0
-
 
 #: Default noise floor per sensor, as a fraction of the smallest fault of
 #: interest (``diagnosis.fault_scale``): the paper's quietest sensor, h
@@ -360,7 +353,7 @@ def parse_scenario(data: Mapping[str, Any],
                                'estimator_decay', 'standby', 'thresholds',
                                'margin', 'false_alarm', 'fault_scale',
                                'fault_band', 'fault_ramp', 'settle',
-                               'latency', 'fault_limit',
+                               'latency', 'fault_limit', 'state_limit',
                                'attenuation', 'pi_attenuation',
                                'uncertainty_box', 'isolation_box'))
     out['diagnosis'] = dict(
@@ -431,15 +424,16 @@ def parse_scenario(data: Mapping[str, Any],
     if out['diagnosis']['max_rate'] <= out['diagnosis']['decay']:
         raise ScenarioError("scenario: 'diagnosis.max_rate' must exceed "
                             "'diagnosis.decay'")
-    if 'fault_limit' in diag:
-        out['diagnosis']['fault_limit'] = _vector(
-            diag['fault_limit'], 'diagnosis.fault_limit', 5)
-        if not min(out['diagnosis']['fault_limit']) > 0:
-            raise ScenarioError("scenario: 'diagnosis.fault_limit' must be "
-                                "positive")
-    else:
-        out['diagnosis']['fault_limit'] = [
-            FAULT_LIMIT * v for v in out['diagnosis']['fault_scale']]
+    # The estimators' plausibility limits (None: the case study's default
+    # for the state, none for the faults).
+    for key, size in (('state_limit', 5), ('fault_limit', 5)):
+        val = None
+        if key in diag:
+            val = _vector(diag[key], f'diagnosis.{key}', size)
+            if not min(val) > 0:
+                raise ScenarioError(f"scenario: 'diagnosis.{key}' must be "
+                                    f"positive")
+        out['diagnosis'][key] = val
     if out['noise']['floor'] is None:
         out['noise']['floor'] = [NOISE_FLOOR * v for v in
                                  out['diagnosis']['fault_scale']]
