@@ -36,7 +36,7 @@ from .models import vertices
 from .result import DesignResult
 
 __all__ = ['Threshold', 'threshold', 'ResidualBound', 'residual_bound',
-           'peak_gain', 'fault_sensitivity']
+           'peak_gain', 'fault_sensitivity', 'rms_dof']
 
 
 @dataclass(frozen=True)
@@ -190,8 +190,10 @@ class ResidualBound:
         Per channel: the disturbance's peak contribution, the noise's
         standard deviation and the model error's peak contribution, in
         the output's units.
-    noise_factor : float
-        Quantile factor on the noise for the chosen evaluation.
+    noise_factor : ndarray
+        Quantile factor on the noise per channel, for the chosen
+        evaluation (with the moving RMS, it depends on how slowly the
+        channel's noise response varies: `rms_dof`).
     margin : float
         Safety factor of the threshold.
     """
@@ -199,7 +201,7 @@ class ResidualBound:
     disturbance: np.ndarray
     noise: np.ndarray
     model_error: np.ndarray
-    noise_factor: float
+    noise_factor: np.ndarray
     margin: float
 
     @property
@@ -222,7 +224,9 @@ class ResidualBound:
                     disturbance=self.disturbance.tolist(),
                     noise=self.noise.tolist(),
                     model_error=self.model_error.tolist(),
-                    noise_factor=self.noise_factor, margin=self.margin,
+                    noise_factor=np.broadcast_to(
+                        self.noise_factor, self.noise.shape).tolist(),
+                    margin=self.margin,
                     threshold=self.threshold.tolist())
 
 
@@ -252,8 +256,13 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
       ``noise_std**2 * noise_sample``; the direct term added by the
       triangle inequality), times a factor for the evaluation: with the
       moving RMS over `tau`, the ``1 - false_alarm`` quantile of
-      ``sqrt(chi2_nu / nu)`` with ``nu = 2 tau / noise_sample`` degrees of
-      freedom; otherwise the two-sided Gaussian quantile;
+      ``sqrt(chi2_nu / nu)``, where nu is the window's effective number
+      of independent samples (`rms_dof`): ``2 tau / noise_sample`` for
+      the direct term, and for the filtered part as many as its
+      correlation time leaves (a residual that the error dynamics filter
+      slowly is nearly constant over the window, and its RMS fluctuates
+      as one Gaussian sample does); otherwise the two-sided Gaussian
+      quantile;
 
     * for an observer of the observable part only (``z = Pi x``,
       ``xhat = R z``), the part of the state it does not see,
@@ -359,10 +368,17 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
         raise ValueError(f"'false_alarm' must be in (0, 0.5), got "
                          f"{false_alarm}")
     if evaluation == 'rms':
-        nu = max(2.0 * tau / noise_sample, 1.0)
-        factor = float(np.sqrt(stats.chi2.ppf(1 - false_alarm, nu) / nu))
+        nu_held = max(2.0 * tau / noise_sample, 1.0)
+
+        def quantile(nu):
+            nu = min(max(nu, 1.0), nu_held)
+            return float(np.sqrt(stats.chi2.ppf(1 - false_alarm, nu) / nu))
+        factor = quantile(nu_held)
     elif evaluation in ('lowpass', 'raw'):
         factor = float(stats.norm.ppf(1 - false_alarm / 2))
+
+        def quantile(nu):
+            return factor
     else:
         raise ValueError(f"'evaluation' must be 'rms', 'lowpass' or 'raw', "
                          f"got {evaluation!r}")
@@ -376,7 +392,7 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
         if not (np.isfinite(w_dt) and w_dt > 0):
             raise ValueError(f"'model_error_signals' sample time must be "
                              f"positive, got {w_dt}")
-    dist, noise, werr = (np.zeros(len(rows)) for _ in range(3))
+    dist, noise, werr, qnoise = (np.zeros(len(rows)) for _ in range(4))
     # An unknown-input observer (xhat = z + H_u y, dz = T f + H e) has
     # error dynamics T A_i + H_i C, no d, and reads the noise through H_u.
     Tu = observer.info.get('input_transform', np.eye(n))
@@ -412,11 +428,54 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
                 X = la.solve_continuous_lyapunov(
                     A_cl, -(Bn @ Bn.T) * noise_sample)
                 filt = np.sqrt(np.maximum(np.diag(Cr @ X @ Cr.T), 0.0))
-                direct = (np.eye(len(rows)) - C[rows] @ Hu) * sd[rows]
-                noise = np.maximum(noise, filt + np.sqrt(
-                    (direct ** 2).sum(axis=1)))
-    return ResidualBound(tuple(rows), dist, noise, werr, factor,
+                direct = np.sqrt((((np.eye(len(rows)) - C[rows] @ Hu) *
+                                   sd[rows]) ** 2).sum(axis=1))
+                noise = np.maximum(noise, filt + direct)
+                # Each part's quantile at its own degrees of freedom.
+                nu = rms_dof(A_cl, X, Cr, tau) if evaluation == 'rms' \
+                    else np.ones(len(rows))
+                qnoise = np.maximum(qnoise, filt * [
+                    quantile(v) for v in nu] + factor * direct)
+    factors = np.where(noise > 0, qnoise / np.where(noise > 0, noise, 1.0),
+                       factor)
+    return ResidualBound(tuple(rows), dist, noise, werr, factors,
                          float(margin))
+
+
+def rms_dof(A, X, C, tau):
+    """Effective degrees of freedom of the moving RMS over `tau` of each
+    output of a stationary Gaussian process ``de = A e dt + B dW``,
+    ``r = C e`` with covariance X: ``nu_j = 2 E[s_j]^2 / Var[s_j]`` for
+    ``s_j`` the exponentially weighted mean of ``r_j^2`` (Satterthwaite's
+    chi-square approximation).  With the autocovariance ``R_j(t) = C_j
+    e^{A |t|} X C_j'``, ``Var[s_j] = (2 / tau) int_0^inf R_j(t)^2
+    e^{-t / tau} dt``, which is ``(2 / tau) C_j Y_j C_j'`` for Y_j the
+    solution of ``(A - I / 2 tau) Y + Y (A - I / 2 tau)' = -X C_j' C_j X``.
+
+    A residual that decays at rate a (``R(t) = R0 e^{-a t}``) has
+    ``nu = 1 + 2 a tau``: many samples in the window when it is fast, one
+    when it is slow.
+
+    Examples
+    --------
+    >>> a, tau = 4.0, 0.5
+    >>> float(design.rms_dof(np.array([[-a]]), np.array([[1.0]]),
+    ...                      np.eye(1), tau)[0])
+    5.0
+    """
+    A, X, C = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (A, X, C))
+    k = A.shape[0]
+    shifted = A - np.eye(k) / (2.0 * tau)
+    nu = np.ones(C.shape[0])
+    for j, c in enumerate(C):
+        r0 = float(c @ X @ c)
+        if r0 <= 0:
+            continue
+        xc = X @ c
+        Y = la.solve_continuous_lyapunov(shifted, -np.outer(xc, xc))
+        var = float(c @ Y @ c)
+        nu[j] = tau * r0 ** 2 / var if var > 0 else np.inf
+    return nu
 
 
 def _driven_peak(A, B, C, W, dt, evaluation, tau):

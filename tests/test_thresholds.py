@@ -203,3 +203,45 @@ def test_thresholds():
         -obs.info['lambda'] * t / 2) + 0.5
     np.testing.assert_allclose(J(t), expected)
     assert design.threshold(obs, epsilon=0.5)(3.0) == 0.5
+
+
+def test_moving_rms_quantile_holds_for_a_slow_residual():
+    # A residual that the error dynamics filter slowly (decay a = 0.5 /s)
+    # is nearly constant over a 0.5 s RMS window: it has 1 + 2 a tau =
+    # 1.5 effective samples there (`rms_dof`), not the 2 tau / Ts = 100
+    # of white noise held at 10 ms, and the quantile at 1.5 holds its
+    # false-alarm rate where the one at 100 does not.
+    from scipy.signal import lfilter
+    from scipy import stats
+    a, tau, dt, fa = 0.5, 0.5, 0.01, 0.01
+    nu = design.rms_dof(np.array([[-a]]), np.array([[1.0]]), np.eye(1),
+                        tau)[0]
+    assert nu == pytest.approx(1.0 + 2.0 * a * tau, rel=1e-12)
+    rng = np.random.default_rng(3)
+    phi = np.exp(-a * dt)
+    r = lfilter([np.sqrt(1 - phi ** 2)], [1, -phi], rng.normal(size=400_000))
+    b = np.exp(-dt / tau)
+    rms = np.sqrt(lfilter([1 - b], [1, -b], r ** 2))[5000:]
+
+    def exceeded(nu):
+        return np.mean(rms > np.sqrt(stats.chi2.ppf(1 - fa, nu) / nu))
+    assert 0.3 * fa < exceeded(nu) < 2.0 * fa
+    assert exceeded(2 * tau / dt) > 10 * fa
+
+
+def test_the_noise_factor_of_a_slow_channel_is_larger():
+    # In the bound, a channel whose noise response is slow gets the
+    # quantile at its own degrees of freedom.
+    model = _one_rule_model()
+    sd = np.array([0.1, 0.0, 0.2])
+    fast = design.lipschitz_observer(model, decay=3.0, active=0.0)
+    slow = design.lipschitz_observer(model, decay=0.05, max_rate=0.2,
+                                     active=0.0)
+    kw = dict(noise_std=sd, noise_sample=0.01, active=[0.0], tau=1.0)
+    f_fast = design.residual_bound(fast, model, **kw).noise_factor
+    f_slow = design.residual_bound(slow, model, **kw).noise_factor
+    assert f_fast.shape == (3,)
+    assert np.all(f_slow[1:] > f_fast[1:])
+    from scipy import stats
+    one = np.sqrt(stats.chi2.ppf(1 - 1e-6, 1.0))      # one sample
+    assert np.all(f_slow <= one + 1e-12)
