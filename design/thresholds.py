@@ -636,13 +636,20 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
     for score in (scored[0] if times else scored):
         out = np.minimum(out, score)
     full = np.zeros(p)
-    full[rows] = out
+    # A threshold that nothing drives (no noise, no disturbance reaching
+    # it) makes the ratio overflow; beyond _SURE it says "fires surely"
+    # just as well.
+    full[rows] = np.minimum(out, _SURE)
     if not times:
         return full
     late = np.zeros(p)
     late[rows] = np.max(scored[1], axis=0) if steps else 0.0
     return full, late
 
+
+#: Sensitivities are capped here: far above 1, every value means the
+#: observer surely fires.
+_SURE = 1e12
 
 #: Steps of `_step_scores` held in memory at once.
 _BLOCK = 4096

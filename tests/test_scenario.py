@@ -59,6 +59,7 @@ def write(tmp_path, text):
      "'diagnosis.fault_limit' must have 5 entries"),
     ("[diagnosis]\nfault_limit = [1, 1, 0, 1, 1]\n",
      "'diagnosis.fault_limit' must be positive"),
+    ("[noise]\ngain = [0, 0, 0, 0, 0]\n", "'noise' is zero"),
     ("[diagnosis]\nstate_limit = [1, 1, 1]\n",
      "'diagnosis.state_limit' must have 5 entries"),
     ("[diagnosis]\nstate_limit = [1, -1, 1, 1, 1]\n",
@@ -108,7 +109,8 @@ def test_the_estimators_limits_default_to_the_state_envelope(tmp_path):
     expected = hfv.STATE_LIMIT * np.array([200.0, 0.01, 2000.0, 0.01, 0.01])
     np.testing.assert_allclose(est.ftc.sampled['limit'][:5], expected)
     assert np.all(np.isinf(est.ftc.sampled['limit'][5:]))
-    sc = hfv.load_scenario(write(tmp_path, "[diagnosis]\nfault_limit = "
+    sc = hfv.load_scenario(write(tmp_path, "[noise]\ngain = [0.1, 0, 0, "
+                                 "0, 0]\n[diagnosis]\nfault_limit = "
                                  "[1, 2, 3, 4, 5]\nstate_limit = "
                                  "[6, 7, 8, 9, 10]\n"))
     assert sc['diagnosis']['fault_limit'] == [1.0, 2.0, 3.0, 4.0, 5.0]

@@ -457,6 +457,17 @@ def _semantics(sc):
                 f"'final_time' ({tf:g} s): the fault estimate is measured "
                 f"from {METRICS_DELAY:g} s after the onset; start it by "
                 f"{tf - METRICS_DELAY:g} s or lengthen the run")
+    noise = sc['noise']
+    if sc['diagnosis']['thresholds'] == 'bounds' and not (
+            noise['std'] > 0 and any(noise['gain'])):
+        # An exact model without noise bounds the fault-free residuals of
+        # the observers that decouple d by zero: thresholds would fire on
+        # the integrator's rounding.
+        raise ScenarioError(
+            "scenario: 'noise' is zero, and 'diagnosis.thresholds' = "
+            "'bounds' sizes each threshold from the noise, disturbance and "
+            "model error that reach it; give the sensors noise or use "
+            "diagnosis.thresholds = 'paper'")
     st = sc['structure']
     if st['kind'] != 'none' and st['switch_time'] >= tf:
         warnings.warn(ScenarioWarning(
