@@ -57,8 +57,8 @@ def failing_runner(sc, designs):
 
 def _stable(table):
     """The table without wall times (and timings), for comparisons."""
-    drop = [c for c in table.columns if c == 'wall_s' or
-            c.startswith('timing.')]
+    drop = [c for c in table.columns if c in ('wall_s',) + C.TIMING_COLUMNS
+            or c.startswith('timing.')]
     return table.drop(columns=drop).sort_values('index').reset_index(
         drop=True)
 
@@ -239,6 +239,65 @@ def test_an_interrupted_campaign_resumes_to_the_same_table(tmp_path):
     assert summary['cases'] == 3 and summary['isolation']['correct'] == 3
 
 
+def sleepy_runner(sc, designs):
+    time.sleep(0.05)
+    return stub_runner(sc, designs)
+
+
+def test_each_case_records_when_and_where_it_ran(tmp_path):
+    before = time.time()
+    res = _run(dict(SMALL, cases=6), tmp_path, scheduler='processes',
+               workers=2, runner=sleepy_runner)
+    t = res['table']
+    assert list(t.columns[:9]) == ['index', 'status', 'error', 'wall_s'] + \
+        list(C.TIMING_COLUMNS)
+    assert (t['run_started'] == res['run_started']).all()
+    assert before <= res['run_started'] <= time.time()
+    st = res['stages']
+    assert 0 <= st['executor'] <= st['designs'] <= st['cases'] <= \
+        st['closed']
+    # On the run's clock: after the designs, before the last case's end,
+    # each case as long as its wall time.
+    assert (t['started_s'] >= st['designs']).all()
+    assert (t['ended_s'] <= st['cases'] + 0.05).all()
+    assert np.allclose(t['ended_s'] - t['started_s'], t['wall_s'])
+    assert (t['wall_s'] >= 0.05).all()
+    assert t['worker'].str.fullmatch(r'pid \d+').all()
+    assert 1 <= t['worker'].nunique() <= 2
+    for _, mine in t.sort_values('started_s').groupby('worker'):
+        # One case at a time per worker; the design set installed once,
+        # before its first case.
+        assert (mine['started_s'].values[1:] >=
+                mine['ended_s'].values[:-1]).all()
+        assert mine['setup_s'].iloc[0] > 0
+        assert (mine['setup_s'].iloc[1:] == 0).all()
+    back = pd.read_parquet(tmp_path / 'cases.parquet')
+    assert list(back['worker']) == list(t['worker'])
+
+
+def test_a_table_without_the_timing_columns_loads_and_resumes(tmp_path):
+    _run(SMALL, tmp_path)
+    # As written before the scheduling columns existed.
+    lines = tmp_path / 'cases.jsonl'
+    rows = [json.loads(line) for line in lines.read_text().splitlines()]
+    lines.write_text(''.join(json.dumps({k: v for k, v in r.items()
+                                         if k not in C.TIMING_COLUMNS}) +
+                             '\n' for r in rows))
+    old = C.load(tmp_path)
+    assert old[list(C.TIMING_COLUMNS)].isna().all().all()
+    assert list(old.columns[:9]) == ['index', 'status', 'error', 'wall_s'] + \
+        list(C.TIMING_COLUMNS)
+    more = _run(dict(SMALL, cases=5), tmp_path)
+    assert (more['ran'], more['skipped']) == (2, 3)
+    t = more['table']
+    assert t.loc[:2, 'started_s'].isna().all()
+    assert t.loc[3:, 'started_s'].notna().all()
+    assert t.loc[3:, 'worker'].notna().all()
+    pd.testing.assert_frame_equal(
+        _stable(t), _stable(_run(dict(SMALL, cases=5),
+                                 tmp_path / 'fresh')['table']))
+
+
 def test_failures_and_timeouts_are_recorded_and_the_campaign_goes_on(
         tmp_path):
     spec = dict(SMALL, cases=4)
@@ -357,6 +416,9 @@ def test_dask_local_cluster_gives_the_same_table(tiny_run, tmp_path):
                 progress=False)
     pd.testing.assert_frame_equal(_stable(res['table']),
                                   _stable(C.load(out)))
+    assert res['table']['worker'].str.startswith('tcp://').all()
+    assert (res['table']['setup_s'] > 0).sum() == \
+        res['table']['worker'].nunique()
 
 
 @pytest.mark.parametrize('argv, message', [

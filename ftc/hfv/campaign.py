@@ -611,16 +611,27 @@ def _real_designer(sc):
 _STATE = {}
 
 
-def _install(blob):
+def _install(blob, worker=None):
     import cloudpickle
+    start = time.perf_counter()
     _STATE.clear()
     _STATE.update(cloudpickle.loads(blob))
     _STATE['blob'] = hashlib.sha1(blob).hexdigest()
+    _STATE['worker'] = worker or f"pid {os.getpid()}"
+    # Reported with this worker's first case (`setup_s`), 0 after it.
+    _STATE['setup_s'] = time.perf_counter() - start
 
 
 def _work(task):
-    """Run one case in a worker; every error becomes a failed record."""
+    """Run one case in a worker; every error becomes a failed record.
+
+    The record has the case's wall time, when it started and ended
+    (``time.time()`` epoch seconds, which compare across the processes
+    of one machine), the worker that ran it and the seconds this worker
+    spent installing the design set before it (its first case only).
+    """
     index, sc, key = task
+    started = time.time()
     start = time.perf_counter()
     try:
         if key not in _STATE['designs']:
@@ -638,13 +649,17 @@ def _work(task):
             raise
         results, status = {}, 'failed'
         error = f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
-    return dict(index=index, status=status, error=error,
-                wall_s=time.perf_counter() - start, results=results)
+    wall = time.perf_counter() - start
+    return dict(index=index, status=status, error=error, wall_s=wall,
+                started=started, ended=started + wall,
+                worker=_STATE.get('worker', f"pid {os.getpid()}"),
+                setup_s=_STATE.pop('setup_s', 0.0), results=results)
 
 
 def _dask_work(blob, task):
     if _STATE.get('blob') != hashlib.sha1(blob).hexdigest():
-        _install(blob)
+        import distributed
+        _install(blob, distributed.get_worker().address)
     return _work(task)
 
 
@@ -812,11 +827,22 @@ def flatten(results, prefix='', skip=('design',)):
     return out
 
 
-def _row(case, record):
-    """One table row: the case's parameters, its figures, its status."""
+#: The scheduling columns (`load` gives them to tables written before
+#: they existed, as missing values).
+TIMING_COLUMNS = ('run_started', 'started_s', 'ended_s', 'worker', 'setup_s')
+
+
+def _row(case, record, run_started):
+    """One table row: the case's parameters, its figures, its status and
+    when and where it ran (seconds since `run_started`, the epoch time
+    at which the `run` call that ran it started)."""
     p = case['params']
     row = {'index': case['index'], 'status': record['status'],
            'error': record['error'], 'wall_s': record['wall_s'],
+           'run_started': run_started,
+           'started_s': record['started'] - run_started,
+           'ended_s': record['ended'] - run_started,
+           'worker': record['worker'], 'setup_s': record['setup_s'],
            'command': case['command'], 'case.faulty': p['faulty'],
            'case.seed': p['seed'], 'case.plant': p['plant']}
     for part in ('kind', 'magnitude', 'amplitude', 'onset'):
@@ -855,7 +881,16 @@ def load(out: str | Path) -> pd.DataFrame:
     """The campaign table in `out` as a pandas DataFrame (one row per case).
 
     Columns: ``index``, ``status`` (``ok`` or ``failed``), ``error``,
-    ``wall_s``, ``command``, the case's parameters (``case.faulty``,
+    ``wall_s`` (the case's own time in its worker), when and where it
+    ran (``run_started``: the epoch time, `time.time`, at which the
+    `run` call that ran it started, so the rows of one call share it
+    and a resumed campaign's calls are told apart; ``started_s`` and
+    ``ended_s``: seconds since then, read on the worker's wall clock,
+    which on one machine is the parent's; ``worker``: ``pid N`` for a
+    process, the worker's address on Dask; ``setup_s``: the seconds the
+    worker spent installing the design set before this case, its first,
+    and 0 for its later ones), ``command``, the case's parameters
+    (``case.faulty``,
     ``case.kind.V``, ``case.magnitude.V``, ``case.amplitude.V``,
     ``case.onset.V``, ..., ``case.seed``, ``case.plant``,
     ``case.uncertainty.dm``, ...) and its flattened results
@@ -874,6 +909,11 @@ def load(out: str | Path) -> pd.DataFrame:
         raise CampaignError(f"campaign: {out} holds no cases.jsonl")
     rows = _read_rows(path)
     frame = pd.DataFrame([rows[k] for k in sorted(rows)])
+    # Tables written before the scheduling columns existed: missing.
+    for k, col in enumerate(TIMING_COLUMNS):
+        if col not in frame.columns:
+            frame.insert(min(4 + k, len(frame.columns)), col,
+                         None if col == 'worker' else math.nan)
     return frame.reset_index(drop=True)
 
 
@@ -961,7 +1001,12 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
     -------
     dict
         ``table`` (`load`), ``summary`` (`campaign_report.summarise`),
-        ``ran`` (cases run now), ``skipped`` (already done), ``out``.
+        ``ran`` (cases run now), ``skipped`` (already done), ``out``,
+        ``run_started`` (this call's start, epoch seconds: the cases it
+        ran have it in their ``run_started`` column) and ``stages``
+        (seconds since then at which the executor was started
+        ``executor``, the designs were solved ``designs``, the last case
+        finished ``cases`` and the executor was closed ``closed``).
 
     Raises
     ------
@@ -970,6 +1015,7 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
         an unwritable `out`, an unreachable scheduler, another campaign
         in `out` (without `force`).
     """
+    run_started, clock = time.time(), time.perf_counter()
     spec = load_spec(spec)
     if cases is not None:
         spec['cases'] = _integer(cases, 'cases', 1)
@@ -999,6 +1045,7 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
                      'campaign.html', 'designs.json'):
             (out / name).unlink(missing_ok=True)
     executor = _Executor(workers, scheduler)
+    stages = dict(executor=time.perf_counter() - clock)
     try:
         spec_path.write_text(json.dumps(dict(spec=spec, cases=[
             dict(index=c['index'], params=c['params'], command=c['command'])
@@ -1017,6 +1064,7 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
         if drec.exists():
             record = {**json.loads(drec.read_text()), **record}
         drec.write_text(json.dumps(_clean(record), indent=1))
+        stages['designs'] = time.perf_counter() - clock
         state = dict(designs=designs, design_errors=errors,
                      runner=_runner(spec, runner),
                      timeout=spec['timeout'])
@@ -1024,9 +1072,11 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
         tasks = [(c['index'], c['scenario'], design_key(c['scenario']))
                  for c in todo]
         _progress_run(executor, state, tasks, by_index, lines, len(keep),
-                      spec['cases'], progress)
+                      spec['cases'], progress, run_started)
+        stages['cases'] = time.perf_counter() - clock
     finally:
         executor.close()
+    stages['closed'] = time.perf_counter() - clock
     table = load(out)
     table = table[table['index'] < spec['cases']].reset_index(drop=True)
     summary = None
@@ -1035,11 +1085,12 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
         _write_parquet(table, out / 'cases.parquet')
         summary = campaign_report.write(table, spec, record, out)
     return dict(table=table, summary=summary, ran=len(todo),
-                skipped=len(keep), out=out)
+                skipped=len(keep), out=out, run_started=run_started,
+                stages=stages)
 
 
 def _progress_run(executor, state, tasks, by_index, lines, done, total,
-                  progress):
+                  progress, run_started):
     from tqdm import tqdm
     failed = 0
     bar = tqdm(total=total, initial=done, unit='case', file=sys.stderr,
@@ -1048,7 +1099,7 @@ def _progress_run(executor, state, tasks, by_index, lines, done, total,
     try:
         with open(lines, 'a') as fh:
             for record in executor.map(state, tasks):
-                row = _row(by_index[record['index']], record)
+                row = _row(by_index[record['index']], record, run_started)
                 fh.write(json.dumps(row) + '\n')
                 fh.flush()
                 os.fsync(fh.fileno())
