@@ -14,6 +14,20 @@ Cores that slow down when all of them are busy (shared or throttled
 virtual cores) cap any campaign's efficiency at that ceiling, so the
 campaign's efficiency is also printed as a fraction of it.
 
+Where the time goes, from the table's per-case times (``started_s``,
+``ended_s``, ``worker``, ``setup_s``): each run's worker-seconds
+(workers x its time) split into the cases' own time (``busy``: the sum
+of their ``wall_s``), ``start-up`` (each worker's wait before its first
+case, beyond the design solve: the executor's start, the design set's
+pickling, transfer and install), ``gaps`` (a worker idle between two of
+its cases: dispatch and result handling), ``tail`` (workers idle at the
+end while another still runs a case) and ``end`` (after the last case:
+closing the executor, reading the table).  The efficiency lost on
+`workers` workers and Dask's overhead are then printed as sums of the
+differences of these terms: ``side by side`` is the extra busy time of
+cases run beside each other (what the machine's ceiling predicts), the
+rest is the campaign runner's.
+
 Usage: ``python benchmarks/campaign.py [--cases 16] [--workers 2]``.
 """
 
@@ -42,7 +56,62 @@ def _timed(spec, out, cases, workers, scheduler):
         raise SystemExit(f"{scheduler}, {workers} workers: {len(bad)} of "
                          f"{len(table)} cases failed; the first: "
                          f"{bad['error'].iloc[0]}")
-    return wall - rec['design_s'], rec['design_s'], 0, table
+    return (wall - rec['design_s'], rec['design_s'], 0, table,
+            _breakdown(table, wall, rec['design_s'], workers))
+
+
+#: The terms of a run's worker-seconds, in the order they are printed.
+TERMS = ('busy', 'start-up', 'gaps', 'tail', 'end', 'unused')
+
+
+def _breakdown(table, wall, design_s, workers):
+    """A run's worker-seconds, ``workers * (wall - design_s)``, by term.
+
+    All times are on the run's clock (seconds since its start: the
+    table's ``started_s`` and ``ended_s``); the design solve, before any
+    case can start, is not counted (as in the printed times).  A worker
+    that ran no case is ``unused`` for the whole run.
+    """
+    out = dict.fromkeys(TERMS, 0.0)
+    last = float(table['ended_s'].max())
+    first, setup = [], []
+    for _, mine in table.sort_values('started_s').groupby('worker'):
+        start, end = mine['started_s'].values, mine['ended_s'].values
+        out['busy'] += float(mine['wall_s'].sum())
+        out['start-up'] += float(start[0]) - design_s
+        out['gaps'] += float((start[1:] - end[:-1]).sum())
+        out['tail'] += last - float(end[-1])
+        out['end'] += wall - last
+        first.append(float(start[0]))
+        setup.append(float(mine['setup_s'].iloc[0]))
+    used = table['worker'].nunique()
+    out['unused'] = (workers - used) * (wall - design_s)
+    total = workers * (wall - design_s)
+    assert abs(sum(out.values()) - total) < 1e-6 * max(total, 1.0)
+    out['detail'] = dict(first=first, setup=setup, last=last,
+                         cases=table.groupby('worker').size().tolist())
+    return out
+
+
+def _print_breakdown(label, b):
+    d = b['detail']
+    print(f"  {label}: " + ', '.join(
+        f"{k} {b[k]:.1f}" for k in TERMS if k != 'unused' or b[k]) +
+        f" worker-s; first cases at " +
+        ', '.join(f"{t:.1f}" for t in d['first']) + " s (install " +
+        ', '.join(f"{t:.2f}" for t in d['setup']) + " s), last ends at "
+        f"{d['last']:.1f} s; cases per worker " +
+        ', '.join(str(n) for n in d['cases']))
+
+
+def _print_loss(what, total, ref, new, budget):
+    """`total` (a fraction) as the sum of the terms' differences over
+    `budget` worker-seconds."""
+    parts = [(k, (new[k] - ref.get(k, 0.0)) / budget) for k in TERMS]
+    names = {'busy': 'side by side'}
+    print(f"  {what} {total:+.3f} = " + ' '.join(
+        f"{v:+.3f} {names.get(k, k)}" for k, v in parts
+        if k != 'unused' or v))
 
 
 def _reference_job(_=None):
@@ -80,11 +149,11 @@ def main(argv=None):
              'processes'),
             (f"Dask LocalCluster, {args.workers} workers", args.workers,
              'dask-local')]
-    times, tables = {}, {}
+    times, tables, parts = {}, {}, {}
     ceilings = [_ceiling(args.workers)]
     with tempfile.TemporaryDirectory() as tmp:
         for n, (label, workers, scheduler) in enumerate(runs):
-            cases_s, design_s, failed, table = _timed(
+            cases_s, design_s, failed, table, parts[n] = _timed(
                 args.spec, Path(tmp) / str(n), args.cases, workers,
                 scheduler)
             times[n], tables[n] = cases_s, table
@@ -103,6 +172,16 @@ def main(argv=None):
           f"{ceilings[1]:.2f}), so {eff / ceiling:.2f} of it")
     print(f"Dask overhead against the process pool: {100 * over:+.1f} % "
           f"(goal < 10 %)")
+    print("where the time goes (worker-seconds, beyond the design solve):")
+    for n, (label, _, _) in enumerate(runs):
+        _print_breakdown(label, parts[n])
+    slower = parts[1]['busy'] / parts[0]['busy']
+    print(f"  cases side by side take {slower:.2f}x their time alone (the "
+          f"ceiling predicts {1 / ceiling:.2f}x)")
+    _print_loss(f"efficiency - 1 on {args.workers} workers:", eff - 1.0,
+                parts[0], parts[1], -args.workers * times[1])
+    _print_loss("Dask overhead:", over, parts[1], parts[2],
+                args.workers * times[1])
     print(f"design time counted once: {design_s:.1f} s per campaign "
           f"(solved per case: {args.cases * design_s:.0f} s); same alarms "
           f"and decisions on all three: {same}")
