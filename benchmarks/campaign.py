@@ -56,8 +56,9 @@ def _timed(spec, out, cases, workers, scheduler):
         raise SystemExit(f"{scheduler}, {workers} workers: {len(bad)} of "
                          f"{len(table)} cases failed; the first: "
                          f"{bad['error'].iloc[0]}")
-    return (wall - rec['design_s'], rec['design_s'], 0, table,
-            _breakdown(table, wall, rec['design_s'], workers))
+    parts = _breakdown(table, wall, rec['design_s'], workers)
+    parts['detail'].update(stages=res['stages'], wall=wall)
+    return wall - rec['design_s'], rec['design_s'], 0, table, parts
 
 
 #: The terms of a run's worker-seconds, in the order they are printed.
@@ -89,18 +90,24 @@ def _breakdown(table, wall, design_s, workers):
     total = workers * (wall - design_s)
     assert abs(sum(out.values()) - total) < 1e-6 * max(total, 1.0)
     out['detail'] = dict(first=first, setup=setup, last=last,
-                         cases=table.groupby('worker').size().tolist())
+                         cases=table.groupby('worker').size().tolist(),
+                         cpu=float(table['cpu_s'].sum()))
     return out
 
 
 def _print_breakdown(label, b):
     d = b['detail']
+    st = d['stages']
     print(f"  {label}: " + ', '.join(
         f"{k} {b[k]:.1f}" for k in TERMS if k != 'unused' or b[k]) +
-        f" worker-s; first cases at " +
+        f" worker-s (busy: {d['cpu']:.1f} on a core, "
+        f"{b['busy'] - d['cpu']:.1f} waiting for one); executor started "
+        f"at {st['executor']:.1f} s, designs done at {st['designs']:.1f} "
+        f"s, first cases at " +
         ', '.join(f"{t:.1f}" for t in d['first']) + " s (install " +
         ', '.join(f"{t:.2f}" for t in d['setup']) + " s), last ends at "
-        f"{d['last']:.1f} s; cases per worker " +
+        f"{d['last']:.1f} s, executor closed at {st['closed']:.1f} s, "
+        f"run returned at {d['wall']:.1f} s; cases per worker " +
         ', '.join(str(n) for n in d['cases']))
 
 
@@ -170,8 +177,10 @@ def main(argv=None):
           f"(goal >= 0.8); the machine's ceiling for {args.workers} "
           f"identical jobs: {ceiling:.2f} (before {ceilings[0]:.2f}, after "
           f"{ceilings[1]:.2f}), so {eff / ceiling:.2f} of it")
+    whole = parts[2]['detail']['wall'] / parts[1]['detail']['wall'] - 1.0
     print(f"Dask overhead against the process pool: {100 * over:+.1f} % "
-          f"(goal < 10 %)")
+          f"(goal < 10 %); on the whole run, design solve included: "
+          f"{100 * whole:+.1f} %")
     print("where the time goes (worker-seconds, beyond the design solve):")
     for n, (label, _, _) in enumerate(runs):
         _print_breakdown(label, parts[n])

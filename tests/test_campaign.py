@@ -249,8 +249,9 @@ def test_each_case_records_when_and_where_it_ran(tmp_path):
     res = _run(dict(SMALL, cases=6), tmp_path, scheduler='processes',
                workers=2, runner=sleepy_runner)
     t = res['table']
-    assert list(t.columns[:9]) == ['index', 'status', 'error', 'wall_s'] + \
+    assert list(t.columns[:10]) == ['index', 'status', 'error', 'wall_s'] + \
         list(C.TIMING_COLUMNS)
+    assert ((t['cpu_s'] >= 0) & (t['cpu_s'] <= t['wall_s'] + 0.01)).all()
     assert (t['run_started'] == res['run_started']).all()
     assert before <= res['run_started'] <= time.time()
     st = res['stages']
@@ -285,7 +286,7 @@ def test_a_table_without_the_timing_columns_loads_and_resumes(tmp_path):
                              '\n' for r in rows))
     old = C.load(tmp_path)
     assert old[list(C.TIMING_COLUMNS)].isna().all().all()
-    assert list(old.columns[:9]) == ['index', 'status', 'error', 'wall_s'] + \
+    assert list(old.columns[:10]) == ['index', 'status', 'error', 'wall_s'] + \
         list(C.TIMING_COLUMNS)
     more = _run(dict(SMALL, cases=5), tmp_path)
     assert (more['ran'], more['skipped']) == (2, 3)

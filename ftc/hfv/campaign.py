@@ -625,13 +625,15 @@ def _install(blob, worker=None):
 def _work(task):
     """Run one case in a worker; every error becomes a failed record.
 
-    The record has the case's wall time, when it started and ended
+    The record has the case's wall time, the CPU time its worker process
+    used meanwhile (less than the wall time when the case waited for a
+    core), when it started and ended
     (``time.time()`` epoch seconds, which compare across the processes
     of one machine), the worker that ran it and the seconds this worker
     spent installing the design set before it (its first case only).
     """
     index, sc, key = task
-    started = time.time()
+    started, cpu = time.time(), time.process_time()
     start = time.perf_counter()
     try:
         if key not in _STATE['designs']:
@@ -651,6 +653,7 @@ def _work(task):
         error = f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
     wall = time.perf_counter() - start
     return dict(index=index, status=status, error=error, wall_s=wall,
+                cpu_s=time.process_time() - cpu,
                 started=started, ended=started + wall,
                 worker=_STATE.get('worker', f"pid {os.getpid()}"),
                 setup_s=_STATE.pop('setup_s', 0.0), results=results)
@@ -829,7 +832,8 @@ def flatten(results, prefix='', skip=('design',)):
 
 #: The scheduling columns (`load` gives them to tables written before
 #: they existed, as missing values).
-TIMING_COLUMNS = ('run_started', 'started_s', 'ended_s', 'worker', 'setup_s')
+TIMING_COLUMNS = ('cpu_s', 'run_started', 'started_s', 'ended_s', 'worker',
+                  'setup_s')
 
 
 def _row(case, record, run_started):
@@ -839,7 +843,7 @@ def _row(case, record, run_started):
     p = case['params']
     row = {'index': case['index'], 'status': record['status'],
            'error': record['error'], 'wall_s': record['wall_s'],
-           'run_started': run_started,
+           'cpu_s': record['cpu_s'], 'run_started': run_started,
            'started_s': record['started'] - run_started,
            'ended_s': record['ended'] - run_started,
            'worker': record['worker'], 'setup_s': record['setup_s'],
@@ -881,7 +885,9 @@ def load(out: str | Path) -> pd.DataFrame:
     """The campaign table in `out` as a pandas DataFrame (one row per case).
 
     Columns: ``index``, ``status`` (``ok`` or ``failed``), ``error``,
-    ``wall_s`` (the case's own time in its worker), when and where it
+    ``wall_s`` (the case's own time in its worker), ``cpu_s`` (the CPU
+    seconds its worker process used meanwhile: below ``wall_s`` when the
+    case waited for a core), when and where it
     ran (``run_started``: the epoch time, `time.time`, at which the
     `run` call that ran it started, so the rows of one call share it
     and a resumed campaign's calls are told apart; ``started_s`` and
