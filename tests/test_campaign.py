@@ -276,6 +276,30 @@ def test_each_case_records_when_and_where_it_ran(tmp_path):
     assert list(back['worker']) == list(t['worker'])
 
 
+def test_cases_known_to_be_long_start_first_with_the_same_results(tmp_path):
+    def runner(sc, designs):
+        # Case k takes longer the larger k is.
+        time.sleep(0.02 * (1 + int(sc['name'][-1])))
+        return stub_runner(sc, designs)
+    spec = dict(SMALL, cases=5)
+    first = _run(spec, tmp_path, runner=runner)['table']
+    assert list(first.sort_values('started_s')['index']) == [0, 1, 2, 3, 4]
+    # Run again afresh in the same directory: the earlier wall times put
+    # the long cases first; the table is the same.
+    again = _run(spec, tmp_path, runner=runner, force=True)['table']
+    assert list(again.sort_values('started_s')['index']) == [4, 3, 2, 1, 0]
+    pd.testing.assert_frame_equal(_stable(again), _stable(first))
+    # On two processes too; and a directory without earlier times runs
+    # in index order, to the same table.
+    pool = _run(spec, tmp_path, runner=runner, force=True,
+                scheduler='processes', workers=2)['table']
+    assert list(pool.sort_values('started_s')['index'])[:2] in (
+        [4, 3], [3, 4])
+    pd.testing.assert_frame_equal(_stable(pool), _stable(first))
+    order = C.longest_first(C.cases_of(spec), {})
+    assert [c['index'] for c in order] == [0, 1, 2, 3, 4]
+
+
 def test_a_table_without_the_timing_columns_loads_and_resumes(tmp_path):
     _run(SMALL, tmp_path)
     # As written before the scheduling columns existed.
