@@ -667,6 +667,21 @@ def _dask_work(blob, task):
     return _work(task)
 
 
+#: Dask settings for the LocalCluster a campaign starts.  Its servers'
+#: periodic callbacks (the event-loop tick every 20 ms, the system
+#: monitor every 0.5 s, the memory monitor every 0.1 s) kept 0.14 of a
+#: core busy with the cluster idle (measured: the scheduler's process
+#: 0.07, each worker 0.035), which the cases share the cores with and,
+#: in a worker, take the GIL from the case's thread for; with these,
+#: 0.02.  The workers' statistical profiler samples every task's stack
+#: every 10 ms while holding the GIL: a few percent of every case, for
+#: a profile nobody reads without a dashboard.
+_QUIET_DASK = {'distributed.worker.profile.enabled': False,
+               'distributed.admin.tick.interval': '1s',
+               'distributed.admin.system-monitor.interval': '2s',
+               'distributed.worker.memory.monitor-interval': '500ms'}
+
+
 class _Executor:
     """Runs tasks on a process pool, Dask, or in this process (serial)."""
 
@@ -676,7 +691,7 @@ class _Executor:
             raise CampaignError(f"campaign: 'workers' must be an integer >= "
                                 f"1, got {workers!r}")
         self.workers, self.scheduler = workers, scheduler
-        self.client = self.cluster = None
+        self.client = self.cluster = self._started = self._error = None
         if scheduler in (None, 'processes', 'serial'):
             return
         if not isinstance(scheduler, str) or not (
@@ -691,16 +706,12 @@ class _Executor:
             raise CampaignError("campaign: 'scheduler' needs Dask: pip "
                                 "install 'fuzzyftc[campaign]'") from None
         if scheduler == 'dask-local':
-            import dask
-            # The workers' statistical profiler samples every task's stack
-            # every 10 ms while holding the GIL: a few percent of every
-            # case, for a profile nobody reads without a dashboard.
-            with dask.config.set({'distributed.worker.profile.enabled':
-                                  False}):
-                self.cluster = distributed.LocalCluster(
-                    n_workers=workers, threads_per_worker=1, processes=True,
-                    dashboard_address=None)
-            self.client = distributed.Client(self.cluster)
+            # Started in a thread: the workers' start (a Python process
+            # each, importing the toolbox) overlaps the design solve;
+            # `map` waits for it.
+            self._started = threading.Thread(target=self._local_cluster,
+                                             daemon=True)
+            self._started.start()
             return
         try:
             self.client = distributed.Client(scheduler, timeout='5s')
@@ -708,7 +719,32 @@ class _Executor:
             raise CampaignError(f"campaign: 'scheduler' {scheduler} is not "
                                 f"reachable ({type(exc).__name__})") from None
 
+    def _local_cluster(self):
+        import dask
+        import distributed
+        try:
+            with dask.config.set(_QUIET_DASK):
+                self.cluster = distributed.LocalCluster(
+                    n_workers=self.workers, threads_per_worker=1,
+                    processes=True, dashboard_address=None)
+            self.client = distributed.Client(self.cluster)
+        except Exception as exc:   # noqa: BLE001 - raised by `_ready`
+            self._error = exc
+
+    def _ready(self):
+        if self._started is not None:
+            self._started.join()
+            self._started = None
+        if self._error is not None:
+            exc, self._error = self._error, None
+            raise CampaignError(f"campaign: the Dask LocalCluster did not "
+                                f"start ({type(exc).__name__}: {exc})"
+                                .splitlines()[0])
+
     def close(self):
+        if self._started is not None:
+            self._started.join()
+            self._started = None
         if self.client is not None:
             self.client.close()
         if self.cluster is not None:
@@ -730,11 +766,14 @@ class _Executor:
                 _STATE.clear()
                 _STATE.update(saved)
             return
+        self._ready()
         if self.client is not None:
             import distributed
             shared = self.client.scatter(blob, broadcast=True)
+            # In the given order (the scheduler runs higher first).
             futures = [self.client.submit(_dask_work, shared, task,
-                                          pure=False) for task in tasks]
+                                          pure=False, priority=-k)
+                       for k, task in enumerate(tasks)]
             try:
                 for fut in distributed.as_completed(futures):
                     yield fut.result()
@@ -969,6 +1008,11 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
         runner: Runner | None = None, designer: Designer | None = None,
         report: bool = True) -> dict[str, Any]:
     """Run (or resume) a campaign into directory `out`.
+
+    The cases are started longest first where `out` holds their wall
+    times from an earlier run (`longest_first`), in index order
+    otherwise; the results do not depend on the order.  A Dask
+    ``LocalCluster`` starts while the designs are solved.
 
     Parameters
     ----------
