@@ -628,10 +628,10 @@ def _work(task):
 
     The record has the case's wall time, the CPU time its worker process
     used meanwhile (less than the wall time when the case waited for a
-    core), when it started and ended
-    (``time.time()`` epoch seconds, which compare across the processes
-    of one machine), the worker that ran it and the seconds this worker
-    spent installing the design set before it (its first case only).
+    core), when it started and ended (``time.time()`` epoch seconds,
+    which compare across the processes of one machine), the worker that
+    ran it and the seconds this worker spent installing the design set
+    before it (its first case only).
     """
     index, sc, key = task
     started, cpu = time.time(), time.process_time()
