@@ -300,6 +300,28 @@ def test_cases_known_to_be_long_start_first_with_the_same_results(tmp_path):
     assert [c['index'] for c in order] == [0, 1, 2, 3, 4]
 
 
+def blas_runner(sc, designs):
+    from threadpoolctl import threadpool_info
+    blas = [i['num_threads'] for i in threadpool_info()
+            if i['user_api'] == 'blas']
+    return dict(stub_runner(sc, designs), blas=max(blas, default=1))
+
+
+def test_a_worker_runs_its_cases_with_one_blas_thread(tmp_path):
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    def mine():
+        return [i['num_threads'] for i in threadpool_info()
+                if i['user_api'] == 'blas']
+    with threadpool_limits(2, user_api='blas'):
+        before = mine()
+        for scheduler in ('processes', 'serial'):
+            t = _run(SMALL, tmp_path / scheduler, scheduler=scheduler,
+                     workers=2, runner=blas_runner)['table']
+            assert list(t['blas']) == [1, 1, 1], scheduler
+        assert mine() == before        # the calling process's is kept
+
+
 def test_a_table_without_the_timing_columns_loads_and_resumes(tmp_path):
     _run(SMALL, tmp_path)
     # As written before the scheduling columns existed.
