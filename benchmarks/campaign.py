@@ -26,7 +26,11 @@ closing the executor, reading the table).  The efficiency lost on
 `workers` workers and Dask's overhead are then printed as sums of the
 differences of these terms: ``side by side`` is the extra busy time of
 cases run beside each other (what the machine's ceiling predicts), the
-rest is the campaign runner's.
+rest is the campaign runner's.  Busy time is also split into time on a
+core (the cases' ``cpu_s``) and time waiting for one (other processes
+on the machine).  Dask's overhead is also given on the whole run, where
+``designs`` is the design solve's share (the LocalCluster starts while
+the designs are solved, and on a busy machine slows the solve).
 
 Usage: ``python benchmarks/campaign.py [--cases 16] [--workers 2]``.
 """
@@ -57,7 +61,8 @@ def _timed(spec, out, cases, workers, scheduler):
                          f"{len(table)} cases failed; the first: "
                          f"{bad['error'].iloc[0]}")
     parts = _breakdown(table, wall, rec['design_s'], workers)
-    parts['detail'].update(stages=res['stages'], wall=wall)
+    parts['detail'].update(stages=res['stages'], wall=wall,
+                           design_s=rec['design_s'])
     return wall - rec['design_s'], rec['design_s'], 0, table, parts
 
 
@@ -111,10 +116,10 @@ def _print_breakdown(label, b):
         ', '.join(str(n) for n in d['cases']))
 
 
-def _print_loss(what, total, ref, new, budget):
+def _print_loss(what, total, ref, new, budget, terms=TERMS):
     """`total` (a fraction) as the sum of the terms' differences over
     `budget` worker-seconds."""
-    parts = [(k, (new[k] - ref.get(k, 0.0)) / budget) for k in TERMS]
+    parts = [(k, (new[k] - ref.get(k, 0.0)) / budget) for k in terms]
     names = {'busy': 'side by side'}
     print(f"  {what} {total:+.3f} = " + ' '.join(
         f"{v:+.3f} {names.get(k, k)}" for k, v in parts
@@ -191,6 +196,13 @@ def main(argv=None):
                 parts[0], parts[1], -args.workers * times[1])
     _print_loss("Dask overhead:", over, parts[1], parts[2],
                 args.workers * times[1])
+    # On the whole run the design solve counts too: a cluster that starts
+    # while the designs are solved can slow the solve on a busy machine.
+    whole_parts = [dict(parts[n], designs=args.workers *
+                        parts[n]['detail']['design_s']) for n in (1, 2)]
+    _print_loss("Dask overhead on the whole run:", whole, whole_parts[0],
+                whole_parts[1], args.workers * parts[1]['detail']['wall'],
+                terms=('designs',) + TERMS)
     print(f"design time counted once: {design_s:.1f} s per campaign "
           f"(solved per case: {args.cases * design_s:.0f} s); same alarms "
           f"and decisions on all three: {same}")
