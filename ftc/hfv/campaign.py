@@ -696,7 +696,7 @@ def _dask_work(blob, task):
 #: core busy with the cluster idle (measured: the scheduler's process
 #: 0.07, each worker 0.035), which the cases share the cores with and,
 #: in a worker, take the GIL from the case's thread for; with these,
-#: 0.02.  The workers' statistical profiler samples every task's stack
+#: 0.03.  The workers' statistical profiler samples every task's stack
 #: every 10 ms while holding the GIL: a few percent of every case, for
 #: a profile nobody reads without a dashboard.
 _QUIET_DASK = {'distributed.worker.profile.enabled': False,
