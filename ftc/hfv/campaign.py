@@ -65,7 +65,8 @@ Runner = Callable[[dict[str, Any], Any], Any]
 Designer = Callable[[dict[str, Any]], Any]
 
 __all__ = ['CampaignError', 'parse_spec', 'load_spec', 'shipped_specs',
-           'cases_of', 'run', 'load', 'mdf', 'MAGNITUDES']
+           'cases_of', 'run', 'load', 'mdf', 'longest_first', 'MAGNITUDES',
+           'TIMING_COLUMNS']
 
 
 class CampaignError(ValueError):
@@ -611,16 +612,52 @@ def _real_designer(sc):
 _STATE = {}
 
 
-def _install(blob):
+def _one_blas_thread():
+    """One BLAS thread in this process (a context manager; entered for
+    good in a worker).
+
+    A worker is one process per core: a second BLAS thread per worker
+    has no core of its own.  Measured on a `paper` case (continuous, 7 s
+    of simulated time, on the 2-core machine while another job ran):
+    with two BLAS threads the case's helper threads used 0.5 s of CPU
+    beside 5.5 s in its own thread, and 0.04 s beside 4.5-5.0 s with
+    one; side by side, the helper threads wait for a core the other
+    worker holds.  Dask's workers get one already (``OPENBLAS_NUM_THREADS
+    = 1`` from the nanny), and the command line sets one for the whole
+    command; this gives a library call's process pool the same.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:                 # pragma: no cover - a dependency
+        return contextlib.nullcontext()
+    return threadpool_limits(1, user_api='blas')
+
+
+def _install(blob, worker=None, limit=True):
     import cloudpickle
+    if limit:
+        _one_blas_thread().__enter__()
+    start = time.perf_counter()
     _STATE.clear()
     _STATE.update(cloudpickle.loads(blob))
     _STATE['blob'] = hashlib.sha1(blob).hexdigest()
+    _STATE['worker'] = worker or f"pid {os.getpid()}"
+    # Reported with this worker's first case (`setup_s`), 0 after it.
+    _STATE['setup_s'] = time.perf_counter() - start
 
 
 def _work(task):
-    """Run one case in a worker; every error becomes a failed record."""
+    """Run one case in a worker; every error becomes a failed record.
+
+    The record has the case's wall time, the CPU time its worker process
+    used meanwhile (less than the wall time when the case waited for a
+    core), when it started and ended (``time.time()`` epoch seconds,
+    which compare across the processes of one machine), the worker that
+    ran it and the seconds this worker spent installing the design set
+    before it (its first case only).
+    """
     index, sc, key = task
+    started, cpu = time.time(), time.process_time()
     start = time.perf_counter()
     try:
         if key not in _STATE['designs']:
@@ -638,14 +675,34 @@ def _work(task):
             raise
         results, status = {}, 'failed'
         error = f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
-    return dict(index=index, status=status, error=error,
-                wall_s=time.perf_counter() - start, results=results)
+    wall = time.perf_counter() - start
+    return dict(index=index, status=status, error=error, wall_s=wall,
+                cpu_s=time.process_time() - cpu,
+                started=started, ended=started + wall,
+                worker=_STATE.get('worker', f"pid {os.getpid()}"),
+                setup_s=_STATE.pop('setup_s', 0.0), results=results)
 
 
 def _dask_work(blob, task):
     if _STATE.get('blob') != hashlib.sha1(blob).hexdigest():
-        _install(blob)
+        import distributed
+        _install(blob, distributed.get_worker().address)
     return _work(task)
+
+
+#: Dask settings for the LocalCluster a campaign starts.  Its servers'
+#: periodic callbacks (the event-loop tick every 20 ms, the system
+#: monitor every 0.5 s, the memory monitor every 0.1 s) kept 0.14 of a
+#: core busy with the cluster idle (measured: the scheduler's process
+#: 0.07, each worker 0.035), which the cases share the cores with and,
+#: in a worker, take the GIL from the case's thread for; with these,
+#: 0.03.  The workers' statistical profiler samples every task's stack
+#: every 10 ms while holding the GIL: a few percent of every case, for
+#: a profile nobody reads without a dashboard.
+_QUIET_DASK = {'distributed.worker.profile.enabled': False,
+               'distributed.admin.tick.interval': '1s',
+               'distributed.admin.system-monitor.interval': '2s',
+               'distributed.worker.memory.monitor-interval': '500ms'}
 
 
 class _Executor:
@@ -657,7 +714,7 @@ class _Executor:
             raise CampaignError(f"campaign: 'workers' must be an integer >= "
                                 f"1, got {workers!r}")
         self.workers, self.scheduler = workers, scheduler
-        self.client = self.cluster = None
+        self.client = self.cluster = self._started = self._error = None
         if scheduler in (None, 'processes', 'serial'):
             return
         if not isinstance(scheduler, str) or not (
@@ -672,16 +729,12 @@ class _Executor:
             raise CampaignError("campaign: 'scheduler' needs Dask: pip "
                                 "install 'fuzzyftc[campaign]'") from None
         if scheduler == 'dask-local':
-            import dask
-            # The workers' statistical profiler samples every task's stack
-            # every 10 ms while holding the GIL: a few percent of every
-            # case, for a profile nobody reads without a dashboard.
-            with dask.config.set({'distributed.worker.profile.enabled':
-                                  False}):
-                self.cluster = distributed.LocalCluster(
-                    n_workers=workers, threads_per_worker=1, processes=True,
-                    dashboard_address=None)
-            self.client = distributed.Client(self.cluster)
+            # Started in a thread: the workers' start (a Python process
+            # each, importing the toolbox) overlaps the design solve;
+            # `map` waits for it.
+            self._started = threading.Thread(target=self._local_cluster,
+                                             daemon=True)
+            self._started.start()
             return
         try:
             self.client = distributed.Client(scheduler, timeout='5s')
@@ -689,7 +742,32 @@ class _Executor:
             raise CampaignError(f"campaign: 'scheduler' {scheduler} is not "
                                 f"reachable ({type(exc).__name__})") from None
 
+    def _local_cluster(self):
+        import dask
+        import distributed
+        try:
+            with dask.config.set(_QUIET_DASK):
+                self.cluster = distributed.LocalCluster(
+                    n_workers=self.workers, threads_per_worker=1,
+                    processes=True, dashboard_address=None)
+            self.client = distributed.Client(self.cluster)
+        except Exception as exc:   # noqa: BLE001 - raised by `_ready`
+            self._error = exc
+
+    def _ready(self):
+        if self._started is not None:
+            self._started.join()
+            self._started = None
+        if self._error is not None:
+            exc, self._error = self._error, None
+            raise CampaignError(f"campaign: the Dask LocalCluster did not "
+                                f"start ({type(exc).__name__}: {exc})"
+                                .splitlines()[0])
+
     def close(self):
+        if self._started is not None:
+            self._started.join()
+            self._started = None
         if self.client is not None:
             self.client.close()
         if self.cluster is not None:
@@ -703,19 +781,23 @@ class _Executor:
         blob = cloudpickle.dumps(state)
         if self.scheduler == 'serial':
             saved = dict(_STATE)
-            _install(blob)
+            _install(blob, limit=False)
             try:
-                for task in tasks:
-                    yield _work(task)
+                with _one_blas_thread():
+                    for task in tasks:
+                        yield _work(task)
             finally:
                 _STATE.clear()
                 _STATE.update(saved)
             return
+        self._ready()
         if self.client is not None:
             import distributed
             shared = self.client.scatter(blob, broadcast=True)
+            # In the given order (the scheduler runs higher first).
             futures = [self.client.submit(_dask_work, shared, task,
-                                          pure=False) for task in tasks]
+                                          pure=False, priority=-k)
+                       for k, task in enumerate(tasks)]
             try:
                 for fut in distributed.as_completed(futures):
                     yield fut.result()
@@ -812,11 +894,23 @@ def flatten(results, prefix='', skip=('design',)):
     return out
 
 
-def _row(case, record):
-    """One table row: the case's parameters, its figures, its status."""
+#: The scheduling columns (`load` gives them to tables written before
+#: they existed, as missing values).
+TIMING_COLUMNS = ('cpu_s', 'run_started', 'started_s', 'ended_s', 'worker',
+                  'setup_s')
+
+
+def _row(case, record, run_started):
+    """One table row: the case's parameters, its figures, its status and
+    when and where it ran (seconds since `run_started`, the epoch time
+    at which the `run` call that ran it started)."""
     p = case['params']
     row = {'index': case['index'], 'status': record['status'],
            'error': record['error'], 'wall_s': record['wall_s'],
+           'cpu_s': record['cpu_s'], 'run_started': run_started,
+           'started_s': record['started'] - run_started,
+           'ended_s': record['ended'] - run_started,
+           'worker': record['worker'], 'setup_s': record['setup_s'],
            'command': case['command'], 'case.faulty': p['faulty'],
            'case.seed': p['seed'], 'case.plant': p['plant']}
     for part in ('kind', 'magnitude', 'amplitude', 'onset'):
@@ -855,7 +949,18 @@ def load(out: str | Path) -> pd.DataFrame:
     """The campaign table in `out` as a pandas DataFrame (one row per case).
 
     Columns: ``index``, ``status`` (``ok`` or ``failed``), ``error``,
-    ``wall_s``, ``command``, the case's parameters (``case.faulty``,
+    ``wall_s`` (the case's own time in its worker), ``cpu_s`` (the CPU
+    seconds its worker process used meanwhile: below ``wall_s`` when the
+    case waited for a core), when and where it
+    ran (``run_started``: the epoch time, `time.time`, at which the
+    `run` call that ran it started, so the rows of one call share it
+    and a resumed campaign's calls are told apart; ``started_s`` and
+    ``ended_s``: seconds since then, read on the worker's wall clock,
+    which on one machine is the parent's; ``worker``: ``pid N`` for a
+    process, the worker's address on Dask; ``setup_s``: the seconds the
+    worker spent installing the design set before this case, its first,
+    and 0 for its later ones), ``command``, the case's parameters
+    (``case.faulty``,
     ``case.kind.V``, ``case.magnitude.V``, ``case.amplitude.V``,
     ``case.onset.V``, ..., ``case.seed``, ``case.plant``,
     ``case.uncertainty.dm``, ...) and its flattened results
@@ -874,6 +979,11 @@ def load(out: str | Path) -> pd.DataFrame:
         raise CampaignError(f"campaign: {out} holds no cases.jsonl")
     rows = _read_rows(path)
     frame = pd.DataFrame([rows[k] for k in sorted(rows)])
+    # Tables written before the scheduling columns existed: missing.
+    for k, col in enumerate(TIMING_COLUMNS):
+        if col not in frame.columns:
+            frame.insert(min(4 + k, len(frame.columns)), col,
+                         None if col == 'worker' else math.nan)
     return frame.reset_index(drop=True)
 
 
@@ -923,6 +1033,11 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
         report: bool = True) -> dict[str, Any]:
     """Run (or resume) a campaign into directory `out`.
 
+    The cases are started longest first where `out` holds their wall
+    times from an earlier run (`longest_first`), in index order
+    otherwise; the results do not depend on the order.  A Dask
+    ``LocalCluster`` starts while the designs are solved.
+
     Parameters
     ----------
     spec : dict or str
@@ -961,7 +1076,12 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
     -------
     dict
         ``table`` (`load`), ``summary`` (`campaign_report.summarise`),
-        ``ran`` (cases run now), ``skipped`` (already done), ``out``.
+        ``ran`` (cases run now), ``skipped`` (already done), ``out``,
+        ``run_started`` (this call's start, epoch seconds: the cases it
+        ran have it in their ``run_started`` column) and ``stages``
+        (seconds since then at which the executor was started
+        ``executor``, the designs were solved ``designs``, the last case
+        finished ``cases`` and the executor was closed ``closed``).
 
     Raises
     ------
@@ -970,6 +1090,7 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
         an unwritable `out`, an unreachable scheduler, another campaign
         in `out` (without `force`).
     """
+    run_started, clock = time.time(), time.perf_counter()
     spec = load_spec(spec)
     if cases is not None:
         spec['cases'] = _integer(cases, 'cases', 1)
@@ -994,11 +1115,17 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
             raise CampaignError(f"campaign: {out} holds another campaign "
                                 f"(its spec.json differs); use another "
                                 f"directory or --force to start afresh")
+    # Earlier wall times in `out` (this campaign's, or one --force
+    # replaces) predict which cases are long: they are started first.
+    _repair(lines)
+    earlier = {r.get('command'): r.get('wall_s')
+               for r in _read_rows(lines).values()}
     if force:
         for name in ('cases.jsonl', 'cases.parquet', 'summary.json',
                      'campaign.html', 'designs.json'):
             (out / name).unlink(missing_ok=True)
     executor = _Executor(workers, scheduler)
+    stages = dict(executor=time.perf_counter() - clock)
     try:
         spec_path.write_text(json.dumps(dict(spec=spec, cases=[
             dict(index=c['index'], params=c['params'], command=c['command'])
@@ -1010,6 +1137,7 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
         todo = [c for c in all_cases if c['index'] not in keep]
         if limit is not None:
             todo = todo[:limit]
+        todo = longest_first(todo, earlier)
         from .casestudy import design_key
         designs, errors, record = _solve_designs(
             [c['scenario'] for c in todo], designer or _real_designer)
@@ -1017,6 +1145,7 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
         if drec.exists():
             record = {**json.loads(drec.read_text()), **record}
         drec.write_text(json.dumps(_clean(record), indent=1))
+        stages['designs'] = time.perf_counter() - clock
         state = dict(designs=designs, design_errors=errors,
                      runner=_runner(spec, runner),
                      timeout=spec['timeout'])
@@ -1024,9 +1153,11 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
         tasks = [(c['index'], c['scenario'], design_key(c['scenario']))
                  for c in todo]
         _progress_run(executor, state, tasks, by_index, lines, len(keep),
-                      spec['cases'], progress)
+                      spec['cases'], progress, run_started)
+        stages['cases'] = time.perf_counter() - clock
     finally:
         executor.close()
+    stages['closed'] = time.perf_counter() - clock
     table = load(out)
     table = table[table['index'] < spec['cases']].reset_index(drop=True)
     summary = None
@@ -1035,11 +1166,60 @@ def run(spec: Spec | str, out: str | Path, cases: Sequence[int] | None = None,
         _write_parquet(table, out / 'cases.parquet')
         summary = campaign_report.write(table, spec, record, out)
     return dict(table=table, summary=summary, ran=len(todo),
-                skipped=len(keep), out=out)
+                skipped=len(keep), out=out, run_started=run_started,
+                stages=stages)
+
+
+def longest_first(cases: Sequence[dict[str, Any]],
+                  earlier: Mapping[str, float | None]) -> list[dict[str, Any]]:
+    """The cases in the order to start them: the longest first.
+
+    A case's length is estimated by its wall time in an earlier run of
+    the same case (keyed by its ``command``, which names the scenario),
+    where there is one; a case without it counts as the median of those
+    with one, and ties keep the index order.  With no earlier times the
+    order is the index order.  Started longest first, the last cases to
+    finish are short ones, so fewer workers wait at the end.  The order
+    changes no result: a case depends on its seed and index alone, and
+    the table is sorted by index.
+
+    On the shipped ``paper`` specs the cases' times are nearly equal (a
+    coefficient of variation of 3-10 % on a quiet machine) and a case's
+    time in one run predicts it in the next only weakly (correlation
+    0.2-0.6), so there the gain is small; it is large for campaigns
+    whose cases differ in length, and when failed or timed-out cases
+    are run again (``retry_failed``).
+
+    Parameters
+    ----------
+    cases : list of dict
+        As `cases_of` returns them.
+    earlier : dict
+        Earlier wall time (seconds or None) by case command.
+
+    Examples
+    --------
+    Case 0 has no earlier time: it counts as the median, 10 s, and
+    comes before case 3, as long, by its index:
+
+    >>> cases = [dict(index=k, command=f"c{k}") for k in range(4)]
+    >>> [c['index'] for c in hfv.campaign.longest_first(
+    ...     cases, {'c1': 5.0, 'c2': 30.0, 'c3': 10.0})]
+    [2, 0, 3, 1]
+    >>> [c['index'] for c in hfv.campaign.longest_first(cases, {})]
+    [0, 1, 2, 3]
+    """
+    known = {c['command']: float(earlier[c['command']]) for c in cases
+             if isinstance(earlier.get(c['command']), (int, float))
+             and math.isfinite(earlier[c['command']])}
+    if not known:
+        return list(cases)
+    typical = float(np.median(list(known.values())))
+    return sorted(cases, key=lambda c: -known.get(c['command'], typical))
 
 
 def _progress_run(executor, state, tasks, by_index, lines, done, total,
-                  progress):
+                  progress, run_started):
     from tqdm import tqdm
     failed = 0
     bar = tqdm(total=total, initial=done, unit='case', file=sys.stderr,
@@ -1048,7 +1228,7 @@ def _progress_run(executor, state, tasks, by_index, lines, done, total,
     try:
         with open(lines, 'a') as fh:
             for record in executor.map(state, tasks):
-                row = _row(by_index[record['index']], record)
+                row = _row(by_index[record['index']], record, run_started)
                 fh.write(json.dumps(row) + '\n')
                 fh.flush()
                 os.fsync(fh.fileno())
