@@ -51,6 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from ..sources import FAULT_KINDS
+from ._threads import one_blas_thread
 from .scenario import (SENSORS, ScenarioError, ScenarioWarning, check_cost,
                        parse_scenario, read_toml, scenario_table)
 
@@ -612,31 +613,10 @@ def _real_designer(sc):
 _STATE = {}
 
 
-def _one_blas_thread():
-    """One BLAS thread in this process (a context manager; entered for
-    good in a worker).
-
-    A worker is one process per core: a second BLAS thread per worker
-    has no core of its own.  Measured on a `paper` case (continuous, 7 s
-    of simulated time, on the 2-core machine while another job ran):
-    with two BLAS threads the case's helper threads used 0.5 s of CPU
-    beside 5.5 s in its own thread, and 0.04 s beside 4.5-5.0 s with
-    one; side by side, the helper threads wait for a core the other
-    worker holds.  Dask's workers get one already (``OPENBLAS_NUM_THREADS
-    = 1`` from the nanny), and the command line sets one for the whole
-    command; this gives a library call's process pool the same.
-    """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:                 # pragma: no cover - a dependency
-        return contextlib.nullcontext()
-    return threadpool_limits(1, user_api='blas')
-
-
 def _install(blob, worker=None, limit=True):
     import cloudpickle
     if limit:
-        _one_blas_thread().__enter__()
+        one_blas_thread().__enter__()
     start = time.perf_counter()
     _STATE.clear()
     _STATE.update(cloudpickle.loads(blob))
@@ -783,7 +763,7 @@ class _Executor:
             saved = dict(_STATE)
             _install(blob, limit=False)
             try:
-                with _one_blas_thread():
+                with one_blas_thread():
                     for task in tasks:
                         yield _work(task)
             finally:

@@ -50,7 +50,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import argparse
-import contextlib
 import json
 import sys
 import time
@@ -58,6 +57,8 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+
+from ._threads import one_blas_thread
 
 __all__ = ['main']
 
@@ -485,23 +486,6 @@ def _design(args):
           f"{out / 'results.json'}")
 
 
-def _one_blas_thread():
-    """One BLAS thread while a command designs and simulates.
-
-    Every matrix of the method is small (at most a few dozen rows): a
-    second BLAS thread cannot speed a product up, and on a busy machine a
-    call that hands half of a product to it waits for a core (on the
-    2-core machine under load, `ftc.sample_stack` took 1.5 s of CPU with
-    two threads and 0.3 s with one).  The paper's ``results.json`` is the
-    same to the last digit either way.
-    """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:                 # pragma: no cover - a dependency
-        return contextlib.nullcontext()
-    return threadpool_limits(1, user_api='blas')
-
-
 def _dispatch(argv):
     from .scenario import ScenarioError
     if argv[:2] == ['campaign', 'mdf']:
@@ -519,12 +503,12 @@ def _dispatch(argv):
         except (CampaignError, ScenarioError) as exc:
             raise UsageError(str(exc)) from exc
     elif args.command == 'run':
-        with _one_blas_thread():
+        with one_blas_thread():
             _run(args)
     elif args.command == 'check':
         _check(args)
     elif args.command == 'design':
-        with _one_blas_thread():
+        with one_blas_thread():
             _design(args)
 
 
