@@ -456,6 +456,23 @@ def rms_dof(A, X, C, tau):
     ``nu = 1 + 2 a tau``: many samples in the window when it is fast, one
     when it is slow.
 
+    Parameters
+    ----------
+    A : array_like, shape (k, k)
+        The (stable) dynamics of the process.
+    X : array_like, shape (k, k)
+        Its stationary covariance.
+    C : array_like, shape (p, k)
+        The outputs.
+    tau : float
+        Time constant of the moving RMS (s).
+
+    Returns
+    -------
+    ndarray, shape (p,)
+        Degrees of freedom per output (1 for an output without variance;
+        inf where the squared residual does not fluctuate).
+
     Examples
     --------
     >>> a, tau = 4.0, 0.5

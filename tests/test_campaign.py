@@ -8,6 +8,7 @@ compares the tables.
 """
 
 import json
+import os
 import shlex
 import time
 from types import SimpleNamespace
@@ -251,7 +252,11 @@ def test_each_case_records_when_and_where_it_ran(tmp_path):
     t = res['table']
     assert list(t.columns[:10]) == ['index', 'status', 'error', 'wall_s'] + \
         list(C.TIMING_COLUMNS)
-    assert ((t['cpu_s'] >= 0) & (t['cpu_s'] <= t['wall_s'] + 0.01)).all()
+    # A worker's CPU time can exceed its case's wall time (its other
+    # threads: BLAS's spinning, the pool's feeder), never all the cores'.
+    cores = os.cpu_count() or 1
+    assert ((t['cpu_s'] >= 0) &
+            (t['cpu_s'] <= cores * t['wall_s'] + 0.05)).all()
     assert (t['run_started'] == res['run_started']).all()
     assert before <= res['run_started'] <= time.time()
     st = res['stages']

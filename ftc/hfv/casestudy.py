@@ -83,6 +83,16 @@ def state_envelope(sc: Scenario) -> np.ndarray:
     """A run's state envelope (deviations): the commanded change plus a
     typical size of each signal for the transients (`SIGNAL_SCALE`).
 
+    Parameters
+    ----------
+    sc : dict
+        A checked scenario (its ``initial`` and ``desired`` states).
+
+    Returns
+    -------
+    ndarray, shape (5,)
+        Per state, in its units.
+
     Examples
     --------
     >>> hfv.state_envelope(hfv.load_scenario('paper')).tolist()

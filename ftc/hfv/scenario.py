@@ -193,9 +193,18 @@ def parse_scenario(data: Mapping[str, Any],
 
     Examples
     --------
-    >>> sc = hfv.parse_scenario({'plant': 'fuzzy', 'final_time': 30.0})
+    >>> sc = hfv.parse_scenario({'plant': 'fuzzy', 'final_time': 30.0,
+    ...                         'noise': {'gain': [0.1, 0, 0.3, 0, 0]}})
     >>> sc['plant'], sc['final_time'], sc['faults']
     ('fuzzy', 30.0, [])
+
+    A run without noise cannot size thresholds from bounds (an exact
+    model bounds the decoupled residuals by zero):
+
+    >>> hfv.parse_scenario({'final_time': 30.0})
+    Traceback (most recent call last):
+    ...
+    ftc.hfv.scenario.ScenarioError: scenario: 'noise' is zero, and 'diagnosis.thresholds' = 'bounds' sizes each threshold from the noise, disturbance and model error that reach it; give the sensors noise or use diagnosis.thresholds = 'paper'
     >>> hfv.parse_scenario({'final_tme': 10.0})
     Traceback (most recent call last):
     ...
@@ -592,7 +601,8 @@ def check_cost(sc: Scenario, max_steps: int | None = None,
 
     Examples
     --------
-    >>> sc = hfv.parse_scenario({'final_time': 1e4})
+    >>> sc = hfv.parse_scenario({'final_time': 1e4,
+    ...                         'diagnosis': {'thresholds': 'paper'}})
     >>> hfv.check_cost(sc)
     Traceback (most recent call last):
     ...
