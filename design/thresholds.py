@@ -654,9 +654,9 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
         out = np.minimum(out, score)
     full = np.zeros(p)
     # A threshold that nothing drives (no noise, no disturbance reaching
-    # it) makes the ratio overflow; beyond _SURE it says "fires surely"
+    # it) makes the ratio overflow; beyond _RATIO_CAP it says "fires surely"
     # just as well.
-    full[rows] = np.minimum(out, _SURE)
+    full[rows] = np.minimum(out, _RATIO_CAP)
     if not times:
         return full
     late = np.zeros(p)
@@ -666,7 +666,7 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
 
 #: Sensitivities are capped here: far above 1, every value means the
 #: observer surely fires.
-_SURE = 1e12
+_RATIO_CAP = 1e12
 
 #: Steps of `_step_scores` held in memory at once.
 _BLOCK = 4096
