@@ -440,6 +440,31 @@ def test_nonlinear_report_names_the_plant_and_the_g_terms(nonlinear_run,
     assert 'curvature of\ndV/dt in alpha' in page
 
 
+def test_fuzzy_plant_at_a_corner_is_quiet_with_the_box_in_its_thresholds():
+    # The T-S plant of the perturbed vehicle at a corner of the +-10 % box
+    # (every fault-free corner alarmed with thresholds sized for the
+    # nominal model): with the box's model error in the detector's
+    # thresholds, no alarm, so FTC tracks as nominal control does.
+    sc = hfv.load_scenario('paper')
+    signs = (1, -1, 1, -1, 1, -1, 1)
+    sc = dict(sc, faults=[], uncertainty={
+        k: 0.1 * s for k, s in zip(sc['uncertainty'], signs)},
+        diagnosis=dict(sc['diagnosis'], uncertainty_box=0.1))
+    res, case = hfv.run_case(sc)
+    assert res['detection']['alarm_time'] is None
+    assert res['detection']['false_alarms'] == 0
+    tr = res['tracking']
+    assert tr['ftc'] == tr['nominal']
+    # The box is what keeps it quiet: on some channel the model error's
+    # share of the threshold is larger than the disturbance's and noise's.
+    det = {k: np.array(v) for k, v in case.thresholds['detector'].items()}
+    rest = det['disturbance'] + det['noise_factor'] * det['noise']
+    assert np.any(det['model_error'] > rest)
+    reval = case.responses['ftc'].outputs[
+        list(case.responses['ftc'].output_labels).index('det_reval')]
+    assert reval.max() < 1.0
+
+
 def test_uncertain_fault_free_run_raises_no_alarm():
     sc = hfv.load_scenario('uncertain')
     assert not sc['faults'] and all(abs(v) == 0.1 for v in

@@ -109,3 +109,34 @@ def test_boxes_outside_zero_to_one_are_refused_before_any_work(boxes):
     # No scenario or design is read before the check.
     with pytest.raises(ValueError, match=r"'boxes' must be in \[0, 1\)"):
         envelope.model_error_signals(None, None, boxes)
+
+
+def test_on_the_fuzzy_plant_the_signals_are_the_perturbed_model_minus_the_plain(
+        case, monkeypatch):
+    # The T-S plant: at the box's centre the error is the estimators'
+    # model (with its alpha-curvature terms g_i) minus the plain model;
+    # at a corner, the T-S model of the perturbed vehicle (with its g_i)
+    # minus the plain model, column by column and on both sides of the
+    # switch.
+    sc, designs = case
+    sc = dict(sc, plant='fuzzy')
+    rng = np.random.default_rng(5)
+    T = np.array([0.0, 7.0, 19.9, 20.0, 23.0])
+    X = rng.normal(size=(5, T.size)) * np.array(
+        [[5.0], [1e-3], [2e-3], [3e-2], [50.0]])
+    U = rng.normal(size=(designs.model.ninputs, T.size)) * 0.01
+    monkeypatch.setattr(envelope, '_nominal_run', lambda *a: (T, X, U))
+    _, (W0, W) = envelope.model_error_signals(sc, designs, [0.0, 0.05])
+    assert W0.shape == (1, 5, T.size) and W.shape == (2 ** 7, 5, T.size)
+    corners = list(itertools.product((-0.05, 0.05), repeat=len(_UNCERTAIN)))
+    params = dict(switch_time=sc['structure']['switch_time'])
+    for got, plant in [
+            (W0[0], designs.model),
+            (W[9], envelope.fuzzy_plant(sc, designs.info, designs.structure,
+                                        dict(zip(_UNCERTAIN, corners[9]))))]:
+        for k, t in enumerate(T):
+            f = plant.dynamics(t, X[:, k], U[:, k], params)
+            f_ts = designs.plain.dynamics(t, X[:, k], U[:, k], params)
+            assert np.allclose(got[:, k], f - f_ts, rtol=1e-9, atol=1e-12)
+    # The curvature terms act on dV/dt only, and are not all zero here.
+    assert np.abs(W0[0, 1:]).max() == 0 and np.abs(W0[0, 0]).max() > 0

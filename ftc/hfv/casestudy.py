@@ -50,7 +50,7 @@ from ..simulation import simulate
 from ..sources import (SensorFault, create_disturbance_iosystem,
                       create_reference_iosystem, create_sensor_iosystem,
                       noise_signal)
-from .envelope import model_error_signals
+from .envelope import fuzzy_plant, model_error_signals
 from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 
 from .scenario import METRICS_DELAY, Scenario
@@ -122,12 +122,7 @@ def _plant_model(sc, model, info, structure):
                                          name='hfv_plant')
     if not any(unc.values()):
         return model
-    plant, _ = hfv_fuzzy_model(
-        reference=tuple(m['reference']), premise=m['premise'],
-        structure=structure, switch_time=ts, aero=m['aero'],
-        thrust=m['thrust'], params=unc, operating=info,
-        curvature=m['curvature'] or None, name='hfv_plant')
-    return plant
+    return fuzzy_plant(sc, info, structure, unc)
 
 
 def design_key(sc: Scenario) -> str:
@@ -152,10 +147,10 @@ def design_key(sc: Scenario) -> str:
     diag = sc['diagnosis']
     return json.dumps(dict(
         model=sc['model'], structure=sc['structure'],
-        # The thresholds from bounds count the nonlinear plant's model
-        # error (and it needs the commands of the nominal run).
+        # The thresholds from bounds count the plant's model error (and
+        # it needs the commands of the nominal run).
         plant=sc['plant'] if diag['thresholds'] == 'bounds' else None,
-        command=sc['command'] if sc['plant'] == 'nonlinear' else None,
+        command=sc['command'] if diag['thresholds'] == 'bounds' else None,
         D=sc['disturbance']['D'], d_bound=abs(sc['disturbance']['amplitude']),
         noise=[sc['noise'][k] for k in ('gain', 'std', 'sample')],
         envelope=[sc['desired'], sc['initial']],
@@ -298,12 +293,15 @@ def _thresholds(sc, designs, D, acts):
         noise_std=noise, noise_sample=sc['noise']['sample'],
         evaluation=diag['evaluation'], tau=diag['tau'], active=acts,
         false_alarm=diag['false_alarm'], margin=diag['margin'])
-    if sc['plant'] == 'nonlinear':
-        # On the winged cone, the plain T-S model's error along the
-        # nominal run, at every corner of the detector's box and of the
-        # bank's (departure D35).
+    boxes = [diag['uncertainty_box'], diag['isolation_box']]
+    if sc['plant'] == 'nonlinear' or any(boxes) or \
+            designs.model.nonlinear_terms:
+        # The plain T-S model's error against the simulated plant along
+        # the nominal run, at every corner of the detector's box and of
+        # the bank's (departure D35): the winged cone, or on the T-S
+        # plant the perturbed model and its nonlinear terms.
         dt, (W_det, W_bank) = model_error_signals(
-            sc, designs, [diag['uncertainty_box'], diag['isolation_box']])
+            sc, designs, boxes)
         det = design.residual_bound(md.detection, plain, D,
                                     model_error_signals=(dt, W_det),
                                     **options)

@@ -1,6 +1,7 @@
-"""The T-S model's error against the winged cone, over a scenario's envelope.
+"""The T-S model's error against the simulated plant, over a scenario's
+envelope.
 
-The residual generators run the plain IT2 T-S model; the nonlinear plant
+The residual generators run the plain IT2 T-S model; the simulated plant
 differs from it, and with parameter uncertainty it differs at every corner
 of the box in its own way.  A threshold that ignores this (or is tuned on
 one corner) raises false alarms on the next corner.  This module gives the
@@ -9,15 +10,18 @@ model error as signals, for `design.residual_bound`'s
 
     w_c(t) = f(x(t), u(t); theta_c) - f_TS(x(t), u(t))
 
-along the scenario's fault-free nominal run (the winged cone at its
-nominal parameters under the nominal controller, with the scenario's
-commands and disturbance, no noise), at every corner theta_c of the box
-``+-box`` on the seven uncertain parameters (departure D35,
-docs/departures.md).  The vehicle's equations are multilinear in the
-perturbed factors (``1 + dS``, ``1 + drho``, ``1 / (1 + dm)``, ...), so at
-each state the error's entries are extreme at corners.  The envelope is
-the nominal run: a corner's own closed-loop trajectory differs from it by
-the tracking error, which the threshold's margin covers.
+along the scenario's fault-free nominal run (the plant at its nominal
+parameters under the nominal controller, with the scenario's commands and
+disturbance, no noise), at every corner theta_c of the box ``+-box`` on
+the seven uncertain parameters (departure D35, docs/departures.md).  The
+plant ``f`` is the scenario's: the winged cone (``plant = 'nonlinear'``)
+or the IT2 T-S model of the perturbed winged cone with its nonlinear terms
+(``plant = 'fuzzy'``, `fuzzy_plant`).  The vehicle's equations are
+multilinear in the perturbed factors (``1 + dS``, ``1 + drho``,
+``1 / (1 + dm)``, ...), and so are their linearisations, so at each state
+the error's entries are extreme at corners.  The envelope is the nominal
+run: a corner's own closed-loop trajectory differs from it by the tracking
+error, which the threshold's margin covers.
 """
 
 from __future__ import annotations
@@ -34,9 +38,26 @@ from ..simulation import simulate
 from ..sources import (create_disturbance_iosystem, create_reference_iosystem,
                        create_sensor_iosystem)
 from .scenario import _UNCERTAIN, Scenario
-from .vehicle import create_hfv_iosystem
+from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 
-__all__ = ['model_error_signals']
+__all__ = ['model_error_signals', 'fuzzy_plant']
+
+
+def fuzzy_plant(sc: Scenario, info, structure, params):
+    """The IT2 T-S model of the winged cone at parameters `params`.
+
+    Linearised at the nominal operating points `info` (so the trim error
+    of the perturbed vehicle sits in the rules' affine terms), with the
+    scenario's nonlinear terms; the simulated plant of ``plant = 'fuzzy'``
+    with parameter uncertainty.
+    """
+    m = sc['model']
+    plant, _ = hfv_fuzzy_model(
+        reference=tuple(m['reference']), premise=m['premise'],
+        structure=structure, switch_time=sc['structure']['switch_time'],
+        aero=m['aero'], thrust=m['thrust'], params=params, operating=info,
+        curvature=m['curvature'] or None, name='hfv_plant')
+    return plant
 
 
 def _nominal_run(sc, designs, plant, step):
@@ -69,14 +90,24 @@ def _nominal_run(sc, designs, plant, step):
 
 
 def _ts_dynamics(model, T, X, U, switch):
-    """f_TS at the columns of X, U (the plain model: no g_i terms)."""
+    """f_TS at the columns of X, U, with the model's g_i terms if any."""
     M = model.rule_matrices                          # r, n, n + m + 1
     h = model.grades(X.T)                            # N, r
     Z = np.vstack([X, U, np.ones((1, X.shape[1]))])
     dx = np.einsum('kr,rij,jk->ik', h, M, Z)
+    on = T >= switch
+    for i, g in model.nonlinear_terms:
+        # A term may change at the switch of the variable structure.
+        for part, t in ((~on, -np.inf), (on, switch)):
+            if part.any():
+                Xp = X[:, part].T
+                gv = np.asarray(g(Xp, t), dtype=float)
+                if gv.shape != Xp.shape:
+                    gv = np.stack([np.asarray(g(x, t), dtype=float)
+                                   for x in Xp])
+                dx[:, part] += h[part, i] * gv.T
     if model.structure is not None:
         A_s, B_s, a_s = model.structure_matrices
-        on = T >= switch
         dx[:, on] += A_s @ X[:, on] + B_s @ U[:, on] + a_s[:, None]
     return dx
 
@@ -84,19 +115,20 @@ def _ts_dynamics(model, T, X, U, switch):
 def model_error_signals(sc: Scenario, designs, boxes: Sequence[float],
                         step: float = 0.05
                         ) -> tuple[float, list[np.ndarray]]:
-    """The plain T-S model's error against the winged cone along the
-    scenario's nominal run, at every corner of uncertainty boxes.
+    """The plain T-S model's error against the scenario's plant along its
+    nominal run, at every corner of uncertainty boxes.
 
     Parameters
     ----------
     sc : dict
-        A checked scenario (its model, commands, disturbance, structure).
+        A checked scenario (its plant, model, commands, disturbance,
+        structure).
     designs : types.SimpleNamespace
         `design_case`'s model, plain model, operating points and nominal
         controller (the thresholds are not needed).
     boxes : sequence of float
         Relative half-widths of boxes on the seven uncertain parameters
-        (0: the nominal vehicle only).
+        (0: the nominal plant only).
     step : float, optional
         Sample time of the signals (s).
 
@@ -109,12 +141,16 @@ def model_error_signals(sc: Scenario, designs, boxes: Sequence[float],
 
     Examples
     --------
-    >>> sc = hfv.load_scenario('nonlinear')
+    On the T-S plant the nominal model is the designs' own, so the error
+    at the centre of the box is that of the nonlinear terms alone (none
+    for ``paper``), and a corner's is the perturbed linearisation's:
+
+    >>> sc = hfv.load_scenario('paper')
     >>> designs = hfv.design_case(sc)                      # doctest: +SKIP
     >>> dt, (W0, W) = hfv.envelope.model_error_signals(
     ...     sc, designs, [0.0, 0.1])                       # doctest: +SKIP
-    >>> W0.shape, W.shape                                  # doctest: +SKIP
-    ((1, 5, 1601), (128, 5, 1601))
+    >>> W0.shape, W.shape, float(abs(W0).max())            # doctest: +SKIP
+    ((1, 5, 801), (128, 5, 801), 0.0)
     """
     for box in boxes:
         if not (np.isfinite(box) and 0.0 <= box < 1.0):
@@ -130,13 +166,20 @@ def model_error_signals(sc: Scenario, designs, boxes: Sequence[float],
             pars['Ss'] = 0.0
         return create_hfv_iosystem(m['aero'], m['thrust'], sensors=False,
                                    params=pars)
-    nominal = create_deviation_iosystem(vehicle({}), xr, ur,
-                                        name='hfv_plant')
+    if sc['plant'] == 'nonlinear':
+        nominal = create_deviation_iosystem(vehicle({}), xr, ur,
+                                            name='hfv_plant')
+    else:
+        nominal = designs.model
     T, X, U = _nominal_run(sc, designs, nominal, step)
     f_ts = _ts_dynamics(designs.plain, T, X, U, ts)
     Xa, Ua = X + xr[:, None], U + ur[:, None]
 
     def error(theta):
+        if sc['plant'] != 'nonlinear':
+            plant = designs.model if not theta else fuzzy_plant(
+                sc, info, structure, theta)
+            return _ts_dynamics(plant, T, X, U, ts) - f_ts
         plant = vehicle(theta)
         f = np.empty_like(X)
         # The switch of the variable structure splits the run in two.

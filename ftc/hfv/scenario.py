@@ -14,7 +14,7 @@ paper's epsilon on residual norms, with the paper's detector), the
 observers' decay rates and whether the residual generators decouple or
 attenuate the disturbance (``diagnosis.attenuation``, weighted by
 ``diagnosis.fault_scale``), the parameter boxes whose model error the
-thresholds count on the nonlinear plant (``diagnosis.uncertainty_box``
+thresholds count (``diagnosis.uncertainty_box``
 for the detector, ``diagnosis.isolation_box`` for the bank),
 an optional command filter (``command.tau``: 0 gives the paper's step
 commands) and the integrator's tolerances (``integration.rtol``,
