@@ -376,10 +376,12 @@ def observer_lmi(
         bound_P: bool = False, max_rate: float | None = None,
         maps: Sequence[LipschitzMap] | None = None,
         disturbance: tuple[ArrayLike, ArrayLike] | None = None,
-        attenuation_weight: float = 1.0) -> LMIProblem:
+        attenuation_weight: float = 1.0, max_modulus: float | None = None,
+        objective: str = 'gains') -> LMIProblem:
     """The observer-gain problem shared by the observer designs.
 
-    Find ``P >= I`` and gains ``Y_j`` such that, for every case
+    Find ``P >= I`` (``P > 0`` for the objective ``'attenuation'``) and
+    gains ``Y_j`` such that, for every case
     ``(label, j, A, C)``,
 
         He(P A - Y_j C) + 2 decay P   (+ the Lipschitz block of P G) < 0,
@@ -389,7 +391,11 @@ def observer_lmi(
     `max_rate` r, also ``He(P A - Y_j C) + 2 r P >= 0``: every mode of each
     frozen error system then has ``Re(lambda) >= -r`` (an LMI region,
     Chilali and Gahinet 1996), which keeps poorly conditioned designs from
-    placing modes so fast that the simulation turns stiff.  Eq. (32)
+    placing modes so fast that the simulation turns stiff.  With
+    `max_modulus` r, ``[[-r P, P A - Y_j C], [*, -r P]] <= 0``: every mode
+    then lies in the disk ``|lambda| <= r`` (the disk region of the same
+    paper), so that no mode is faster than r in any direction, oscillating
+    modes included.  Eq. (32)
     (``H = -P^-1 Y``), Theorem 3's first step and the PI observer are all
     this problem for their own matrices.
 
@@ -427,6 +433,16 @@ def observer_lmi(
         ``dV/dt <= g |d|^2 - |z|^2``.
     attenuation_weight : float, optional
         Weight of g against the gain bound rho (and pbar).
+    max_modulus : float, optional
+        Radius r of the disk ``|lambda| <= r`` that holds every mode of
+        each frozen error system (``> decay``).
+    objective : {'gains', 'attenuation'}, optional
+        ``'gains'`` (default) minimises rho (+ pbar, + the weighted g);
+        ``'attenuation'`` minimises g alone, the squared L2 gain of the
+        `disturbance` block (which it needs), with ``P > 0`` for ``P >=
+        I`` (the block is not homogeneous in P, so the normalisation
+        would cap the attenuation).  The gains are then bounded only by
+        the conditions, so pair it with `max_modulus`.
 
     Returns
     -------
@@ -444,6 +460,18 @@ def observer_lmi(
     >>> H = -res.variables['Y0'] / res.variables['P']
     >>> bool(1.0 + H[0, 0] < -1.0 + 1e-6)
     True
+
+    The smallest L2 gain from w to the error of dx = x + w, with the mode
+    in the disk of radius 4: the pole at -4 gives about 1/4.
+
+    >>> lp = design.observer_lmi('demo', [('R1', 0, np.array([[1.0]]),
+    ...                                    np.array([[1.0]]))],
+    ...                          np.eye(1), 0.01, [0.0], 'Y', 1,
+    ...                          disturbance=(np.eye(1), np.eye(1)),
+    ...                          max_modulus=4.0, objective='attenuation')
+    >>> res = lp.solve()
+    >>> round(float(np.sqrt(res.variables['g'])), 2)
+    0.25
     """
     k = cases[0][2].shape[0]
     p = cases[0][3].shape[0]
@@ -451,6 +479,16 @@ def observer_lmi(
                                      max_rate > decay):
         raise ValueError(f"'max_rate' must exceed the decay rate {decay:g}, "
                          f"got {max_rate!r}")
+    if max_modulus is not None and not (np.isfinite(max_modulus) and
+                                        max_modulus > decay):
+        raise ValueError(f"'max_modulus' must exceed the decay rate "
+                         f"{decay:g}, got {max_modulus!r}")
+    if objective not in ('gains', 'attenuation'):
+        raise ValueError(f"'objective' must be 'gains' or 'attenuation', "
+                         f"got {objective!r}")
+    if objective == 'attenuation' and disturbance is None:
+        raise ValueError("objective 'attenuation' needs the 'disturbance' "
+                         "block (B_d, C_z) whose L2 gain it minimises")
     mu = np.asarray(mu, dtype=float)
     lip = bool(np.any(mu > 0))
     lp = LMIProblem(title)
@@ -458,7 +496,13 @@ def observer_lmi(
     lp.scalar('rho')
     for j in range(ngains):
         lp.matrix(f"{gains}{j}", (k, p))
-    lp.positive('P >= I', lambda alg, x: x['P'] - np.eye(k), strict=False)
+    if objective == 'attenuation':
+        # The bounded-real block is not homogeneous in P (C_z' C_z): a
+        # normalisation P >= I would cap the attenuation reached.
+        lp.positive('P > 0', lambda alg, x: x['P'])
+    else:
+        lp.positive('P >= I', lambda alg, x: x['P'] - np.eye(k),
+                    strict=False)
     if bound_P:
         lp.scalar('pbar')
         lp.positive('P <= pbar I', lambda alg, x: alg.scale(
@@ -506,15 +550,25 @@ def observer_lmi(
                         f"than r)", lambda alg, x, j=j, A=A, C=C: alg.he(
                             alg.mm(x['P'], A) - alg.mm(x[f"{gains}{j}"], C))
                         + 2 * max_rate * x['P'], rule=label, strict=False)
+        if max_modulus is not None:
+            def disk(alg, x, j=j, A=A, C=C):
+                PA = alg.mm(x['P'], A) - alg.mm(x[f"{gains}{j}"], C)
+                return alg.block([[-max_modulus * x['P'], PA],
+                                  [PA.T, -max_modulus * x['P']]])
+            lp.negative(f"[[-r P, P A - {gains} C], [*, -r P]] <= 0 (modes "
+                        f"in the disk |lambda| <= r)", disk, rule=label,
+                        strict=False)
     for j in range(ngains):
         lp.positive(f"||{gains}_j|| <= rho", lambda alg, x, j=j: alg.block([
             [alg.scale(x['rho'], np.eye(p)), x[f"{gains}{j}"].T],
             [x[f"{gains}{j}"], alg.scale(x['rho'], np.eye(k))]]),
             strict=False)
-    def objective(alg, x):
+    def cost(alg, x):
+        if objective == 'attenuation':
+            return x['g']
         val = x['rho'] + x['pbar'] if bound_P else x['rho']
         if disturbance is not None:
             val = val + w * x['g']
         return val
-    lp.minimize(objective)
+    lp.minimize(cost)
     return lp
