@@ -360,6 +360,11 @@ pi_options, ftc_options : dict, optional
         for res in (est, pio):
             if res is not None:
                 res.info['faulty'] = key
+        if pio is not None and 'attenuation' in pio.info:
+            # The PI baseline's L2 gain from d-dot to its disturbance
+            # error (the objective 'disturbance' minimises it).
+            rec[f"pi_observer[{tag}]"]['attenuation'] = \
+                pio.info['attenuation']
         res = None
         if nominal is not None and est is not None:
             res = _recorded(rec, f"ftc[{tag}]", lambda:

@@ -8,8 +8,9 @@ Checked on ``paper``: every design of the method is solved and verified;
 no alarm before the first fault at 20 s and one within 1 s of it; the
 isolated pair is exactly V and h, decided after the onset; the fault
 estimates are within 10 % of the amplitudes; the adaptive disturbance
-estimate beats the PI observer by more than 2x; FTC tracking of V and h is
-more than 5x better than nominal control.
+estimate beats the PI observer by more than 2x, and the PI observer, a fair
+baseline, estimates the disturbance to under a quarter of its RMS; FTC
+tracking of V and h is more than 5x better than nominal control.
 """
 
 import re
@@ -135,8 +136,24 @@ def test_measured_fault_rmse_is_above_its_lower_bound(paper_run):
 
 
 def test_adaptive_observer_beats_pi(paper_run):
-    est = paper_run[0]['estimation']
+    results = paper_run[0]
+    est = results['estimation']
     assert est['disturbance_rmse'] < 0.5 * est['disturbance_rmse_pi']
+    # A fair baseline (departure D37): designed for the disturbance, the PI
+    # observer estimates it, to well under the disturbance's own RMS, as
+    # its designed error gain at 1.05 rad/s says (0.15 on {V, h}).
+    gain = est['pi_error_gain']
+    assert gain['omega'] == 1.05 and gain['decided'] < 0.2
+    assert est['disturbance_rmse_pi'] < 0.25 * est['disturbance_rms']
+    assert est['disturbance_rms'] == pytest.approx(0.04 / np.sqrt(2),
+                                                   rel=0.02)
+    # Every set with a baseline follows it; those that keep the q sensor
+    # within 0.2 (the rest see d only through alpha or further).
+    for tag, g in gain['sets'].items():
+        assert g is None or g < (0.2 if 'q' not in tag.split('&') else 0.5)
+        assert (g is None) == (not results['design'][f"pi_observer[{tag}]"][
+            'feasible']), tag
+    assert results['design']['pi_observer[V&h]']['attenuation'] > 0
 
 
 def test_ftc_tracking_five_times_better(paper_run):

@@ -4,6 +4,7 @@ and 10 ms, export, and the refusals.  The fixed-step runner's
 python-control form and the threshold floors are tested in
 tests/test_fixedstep.py, the exported kernel in tests/test_kernel.py."""
 
+import copy
 import json
 
 import numpy as np
@@ -120,6 +121,26 @@ def test_the_plausibility_fade_is_the_same_sampled(ex, grid):
         means.append(np.mean(ftc.signal(resp, 'est_xfw_x1')[tail]))
     assert 0.2 <= means[0] <= 0.45
     assert abs(means[0] - means[1]) <= 0.02
+
+
+def test_a_rule_unstable_in_its_own_law_is_inherited_and_warned(ex):
+    # A PI baseline whose first rule's error dynamics grow (M + I): the
+    # sampled form keeps it, as stable as the block, and says so.  (The
+    # paper's case no longer has such a block: its {V, alpha} baseline
+    # was one, now refused at design, departure D37.)
+    designs = {}
+    for key, res in zip(ex.pi_observer.faulty_sets, ex.pi_observer.designs):
+        bad = copy.deepcopy(res)
+        bad.gains['M'][0] = bad.gains['M'][0] + np.eye(len(bad.gains['M'][0]))
+        designs[key] = bad
+    pio = ftc.create_pi_observer_iosystem(ex.model, designs,
+                                          select='iso_set')
+    loop = ftc.create_ftc_loop(
+        ex.plant, ex.sensors, ex.controller, disturbance=ex.disturbance_block,
+        reference=ex.reference, detector=ex.detector,
+        isolation=ex.isolation, estimator=ex.estimator, pi_observer=pio)
+    with pytest.warns(ftc.UnstableRuleWarning, match="'pi_observer'"):
+        ftc.sample_stack(loop, 0.01)
 
 
 def test_export_and_load(ex, tmp_path):

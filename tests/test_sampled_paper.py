@@ -57,8 +57,8 @@ def test_paper_diagnosis_equals_continuous(paper, Ts):
     # tracking RMSE within 1 %.
     loop, params = paper['loop'], paper['params']
     with warnings.catch_warnings():
-        # The PI baseline of one pair is unstable at its rules in its own
-        # continuous law; the sampled form says so.
+        # Not expected here (no block of the paper's case is unstable at
+        # a rule in its own law); tested in tests/test_sampled.py.
         warnings.simplefilter('ignore', ftc.UnstableRuleWarning)
         stack = ftc.sample_stack(loop, Ts, params)
     stack = ftc.calibrate_thresholds(stack, loop, paper['T'],
@@ -104,10 +104,12 @@ def test_run_case_discrete(paper):
     assert results['execution']['mode'] == 'discrete'
     assert results['execution']['sample_time'] == 0.01
     assert results['isolation']['sensors'] == ['V', 'h']
-    # The PI baseline of {V, alpha} is unstable at its rules in its own
-    # continuous law: inherited, listed, not refused.
-    assert any("'pi_observer'" in m and '(0, 3)' in m
-               for m in results['execution']['unstable_rules'])
+    # No block is unstable at a rule in its own law: {V, alpha}, whose PI
+    # baseline was, has none now (its disturbance is not observable in
+    # the coordinates its LMI can be solved in, departure D37).  The
+    # inherited-and-listed path is tested in tests/test_sampled.py.
+    assert results['design']['pi_observer[V&alpha]']['feasible'] is False
+    assert results['execution']['unstable_rules'] == []
     assert abs(results['detection']['alarm_time'] -
                ftc.alarm_time(paper['cont'])) <= 0.02 + 1e-9
     with pytest.raises(ValueError, match="'execution'"):

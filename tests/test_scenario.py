@@ -51,6 +51,12 @@ def write(tmp_path, text):
     ("[integration]\nrtol = 0\n", "'integration.rtol' must be positive"),
     ("[diagnosis]\ndecay = 0.5\nmax_rate = 0.4\n",
      "'diagnosis.max_rate' must exceed"),
+    ("[diagnosis]\npi_objective = 'fast'\n",
+     "'diagnosis.pi_objective' must be one of"),
+    ("[diagnosis]\npi_attenuation = 1.0\n",
+     "'diagnosis.pi_attenuation' weighs the PI baseline's bound"),
+    ("[diagnosis]\nestimator_decay = 0.5\nmax_rate = 0.4\n",
+     "'diagnosis.max_rate' \\(the radius of the PI baseline's modes\\)"),
     ("[model]\ncurvature = -0.1\n", "'model.curvature' must be >= 0"),
     ("[diagnosis]\nstandby = 1\n", "'diagnosis.standby' must be true or false"),
     ("[diagnosis]\nlatency = \"yes\"\n",
@@ -69,6 +75,17 @@ def test_malformed_scenarios_name_the_key(tmp_path, text, message):
     path = write(tmp_path, text)
     with pytest.raises(ScenarioError, match=message):
         hfv.load_scenario(path)
+
+
+def test_pi_objective_defaults_to_the_disturbance_and_keeps_the_old_form(
+        tmp_path):
+    assert hfv.load_scenario('paper')['diagnosis']['pi_objective'] == \
+        'disturbance'
+    sc = hfv.load_scenario(write(tmp_path, "[noise]\ngain = [0.1, 0, 0.3, "
+                                 "0, 0]\n[diagnosis]\npi_objective = "
+                                 "'gains'\npi_attenuation = 1.0\n"))
+    assert sc['diagnosis']['pi_objective'] == 'gains'
+    assert sc['diagnosis']['pi_attenuation'] == 1.0
 
 
 def test_unknown_name_or_missing_file():

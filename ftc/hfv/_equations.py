@@ -360,26 +360,59 @@ def design_equations(case: SimpleNamespace) -> list[Section]:
         note=r"Decay rate \(\alpha\) of step 1: "
              f"{sc['diagnosis']['estimator_decay']:g} 1/s."))
 
+    diag = sc['diagnosis']
+    rated = diag.get('pi_objective', 'gains') == 'disturbance'
+    pair = (r"\bar A_i = \begin{bmatrix} U A_{au,i} + s U A_{au,s} & U D \\"
+            r" 0 & 0 \end{bmatrix}, \quad \bar C = [C_{au} \;\; 0], \qquad ")
+    gains = (r", \qquad \begin{bmatrix} R_i \\ \Gamma_{I,i} \end{bmatrix} "
+             r"= P^{-1} Y_i")
+    if rated:
+        # The smallest L2 gain from d-dot to e_d, every mode in the disk.
+        display = [
+            pair + r"\begin{bmatrix} " + _HE + r"(P \bar A_i - Y_i \bar C) + "
+            r"2\alpha P + C_z^{\top} C_z & P B_z \\ (\ast) & -\gamma I "
+            r"\end{bmatrix} \prec 0" + (
+                r" \text{ (with the Lipschitz rows)}" if lip else "")
+            + r", \qquad \begin{bmatrix} -r P & P \bar A_i - Y_i \bar C \\ "
+            r"(\ast) & -r P \end{bmatrix} \preceq 0, \quad P \succ 0, "
+            r"\qquad \min\ \gamma" + gains,
+        ]
+        lead_end = (r": the smallest \(L_2\) gain \(\sqrt\gamma\) from "
+                    r"\(\dot d\) to the disturbance error \(e_d\), every "
+                    r"mode in the disk \(|\lambda| \le r\); a disturbance "
+                    r"of frequency \(\omega\) is then estimated with an "
+                    r"error of at most \(\omega \sqrt\gamma\) of its "
+                    r"amplitude")
+        symbols = [(r"C_z, B_z", r"\(e_d = C_z e\), \(\dot d\) enters as "
+                    r"\(B_z = [0; I]\)"),
+                   (r"r", "the radius of the disk of the modes")]
+        note = (r"Decay rate \(\alpha\): " f"{diag['estimator_decay']:g} "
+                r"1/s; radius \(r\): " f"{diag['max_rate']:g} 1/s "
+                r"(diagnosis.max_rate).")
+    else:
+        display = [
+            pair + _block(_HE + r"(P \bar A_i - Y_i \bar C) + 2\alpha P"
+                          + _lipschitz(lip, '', '')[0],
+                          _lipschitz(lip, r'P \bar U E_i', '')[1],
+                          _lipschitz(lip, '', '')[2]) + gains,
+        ]
+        lead_end = (r": the smallest gains that meet the decay rate "
+                    r"\(\alpha\)")
+        symbols = []
+        note = (r"Decay rate \(\alpha\): " f"{diag['estimator_decay']:g} "
+                r"1/s.")
     blocks.append(dict(
         key='pi_observer',
         title="The PI observer (baseline)",
         lead=(r"The same augmented observer with a constant-disturbance "
               r"model: \(\dot{\hat d} = -\Gamma_I e_y\), the gains "
               r"\([R_i; \Gamma_I]\) of an observer of the pair "
-              r"\((\bar A_i, \bar C)\), " + _s_text(both) + "."),
-        display=[
-            r"\bar A_i = \begin{bmatrix} U A_{au,i} + s U A_{au,s} & U D \\"
-            r" 0 & 0 \end{bmatrix}, \quad \bar C = [C_{au} \;\; 0], \qquad "
-            + _block(_HE + r"(P \bar A_i - Y_i \bar C) + 2\alpha P"
-                     + _lipschitz(lip, '', '')[0],
-                     _lipschitz(lip, r'P \bar U E_i', '')[1],
-                     _lipschitz(lip, '', '')[2])
-            + r", \qquad \begin{bmatrix} R_i \\ \Gamma_{I,i} \end{bmatrix} "
-            r"= P^{-1} Y_i",
-        ],
+              r"\((\bar A_i, \bar C)\)" + lead_end + ", " + _s_text(both)
+              + "."),
+        display=display,
         symbols=[(r"\Gamma_I", "the integral gain on the output error")]
-        + ([(r"\bar U", r"\([U; 0]\)")] if lip else []),
-        note=''))
+        + symbols + ([(r"\bar U", r"\([U; 0]\)")] if lip else []),
+        note=note))
 
     lt, col, corner = _lipschitz(lip, r'P_{f2} U E_i', '')
     d0 = sorted({float(r.info.get('d0', 0.0)) for r in md.ftc.values()

@@ -167,7 +167,7 @@ def design_key(sc: Scenario) -> str:
 _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
                      'thresholds', 'margin', 'false_alarm', 'fault_scale',
                      'fault_band', 'fault_ramp', 'hold', 'attenuation',
-                     'pi_attenuation', 'evaluation', 'tau',
+                     'pi_objective', 'pi_attenuation', 'evaluation', 'tau',
                      'uncertainty_box', 'isolation_box')
 
 
@@ -227,6 +227,9 @@ def design_case(
     scale = SIGNAL_SCALE
     diag = sc['diagnosis']
     standby = diag['standby']
+    pi_shape = dict(objective='disturbance', max_modulus=diag['max_rate']) \
+        if diag['pi_objective'] == 'disturbance' else dict(
+            attenuation=diag['pi_attenuation'] or None)
     # Residual generators: with attenuation, each also bounds its gain
     # from the disturbance to its residual, in units of the smallest
     # fault per sensor, and minimises it.
@@ -253,15 +256,15 @@ def design_case(
                  output_scale=scale, state_scale=scale, standby=standby),
             dict(decay=diag['estimator_decay'], active=acts,
                  output_scale=scale, standby=standby)],
-        # diagnosis.pi_attenuation > 0: the PI baseline also bounds its
-        # gain from d-dot to its disturbance error.
-        pi_options=[
+        # The PI baseline: by default the smallest L2 gain from d-dot to
+        # its disturbance error, every mode in the disk |s| <= max_rate
+        # (departure D37); with 'gains', the smallest gains (and with
+        # pi_attenuation > 0 that bound, weighted).
+        pi_options=[dict(base, **pi_shape) for base in (
             dict(decay=diag['estimator_decay'], active=acts,
-                 output_scale=scale, state_scale=scale, standby=standby,
-                 attenuation=diag['pi_attenuation'] or None),
+                 output_scale=scale, state_scale=scale, standby=standby),
             dict(decay=diag['estimator_decay'], active=acts,
-                 standby=standby,
-                 attenuation=diag['pi_attenuation'] or None)],
+                 standby=standby))],
         ftc_options=dict(active=act, state_scale=scale),
         analysis_options=dict(state_scale=scale, output_scale=scale,
                               band=tuple(diag['fault_band']), active=acts),
@@ -441,6 +444,28 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
         X0=X0, bank=bank, faulty_sets=loops['ftc'].blocks[
             'isolation'].faulty_sets, sensors=sensors, disturbance=d,
         faults=faults, scenario=sc)
+
+
+def _rms(d, time, after):
+    """RMS of the disturbance d(t) over the samples at t >= `after`."""
+    t = np.asarray(time)
+    return float(np.sqrt(np.mean(np.asarray(d(t[t >= after])) ** 2)))
+
+
+def _pi_error_gains(case, sc, decided):
+    """The PI baseline's designed error gain ``|e_d / d|`` at the
+    disturbance's frequency, per faulty set (`design.disturbance_error_gain`,
+    the largest over the rules and activations; None without a design)."""
+    omega = abs(sc['disturbance']['omega'])
+    if not omega > 0:
+        return None         # a constant: integral action leaves no error
+    sets = {}
+    for key, res in case.method.pi_observers.items():
+        tag = design.set_name(key, case.sensors)
+        sets[tag] = None if res is None else float(np.max(
+            design.disturbance_error_gain(res, omega)))
+    tag = design.set_name(decided, case.sensors) if decided else None
+    return dict(omega=omega, sets=sets, decided=sets.get(tag))
 
 
 def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
@@ -706,6 +731,7 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
         "nothing was decided")), decided=tag)
     pi_available = bool(decided) and \
         case.method.pi_observers.get(decided) is not None
+    pi_gain = _pi_error_gains(case, sc, decided)
     alarm = alarm_time(resp)
     # The achievable accuracy of every candidate set (a Cramer-Rao bound,
     # beside the measured fault RMSE).
@@ -745,7 +771,11 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
             # No PI design for the decided set: no number to compare.
             disturbance_rmse_pi=rmse(resp, 'pi_dhat', case.disturbance,
                                      after=settle)
-            if pi_available else None),
+            if pi_available else None,
+            # What both RMSEs compare with: the disturbance's own RMS over
+            # the same window (an estimate of zero has this error).
+            disturbance_rms=_rms(case.disturbance, resp.time, settle),
+            pi_error_gain=pi_gain),
         tracking=tracking,
         timing=dict(design_s=t_design, simulation_s=t_sim,
                     accuracy_s=t_bound),

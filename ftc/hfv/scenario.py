@@ -363,8 +363,9 @@ def parse_scenario(data: Mapping[str, Any],
                                'margin', 'false_alarm', 'fault_scale',
                                'fault_band', 'fault_ramp', 'settle',
                                'latency', 'fault_limit', 'state_limit',
-                               'attenuation', 'pi_attenuation',
-                               'uncertainty_box', 'isolation_box'))
+                               'attenuation', 'pi_objective',
+                               'pi_attenuation', 'uncertainty_box',
+                               'isolation_box'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
                            'diagnosis.evaluation', ('raw', 'lowpass', 'rms')),
@@ -402,10 +403,17 @@ def parse_scenario(data: Mapping[str, Any],
         latency=_flag(diag.get('latency', True), 'diagnosis.latency'),
         attenuation=_flag(diag.get('attenuation', True),
                           'diagnosis.attenuation'),
-        # Weight of the PI baseline's bound on the gain from d-dot to its
-        # disturbance error (0, the default: the smallest gains that meet
-        # the decay; on `paper` a weight of 1 did not help, the V&h
-        # baseline is solved in the model's units).
+        # The PI baseline's design: 'disturbance' (default) minimises its
+        # L2 gain from d-dot to the disturbance error with every mode in
+        # the disk |s| <= max_rate; 'gains' is the earlier baseline, the
+        # smallest gains that meet estimator_decay, which on `paper`
+        # barely follows the 1.05 rad/s disturbance (departure D37).
+        pi_objective=_string(diag.get('pi_objective', 'disturbance'),
+                             'diagnosis.pi_objective',
+                             ('disturbance', 'gains')),
+        # With 'gains': the weight of a bound on that L2 gain in the
+        # objective (0: none; on `paper` weights of 1 and 100 did not
+        # help).
         pi_attenuation=_number(diag.get('pi_attenuation', 0.0),
                                'diagnosis.pi_attenuation', 0.0),
         # On the nonlinear plant, the thresholds from bounds count the T-S
@@ -433,6 +441,18 @@ def parse_scenario(data: Mapping[str, Any],
     if out['diagnosis']['max_rate'] <= out['diagnosis']['decay']:
         raise ScenarioError("scenario: 'diagnosis.max_rate' must exceed "
                             "'diagnosis.decay'")
+    if out['diagnosis']['pi_objective'] == 'disturbance':
+        if out['diagnosis']['pi_attenuation']:
+            raise ScenarioError(
+                "scenario: 'diagnosis.pi_attenuation' weighs the PI "
+                "baseline's bound against its gains and needs "
+                "'diagnosis.pi_objective' = \"gains\" (\"disturbance\" "
+                "minimises the bound itself)")
+        if out['diagnosis']['max_rate'] <= out['diagnosis'][
+                'estimator_decay']:
+            raise ScenarioError(
+                "scenario: 'diagnosis.max_rate' (the radius of the PI "
+                "baseline's modes) must exceed 'diagnosis.estimator_decay'")
     # The estimators' plausibility limits (None: the case study's default
     # for the state, none for the faults).
     for key, size in (('state_limit', 5), ('fault_limit', 5)):
