@@ -230,11 +230,13 @@ def _setup(model, D, F, decay, lipschitz, active, state_scale=None,
     return alpha, acts, base, scl.Sxi @ D, U, V, Cau, UA, UAs, scl
 
 
-def _reduction(pairs, coupling_tol, tol=1e-9):
+def _reduction(pairs, coupling_tol, tol=1e-9,
+               title="Theorem 3 (augmented observer)"):
     """Observable-part projection of augmented pairs (identity if none).
 
     Returns (T_o, T_u, modes): rows of T_o span the complement of the
-    union of the pairs' unobservable subspaces (columns of T_u).
+    union of the pairs' unobservable subspaces (columns of T_u).  `title`
+    names the design in the errors.
     """
     bases, modes = [], []
     for _, A, C in pairs:
@@ -249,8 +251,7 @@ def _reduction(pairs, coupling_tol, tol=1e-9):
     if unstable:
         # An unstable unobservable error grows from rounding alone.
         raise StructuralInfeasibilityError(
-            "Theorem 3 (augmented observer)",
-            f"Theorem 3 (augmented observer): unobservable modes "
+            title, f"{title}: unobservable modes "
             f"{np.round(unstable, 6).tolist()} are unstable; no observer, "
             f"full or reduced, can estimate this fault set")
     Tu = la.orth(np.hstack(bases), rcond=1e-8)
@@ -260,8 +261,7 @@ def _reduction(pairs, coupling_tol, tol=1e-9):
                                                      1e-300)
         if coupling > coupling_tol:
             raise StructuralInfeasibilityError(
-                "Theorem 3 (augmented observer)",
-                f"Theorem 3 (augmented observer): rule {label} has "
+                title, f"{title}: rule {label} has "
                 f"unobservable modes {np.round(modes, 6).tolist()} whose "
                 f"subspace is not common to the rules (coupling "
                 f"{coupling:.1e}); the observer cannot be reduced", label,

@@ -163,7 +163,8 @@ state_scale, standby, solver
     pairs = [(f"{nm}@{s:g}", Abar[i] + s * Abar_s, Cbar)
              for i, nm in enumerate(base.names) for s in acts]
     # As for Theorem 3: marginal unobservable modes are left at rest.
-    To, Tu, _ = _reduction(pairs, coupling_tol) if reduce else (
+    To, Tu, _ = _reduction(pairs, coupling_tol,
+                           title="PI observer") if reduce else (
         np.eye(Cbar.shape[1]), np.zeros((Cbar.shape[1], 0)), [])
     check_decay([(lab, To @ A @ To.T, C @ To.T) for lab, A, C in pairs],
                 alpha, "PI observer")
@@ -321,7 +322,8 @@ def _pi_standby(res, pairs, Ubar, Cbar, Syi, UA, V, base, acts, alpha,
     Sfi = la.block_diag(Syi, np.diag(np.linalg.norm(Syi @ Cau[:, n:],
                                                     axis=0)))
     pairs0 = [(lab, A, Cf) for lab, A, _ in pairs]
-    To = _reduction(pairs0, coupling_tol)[0]
+    To = _reduction(pairs0, coupling_tol,
+                    title="PI observer standby (all sensors)")[0]
     check_decay([(lab, To @ A @ To.T, C @ To.T) for lab, A, C in pairs0],
                 alpha, "PI observer standby (all sensors)")
     block = None if Bz is None else _disturbance_block(

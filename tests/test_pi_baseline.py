@@ -147,3 +147,16 @@ def test_disturbance_error_gain_refuses_bad_input():
     # Activations given explicitly: one column each.
     assert design.disturbance_error_gain(res, 1.0, [0.0, 1.0]).shape == \
         (2, 2)
+
+
+def test_structural_refusals_name_the_pi_observer():
+    # A state that only its own faulty sensor sees, and that grows: no
+    # observer can estimate it, and the error names the design refused
+    # (not Theorem 3, whose reduction it shares).
+    A = np.diag([-1.0, -2.0, -3.0, -4.0, 0.5])
+    sys = paper_two_rule_system(A=(A, A))
+    F = np.zeros((5, 1))
+    F[4, 0] = 1
+    with pytest.raises(design.StructuralInfeasibilityError,
+                       match=r"^PI observer: unobservable modes \[0\.5"):
+        design.pi_observer(sys, [0, 0, 0, 1.0, 0], F=F, decay=0.02)
