@@ -50,6 +50,32 @@ def fuzzy_plant(sc: Scenario, info, structure, params):
     of the perturbed vehicle sits in the rules' affine terms), with the
     scenario's nonlinear terms; the simulated plant of ``plant = 'fuzzy'``
     with parameter uncertainty.
+
+    Parameters
+    ----------
+    sc : dict
+        A checked scenario (its model and structure).
+    info : dict
+        The designs' operating points (`hfv_fuzzy_model`'s second result).
+    structure : {'literal', 'derived'} or None
+        The variable structure of the designs' model.
+    params : dict
+        Relative changes of the uncertain parameters (``dm``, ``dIyy``,
+        ...), as in the scenario's ``[uncertainty]``.
+
+    Returns
+    -------
+    IT2TSSystem
+
+    Examples
+    --------
+    >>> sc = hfv.load_scenario('paper')
+    >>> model, info = hfv.vehicle.hfv_fuzzy_model(
+    ...     structure='derived', aero=sc['model']['aero'],
+    ...     thrust=sc['model']['thrust'])
+    >>> plant = hfv.envelope.fuzzy_plant(sc, info, 'derived', {'dce': 0.1})
+    >>> bool(np.allclose(plant.rule_matrices[:, :4], model.rule_matrices[:, :4]))
+    True
     """
     m = sc['model']
     plant, _ = hfv_fuzzy_model(
