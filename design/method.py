@@ -218,6 +218,8 @@ def _recorded(record, key, fn, variants=None):
             record[key]['form'] = res.info['form']
         if variants is not None and len(variants) > 1:
             record[key].update(variant=k, rejected=tried)
+            if 'decay' in opts:
+                record[key]['decay'] = opts['decay']
         return res
     record[key] = dict(feasible=False, margin=None,
                        solve_time_s=time.perf_counter() - start,

@@ -59,6 +59,11 @@ FAULT = "{sensor = 'V', kind = 'bias', onset = 20.0, magnitude = 30.0}"
     (dict(initial__V=1e6), r"'initial.V' takes V to 1.00375e\+06 m/s"),
     (dict(desired__h=-30000.0), r"'desired.h' takes h to 3500 m"),
     (dict(initial__gamma=2.0), r"'initial.gamma' \(2 rad\) must lie"),
+    (dict(diagnosis__estimator_decay_floor=0.5),
+     r"'diagnosis.estimator_decay_floor' \(0.5\) must not exceed "
+     r"'diagnosis.estimator_decay' \(0.01\)"),
+    (dict(diagnosis__estimator_decay_floor=-1.0),
+     r"'diagnosis.estimator_decay_floor' must be positive"),
 ])
 def test_semantics_refused_by_check(changes, message):
     with pytest.raises(ScenarioError, match=message):

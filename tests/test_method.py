@@ -1,6 +1,8 @@
 """The method's design set, keyed by faulty set: an estimator block follows
 the decided set's own design, whatever failed before it."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -99,3 +101,27 @@ def test_bad_sets_and_fault_counts_are_refused():
         design.method_designs(model, [1.0, 0, 0, 0], sets=[(0, 0)])
     with pytest.raises(ValueError, match="'labels' must be 4 distinct"):
         design.method_designs(model, [1.0, 0, 0, 0], labels=['a', 'a'])
+
+
+def test_a_set_that_cannot_meet_the_rate_is_designed_at_the_fastest_it_can():
+    # The case study's ladder of decays: the requested rate, then down by
+    # factors of sqrt(10) to the floor; none without a floor.
+    from ftc.hfv.casestudy import _decay_ladder
+    assert np.allclose(_decay_ladder(0.5, 0.003),
+                       [0.5, 0.5 / 10 ** 0.5, 0.05, 0.05 / 10 ** 0.5, 0.005,
+                        0.003])
+    assert _decay_ladder(0.01, None) == [0.01]
+    assert _decay_ladder(0.01, 0.01) == [0.01]
+    # The record names the decay of the variant that won, and why the
+    # faster ones were rejected.
+    def fn(decay):
+        if decay > 0.1:
+            raise design.InfeasibleDesignError('demo', 'PrimalInfeasible')
+        return SimpleNamespace(margin=-1e-7, info={})
+    record = {}
+    design.method._recorded(record, 'theorem3[V&q]', fn,
+                            [dict(decay=r) for r in _decay_ladder(0.5, 0.01)])
+    rec = record['theorem3[V&q]']
+    assert rec['feasible'] and rec['variant'] == 2
+    assert rec['decay'] == pytest.approx(0.05)
+    assert len(rec['rejected']) == 2 and 'PrimalInfeasible' in rec['rejected'][0]

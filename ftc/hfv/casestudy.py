@@ -163,6 +163,7 @@ _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
                      'thresholds', 'margin', 'false_alarm', 'fault_scale',
                      'fault_band', 'fault_ramp', 'hold', 'attenuation',
                      'pi_objective', 'pi_attenuation', 'evaluation', 'tau',
+                     'estimator_decay_floor',
                      'uncertainty_box', 'isolation_box')
 
 
@@ -247,10 +248,13 @@ def design_case(
         # Scaled coordinates first (unit-free rank verdicts); the model's
         # units where the scaled problem is numerically harder.
         estimator_options=[
-            dict(decay=diag['estimator_decay'], active=acts,
-                 output_scale=scale, state_scale=scale, standby=standby),
-            dict(decay=diag['estimator_decay'], active=acts,
-                 output_scale=scale, standby=standby)],
+            opts for rate in _decay_ladder(diag['estimator_decay'],
+                                           diag['estimator_decay_floor'])
+            for opts in (
+                dict(decay=rate, active=acts, output_scale=scale,
+                     state_scale=scale, standby=standby),
+                dict(decay=rate, active=acts, output_scale=scale,
+                     standby=standby))],
         # The PI baseline: by default the smallest L2 gain from d-dot to
         # its disturbance error, every mode in the disk |s| <= max_rate
         # (departure D37); with 'gains', the smallest gains (and with
@@ -277,6 +281,17 @@ def design_case(
     out.thresholds = _thresholds(sc, out, D, acts)
     out.design_s = time.perf_counter() - start
     return out
+
+
+def _decay_ladder(rate, floor):
+    """The decays tried for an estimator: `rate`, then down to `floor` by
+    factors of sqrt(10) (a weakly observable set cannot meet a fast
+    uniform rate; its estimator is then designed at the fastest one it
+    can)."""
+    if floor is None or floor >= rate:
+        return [rate]
+    k = int(np.ceil(2 * np.log10(rate / floor) - 1e-9))
+    return [rate * 10 ** (-i / 2) for i in range(k)] + [floor]
 
 
 def _thresholds(sc, designs, D, acts):

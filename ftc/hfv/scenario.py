@@ -359,7 +359,8 @@ def parse_scenario(data: Mapping[str, Any],
     diag = _table(data.get('diagnosis', {}), 'diagnosis')
     _known(diag, 'diagnosis', ('evaluation', 'tau', 'epsilon', 'beta',
                                'hold', 'decay', 'max_rate',
-                               'estimator_decay', 'standby', 'thresholds',
+                               'estimator_decay', 'estimator_decay_floor', 'standby',
+                               'thresholds',
                                'margin', 'false_alarm', 'fault_scale',
                                'fault_band', 'fault_ramp', 'settle',
                                'latency', 'fault_limit', 'state_limit',
@@ -381,6 +382,11 @@ def parse_scenario(data: Mapping[str, Any],
                          positive=True),
         estimator_decay=_number(diag.get('estimator_decay', 0.01),
                                 'diagnosis.estimator_decay', positive=True),
+        # The slowest decay accepted for a set whose estimator cannot
+        # meet estimator_decay (None: no slower design).
+        estimator_decay_floor=None if diag.get('estimator_decay_floor') is None
+        else _number(diag['estimator_decay_floor'],
+                     'diagnosis.estimator_decay_floor', positive=True),
         standby=_flag(diag.get('standby', False), 'diagnosis.standby'),
         thresholds=_string(diag.get('thresholds', 'bounds'),
                            'diagnosis.thresholds', ('bounds', 'paper')),
@@ -441,6 +447,13 @@ def parse_scenario(data: Mapping[str, Any],
     if out['diagnosis']['max_rate'] <= out['diagnosis']['decay']:
         raise ScenarioError("scenario: 'diagnosis.max_rate' must exceed "
                             "'diagnosis.decay'")
+    floor = out['diagnosis']['estimator_decay_floor']
+    if floor is not None and floor > out['diagnosis']['estimator_decay']:
+        raise ScenarioError(
+            f"scenario: 'diagnosis.estimator_decay_floor' ({floor:g}) must "
+            f"not exceed 'diagnosis.estimator_decay' "
+            f"({out['diagnosis']['estimator_decay']:g}): it is the slowest "
+            f"decay accepted for a set that cannot meet the latter")
     if out['diagnosis']['pi_objective'] == 'disturbance':
         if out['diagnosis']['pi_attenuation']:
             raise ScenarioError(
