@@ -305,8 +305,9 @@ def shipped_specs() -> list[str]:
 
     Examples
     --------
-    >>> hfv.campaign.shipped_specs()
-    ['nonlinear-faultfree', 'paper-faultfree', 'paper-mixed', 'paper-pairs', 'paper-singles']
+    >>> hfv.campaign.shipped_specs()            # doctest: +NORMALIZE_WHITESPACE
+    ['nonlinear-faultfree', 'nonlinear-pairs', 'paper-faultfree',
+     'paper-mixed', 'paper-pairs', 'paper-singles']
     """
     folder = resources.files('ftc.hfv') / 'campaigns'
     return sorted(p.name[:-5] for p in folder.iterdir()
