@@ -197,17 +197,9 @@ state_scale, standby, solver
     Ms = UAs
     for i in range(r):
         for s in acts:
-            Ae = To @ (Abar[i] + s * Abar_s - Lbar[i] @ Cbar) @ To.T
-            worst = float(np.max(np.linalg.eigvals(Ae).real))
-            res.checks.append(Check("PI error dynamics Hurwitz",
-                                    f"{base.names[i]}@{s:g}", worst, True,
-                                    worst < 0))
-            if radius is not None:
-                far = float(np.max(np.abs(np.linalg.eigvals(Ae)))) - radius
-                res.checks.append(Check(
-                    "PI error modes in the disk |lambda| <= max_modulus",
-                    f"{base.names[i]}@{s:g}", far, False,
-                    far <= 1e-6 * radius))
+            res.checks += _mode_checks(
+                f"{base.names[i]}@{s:g}",
+                To @ (Abar[i] + s * Abar_s - Lbar[i] @ Cbar) @ To.T, radius)
     res.gains.update(M=M, M_s=Ms, R=R, N=[R[i] + M[i] @ V for i in range(r)],
                      N_s=Ms @ V, GammaI=GammaI, U=U, V=V, C_au=Cau, D=D)
     res.info.update(projection=To, objective=objective,
@@ -287,6 +279,21 @@ def disturbance_error_gain(result: DesignResult, omega: float,
     return out
 
 
+def _mode_checks(label, Ae, radius):
+    """The checks of one frozen error matrix: Hurwitz, and with `radius`
+    every mode in the disk ``|lambda| <= radius``."""
+    eig = np.linalg.eigvals(Ae)
+    worst = float(np.max(eig.real))
+    checks = [Check("PI error dynamics Hurwitz", label, worst, True,
+                    worst < 0)]
+    if radius is not None:
+        far = float(np.max(np.abs(eig))) - radius
+        checks.append(Check(
+            "PI error modes in the disk |lambda| <= max_modulus", label, far,
+            False, far <= 1e-6 * radius))
+    return checks
+
+
 def _disturbance_block(To, Bz, coupling_tol, title):
     """``(B_d, C_z)`` of d-dot -> e_d on the observable part ``T_o``.
 
@@ -343,19 +350,8 @@ def _pi_standby(res, pairs, Ubar, Cbar, Syi, UA, V, base, acts, alpha,
     checks = sb.checks
     for c, (lab, A, _) in enumerate(pairs0):
         i = c // len(acts)            # pairs run over rules, then activations
-        worst = float(np.max(np.linalg.eigvals(To @ (A - Lbar[i] @ Cf) @
-                                               To.T).real))
-        checks.append(Check("PI error dynamics Hurwitz", lab, worst, True,
-                            worst < 0))
-    radius = objective['max_modulus']
-    if radius is not None:
-        for c, (lab, A, _) in enumerate(pairs0):
-            i = c // len(acts)
-            far = float(np.max(np.abs(np.linalg.eigvals(
-                To @ (A - Lbar[i] @ Cf) @ To.T)))) - radius
-            checks.append(Check(
-                "PI error modes in the disk |lambda| <= max_modulus", lab,
-                far, False, far <= 1e-6 * radius))
+        checks += _mode_checks(lab, To @ (A - Lbar[i] @ Cf) @ To.T,
+                               objective['max_modulus'])
     res.gains['standby'] = dict(
         M=M0, N=[R0[i][:, :p] + M0[i] @ V for i in range(r)], R=R0,
         GammaI=[lb[N:, :p] for lb in Lbar],
