@@ -137,7 +137,8 @@ class MethodDesign:
         """Faulty sets with a verified Theorem 3 design."""
         return [k for k, v in self.estimators.items() if v is not None]
 
-    def residual_bounds(self, model, disturbance=None, **options):
+    def residual_bounds(self, model, disturbance=None, observer_options=None,
+                        **options):
         """Fault-free bounds of the detector's and every bank observer's
         residual (`residual_bound`), for thresholds per sensor.
 
@@ -147,6 +148,10 @@ class MethodDesign:
             The residual generators' design model.
         disturbance : array_like, optional
             D.
+        observer_options : dict, optional
+            Faulty set -> options of that bank observer's bound that
+            replace or add to `options` (its own ``model_error_signals``,
+            for instance: the runs with faults on its ignored sensors).
         **options
             Passed to `residual_bound` (``d_bound``, ``noise_std``,
             ``noise_sample``, ``model_error``, ``evaluation``, ``tau``,
@@ -160,8 +165,16 @@ class MethodDesign:
         """
         det = None if self.detection is None else residual_bound(
             self.detection, model, disturbance, **options)
+        own = {self.key(k): v for k, v in (observer_options or {}).items()}
+        known = {o.faulty for o in (self.bank or []) if o.isolable}
+        for k in own:
+            if k not in known:
+                raise ValueError(f"'observer_options' names the set "
+                                 f"{set_name(k, self.labels)}, which has no "
+                                 f"bank observer")
         bank = {o.faulty: residual_bound(o.result, model, disturbance,
-                                         **options)
+                                         **dict(options, **own.get(o.faulty,
+                                                                   {})))
                 for o in (self.bank or []) if o.isolable}
         return det, bank
 

@@ -64,6 +64,12 @@ FAULT = "{sensor = 'V', kind = 'bias', onset = 20.0, magnitude = 30.0}"
      r"'diagnosis.estimator_decay' \(0.01\)"),
     (dict(diagnosis__estimator_decay_floor=-1.0),
      r"'diagnosis.estimator_decay_floor' must be positive"),
+    (dict(diagnosis__isolation_faults="[50.0, 0.01, -200.0, 0.04, 0.04]"),
+     r"'diagnosis.isolation_faults' must be nonnegative"),
+    (dict(diagnosis__isolation_faults="[50.0, 0.01]"),
+     r"'diagnosis.isolation_faults' must have 5 entries, got 2"),
+    (dict(diagnosis__isolation_faults="[50.0, 0.01, nan, 0.04, 0.04]"),
+     r"'diagnosis.isolation_faults\[2\]' must be finite"),
 ])
 def test_semantics_refused_by_check(changes, message):
     with pytest.raises(ScenarioError, match=message):

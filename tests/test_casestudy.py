@@ -487,6 +487,33 @@ def test_fuzzy_plant_at_a_corner_is_quiet_with_the_box_in_its_thresholds():
     assert reval.max() < 1.0
 
 
+def test_isolation_faults_size_each_observer_for_the_runs_they_fly():
+    # On the winged cone a fault on the sensors an observer ignores moves
+    # the loop: with diagnosis.isolation_faults each observer's model
+    # error term also counts the nominal runs with those faults, so it is
+    # at least the fault-free one everywhere and larger somewhere; the
+    # detector's is unchanged.  (Cut to 30 s: past the switch at 20 s.)
+    base = dict(hfv.load_scenario('nonlinear'), final_time=30.0)
+    base['diagnosis'] = dict(base['diagnosis'], thresholds='bounds')
+    plain = hfv.design_case(base)
+    robust = hfv.design_case(dict(base, diagnosis=dict(
+        base['diagnosis'],
+        isolation_faults=[50.0, 0.015, 200.0, 0.04, 0.04])))
+    assert hfv.design_key(base) != hfv.design_key(dict(
+        base, diagnosis=dict(base['diagnosis'],
+                             isolation_faults=[1.0] * 5)))
+    np.testing.assert_array_equal(
+        robust.thresholds['detector'].model_error,
+        plain.thresholds['detector'].model_error)
+    grew = []
+    for k, b in plain.thresholds['bank'].items():
+        r = robust.thresholds['bank'][k]
+        assert np.all(r.model_error >= b.model_error * (1 - 1e-12)), k
+        grew.append(float((r.model_error / np.maximum(
+            b.model_error, 1e-300)).max()))
+    assert len(grew) == 10 and min(grew) > 1.0
+
+
 def test_uncertain_fault_free_run_raises_no_alarm():
     sc = hfv.load_scenario('uncertain')
     assert not sc['faults'] and all(abs(v) == 0.1 for v in

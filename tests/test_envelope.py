@@ -140,3 +140,52 @@ def test_on_the_fuzzy_plant_the_signals_are_the_perturbed_model_minus_the_plain(
             assert np.allclose(got[:, k], f - f_ts, rtol=1e-9, atol=1e-12)
     # The curvature terms act on dV/dt only, and are not all zero here.
     assert np.abs(W0[0, 1:]).max() == 0 and np.abs(W0[0, 0]).max() > 0
+
+
+def test_fault_runs_cover_every_kind_sign_and_onset():
+    # Two ignored sensors of the nonlinear scenario (80 s, switch at
+    # 20 s, fault band 0.5-2 rad/s): 3 kinds x 2 onsets x 4 sign patterns,
+    # both sensors faulty in every run, the ramp reaching its magnitude at
+    # the end of the run, the sinusoid at sqrt(0.5 * 2) = 1 rad/s.
+    sc = hfv.load_scenario('nonlinear')
+    top = [50.0, 0.015, 200.0, 0.04, 0.04]
+    runs = envelope.fault_runs(sc, [1, 2], top)
+    assert len(runs) == 24
+    seen = set()
+    for table in runs:
+        assert set(table) == {'gamma', 'h'}
+        (kg, tg), (kh, th) = [(f.kind, f.onset) for f in table.values()]
+        assert kg == kh and tg == th and tg in (0.0, 20.0)
+        for name, j in (('gamma', 1), ('h', 2)):
+            f = table[name]
+            size = top[j] / (80.0 - f.onset) if f.kind == 'ramp' else top[j]
+            assert abs(f.magnitude) == pytest.approx(size, rel=1e-12)
+            if f.kind == 'sinusoid':
+                assert f.omega == pytest.approx(1.0)
+        seen.add((kg, tg, np.sign(table['gamma'].magnitude),
+                  np.sign(table['h'].magnitude)))
+    assert len(seen) == 24
+    # Without a variable structure the runs start at 0 only.
+    flat = dict(sc, structure=dict(sc['structure'], kind='none'))
+    assert len(envelope.fault_runs(flat, [0], top)) == 6
+
+
+def test_a_fault_run_leaves_the_signals_alone_until_its_onset(case):
+    # The faulty run is the fault-free one until the fault begins; after,
+    # the nominal controller reads the fault, the loop moves, and so does
+    # the model error.  The fault-free table reproduces the default call.
+    sc, designs = case
+    step = 0.5
+    _, (W0,) = envelope.model_error_signals(sc, designs, [0.0], step=step)
+    fault = {'V': envelope.SensorFault('bias', 10.0, 30.0)}
+    _, (W,) = envelope.model_error_signals(sc, designs, [0.0], step=step,
+                                           faults=[{}, fault])
+    assert W.shape == (2,) + W0.shape[1:]
+    np.testing.assert_array_equal(W[0], W0[0])
+    before = np.arange(W.shape[2]) * step < 10.0
+    np.testing.assert_allclose(W[1][:, before], W0[0][:, before],
+                               rtol=1e-6, atol=1e-9)
+    scale = np.abs(W0[0]).max(axis=1, keepdims=True)
+    assert (np.abs(W[1][:, ~before] - W0[0][:, ~before]) / scale).max() > 0.1
+    with pytest.raises(ValueError, match="'faults' must list at least one"):
+        envelope.model_error_signals(sc, designs, [0.0], faults=[])

@@ -125,3 +125,32 @@ def test_a_set_that_cannot_meet_the_rate_is_designed_at_the_fastest_it_can():
     assert rec['feasible'] and rec['variant'] == 2
     assert rec['decay'] == pytest.approx(0.05)
     assert len(rec['rejected']) == 2 and 'PrimalInfeasible' in rec['rejected'][0]
+
+
+def test_an_observer_own_bound_options_change_only_its_thresholds(method):
+    # observer_options give one bank observer its own model error (as the
+    # case study gives each its runs with faults on its ignored sensors):
+    # that observer's bound is the one residual_bound computes with them,
+    # every other observer's is the common one.
+    model, md = method
+    D = _OPTIONS['D']
+    common = dict(model_error=[0.0, 0.0, 0.0, 0.0], d_bound=0.1)
+    _, base = md.residual_bounds(model, D, **common)
+    own = dict(model_error=[0.0, 0.0, 0.0, 0.5])
+    _, bank = md.residual_bounds(model, D, observer_options={
+        ('x1', 'x2'): own}, **common)
+    target = md.key(('x1', 'x2'))
+    expected = design.residual_bound(
+        next(o.result for o in md.bank if o.faulty == target), model, D,
+        **dict(common, **own))
+    np.testing.assert_allclose(bank[target].model_error,
+                               expected.model_error, rtol=1e-12)
+    assert bank[target].model_error.max() > 0.0
+    for k, b in bank.items():
+        if k != target:
+            np.testing.assert_array_equal(b.model_error, base[k].model_error)
+    # The bank's hypotheses are the pairs: a triple has no observer.
+    with pytest.raises(ValueError,
+                       match="names the set x1&x2&x3, which has no"):
+        md.residual_bounds(model, D, observer_options={(0, 1, 2): own},
+                           **common)

@@ -50,7 +50,7 @@ from ..simulation import simulate
 from ..sources import (SensorFault, create_disturbance_iosystem,
                       create_reference_iosystem, create_sensor_iosystem,
                       noise_signal)
-from .envelope import fuzzy_plant, model_error_signals
+from .envelope import fault_runs, fuzzy_plant, model_error_signals
 from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 
 from .scenario import METRICS_DELAY, Scenario
@@ -164,7 +164,7 @@ _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
                      'fault_band', 'fault_ramp', 'hold', 'attenuation',
                      'pi_objective', 'pi_attenuation', 'evaluation', 'tau',
                      'estimator_decay_floor',
-                     'uncertainty_box', 'isolation_box')
+                     'uncertainty_box', 'isolation_box', 'isolation_faults')
 
 
 def design_case(
@@ -323,8 +323,19 @@ def _thresholds(sc, designs, D, acts):
         det = design.residual_bound(md.detection, plain, D,
                                     model_error_signals=(dt, W_det),
                                     **options)
+        own = {}
+        if diag['isolation_faults'] is not None:
+            # Each observer also along the runs with faults on the
+            # sensors it ignores, which move the loop (departure D39).
+            for o in md.bank or []:
+                if o.isolable:
+                    runs = fault_runs(sc, o.faulty, diag['isolation_faults'])
+                    _, (W,) = model_error_signals(
+                        sc, designs, [diag['isolation_box']], faults=runs)
+                    own[o.faulty] = dict(model_error_signals=(
+                        dt, np.concatenate([W_bank, W])))
         bank = md.residual_bounds(plain, D, model_error_signals=(dt, W_bank),
-                                  **options)[1]
+                                  observer_options=own, **options)[1]
     else:
         det, bank = md.residual_bounds(plain, D, **options)
     # The bank's fault signature with numbers: how surely each observer

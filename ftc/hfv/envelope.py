@@ -22,6 +22,14 @@ multilinear in the perturbed factors (``1 + dS``, ``1 + drho``,
 the error's entries are extreme at corners.  The envelope is the nominal
 run: a corner's own closed-loop trajectory differs from it by the tracking
 error, which the threshold's margin covers.
+
+A bank observer must also stay quiet while the sensors it ignores are
+faulty.  On the nonlinear plant such a fault moves the loop (the nominal
+controller reads it) off the fault-free run, and the model error along
+the run flown is then another signal.  `fault_runs` lists, for a set of
+ignored sensors, the faults whose nominal runs bound it (bias, ramp and
+sinusoid of both signs at the largest magnitude the bank must tolerate);
+`model_error_signals` takes them as ``faults``.
 """
 
 from __future__ import annotations
@@ -35,12 +43,12 @@ from ..assembly import create_ftc_loop, initial_state
 from ..controllers import create_fuzzy_controller_iosystem
 from ..plant import create_deviation_iosystem, create_plant_iosystem
 from ..simulation import simulate
-from ..sources import (create_disturbance_iosystem, create_reference_iosystem,
-                       create_sensor_iosystem)
-from .scenario import _UNCERTAIN, Scenario
+from ..sources import (SensorFault, create_disturbance_iosystem,
+                       create_reference_iosystem, create_sensor_iosystem)
+from .scenario import _UNCERTAIN, SENSORS, Scenario
 from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 
-__all__ = ['model_error_signals', 'fuzzy_plant']
+__all__ = ['model_error_signals', 'fuzzy_plant', 'fault_runs']
 
 
 def fuzzy_plant(sc: Scenario, info, structure, params):
@@ -86,8 +94,61 @@ def fuzzy_plant(sc: Scenario, info, structure, params):
     return plant
 
 
-def _nominal_run(sc, designs, plant, step):
-    """States and controls of the fault-free nominal loop, every `step` s."""
+def fault_runs(sc: Scenario, sensors: Sequence[int],
+               magnitude: Sequence[float]) -> list[dict[str, SensorFault]]:
+    """The sensor faults along whose nominal runs an observer ignoring
+    `sensors` must stay quiet: on every ignored sensor at once, a bias, a
+    ramp and a sinusoid (at the middle of ``diagnosis.fault_band``) of the
+    sensor's `magnitude`, with every pattern of signs, starting at 0 and,
+    with a variable structure, at its switch (the ramp reaching its
+    magnitude at the end of the run).
+
+    Parameters
+    ----------
+    sc : dict
+        A checked scenario.
+    sensors : sequence of int
+        Indices of the ignored sensors.
+    magnitude : sequence of float
+        The largest fault per sensor (all five, sensor units).
+
+    Returns
+    -------
+    list of dict
+        Fault tables (sensor name -> `ftc.SensorFault`), one per run.
+
+    Examples
+    --------
+    >>> sc = hfv.load_scenario('paper')
+    >>> runs = hfv.envelope.fault_runs(sc, [0], [50.0, 0, 0, 0, 0])
+    >>> len(runs), runs[0]['V'].kind, runs[0]['V'].magnitude
+    (12, 'bias', -50.0)
+    """
+    sensors = [int(j) for j in sensors]
+    final = sc['final_time']
+    band = sc['diagnosis']['fault_band']
+    omega = float(np.sqrt(band[0] * band[1]))
+    onsets = [0.0]
+    if sc['structure']['kind'] != 'none' and \
+            0.0 < sc['structure']['switch_time'] < final:
+        onsets.append(float(sc['structure']['switch_time']))
+    out = []
+    for kind in ('bias', 'ramp', 'sinusoid'):
+        for t0 in onsets:
+            for signs in itertools.product((-1.0, 1.0), repeat=len(sensors)):
+                table = {}
+                for j, sign in zip(sensors, signs):
+                    a = sign * float(magnitude[j])
+                    if kind == 'ramp':
+                        a /= final - t0
+                    table[SENSORS[j]] = SensorFault(kind, t0, a, omega=omega)
+                out.append(table)
+    return out
+
+
+def _nominal_run(sc, designs, plant, step, faults=None):
+    """States and controls of the nominal loop, every `step` s, with the
+    sensor faults `faults` (none: the fault-free run)."""
     sensors = designs.info['sensors']
     dist = sc['disturbance']
 
@@ -96,7 +157,7 @@ def _nominal_run(sc, designs, plant, step):
     loop = create_ftc_loop(
         plant=create_plant_iosystem(plant, D=np.array(dist['D']),
                                     sensors=sensors),
-        sensors=create_sensor_iosystem(sensors),
+        sensors=create_sensor_iosystem(sensors, faults or None),
         controller=create_fuzzy_controller_iosystem(
             designs.model, designs.method.nominal),
         disturbance=create_disturbance_iosystem(d),
@@ -139,10 +200,11 @@ def _ts_dynamics(model, T, X, U, switch):
 
 
 def model_error_signals(sc: Scenario, designs, boxes: Sequence[float],
-                        step: float = 0.05
+                        step: float = 0.05, faults=None
                         ) -> tuple[float, list[np.ndarray]]:
     """The plain T-S model's error against the scenario's plant along its
-    nominal run, at every corner of uncertainty boxes.
+    nominal run (or runs with sensor faults), at every corner of
+    uncertainty boxes.
 
     Parameters
     ----------
@@ -157,13 +219,16 @@ def model_error_signals(sc: Scenario, designs, boxes: Sequence[float],
         (0: the nominal plant only).
     step : float, optional
         Sample time of the signals (s).
+    faults : sequence of dict, optional
+        Sensor fault tables (`fault_runs`; ``{}`` for the fault-free
+        run), one nominal run each (default: the fault-free run alone).
 
     Returns
     -------
     step : float
-    W : list of ndarray, shape (corners, n, N)
+    W : list of ndarray, shape (runs * corners, n, N)
         Per box, ``f(x, u; corner) - f_TS(x, u)`` in the designs'
-        deviation coordinates, at ``t = k step``.
+        deviation coordinates, at ``t = k step``, run after run.
 
     Examples
     --------
@@ -197,16 +262,17 @@ def model_error_signals(sc: Scenario, designs, boxes: Sequence[float],
                                             name='hfv_plant')
     else:
         nominal = designs.model
-    T, X, U = _nominal_run(sc, designs, nominal, step)
-    f_ts = _ts_dynamics(designs.plain, T, X, U, ts)
-    Xa, Ua = X + xr[:, None], U + ur[:, None]
+    runs = [{}] if faults is None else list(faults)
+    if not runs:
+        raise ValueError("'faults' must list at least one run")
 
-    def error(theta):
+    def error(theta, T, X, U, f_ts):
         if sc['plant'] != 'nonlinear':
             plant = designs.model if not theta else fuzzy_plant(
                 sc, info, structure, theta)
             return _ts_dynamics(plant, T, X, U, ts) - f_ts
         plant = vehicle(theta)
+        Xa, Ua = X + xr[:, None], U + ur[:, None]
         f = np.empty_like(X)
         # The switch of the variable structure splits the run in two.
         for part in (T < ts, T >= ts):
@@ -214,10 +280,13 @@ def model_error_signals(sc: Scenario, designs, boxes: Sequence[float],
                 f[:, part] = plant.updfcn(float(T[part][0]), Xa[:, part],
                                           Ua[:, part], plant.params)
         return f - f_ts
-    out = []
-    for box in boxes:
-        corners = [()] if box == 0 else itertools.product(
-            (-box, box), repeat=len(_UNCERTAIN))
-        out.append(np.array([error(dict(zip(_UNCERTAIN, signs)))
-                             for signs in corners]))
-    return step, out
+    out = [[] for _ in boxes]
+    for table in runs:
+        T, X, U = _nominal_run(sc, designs, nominal, step, table)
+        f_ts = _ts_dynamics(designs.plain, T, X, U, ts)
+        for k, box in enumerate(boxes):
+            corners = [()] if box == 0 else itertools.product(
+                (-box, box), repeat=len(_UNCERTAIN))
+            out[k].extend(error(dict(zip(_UNCERTAIN, signs)), T, X, U, f_ts)
+                          for signs in corners)
+    return step, [np.array(W) for W in out]

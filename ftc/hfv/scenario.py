@@ -15,7 +15,9 @@ observers' decay rates and whether the residual generators decouple or
 attenuate the disturbance (``diagnosis.attenuation``, weighted by
 ``diagnosis.fault_scale``), the parameter boxes whose model error the
 thresholds count (``diagnosis.uncertainty_box``
-for the detector, ``diagnosis.isolation_box`` for the bank),
+for the detector, ``diagnosis.isolation_box`` for the bank), the largest
+faults a bank observer must stay quiet under on the sensors it ignores
+(``diagnosis.isolation_faults``),
 an optional command filter (``command.tau``: 0 gives the paper's step
 commands) and the integrator's tolerances (``integration.rtol``,
 ``integration.atol``).  The package ships ``paper`` (section 4 of the
@@ -366,7 +368,7 @@ def parse_scenario(data: Mapping[str, Any],
                                'latency', 'fault_limit', 'state_limit',
                                'attenuation', 'pi_objective',
                                'pi_attenuation', 'uncertainty_box',
-                               'isolation_box'))
+                               'isolation_box', 'isolation_faults'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
                            'diagnosis.evaluation', ('raw', 'lowpass', 'rms')),
@@ -429,7 +431,20 @@ def parse_scenario(data: Mapping[str, Any],
         uncertainty_box=_number(diag.get('uncertainty_box', 0.0),
                                 'diagnosis.uncertainty_box', 0.0),
         isolation_box=_number(diag.get('isolation_box', 0.0),
-                              'diagnosis.isolation_box', 0.0))
+                              'diagnosis.isolation_box', 0.0),
+        # The largest fault per sensor that a bank observer ignoring the
+        # sensor must stay quiet under: its thresholds then also count
+        # the model error along the nominal runs with such faults on its
+        # ignored sensors (envelope.fault_runs; None: the fault-free run
+        # only).  It matters where the model error does: on the nonlinear
+        # plant, or with a box.
+        isolation_faults=None if diag.get('isolation_faults') is None
+        else _vector(diag['isolation_faults'], 'diagnosis.isolation_faults',
+                     5))
+    if out['diagnosis']['isolation_faults'] is not None and \
+            min(out['diagnosis']['isolation_faults']) < 0:
+        raise ScenarioError("scenario: 'diagnosis.isolation_faults' must be "
+                            "nonnegative")
     for key in ('uncertainty_box', 'isolation_box'):
         if not out['diagnosis'][key] < 1.0:
             raise ScenarioError(f"scenario: 'diagnosis.{key}' must be "
