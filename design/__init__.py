@@ -60,6 +60,7 @@ from .theorem3 import *      # noqa: F401,F403
 from .pi_baseline import *   # noqa: F401,F403
 from .compensation import *  # noqa: F401,F403
 from .thresholds import *    # noqa: F401,F403
+from .error_envelope import *  # noqa: F401,F403
 from .mfd import *           # noqa: F401,F403
 from .method import *        # noqa: F401,F403
 from .analysis import *      # noqa: F401,F403
