@@ -203,9 +203,10 @@ def error_envelope(observer, model, active=(0.0, 1.0), shrink=0.9,
             A_cl = PiT @ vv.A[i] @ R + H[i] @ C @ R
             eig = np.linalg.eigvals(A_cl)
             if np.max(eig.real) >= 0:
+                worst = eig[np.argmax(eig.real)]
                 raise ValueError(f"the error matrix of rule {i} at "
                                  f"activation {a:g} is not Hurwitz "
-                                 f"(eigenvalue {eig[np.argmax(eig.real)]:.3g})")
+                                 f"(eigenvalue {worst:.3g})")
             systems.append((A_cl, C @ R, eig))
     slowest = min(-np.max(e.real) for _, _, e in systems)
     fastest = max(np.max(np.abs(e)) for _, _, e in systems)
@@ -223,8 +224,15 @@ def error_envelope(observer, model, active=(0.0, 1.0), shrink=0.9,
     def responses(s):
         G = np.zeros((s.size, len(rows), n))
         for A_cl, Cr, _ in systems:
-            E = la.expm(A_cl[None] * s[:, None, None])
-            G = np.maximum(G, np.abs(Cr @ E @ PiT))
+            lam, V = np.linalg.eig(A_cl)
+            if np.linalg.cond(V) < 1e8:
+                # Diagonalisable: C e^{As} B = (C V) e^{Lambda s} (V^-1 B).
+                left, right = Cr @ V, np.linalg.solve(V, PiT)
+                g = np.einsum('ja,sa,ak->sjk', left,
+                              np.exp(np.outer(s, lam)), right).real
+            else:
+                g = Cr @ la.expm(A_cl[None] * s[:, None, None]) @ PiT
+            G = np.maximum(G, np.abs(g))
         return G
     G, Gm = responses(grid), responses(mid)
     basis = np.exp(-np.outer(grid, rates))           # points x L
@@ -247,7 +255,10 @@ def error_envelope(observer, model, active=(0.0, 1.0), shrink=0.9,
             # what the midpoints show, and 0.1 % for what lies between
             # them (the grid resolves every mode, so the rest is of the
             # order of its step squared).
-            over = Gm[:, j, k] / np.maximum(basis_m @ c, 1e-300)
-            c *= max(1.0, float(over.max())) * (1.0 + 1e-3)
+            # Where the response has decayed to rounding (1e-10 of its
+            # peak) the ratio says nothing.
+            live = Gm[:, j, k] > 1e-10 * scale
+            over = Gm[live, j, k] / np.maximum(basis_m[live] @ c, 1e-300)
+            c *= max(1.0, float(over.max(initial=1.0))) * (1.0 + 1e-3)
             gain[j, k] = c
     return ErrorEnvelope(tuple(rows), rates, gain)

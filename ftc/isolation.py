@@ -19,6 +19,16 @@ own fault-free bound, in its own units), or, in the paper's form, as one
 norm against one number.  ``<prefix>_r[m]`` is the largest ratio of
 evaluated residual to threshold (unit-free: the observer fires above 1).
 
+**Thresholds that follow the run flown.**  With ``adaptive`` (an
+`AdaptiveThreshold`), each channel's threshold is its constant one plus
+the margin times a bound of the residual that the model error causes
+(`design.error_envelope`): the block runs the envelope's filters
+``dz = -lambda z + W(t)`` on a size ``W_m(t)`` of the model error that a
+callable gives from the measurements and inputs at each instant, so a
+plant that leaves the T-S model along the run (the winged cone steered by
+a faulty sensor) raises the thresholds of the observers it affects while
+it does, and not for good (departure D40).
+
 **Decision (structure matrix).**  The paper's eq. (56) picks the one
 observer whose reduced residual stays small while its full residual is
 large; with observers that each ignore two of five sensors a single fault
@@ -65,7 +75,8 @@ nothing is decided) and ``<prefix>_status`` one of `STATUS`.
 
 import functools
 import itertools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 
 import control as ct
 import numpy as np
@@ -77,7 +88,92 @@ from .detection import _check_model, _measurements, _premise_source
 from .protocol import attach
 from .residuals import Evaluation, residual_memo
 
-__all__ = ['create_isolation_iosystem', 'STATUS', 'structure_decision']
+__all__ = ['create_isolation_iosystem', 'STATUS', 'structure_decision',
+           'AdaptiveThreshold']
+
+
+@dataclass(frozen=True)
+class AdaptiveThreshold:
+    """The model-error part of the bank's thresholds, evaluated online.
+
+    Observer m's threshold on channel j is ``J_mj + margin * B_mj(t)``, with
+    B the bound of `design.ErrorEnvelope` evaluated as the residual is,
+    driven by ``size(t, y, u)[m]``.
+
+    Attributes
+    ----------
+    envelopes : mapping
+        Faulty set -> `design.ErrorEnvelope` of the observer ignoring it.
+    size : callable
+        ``size(t, y, u)`` -> array (M, n): a bound on the size of each
+        state's model error for each observer, in the order of the block's
+        ``faulty_sets``, from the measurements y (model outputs) and the
+        control inputs u.
+    margin : float
+        Safety factor on the bound (>= 1).
+    scales : mapping, optional
+        Faulty set -> a positive size per kept channel that the block
+        divides the bound by before evaluating it (the evaluation's state
+        holds its square): the bound's typical size, so that the state
+        stays of order one however large the model error grows (default:
+        the constant thresholds).
+    """
+    envelopes: Mapping
+    size: Callable
+    margin: float = 1.0
+    scales: Mapping | None = None
+
+
+def _adaptive(adaptive, observers, n, p, per_channel):
+    """The envelopes as padded arrays: rates (M, L), gain (M, p, n, L)."""
+    if adaptive is None:
+        return None
+    if not isinstance(adaptive, AdaptiveThreshold):
+        raise TypeError("'adaptive' must be an ftc.AdaptiveThreshold")
+    if not per_channel:
+        raise ValueError("'adaptive' needs thresholds per channel "
+                         "(design.ResidualBound), not the paper's epsilon")
+    if not (np.isfinite(adaptive.margin) and adaptive.margin >= 1.0):
+        raise ValueError(f"'adaptive' margin must be >= 1, got "
+                         f"{adaptive.margin}")
+    if not callable(adaptive.size):
+        raise TypeError("'adaptive' size must be callable (t, y, u)")
+    keyed = {tuple(sorted(int(k) for k in key)): env
+             for key, env in adaptive.envelopes.items()}
+    envs = []
+    for obs in observers:
+        env = keyed.get(obs.faulty)
+        if not isinstance(env, _design.ErrorEnvelope):
+            raise ValueError(f"'adaptive' has no envelope for the observer "
+                             f"{obs.name} (faulty set {obs.faulty})")
+        if tuple(env.outputs) != tuple(obs.kept) or env.gain.shape[1] != n:
+            raise ValueError(f"'adaptive' envelope of {obs.name} covers the "
+                             f"outputs {env.outputs} and "
+                             f"{env.gain.shape[1]} states; the observer "
+                             f"keeps {obs.kept} of a {n}-state model")
+        envs.append(env)
+    L = max(e.rates.size for e in envs)
+    rates = np.ones((len(envs), L))
+    gain = np.zeros((len(envs), p, n, L))
+    for m, (obs, env) in enumerate(zip(observers, envs)):
+        k = env.rates.size
+        rates[m, :k] = env.rates
+        gain[m, list(obs.kept), :, :k] = env.gain
+    scale = None
+    if adaptive.scales is not None:
+        keyed = {tuple(sorted(int(k) for k in key)): val
+                 for key, val in adaptive.scales.items()}
+        scale = np.ones((len(envs), p))
+        for m, obs in enumerate(observers):
+            val = np.asarray(keyed.get(obs.faulty, []),
+                             dtype=float).reshape(-1)
+            if val.size != len(obs.kept) or not np.all(np.isfinite(val)) \
+                    or np.any(val <= 0):
+                raise ValueError(f"'adaptive' scales must give "
+                                 f"{len(obs.kept)} positive numbers for the "
+                                 f"observer {obs.name}")
+            scale[m, list(obs.kept)] = val
+    return rates, gain, adaptive.size, float(adaptive.margin), scale
 
 #: Values of ``<prefix>_status``.
 STATUS = {0: 'waiting', 1: 'decided',
@@ -355,8 +451,8 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
                               decision_margin=0.25, refine=True,
                               measurements=None, premise='estimate',
                               enable=None, signatures=None,
-                              response_times=None, prefix='iso',
-                              name='isolation'):
+                              response_times=None, adaptive=None,
+                              prefix='iso', name='isolation'):
     """Isolation bank block: residuals, thresholds and the set decision.
 
     Parameters
@@ -411,6 +507,12 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         fire on its sensors have had their time since the latest firing
         (`structure_decision`'s `times`).  Without it every candidate is
         admitted at once.
+    adaptive : AdaptiveThreshold, optional
+        Adds to each threshold the online bound of the residual that the
+        model error causes (the module's "Thresholds that follow the run
+        flown"); the block then has the envelopes' filter states
+        ``<prefix>_adapt[k]`` after its others.  Needs thresholds per
+        channel; the sampled execution does not run it.
     prefix : str, optional
         Outputs ``<prefix>_r[m]`` (largest evaluated residual over
         threshold of observer m), ``<prefix>_fired[m]``, ``<prefix>_set``
@@ -463,7 +565,9 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     expected = _per_observer(signatures, 'signatures', observers, p)
     times = _per_observer(response_times, 'response_times', observers, p)
     Q = J.shape[1]
-    Jinv = np.where(np.isfinite(J), 1.0 / J, 0.0)    # ignored channels: 0
+    adapt = _adaptive(adaptive, observers, n, p, per_channel)
+    if adapt is not None and adapt[4] is None:
+        adapt = adapt[:4] + (np.where(np.isfinite(J), J, 1.0),)
     if not (np.isfinite(hold) and hold > 0):
         raise ValueError(f"'hold' must be positive, got {hold}")
     settle = float(hold if settle is None else settle)
@@ -501,6 +605,11 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         Evaluation(evaluation, tau)
     nev = ev.nstates(M * Q)
     base = M * n + nev          # start of the evidence states
+    ien = base + 2 * M          # the enable clock
+    # The adaptive thresholds' states, after the enable clock: the
+    # envelopes' filters (M, n, L), then the bound's evaluation (M, Q).
+    nz = 0 if adapt is None else adapt[0].size * n
+    nab = 0 if adapt is None else ev.nstates(M * Q)
 
     # Composite per-observer, per-rule matrices on w_m = [z_m; u; 1]:
     # dz_m = sum_i h_mi (Pi_m [A_i R_m | B_i | a_i] w_m + H_mi K_m E_m) and
@@ -572,13 +681,34 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
             mask[k], status[k] = decisions[key]
         return mask, status
 
-    def law(raw, filt, evidence, age, enabled):
+    def law(raw, filt, evidence, age, enabled, Jinv_t):
         # The block's output law over a trailing time axis: evaluated
         # residuals against thresholds, latched firing, the decision.
         val = ev.value(filt, raw) if nev else raw
-        ratio = np.max(val * Jinv[:, :, None], axis=1)              # M, T
+        ratio = np.max(val * Jinv_t, axis=1)                        # M, T
         mask, status = decide(evidence, age, np.asarray(enabled, float))
         return ratio, evidence >= hold, mask, status
+
+    def limits(x):
+        # Thresholds at states x (trailing time axis): the constant ones,
+        # plus the margin times the evaluated model-error bound.
+        if adapt is None:
+            return np.broadcast_to(J[:, :, None], J.shape + x.shape[1:])
+        rates, gain, _, margin, scale = adapt
+        tail = (1,) * (x.ndim - 1)
+        zs = x[ien + 1:ien + 1 + nz].reshape((M, n, rates.shape[1]) +
+                                             x.shape[1:])
+        b = np.einsum('mjkl,mkl...->mj...', gain, zs) / scale.reshape(
+            scale.shape + tail)
+        if nab:
+            b = ev.value(x[ien + 1 + nz:ien + 1 + nz + nab].reshape(
+                (M, Q) + x.shape[1:]), b)
+        return J.reshape(J.shape + tail) + margin * scale.reshape(
+            scale.shape + tail) * b
+
+    def inverse(Jt):
+        # Ignored channels (infinite thresholds) weigh 0.
+        return np.where(np.isfinite(Jt), 1.0 / Jt, 0.0)
 
     Cc = model.common_output_matrix
 
@@ -638,19 +768,32 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
             parts.append(ev.derivative(x[M * n:base], raw.reshape(-1)))
         if on:
             val = ev.value(x[M * n:base].reshape(M, Q), raw) if nev else raw
-            above = np.any(val > J, axis=1)
+            above = np.any(val > limits(x[:, None])[:, :, 0], axis=1)
             parts.append(above.astype(float))
         else:
             parts.append(np.zeros(M))
         parts.append((x[base:base + M] >= hold).astype(float))
         parts.append([1.0 if on else 0.0])
+        if adapt is not None:
+            rates, gain, size, _, scale = adapt
+            Ws = np.asarray(size(t, y, u[:nu]), dtype=float)
+            if Ws.shape != (M, n):
+                raise ValueError(f"the adaptive size gave shape {Ws.shape}, "
+                                 f"not ({M}, {n})")
+            zs = x[ien + 1:ien + 1 + nz].reshape(M, n, rates.shape[1])
+            parts.append((Ws[:, :, None] - rates[:, None, :] * zs).reshape(-1))
+            if nab:
+                b = np.einsum('mjkl,mkl->mj', gain, zs) / scale
+                parts.append(ev.derivative(
+                    x[ien + 1 + nz:ien + 1 + nz + nab], b.reshape(-1)))
         return np.concatenate(parts)
 
     def out(t, x, u, params):
         raw = errors(t, x, u)[4]
         ratio, fired, mask, status = law(
             raw[:, :, None], x[M * n:base].reshape(M, Q, 1) if nev else None,
-            x[base:base + M, None], x[base + M:base + 2 * M, None], x[-1:])
+            x[base:base + M, None], x[base + M:base + 2 * M, None],
+            x[ien:ien + 1], inverse(limits(x[:, None])))
         return np.concatenate([ratio[:, 0], fired[:, 0].astype(float),
                                [float(mask[0]), float(status[0])]])
 
@@ -665,7 +808,8 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         E = np.einsum('ij,mjt->mit', Cc, X) - Y[None]
         ratio, fired, mask, status = law(
             components(E), Xs[M * n:base].reshape(M, Q, -1) if nev else None,
-            Xs[base:base + M], Xs[base + M:base + 2 * M], Xs[-1])
+            Xs[base:base + M], Xs[base + M:base + 2 * M], Xs[ien],
+            inverse(limits(Xs)))
         return np.vstack([ratio, fired.astype(float), mask[None],
                           status[None]]).astype(float)
 
@@ -677,6 +821,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     states += [f"{prefix}_evidence[{m}]" for m in range(M)]
     states += [f"{prefix}_age[{m}]" for m in range(M)]
     states += [f"{prefix}_enabled"]
+    states += [f"{prefix}_adapt[{k}]" for k in range(nz + nab)]
     gate = [enable] if enable is not None else []
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas + gate,
                    states=states, outputs=labels, name=name,
@@ -693,7 +838,8 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         x0 = np.asarray(x0, dtype=float)
         y_model = model.output(0.0, x0, np.zeros(nu))
         z0 = np.einsum('mab,mb->ma', Pi, x0[None] - Hu @ y_model)
-        return np.concatenate([z0.reshape(-1), np.zeros(nev + 2 * M + 1)])
+        return np.concatenate([z0.reshape(-1),
+                               np.zeros(nev + 2 * M + 1 + nz + nab)])
     has_d = any(np.any(rule.D) for rule in model.rules)
     return attach(
         blk, feedthrough=meas + (list(model.input_labels) if has_d else []),
@@ -704,4 +850,5 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
             expected=expected, times=times, nfaults=bank.nfaults,
             margin=decision_margin,
             refine=bool(refine), hold=hold, settle=settle,
-            per_channel=per_channel, enable=enable))
+            per_channel=per_channel, enable=enable,
+            adaptive=adapt is not None))

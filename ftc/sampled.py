@@ -968,6 +968,10 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
                  [f"{o.name} (ignores {o.faulty})" for o in sd['observers']],
                  [(s,) for s in smodes], [],
                  [f"structure {'on' if s else 'off'}" for s in smodes])
+        if sd.get('adaptive'):
+            raise NotImplementedError(
+                "the isolation block's adaptive thresholds run in the "
+                "continuous execution only")
         ev, J, kept = sd['evaluation'], sd['thresholds'], sd['kept']
         expected, enable = sd['expected'], sd['enable']
         arrays['iso.R'], arrays['iso.Hu'] = sd['reconstruction'], \

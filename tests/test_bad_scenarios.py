@@ -70,6 +70,17 @@ FAULT = "{sensor = 'V', kind = 'bias', onset = 20.0, magnitude = 30.0}"
      r"'diagnosis.isolation_faults' must have 5 entries, got 2"),
     (dict(diagnosis__isolation_faults="[50.0, 0.01, nan, 0.04, 0.04]"),
      r"'diagnosis.isolation_faults\[2\]' must be finite"),
+    (dict(diagnosis__adaptive_thresholds="true"),
+     r"'diagnosis.adaptive_thresholds' needs 'plant' = \"nonlinear\""),
+    (dict(plant="nonlinear", diagnosis__adaptive_thresholds="true"),
+     r"'diagnosis.adaptive_thresholds' needs 'diagnosis.isolation_faults'"),
+    (dict(plant="nonlinear", diagnosis__adaptive_thresholds="true",
+          diagnosis__thresholds="paper",
+          diagnosis__isolation_faults="[50.0, 0.01, 200.0, 0.04, 0.04]"),
+     r"'diagnosis.adaptive_thresholds' needs 'diagnosis.thresholds' = "
+     r"\"bounds\""),
+    (dict(diagnosis__adaptive_thresholds="1"),
+     r"'diagnosis.adaptive_thresholds' must be true or false"),
 ])
 def test_semantics_refused_by_check(changes, message):
     with pytest.raises(ScenarioError, match=message):

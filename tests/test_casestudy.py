@@ -514,6 +514,35 @@ def test_isolation_faults_size_each_observer_for_the_runs_they_fly():
     assert len(grew) == 10 and min(grew) > 1.0
 
 
+def test_adaptive_thresholds_isolate_v_and_h_on_the_winged_cone():
+    # With thresholds from bounds the bank on the winged cone named alpha
+    # and q and ended with nothing (D35): the observer ignoring V and h
+    # fired once the faulty V steered the vehicle off the nominal run.
+    # With the model error bounded online (D40) it stays quiet, and the
+    # decision is {V} after the V bias, {V, h} after the h sinusoid.
+    table, _ = hfv.scenario_table('nonlinear')
+    for s in ('diagnosis.thresholds="bounds"', 'diagnosis.uncertainty_box=0.1',
+              'diagnosis.estimator_decay_floor=0.003',
+              'diagnosis.isolation_faults=[50.0, 0.015, 200.0, 0.04, 0.04]',
+              'diagnosis.adaptive_thresholds=true'):
+        hfv.apply_setting(table, s)
+    sc = hfv.parse_scenario(table)
+    with pytest.raises(ValueError, match="'execution' = 'discrete' does "
+                                         "not run"):
+        hfv.run_case(sc, execution='discrete')
+    res, case = hfv.run_case(sc, faultfree=False)
+    iso = res['isolation']
+    assert iso['sensors'] == ['V', 'h']
+    assert iso['timeline'][0]['sensors'] == ['V']
+    assert 20.0 < iso['timeline'][0]['time'] < 22.0
+    assert 25.0 < iso['decision_time'] < 40.0
+    assert iso['named_before_onset'] == []
+    assert res['detection']['false_alarms'] == 0
+    tr = res['tracking']
+    assert 5 * tr['ftc']['h_rmse'] < tr['nominal']['h_rmse']
+    assert 2 * tr['ftc']['V_rmse'] < tr['nominal']['V_rmse']
+
+
 def test_uncertain_fault_free_run_raises_no_alarm():
     sc = hfv.load_scenario('uncertain')
     assert not sc['faults'] and all(abs(v) == 0.1 for v in

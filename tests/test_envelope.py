@@ -189,3 +189,41 @@ def test_a_fault_run_leaves_the_signals_alone_until_its_onset(case):
     assert (np.abs(W[1][:, ~before] - W0[0][:, ~before]) / scale).max() > 0.1
     with pytest.raises(ValueError, match="'faults' must list at least one"):
         envelope.model_error_signals(sc, designs, [0.0], faults=[])
+
+
+def test_model_error_size_is_the_largest_error_over_the_fault_box(case):
+    # For the observer ignoring V and h: the largest |f - f_TS| over the
+    # measured state and the four corners V +- 50, h +- 200 about it, per
+    # state, from the vehicle's and the plain model's own right-hand
+    # sides; the observer ignoring gamma and q reads its own corners.
+    sc, designs = case
+    top = [50.0, 0.015, 200.0, 0.04, 0.04]
+    size = envelope.model_error_size(sc, designs, [(0, 2), (1, 4)], top)
+    xr, ur = (np.asarray(designs.info[k], dtype=float)
+              for k in ('x_ref', 'u_ref'))
+    rng = np.random.default_rng(11)
+    params = dict(switch_time=sc['structure']['switch_time'])
+    plant = _vehicle(sc, {})
+    for t in (3.0, 21.0):
+        y = rng.normal(size=5) * np.array([5.0, 1e-3, 30.0, 2e-3, 1e-3])
+        u = rng.normal(size=ur.size) * 0.01
+        got = size(t, y, u)
+        assert got.shape == (2, 5)
+        for row, (S, signs) in enumerate((((0, 2), itertools.product(
+                (-1, 1), repeat=2)), ((1, 4), itertools.product(
+                    (-1, 1), repeat=2)))):
+            want = np.zeros(5)
+            for sg in [(0, 0)] + list(signs):
+                x = y.copy()
+                x[list(S)] += np.asarray(sg) * np.asarray(top)[list(S)]
+                w = plant.updfcn(t, x + xr, u + ur, plant.params) - \
+                    designs.plain.dynamics(t, x, u, params)
+                want = np.maximum(want, np.abs(w))
+            np.testing.assert_allclose(got[row], want, rtol=1e-9,
+                                       atol=1e-12)
+    with pytest.raises(ValueError, match="'magnitude' must be 5 "
+                                         "nonnegative"):
+        envelope.model_error_size(sc, designs, [(0, 2)], [1.0, -1.0])
+    with pytest.raises(ValueError, match="plant must be 'nonlinear'"):
+        envelope.model_error_size(dict(sc, plant='fuzzy'), designs,
+                                  [(0, 2)], top)

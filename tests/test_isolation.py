@@ -386,3 +386,112 @@ def test_isolation_evidence_waits_for_the_enable_input():
         # threshold; every other one gathers evidence once enabled.
         assert evidence[k] == 0.0
         assert evidence.sum() == expect * (M - 1)
+
+
+@pytest.fixture(scope='module')
+def envelopes(bank):
+    model, b = bank
+    return {o.faulty: design.error_envelope(o.result, model, active=[0.0])
+            for o in b if o.isolable}
+
+
+def _adaptive_bank(bank, envs, size, margin=1.5):
+    model, b = bank
+    J = {o.faulty: np.full(len(o.kept), 0.5) for o in b if o.isolable}
+    plain = ftc.create_isolation_iosystem(model, b, J, evaluation='raw')
+    adaptive = ftc.create_isolation_iosystem(
+        model, b, J, evaluation='raw',
+        adaptive=ftc.AdaptiveThreshold(envs, size, margin))
+    return plain, adaptive, J, envs
+
+
+def test_adaptive_thresholds_add_the_online_bound_of_the_model_error(
+        bank, envelopes):
+    # The thresholds become J + margin * sum_kl c_jkl z_kl, with the
+    # envelope's filters dz = -lambda z + W(t) as the block's last states;
+    # with no model error (W = 0, z = 0) the block is the plain one.
+    model, b = bank
+    M, n = 6, 4
+    W = np.tile([0.1, 0.0, 0.2, 0.05], (M, 1))
+    plain, iso, J, envs = _adaptive_bank(bank, envelopes, lambda t, y, u: W)
+    L = max(e.rates.size for e in envs.values())
+    assert iso.nstates == plain.nstates + M * n * L
+    rng = np.random.default_rng(1)
+    x = np.concatenate([rng.normal(size=plain.nstates) * 0.1,
+                        np.zeros(M * n * L)])
+    u = rng.normal(size=iso.ninputs)
+    np.testing.assert_allclose(iso.output(0.0, x, u),
+                               plain.output(0.0, x[:plain.nstates], u))
+    dx = iso.updfcn(0.0, x, u, iso.params)
+    np.testing.assert_allclose(dx[:plain.nstates],
+                               plain.updfcn(0.0, x[:plain.nstates], u,
+                                            plain.params))
+    np.testing.assert_allclose(dx[plain.nstates:].reshape(M, n, L),
+                               np.repeat(W[:, :, None], L, axis=2))
+    # At filter states z the block is the plain one with its thresholds
+    # raised to J + margin * bound, channel by channel.
+    z = rng.uniform(0.0, 2.0, size=(M, n, L))
+    x[plain.nstates:] = z.reshape(-1)
+    raised = {}
+    for m, o in enumerate(iso.faulty_sets):
+        env = envs[o]
+        bound = np.einsum('jkl,kl->j', env.gain, z[m, :, :env.rates.size])
+        raised[o] = J[o] + 1.5 * bound
+    same = ftc.create_isolation_iosystem(model, b, raised, evaluation='raw')
+    np.testing.assert_allclose(iso.output(0.0, x, u),
+                               same.output(0.0, x[:plain.nstates], u),
+                               rtol=1e-12)
+    assert np.all(iso.output(0.0, x, u)[:M] < plain.output(
+        0.0, x[:plain.nstates], u)[:M])
+
+
+def test_adaptive_thresholds_refuse_what_they_cannot_run(bank, envelopes):
+    model, b = bank
+    envs = envelopes
+    zero = ftc.AdaptiveThreshold(envs, lambda t, y, u: np.zeros((6, 4)))
+    with pytest.raises(ValueError, match="needs thresholds per channel"):
+        ftc.create_isolation_iosystem(model, b, 0.5, adaptive=zero)
+    J = {o.faulty: np.full(len(o.kept), 0.5) for o in b if o.isolable}
+    missing = dict(envs)
+    missing.pop((0, 1))
+    with pytest.raises(ValueError, match="no envelope for the observer"):
+        ftc.create_isolation_iosystem(model, b, J, adaptive=ftc.
+                                      AdaptiveThreshold(missing, zero.size))
+    with pytest.raises(ValueError, match="margin must be >= 1"):
+        ftc.create_isolation_iosystem(model, b, J, adaptive=ftc.
+                                      AdaptiveThreshold(envs, zero.size, 0.5))
+    with pytest.raises(TypeError, match="must be an ftc.AdaptiveThreshold"):
+        ftc.create_isolation_iosystem(model, b, J, adaptive=envs)
+    bad = ftc.create_isolation_iosystem(model, b, J, adaptive=ftc.
+                                        AdaptiveThreshold(
+                                            envs, lambda t, y, u: np.zeros(4)))
+    x = np.zeros(bad.nstates)
+    with pytest.raises(ValueError, match=r"gave shape \(4,\), not \(6, 4\)"):
+        bad.updfcn(0.0, x, np.zeros(bad.ninputs), bad.params)
+
+
+def test_the_scale_of_the_adaptive_state_does_not_change_the_threshold(
+        bank, envelopes):
+    # The block holds the RMS of bound / scale: the same bound, held at
+    # another scale (state times the ratio squared), gives the same
+    # thresholds and outputs.
+    model, b = bank
+    J = {o.faulty: np.full(len(o.kept), 0.5) for o in b if o.isolable}
+    size = lambda t, y, u: np.full((6, 4), 0.1)        # noqa: E731
+    blocks = [ftc.create_isolation_iosystem(
+        model, b, J, evaluation='rms', tau=0.5,
+        adaptive=ftc.AdaptiveThreshold(envelopes, size, 1.25, scales={
+            k: np.full(len(v), c) for k, v in J.items()}))
+        for c in (1.0, 100.0)]
+    rng = np.random.default_rng(4)
+    x = rng.uniform(0.0, 1.0, blocks[0].nstates)
+    u = rng.normal(size=blocks[0].ninputs)
+    tail = 6 * 4                         # the bound's RMS states, last
+    x2 = x.copy()
+    x2[-tail:] /= 100.0 ** 2
+    np.testing.assert_allclose(blocks[0].output(0.0, x, u),
+                               blocks[1].output(0.0, x2, u), rtol=1e-10)
+    with pytest.raises(ValueError, match="scales must give 2 positive"):
+        ftc.create_isolation_iosystem(
+            model, b, J, adaptive=ftc.AdaptiveThreshold(
+                envelopes, size, scales={k: [1.0] for k in J}))

@@ -41,7 +41,8 @@ from ..detection import create_detection_iosystem
 from ..estimation import (create_augmented_observer_iosystem,
                          create_pi_observer_iosystem)
 from ..fixedstep import calibrate_thresholds, simulate_sampled
-from ..isolation import STATUS, create_isolation_iosystem
+from ..isolation import (STATUS, AdaptiveThreshold,
+                         create_isolation_iosystem)
 from ..metrics import (alarm_time, false_alarms, isolation_decision,
                        isolation_timeline, rmse, signal)
 from ..plant import create_deviation_iosystem, create_plant_iosystem
@@ -50,7 +51,8 @@ from ..simulation import simulate
 from ..sources import (SensorFault, create_disturbance_iosystem,
                       create_reference_iosystem, create_sensor_iosystem,
                       noise_signal)
-from .envelope import fault_runs, fuzzy_plant, model_error_signals
+from .envelope import (fault_runs, fuzzy_plant, model_error_signals,
+                       model_error_size)
 from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 
 from .scenario import METRICS_DELAY, Scenario
@@ -164,7 +166,8 @@ _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
                      'fault_band', 'fault_ramp', 'hold', 'attenuation',
                      'pi_objective', 'pi_attenuation', 'evaluation', 'tau',
                      'estimator_decay_floor',
-                     'uncertainty_box', 'isolation_box', 'isolation_faults')
+                     'uncertainty_box', 'isolation_box', 'isolation_faults',
+                     'adaptive_thresholds')
 
 
 def design_case(
@@ -324,7 +327,8 @@ def _thresholds(sc, designs, D, acts):
                                     model_error_signals=(dt, W_det),
                                     **options)
         own = {}
-        if diag['isolation_faults'] is not None:
+        if diag['isolation_faults'] is not None and \
+                not diag['adaptive_thresholds']:
             # Each observer also along the runs with faults on the
             # sensors it ignores, which move the loop (departure D39).
             for o in md.bank or []:
@@ -338,22 +342,43 @@ def _thresholds(sc, designs, D, acts):
                                   observer_options=own, **options)[1]
     else:
         det, bank = md.residual_bounds(plain, D, **options)
+    nominal_bank, envelopes = bank, None
+    if diag['adaptive_thresholds']:
+        # The model error is bounded online instead (D40): the constant
+        # part keeps the disturbance, the noise and the unobserved states;
+        # the envelopes carry each observer's response to the error.  The
+        # signatures stay scored against the thresholds along the nominal
+        # run, which the online bound reaches there.
+        bank = md.residual_bounds(plain, D, **options)[1]
+        envelopes = {o.faulty: design.error_envelope(o.result, plain,
+                                                     active=acts)
+                     for o in md.bank or [] if o.isolable}
+        # The block holds the bound relative to the nominal run's
+        # thresholds, a state of order one however far the vehicle goes.
+        envelopes = dict(envelopes=envelopes, scales={
+            k: b.threshold for k, b in nominal_bank.items()})
     # The bank's fault signature with numbers: how surely each observer
     # fires on the smallest fault of each sensor, of each kind of
     # interest (bias, sinusoid in the band, ramp), through the block's
     # own evaluation and firing rule.
     # And how long each takes to fire (the decision's latency).
     signatures, times = md.fault_signatures(
-        plain, bank, diag['fault_scale'], band=tuple(diag['fault_band']),
+        plain, nominal_bank, diag['fault_scale'],
+        band=tuple(diag['fault_band']),
         bias=True, ramp=diag['fault_ramp'], evaluation=diag['evaluation'],
         tau=diag['tau'], hold=diag['hold'], active=acts, times=True)
     return dict(detector=det, bank=bank, signatures=signatures,
-                response_times=times,
+                response_times=times, envelopes=envelopes,
+                # With adaptive thresholds the bank's rows are their value
+                # along the nominal run, with the constant part beside.
                 bounds=dict(detector=det.to_dict(), bank={
                     design.set_name(k, md.labels): dict(
                         b.to_dict(), sensitivity=signatures[k].tolist(),
-                        response_time=times[k].tolist())
-                    for k, b in bank.items()}))
+                        response_time=times[k].tolist(),
+                        **({} if envelopes is None else dict(
+                            constant=bank[k].threshold.tolist())))
+                    for k, b in nominal_bank.items()},
+                    adaptive=envelopes is not None))
 
 
 def build_case(sc: Scenario, solver: str = 'clarabel',
@@ -427,6 +452,14 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
         return dist['amplitude'] * np.sin(dist['omega'] * t + dist['phase'])
     yd = np.array(sc['desired'])
     gate = 'det_latch' if standby else None
+    adaptive = None
+    if designs.thresholds.get('envelopes'):
+        env = designs.thresholds['envelopes']
+        adaptive = AdaptiveThreshold(
+            env['envelopes'], model_error_size(
+                sc, designs, [o.faulty for o in bank if o.isolable],
+                diag['isolation_faults']), margin=diag['margin'],
+            scales=env['scales'])
     loops = {}
     kinds = [('nominal', False, faults), ('ftc', True, faults)]
     if faultfree:
@@ -450,7 +483,7 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
                 premise='measurement', enable='det_latch',
                 signatures=designs.thresholds['signatures'],
                 response_times=designs.thresholds['response_times']
-                if diag['latency'] else None),
+                if diag['latency'] else None, adaptive=adaptive),
             estimator=create_augmented_observer_iosystem(
                 model, md.estimators, select='iso_set', sensors=sensors,
                 premise='measurement', standby=gate, **limits),
@@ -661,6 +694,10 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
     if execution not in ('continuous', 'discrete'):
         raise ValueError(f"'execution' must be 'continuous' or 'discrete', "
                          f"got {execution!r}")
+    if execution == 'discrete' and sc['diagnosis']['adaptive_thresholds']:
+        raise ValueError("'execution' = 'discrete' does not run "
+                         "diagnosis.adaptive_thresholds (the continuous "
+                         "execution does)")
     t0 = time.perf_counter()
     reused = designs is not None
     faultfree = bool(faultfree and sc['faults'])

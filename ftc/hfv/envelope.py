@@ -30,6 +30,13 @@ the run flown is then another signal.  `fault_runs` lists, for a set of
 ignored sensors, the faults whose nominal runs bound it (bias, ramp and
 sinusoid of both signs at the largest magnitude the bank must tolerate);
 `model_error_signals` takes them as ``faults``.
+
+Sized for those runs, the thresholds lose the faults they must see (D39).
+`model_error_size` instead gives the model error's size at each instant,
+from what the observer trusts: its kept sensors' measurements, the
+sensors it ignores anywhere within their fault range, and the controls.
+The isolation block bounds the residual it causes online
+(`ftc.AdaptiveThreshold`, departure D40).
 """
 
 from __future__ import annotations
@@ -48,7 +55,8 @@ from ..sources import (SensorFault, create_disturbance_iosystem,
 from .scenario import _UNCERTAIN, SENSORS, Scenario
 from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 
-__all__ = ['model_error_signals', 'fuzzy_plant', 'fault_runs']
+__all__ = ['model_error_signals', 'fuzzy_plant', 'fault_runs',
+           'model_error_size']
 
 
 def fuzzy_plant(sc: Scenario, info, structure, params):
@@ -290,3 +298,87 @@ def model_error_signals(sc: Scenario, designs, boxes: Sequence[float],
             out[k].extend(error(dict(zip(_UNCERTAIN, signs)), T, X, U, f_ts)
                           for signs in corners)
     return step, [np.array(W) for W in out]
+
+
+def model_error_size(sc: Scenario, designs, faulty_sets,
+                     magnitude: Sequence[float]):
+    """The size of the plain T-S model's error against the winged cone at
+    each instant, per bank observer, from the measurements and controls.
+
+    For the observer ignoring the sensors S (the states are measured,
+    C = I): the largest ``|f(x, u) - f_TS(x, u)|`` per state over the
+    points ``x = y`` and ``x = y + sum_{j in S} +-magnitude_j e_j`` (every
+    pattern of signs), so that a fault of up to `magnitude` on the sensors
+    it ignores, which puts the measurement there, still leaves the
+    vehicle's state among the points.  The corners sample that box; they
+    do not bound the error over it (which is not multilinear in these
+    states), and the threshold's margin covers the rest.
+
+    Parameters
+    ----------
+    sc : dict
+        A checked scenario on the nonlinear plant.
+    designs : types.SimpleNamespace
+        `design_case`'s plain model and operating points.
+    faulty_sets : sequence of tuple of int
+        The bank's observers' ignored sets, in the block's order.
+    magnitude : sequence of float
+        The largest fault per sensor (``diagnosis.isolation_faults``).
+
+    Returns
+    -------
+    callable
+        ``size(t, y, u)`` -> ndarray (observers, n), y and u in the
+        designs' deviation coordinates.
+
+    Examples
+    --------
+    >>> sc = hfv.load_scenario('nonlinear')
+    >>> designs = hfv.design_case(sc)                      # doctest: +SKIP
+    >>> size = hfv.envelope.model_error_size(
+    ...     sc, designs, [(0, 2)], [50.0, 0.015, 200.0, 0.04, 0.04])
+    ...                                                    # doctest: +SKIP
+    >>> size(0.0, np.zeros(5), np.zeros(2)).shape         # doctest: +SKIP
+    (1, 5)
+    """
+    if sc['plant'] != 'nonlinear':
+        raise ValueError("model_error_size: the scenario's plant must be "
+                         "'nonlinear'")
+    mag = np.asarray(magnitude, dtype=float).reshape(-1)
+    m, ts = sc['model'], sc['structure']['switch_time']
+    info = designs.info
+    xr, ur = (np.asarray(info[k], dtype=float) for k in ('x_ref', 'u_ref'))
+    n = xr.size
+    if mag.size != n or not np.all(np.isfinite(mag)) or np.any(mag < 0):
+        raise ValueError(f"'magnitude' must be {n} nonnegative numbers")
+    pars = dict(switch_time=ts)
+    if designs.structure is None:
+        pars['Ss'] = 0.0
+    vehicle = create_hfv_iosystem(m['aero'], m['thrust'], sensors=False,
+                                  params=pars)
+    plain = designs.plain
+    offsets, owner = [], []
+    for k, S in enumerate(faulty_sets):
+        S = [int(j) for j in S]
+        offsets.append(np.zeros(n))
+        owner.append(k)
+        for signs in itertools.product((-1.0, 1.0), repeat=len(S)):
+            o = np.zeros(n)
+            o[S] = np.asarray(signs) * mag[S]
+            offsets.append(o)
+            owner.append(k)
+    offsets = np.array(offsets).T                      # n, K
+    owner = np.array(owner)
+    M = len(faulty_sets)
+
+    def size(t, y, u):
+        X = np.asarray(y, dtype=float)[:, None] + offsets
+        U = np.repeat(np.asarray(u, dtype=float)[:, None], X.shape[1], 1)
+        f = vehicle.updfcn(t, X + xr[:, None], U + ur[:, None],
+                           vehicle.params)
+        w = np.abs(f - _ts_dynamics(plain, np.full(X.shape[1], float(t)),
+                                    X, U, ts))
+        out = np.zeros((M, n))
+        np.maximum.at(out, owner, w.T)
+        return out
+    return size

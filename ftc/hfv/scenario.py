@@ -368,7 +368,8 @@ def parse_scenario(data: Mapping[str, Any],
                                'latency', 'fault_limit', 'state_limit',
                                'attenuation', 'pi_objective',
                                'pi_attenuation', 'uncertainty_box',
-                               'isolation_box', 'isolation_faults'))
+                               'isolation_box', 'isolation_faults',
+                               'adaptive_thresholds'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
                            'diagnosis.evaluation', ('raw', 'lowpass', 'rms')),
@@ -441,6 +442,13 @@ def parse_scenario(data: Mapping[str, Any],
         isolation_faults=None if diag.get('isolation_faults') is None
         else _vector(diag['isolation_faults'], 'diagnosis.isolation_faults',
                      5))
+    # On the nonlinear plant: the bank's thresholds add, online, the bound
+    # of the residual that the model error causes at the measurements,
+    # with the ignored sensors anywhere within isolation_faults (the
+    # fault runs of isolation_faults are then not counted; D40).
+    out['diagnosis']['adaptive_thresholds'] = _flag(
+        diag.get('adaptive_thresholds', False),
+        'diagnosis.adaptive_thresholds')
     if out['diagnosis']['isolation_faults'] is not None and \
             min(out['diagnosis']['isolation_faults']) < 0:
         raise ScenarioError("scenario: 'diagnosis.isolation_faults' must be "
@@ -469,6 +477,20 @@ def parse_scenario(data: Mapping[str, Any],
             f"not exceed 'diagnosis.estimator_decay' "
             f"({out['diagnosis']['estimator_decay']:g}): it is the slowest "
             f"decay accepted for a set that cannot meet the latter")
+    if out['diagnosis']['adaptive_thresholds']:
+        for key, ok, need in (
+                ('thresholds', out['diagnosis']['thresholds'] == 'bounds',
+                 "'diagnosis.thresholds' = \"bounds\""),
+                ('plant', out['plant'] == 'nonlinear',
+                 "'plant' = \"nonlinear\" (on the T-S plant the model is "
+                 "the plant)"),
+                ('isolation_faults',
+                 out['diagnosis']['isolation_faults'] is not None,
+                 "'diagnosis.isolation_faults' (the fault range of the "
+                 "sensors each observer ignores)")):
+            if not ok:
+                raise ScenarioError(f"scenario: 'diagnosis."
+                                    f"adaptive_thresholds' needs {need}")
     if out['diagnosis']['pi_objective'] == 'disturbance':
         if out['diagnosis']['pi_attenuation']:
             raise ScenarioError(
