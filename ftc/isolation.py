@@ -117,6 +117,25 @@ class AdaptiveThreshold:
         holds its square): the bound's typical size, so that the state
         stays of order one however large the model error grows (default:
         the constant thresholds).
+
+    Examples
+    --------
+    A constant model error of 0.1 on every state of the 4-sensor example:
+    each observer's filters are the block's last states, and its
+    thresholds grow from the constant 0.5 as they fill.
+
+    >>> model = ftc.examples.four_sensor_model()
+    >>> bank = design.isolation_bank(model, faults=2, decay=0.3, active=0.0)
+    >>> obs = [o for o in bank if o.isolable]
+    >>> envelopes = {o.faulty: design.error_envelope(o.result, model,
+    ...                                              active=[0.0])
+    ...              for o in obs}
+    >>> size = lambda t, y, u: np.full((len(obs), 4), 0.1)
+    >>> iso = ftc.create_isolation_iosystem(
+    ...     model, bank, {o.faulty: [0.5, 0.5] for o in obs},
+    ...     adaptive=ftc.AdaptiveThreshold(envelopes, size, margin=1.25))
+    >>> iso.state_labels[-1].startswith('iso_adapt')
+    True
     """
     envelopes: Mapping
     size: Callable
@@ -124,8 +143,9 @@ class AdaptiveThreshold:
     scales: Mapping | None = None
 
 
-def _adaptive(adaptive, observers, n, p, per_channel):
-    """The envelopes as padded arrays: rates (M, L), gain (M, p, n, L)."""
+def _adaptive(adaptive, observers, n, p, per_channel, J):
+    """The envelopes as padded arrays: rates (M, L), gain (M, p, n, L),
+    and the scale of the bound (M, p; by default the thresholds J)."""
     if adaptive is None:
         return None
     if not isinstance(adaptive, AdaptiveThreshold):
@@ -159,7 +179,7 @@ def _adaptive(adaptive, observers, n, p, per_channel):
         k = env.rates.size
         rates[m, :k] = env.rates
         gain[m, list(obs.kept), :, :k] = env.gain
-    scale = None
+    scale = np.where(np.isfinite(J), J, 1.0)
     if adaptive.scales is not None:
         keyed = {tuple(sorted(int(k) for k in key)): val
                  for key, val in adaptive.scales.items()}
@@ -565,9 +585,8 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     expected = _per_observer(signatures, 'signatures', observers, p)
     times = _per_observer(response_times, 'response_times', observers, p)
     Q = J.shape[1]
-    adapt = _adaptive(adaptive, observers, n, p, per_channel)
-    if adapt is not None and adapt[4] is None:
-        adapt = adapt[:4] + (np.where(np.isfinite(J), J, 1.0),)
+    Jinv = np.where(np.isfinite(J), 1.0 / J, 0.0)    # ignored channels: 0
+    adapt = _adaptive(adaptive, observers, n, p, per_channel, J)
     if not (np.isfinite(hold) and hold > 0):
         raise ValueError(f"'hold' must be positive, got {hold}")
     settle = float(hold if settle is None else settle)
@@ -689,25 +708,34 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         mask, status = decide(evidence, age, np.asarray(enabled, float))
         return ratio, evidence >= hold, mask, status
 
+    def scaled_bound(x):
+        # The envelopes' bound over its scale, at states x (any trailing
+        # time axis), before the evaluation.
+        rates, gain, _, _, scale = adapt
+        zs = x[ien + 1:ien + 1 + nz].reshape((M, n, rates.shape[1]) +
+                                             x.shape[1:])
+        return np.einsum('mjkl,mkl...->mj...', gain, zs) / scale.reshape(
+            scale.shape + (1,) * (x.ndim - 1))
+
     def limits(x):
         # Thresholds at states x (trailing time axis): the constant ones,
         # plus the margin times the evaluated model-error bound.
         if adapt is None:
-            return np.broadcast_to(J[:, :, None], J.shape + x.shape[1:])
-        rates, gain, _, margin, scale = adapt
+            return J[:, :, None]
+        margin, scale = adapt[3], adapt[4]
         tail = (1,) * (x.ndim - 1)
-        zs = x[ien + 1:ien + 1 + nz].reshape((M, n, rates.shape[1]) +
-                                             x.shape[1:])
-        b = np.einsum('mjkl,mkl...->mj...', gain, zs) / scale.reshape(
-            scale.shape + tail)
+        b = scaled_bound(x)
         if nab:
             b = ev.value(x[ien + 1 + nz:ien + 1 + nz + nab].reshape(
                 (M, Q) + x.shape[1:]), b)
         return J.reshape(J.shape + tail) + margin * scale.reshape(
             scale.shape + tail) * b
 
-    def inverse(Jt):
-        # Ignored channels (infinite thresholds) weigh 0.
+    def inverse_limits(x):
+        # 1 / thresholds; ignored channels (infinite thresholds) weigh 0.
+        if adapt is None:
+            return Jinv[:, :, None]
+        Jt = limits(x)
         return np.where(np.isfinite(Jt), 1.0 / Jt, 0.0)
 
     Cc = model.common_output_matrix
@@ -775,7 +803,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         parts.append((x[base:base + M] >= hold).astype(float))
         parts.append([1.0 if on else 0.0])
         if adapt is not None:
-            rates, gain, size, _, scale = adapt
+            rates, size = adapt[0], adapt[2]
             Ws = np.asarray(size(t, y, u[:nu]), dtype=float)
             if Ws.shape != (M, n):
                 raise ValueError(f"the adaptive size gave shape {Ws.shape}, "
@@ -783,9 +811,9 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
             zs = x[ien + 1:ien + 1 + nz].reshape(M, n, rates.shape[1])
             parts.append((Ws[:, :, None] - rates[:, None, :] * zs).reshape(-1))
             if nab:
-                b = np.einsum('mjkl,mkl->mj', gain, zs) / scale
                 parts.append(ev.derivative(
-                    x[ien + 1 + nz:ien + 1 + nz + nab], b.reshape(-1)))
+                    x[ien + 1 + nz:ien + 1 + nz + nab],
+                    scaled_bound(x).reshape(-1)))
         return np.concatenate(parts)
 
     def out(t, x, u, params):
@@ -793,7 +821,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         ratio, fired, mask, status = law(
             raw[:, :, None], x[M * n:base].reshape(M, Q, 1) if nev else None,
             x[base:base + M, None], x[base + M:base + 2 * M, None],
-            x[ien:ien + 1], inverse(limits(x[:, None])))
+            x[ien:ien + 1], inverse_limits(x[:, None]))
         return np.concatenate([ratio[:, 0], fired[:, 0].astype(float),
                                [float(mask[0]), float(status[0])]])
 
@@ -809,7 +837,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         ratio, fired, mask, status = law(
             components(E), Xs[M * n:base].reshape(M, Q, -1) if nev else None,
             Xs[base:base + M], Xs[base + M:base + 2 * M], Xs[ien],
-            inverse(limits(Xs)))
+            inverse_limits(Xs))
         return np.vstack([ratio, fired.astype(float), mask[None],
                           status[None]]).astype(float)
 

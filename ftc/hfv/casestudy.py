@@ -342,7 +342,7 @@ def _thresholds(sc, designs, D, acts):
                                   observer_options=own, **options)[1]
     else:
         det, bank = md.residual_bounds(plain, D, **options)
-    nominal_bank, envelopes = bank, None
+    nominal_bank, adaptive = bank, None
     if diag['adaptive_thresholds']:
         # The model error is bounded online instead (D40): the constant
         # part keeps the disturbance, the noise and the unobserved states;
@@ -350,13 +350,13 @@ def _thresholds(sc, designs, D, acts):
         # signatures stay scored against the thresholds along the nominal
         # run, which the online bound reaches there.
         bank = md.residual_bounds(plain, D, **options)[1]
-        envelopes = {o.faulty: design.error_envelope(o.result, plain,
-                                                     active=acts)
-                     for o in md.bank or [] if o.isolable}
         # The block holds the bound relative to the nominal run's
         # thresholds, a state of order one however far the vehicle goes.
-        envelopes = dict(envelopes=envelopes, scales={
-            k: b.threshold for k, b in nominal_bank.items()})
+        adaptive = dict(
+            envelopes={o.faulty: design.error_envelope(o.result, plain,
+                                                       active=acts)
+                       for o in md.bank or [] if o.isolable},
+            scales={k: b.threshold for k, b in nominal_bank.items()})
     # The bank's fault signature with numbers: how surely each observer
     # fires on the smallest fault of each sensor, of each kind of
     # interest (bias, sinusoid in the band, ramp), through the block's
@@ -368,17 +368,17 @@ def _thresholds(sc, designs, D, acts):
         bias=True, ramp=diag['fault_ramp'], evaluation=diag['evaluation'],
         tau=diag['tau'], hold=diag['hold'], active=acts, times=True)
     return dict(detector=det, bank=bank, signatures=signatures,
-                response_times=times, envelopes=envelopes,
+                response_times=times, adaptive=adaptive,
                 # With adaptive thresholds the bank's rows are their value
                 # along the nominal run, with the constant part beside.
                 bounds=dict(detector=det.to_dict(), bank={
                     design.set_name(k, md.labels): dict(
                         b.to_dict(), sensitivity=signatures[k].tolist(),
                         response_time=times[k].tolist(),
-                        **({} if envelopes is None else dict(
+                        **({} if adaptive is None else dict(
                             constant=bank[k].threshold.tolist())))
                     for k, b in nominal_bank.items()},
-                    adaptive=envelopes is not None))
+                    adaptive=adaptive is not None))
 
 
 def build_case(sc: Scenario, solver: str = 'clarabel',
@@ -453,13 +453,13 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
     yd = np.array(sc['desired'])
     gate = 'det_latch' if standby else None
     adaptive = None
-    if designs.thresholds.get('envelopes'):
-        env = designs.thresholds['envelopes']
+    if designs.thresholds.get('adaptive'):
+        parts = designs.thresholds['adaptive']
         adaptive = AdaptiveThreshold(
-            env['envelopes'], model_error_size(
+            parts['envelopes'], model_error_size(
                 sc, designs, [o.faulty for o in bank if o.isolable],
                 diag['isolation_faults']), margin=diag['margin'],
-            scales=env['scales'])
+            scales=parts['scales'])
     loops = {}
     kinds = [('nominal', False, faults), ('ftc', True, faults)]
     if faultfree:

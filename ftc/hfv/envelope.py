@@ -184,6 +184,29 @@ def _nominal_run(sc, designs, plant, step, faults=None):
     return T, resp.states[:n], U
 
 
+def _vehicle(sc, structure, theta=None):
+    """The winged cone at relative parameter changes `theta`, in absolute
+    coordinates (no variable structure when the designs have none)."""
+    pars = dict(theta or {}, switch_time=sc['structure']['switch_time'])
+    if structure is None:
+        pars['Ss'] = 0.0
+    m = sc['model']
+    return create_hfv_iosystem(m['aero'], m['thrust'], sensors=False,
+                               params=pars)
+
+
+def _vehicle_dynamics(vehicle, T, X, U, xr, ur, switch):
+    """The vehicle's right-hand side at the deviation columns of X, U, at
+    times T (each side of the switch evaluated at once)."""
+    Xa, Ua = X + xr[:, None], U + ur[:, None]
+    f = np.empty_like(Xa)
+    for part in (T < switch, T >= switch):
+        if part.any():
+            f[:, part] = vehicle.updfcn(float(T[part][0]), Xa[:, part],
+                                        Ua[:, part], vehicle.params)
+    return f
+
+
 def _ts_dynamics(model, T, X, U, switch):
     """f_TS at the columns of X, U, with the model's g_i terms if any."""
     M = model.rule_matrices                          # r, n, n + m + 1
@@ -254,19 +277,12 @@ def model_error_signals(sc: Scenario, designs, boxes: Sequence[float],
     for box in boxes:
         if not (np.isfinite(box) and 0.0 <= box < 1.0):
             raise ValueError(f"'boxes' must be in [0, 1), got {box}")
-    m, ts = sc['model'], sc['structure']['switch_time']
+    ts = sc['structure']['switch_time']
     info = designs.info
     xr, ur = (np.asarray(info[k], dtype=float) for k in ('x_ref', 'u_ref'))
     structure = designs.structure
-
-    def vehicle(theta):
-        pars = dict(theta, switch_time=ts)
-        if structure is None:
-            pars['Ss'] = 0.0
-        return create_hfv_iosystem(m['aero'], m['thrust'], sensors=False,
-                                   params=pars)
     if sc['plant'] == 'nonlinear':
-        nominal = create_deviation_iosystem(vehicle({}), xr, ur,
+        nominal = create_deviation_iosystem(_vehicle(sc, structure), xr, ur,
                                             name='hfv_plant')
     else:
         nominal = designs.model
@@ -279,15 +295,8 @@ def model_error_signals(sc: Scenario, designs, boxes: Sequence[float],
             plant = designs.model if not theta else fuzzy_plant(
                 sc, info, structure, theta)
             return _ts_dynamics(plant, T, X, U, ts) - f_ts
-        plant = vehicle(theta)
-        Xa, Ua = X + xr[:, None], U + ur[:, None]
-        f = np.empty_like(X)
-        # The switch of the variable structure splits the run in two.
-        for part in (T < ts, T >= ts):
-            if part.any():
-                f[:, part] = plant.updfcn(float(T[part][0]), Xa[:, part],
-                                          Ua[:, part], plant.params)
-        return f - f_ts
+        return _vehicle_dynamics(_vehicle(sc, structure, theta), T, X, U,
+                                 xr, ur, ts) - f_ts
     out = [[] for _ in boxes]
     for table in runs:
         T, X, U = _nominal_run(sc, designs, nominal, step, table)
@@ -333,29 +342,39 @@ def model_error_size(sc: Scenario, designs, faulty_sets,
 
     Examples
     --------
+    At the trim the T-S model is exact, so only the fault range of the
+    ignored sensors leaves an error: none without one, and with V off by
+    50 m/s and h by 200 m, an error on dV/dt of 7.8e-4 m/s^2:
+
+    >>> from types import SimpleNamespace
     >>> sc = hfv.load_scenario('nonlinear')
-    >>> designs = hfv.design_case(sc)                      # doctest: +SKIP
+    >>> m = sc['model']
+    >>> plain, info = hfv.vehicle.hfv_fuzzy_model(
+    ...     reference=tuple(m['reference']),
+    ...     points=[tuple(p) for p in m['points']], premise=m['premise'],
+    ...     structure='derived', aero=m['aero'], thrust=m['thrust'])
+    >>> designs = SimpleNamespace(plain=plain, info=info,
+    ...                           structure='derived')
+    >>> y, u = np.zeros(5), np.zeros(plain.ninputs)
+    >>> none = hfv.envelope.model_error_size(sc, designs, [(0, 2)], [0.0] * 5)
+    >>> bool(np.all(none(0.0, y, u) == 0.0))
+    True
     >>> size = hfv.envelope.model_error_size(
     ...     sc, designs, [(0, 2)], [50.0, 0.015, 200.0, 0.04, 0.04])
-    ...                                                    # doctest: +SKIP
-    >>> size(0.0, np.zeros(5), np.zeros(2)).shape         # doctest: +SKIP
-    (1, 5)
+    >>> float(size(0.0, y, u)[0, 0]).__round__(6)
+    0.000778
     """
     if sc['plant'] != 'nonlinear':
         raise ValueError("model_error_size: the scenario's plant must be "
                          "'nonlinear'")
     mag = np.asarray(magnitude, dtype=float).reshape(-1)
-    m, ts = sc['model'], sc['structure']['switch_time']
+    ts = sc['structure']['switch_time']
     info = designs.info
     xr, ur = (np.asarray(info[k], dtype=float) for k in ('x_ref', 'u_ref'))
     n = xr.size
     if mag.size != n or not np.all(np.isfinite(mag)) or np.any(mag < 0):
         raise ValueError(f"'magnitude' must be {n} nonnegative numbers")
-    pars = dict(switch_time=ts)
-    if designs.structure is None:
-        pars['Ss'] = 0.0
-    vehicle = create_hfv_iosystem(m['aero'], m['thrust'], sensors=False,
-                                  params=pars)
+    vehicle = _vehicle(sc, designs.structure)
     plain = designs.plain
     offsets, owner = [], []
     for k, S in enumerate(faulty_sets):
@@ -374,10 +393,9 @@ def model_error_size(sc: Scenario, designs, faulty_sets,
     def size(t, y, u):
         X = np.asarray(y, dtype=float)[:, None] + offsets
         U = np.repeat(np.asarray(u, dtype=float)[:, None], X.shape[1], 1)
-        f = vehicle.updfcn(t, X + xr[:, None], U + ur[:, None],
-                           vehicle.params)
-        w = np.abs(f - _ts_dynamics(plain, np.full(X.shape[1], float(t)),
-                                    X, U, ts))
+        T = np.full(X.shape[1], float(t))
+        w = np.abs(_vehicle_dynamics(vehicle, T, X, U, xr, ur, ts) -
+                   _ts_dynamics(plain, T, X, U, ts))
         out = np.zeros((M, n))
         np.maximum.at(out, owner, w.T)
         return out
