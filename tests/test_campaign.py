@@ -127,8 +127,11 @@ def test_modes_kinds_and_ranges_follow_the_spec():
         assert abs(u['dm']) <= 0.05 and u['dIyy'] == 0.0
 
 
-def test_a_case_command_line_reruns_its_scenario():
-    spec = dict(C.load_spec('nonlinear-faultfree'))
+@pytest.mark.parametrize('name', ['nonlinear-faultfree', 'nonlinear-pairs'])
+def test_a_case_command_line_reruns_its_scenario(name):
+    # nonlinear-pairs overrides the base's diagnosis keys: the command
+    # must state them, since it starts from the shipped scenario.
+    spec = dict(C.load_spec(name))
     spec['faults'] = dict(C.load_spec('paper-mixed')['faults'])
     for case in C.cases_of(spec, stop=4):
         words = shlex.split(case['command'])

@@ -529,6 +529,9 @@ def cases_of(spec: Spec | str, start: int = 0,
     """
     spec = load_spec(spec)
     base = _base_table(spec)
+    # The command line starts from the shipped scenario, so it states the
+    # spec's own overrides too (the case differs from the raw base).
+    raw, _ = scenario_table(spec['base'])
     stop = spec['cases'] if stop is None else stop
     out = []
     for k in range(start, stop):
@@ -540,7 +543,7 @@ def cases_of(spec: Spec | str, start: int = 0,
         except ScenarioError as exc:
             raise CampaignError(f"campaign: case {k}: {exc}") from None
         out.append(dict(index=k, scenario=sc, params=params,
-                        command=_command(spec, table, base, k)))
+                        command=_command(spec, table, raw, k)))
     return out
 
 
