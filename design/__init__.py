@@ -37,6 +37,9 @@ compensation
     The FTC conditions, eqs. (99), (102) and (104).
 thresholds
     Residual thresholds from fault-free bounds, and the fault signatures.
+innovation
+    The compensated residual of a fault estimator (its filtered
+    innovation) and its fault-free bound.
 analysis
     `diagnosability`: which sensor faults a bank can detect, isolate and
     estimate, before any synthesis, with unit-free numbers.
@@ -60,6 +63,7 @@ from .theorem3 import *      # noqa: F401,F403
 from .pi_baseline import *   # noqa: F401,F403
 from .compensation import *  # noqa: F401,F403
 from .thresholds import *    # noqa: F401,F403
+from .innovation import *    # noqa: F401,F403
 from .error_envelope import *  # noqa: F401,F403
 from .mfd import *           # noqa: F401,F403
 from .method import *        # noqa: F401,F403

@@ -155,9 +155,35 @@ def _limits(state_limit, fault_limit, n, p):
                            _limit(fault_limit, p, 'fault_limit', 'output')])
 
 
+def _consistency(consistency, hold, faulty_sets, p):
+    """Per stacked design, 1 / the thresholds of its compensated residual
+    (0 where unchecked), or None without the check."""
+    if consistency is None:
+        return None
+    if not isinstance(consistency, Mapping):
+        raise TypeError("'consistency' must map faulty sets to thresholds")
+    hold = float(hold)
+    if not (np.isfinite(hold) and hold > 0):
+        raise ValueError(f"'consistency_hold' must be positive, got {hold}")
+    Jinv = np.zeros((len(faulty_sets), p))
+    index = {tuple(fs): k for k, fs in enumerate(faulty_sets)}
+    for key, J in consistency.items():
+        k = index.get(tuple(key) if not isinstance(key, int) else (key,))
+        if k is None:
+            raise ValueError(f"'consistency' has the set {key!r}, which has "
+                             f"no design")
+        J = np.asarray(getattr(J, 'threshold', J), dtype=float).reshape(-1)
+        if J.size != p or np.any(np.isnan(J)) or np.any(J <= 0):
+            raise ValueError(f"'consistency'[{key!r}] must be {p} positive "
+                             f"thresholds (inf: unchecked)")
+        Jinv[k] = np.where(np.isfinite(J), 1.0 / J, 0.0)
+    return Jinv, hold
+
+
 def _build(model, designs, law, tau, theta, measurements, select, prefix,
            name, sensors, premise='estimate', standby=None,
-           state_limit=None, fault_limit=None):
+           state_limit=None, fault_limit=None, consistency=None,
+           consistency_hold=0.5):
     _check_model(model)
     limit = _limits(state_limit, fault_limit, model.nstates,
                     model.noutputs)
@@ -195,6 +221,10 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     sensors = list(sensors) if sensors is not None else [
         m[3:] if m.startswith('ym_') else m for m in meas]
     per = N + q + p + q          # xi, dhat, w (derivative filter), dhat'_f
+    check = _consistency(consistency, consistency_hold, faulty_sets, p)
+    if check is not None and select is None:
+        raise ValueError("'consistency' needs 'select' (the decided set)")
+    nclock = 0 if check is None else K
     # Design of each set code (-1: the decided set has no design).
     slot = np.full(1 << p, -1)
     for mask, k in slots.items():
@@ -267,9 +297,14 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     if structure is not None:
         BS[:, iN, -1] = U @ structure.a_s
 
+    def selected(code):
+        # The stacked design of a decided set's code (-1: none).
+        m_ = int(np.rint(code))
+        return int(slots_[m_ if 0 <= m_ < slot.size else slot.size])
+
     def upd(t, x, u, params):
         y = u[nu:nu + p]
-        X = x.reshape(K, ex)
+        X = x[:K * ex].reshape(K, ex)
         xhat = X[:, :n] + V[:, :n] @ y
         h = model.grades(np.broadcast_to(y, (K, p)) if measured
                          else xhat)                               # K,r
@@ -296,7 +331,15 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             extra = rho * dX[:, iq]
             dX[:, iq] += extra
             dX[:, iq2] += extra / tau
-        return dX.reshape(-1)
+        if check is None:
+            return dX.reshape(-1)
+        # The decided set's clock: time its compensated residual (the
+        # filtered innovation w) has been above its thresholds.
+        clocks = np.zeros(K)
+        k = selected(u[nu + p])
+        if k >= 0 and np.max(np.abs(X[k, ip]) * check[0][k]) > 1.0:
+            clocks[k] = 1.0
+        return np.concatenate([dX.reshape(-1), clocks])
 
     def law(X, y, code, fade=True):
         # The block's output law over a trailing time axis (states X,
@@ -305,7 +348,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
         # sampled form reads the affine part (fade False) and fades in
         # its kernel (the same `plausibility`).
         nt = X.shape[-1]
-        Xr = X.reshape(K, per, nt)
+        Xr = X[:K * per].reshape(K, per, nt)
         if select is None:
             ks = np.zeros(nt, dtype=int)
         else:
@@ -313,7 +356,9 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             m_ = np.rint(code).astype(int)
             ks = slots_[np.where((m_ >= 0) & (m_ < slot.size), m_,
                                  slot.size)]
-        res = np.zeros((n + p + q, nt))
+        res = np.zeros((n + p + q + (check is not None), nt))
+        if check is not None:
+            res[-1] = 1.0
         which = set(ks.tolist())
         for k in which - {-1}:
             cols = slice(None) if len(which) == 1 else ks == k
@@ -326,8 +371,15 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
                 # An implausible estimate withdraws the set's fault and
                 # disturbance estimates (what the controller compensates);
                 # the state estimate itself is left as it is.
-                res[n:, cols] *= _kernel.plausibility(
+                res[n:n + p + q, cols] *= _kernel.plausibility(
                     np.ascontiguousarray(res[:n + p, cols]), limit)
+            if check is not None:
+                # A set whose compensated residual has disagreed for
+                # `hold` seconds is withdrawn, fully after twice that:
+                # continuous, and latched (the clock only grows).
+                res[-1, cols] = np.clip(
+                    2.0 - X[K * per + k, cols] / check[1], 0.0, 1.0)
+                res[n:n + p + q, cols] *= res[-1, cols]
         return res
 
     def out(t, x, u, params, fade=True):
@@ -350,15 +402,17 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             xau0 = np.concatenate([x0, np.zeros(N - n)])
             blocks.append(np.concatenate([xau0 - V[k] @ y0, np.zeros(q),
                                           np.zeros(p), np.zeros(q)]))
-        return np.concatenate(blocks)
+        return np.concatenate(blocks + [np.zeros(nclock)])
 
     dnames = ['dhat'] if q == 1 else [f"dhat[{j}]" for j in range(q)]
     outputs = [f"{prefix}_xhat_{s_}" for s_ in model.state_labels] + \
         [f"{prefix}_xfw_{s_}" for s_ in sensors] + \
-        [f"{prefix}_{d}" for d in dnames]
+        [f"{prefix}_{d}" for d in dnames] + \
+        ([f"{prefix}_trust"] if check is not None else [])
     states = [f"{prefix}{k}_{part}[{j}]" for k in range(K)
               for part, size in (('xi', N), ('dhat', q), ('w', p),
-                                 ('ddf', q)) for j in range(size)]
+                                 ('ddf', q)) for j in range(size)] + \
+        [f"{prefix}_inconsistent[{k}]" for k in range(nclock)]
     gate = [standby] if standby is not None else []
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas +
                    sel_inputs + gate, states=states, outputs=outputs, name=name,
@@ -371,6 +425,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
         sampled=dict(premise=premise, faulty_sets=faulty_sets,
                      layout=(K, per), V=V, theta=theta, select=select,
                      standby=standby, limit=limit,
+                     consistency=None if check is None else check[0],
                      affine_output=lambda t, x, u, params: out(
                          t, x, u, params, fade=False)))
 
@@ -379,7 +434,8 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
                                        measurements=None, select=None,
                                        sensors=None, premise='estimate',
                                        standby=None, state_limit=None,
-                                       fault_limit=None, prefix='est',
+                                       fault_limit=None, consistency=None,
+                                       consistency_hold=0.5, prefix='est',
                                        name='estimator'):
     """Adaptive augmented observer block (Theorem 3, eqs. 61, 69, 90).
 
@@ -430,6 +486,23 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
         The same check on the fault estimates, per output (inf: no
         limit), for a user who knows how large a sensor's fault can be.
         Default: no limit.
+    consistency : mapping, optional
+        Faulty set -> thresholds of that design's compensated residual,
+        its filtered innovation ``w`` per sensor (a
+        `design.innovation_bound` result or p numbers, inf: unchecked).
+        The right set's compensated residual stays under its fault-free
+        bound whatever its faults do; a fault outside the set, or an
+        estimator that has lost the plant, takes it out.  While the
+        decided set's residual is above a threshold, its clock
+        ``<prefix>_inconsistent[k]`` runs; from `consistency_hold` seconds
+        on, the set's fault and disturbance estimates fade, and are gone
+        at twice that.  The clock never runs back, so a withdrawn set
+        stays withdrawn (a refined decision's set has its own clock).
+        The output ``<prefix>_trust`` is the factor (1: compensated, 0:
+        withdrawn).  Needs `select`; the sampled execution does not run it.  Default:
+        no check (the paper).
+    consistency_hold : float, optional
+        Seconds of disagreement before the withdrawal starts.
     prefix, name : str, optional
 
     Returns
@@ -441,7 +514,8 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
         N entries: the largest design's augmented size, zero-padded),
         ``<prefix><k>_dhat[j]`` (q), ``<prefix><k>_w[j]`` (the derivative
         filter of e_y, p) and ``<prefix><k>_ddf[j]`` (the filtered ddhat,
-        q).  Attribute ``designs``.  It declares (``block.ftc``,
+        q), then with `consistency` one clock per design.  Attribute
+        ``designs``.  It declares (``block.ftc``,
         `ftc.protocol`) its model, the sensors, that its outputs read the
         measurements and the decided set only, its outputs over a time
         axis and its initial state (``xhat_au(0) = [x0; 0]``, from the
@@ -459,7 +533,8 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
     """
     return _build(model, designs, 'pd', float(tau), float(theta),
                   measurements, select, prefix, name, sensors, premise,
-                  standby, state_limit, fault_limit)
+                  standby, state_limit, fault_limit, consistency,
+                  consistency_hold)
 
 
 def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,

@@ -1004,6 +1004,11 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
         blk = blocks[role]
         model, sd = block_info(blk).model, block_info(blk).sampled
         standby, select = sd['standby'], sd['select']
+        if sd.get('consistency') is not None:
+            raise NotImplementedError(
+                f"sampled stack: block {blk.name!r} checks its compensated "
+                f"residual ('consistency'), which runs in the continuous "
+                f"execution only")
         if sd['theta']:
             raise NotImplementedError(
                 f"sampled stack: block {blk.name!r} uses the fast adaptive "

@@ -147,12 +147,14 @@ def design_key(sc: Scenario) -> str:
     True
     """
     diag = sc['diagnosis']
+    # The thresholds from bounds, and the compensated residuals', count
+    # the plant's model error (and it needs the commands of the nominal
+    # run).
+    erred = diag['thresholds'] == 'bounds' or diag['consistency']
     return json.dumps(dict(
         model=sc['model'], structure=sc['structure'],
-        # The thresholds from bounds count the plant's model error (and
-        # it needs the commands of the nominal run).
-        plant=sc['plant'] if diag['thresholds'] == 'bounds' else None,
-        command=sc['command'] if diag['thresholds'] == 'bounds' else None,
+        plant=sc['plant'] if erred else None,
+        command=sc['command'] if erred else None,
         D=sc['disturbance']['D'], d_bound=abs(sc['disturbance']['amplitude']),
         noise=[sc['noise'][k] for k in ('gain', 'std', 'sample')],
         envelope=[sc['desired'], sc['initial']],
@@ -167,7 +169,7 @@ _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
                      'pi_objective', 'pi_attenuation', 'evaluation', 'tau',
                      'estimator_decay_floor',
                      'uncertainty_box', 'isolation_box', 'isolation_faults',
-                     'adaptive_thresholds')
+                     'adaptive_thresholds', 'consistency')
 
 
 def design_case(
@@ -282,6 +284,7 @@ def design_case(
     out = SimpleNamespace(model=model, plain=plain, info=info, method=md,
                           structure=structure, key=design_key(sc))
     out.thresholds = _thresholds(sc, out, D, acts)
+    out.thresholds['consistency'] = _consistency(sc, out, acts)
     out.design_s = time.perf_counter() - start
     return out
 
@@ -379,6 +382,35 @@ def _thresholds(sc, designs, D, acts):
                             constant=bank[k].threshold.tolist())))
                     for k, b in nominal_bank.items()},
                     adaptive=adaptive is not None))
+
+
+def _consistency(sc, designs, acts):
+    """Thresholds of each estimator's compensated residual, from its
+    fault-free bound (`design.innovation_bound`, departure D41), or None
+    when ``diagnosis.consistency`` is off."""
+    diag = sc['diagnosis']
+    if not diag['consistency']:
+        return None
+    dist = sc['disturbance']
+    options = dict(
+        d_rate=abs(dist['amplitude'] * dist['omega']),
+        noise_std=np.abs(np.array(sc['noise']['gain'])) * sc['noise']['std'],
+        noise_sample=sc['noise']['sample'], active=acts,
+        false_alarm=diag['false_alarm'], margin=diag['margin'])
+    if sc['plant'] == 'nonlinear' or diag['uncertainty_box']:
+        # The plain model's error along the nominal run at the corners of
+        # the detector's box: the estimators carry the model's nonlinear
+        # terms, so this counts them as error too (conservative there).
+        dt, (W,) = model_error_signals(sc, designs,
+                                       [diag['uncertainty_box']])
+        options['model_error_signals'] = (dt, W)
+    # A channel that the set's estimates explain exactly has a bound of
+    # zero: a floor of 1e-3 of each signal's envelope keeps rounding from
+    # withdrawing a right set (a relative tolerance, unit-free).
+    floor = 1e-3 * state_envelope(sc)
+    return {key: np.maximum(design.innovation_bound(
+        est, designs.model, **options).threshold, floor)
+        for key, est in designs.method.estimators.items() if est is not None}
 
 
 def build_case(sc: Scenario, solver: str = 'clarabel',
@@ -486,7 +518,9 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
                 if diag['latency'] else None, adaptive=adaptive),
             estimator=create_augmented_observer_iosystem(
                 model, md.estimators, select='iso_set', sensors=sensors,
-                premise='measurement', standby=gate, **limits),
+                premise='measurement', standby=gate,
+                consistency=designs.thresholds['consistency'],
+                consistency_hold=diag['hold'], **limits),
             pi_observer=create_pi_observer_iosystem(
                 model, md.pi_observers, select='iso_set', sensors=sensors,
                 premise='measurement', standby=gate, **limits),
@@ -694,6 +728,10 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
     if execution not in ('continuous', 'discrete'):
         raise ValueError(f"'execution' must be 'continuous' or 'discrete', "
                          f"got {execution!r}")
+    if execution == 'discrete' and sc['diagnosis']['consistency']:
+        raise ValueError("'execution' = 'discrete' does not run "
+                         "'diagnosis.consistency' (the continuous "
+                         "execution does)")
     if execution == 'discrete' and sc['diagnosis']['adaptive_thresholds']:
         raise ValueError("'execution' = 'discrete' does not run "
                          "diagnosis.adaptive_thresholds (the continuous "

@@ -369,7 +369,7 @@ def parse_scenario(data: Mapping[str, Any],
                                'attenuation', 'pi_objective',
                                'pi_attenuation', 'uncertainty_box',
                                'isolation_box', 'isolation_faults',
-                               'adaptive_thresholds'))
+                               'adaptive_thresholds', 'consistency'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
                            'diagnosis.evaluation', ('raw', 'lowpass', 'rms')),
@@ -449,6 +449,10 @@ def parse_scenario(data: Mapping[str, Any],
     out['diagnosis']['adaptive_thresholds'] = _flag(
         diag.get('adaptive_thresholds', False),
         'diagnosis.adaptive_thresholds')
+    # Withdraw a decided set's compensation once its compensated residual
+    # has left its fault-free bound for `hold` seconds (D41).
+    out['diagnosis']['consistency'] = _flag(
+        diag.get('consistency', False), 'diagnosis.consistency')
     if out['diagnosis']['isolation_faults'] is not None and \
             min(out['diagnosis']['isolation_faults']) < 0:
         raise ScenarioError("scenario: 'diagnosis.isolation_faults' must be "

@@ -1,0 +1,157 @@
+"""The compensated residual of a fault estimator (`design.innovation`) and
+the estimator block's withdrawal of a set it disagrees with
+(`ftc.create_augmented_observer_iosystem`'s ``consistency``)."""
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.linalg as la
+
+import design
+import ftc
+from design.innovation import _modal_l1, _modal_std
+
+
+@pytest.fixture(scope='module')
+def example():
+    return ftc.examples.four_sensor_example()
+
+
+def test_the_modal_norms_agree_with_the_uniform_grid_and_lyapunov(example):
+    # Independent of the modal code: the uniform-grid L1 norm of
+    # design.peak_gain and scipy's Lyapunov solver, on every set's error
+    # system of the 4-sensor example.
+    for key, est in example.designs.estimators.items():
+        if est is None:
+            continue
+        A, B, C, coupling = design.innovation_error_system(
+            est, example.model, rule=1)
+        assert coupling < 1e-9
+        for part in ('rate', 'model_error'):
+            for k in range(B[part].shape[1]):
+                np.testing.assert_allclose(
+                    _modal_l1(A, B[part][:, k:k + 1], C),
+                    design.peak_gain(A, B[part][:, k:k + 1], C),
+                    rtol=2e-3, atol=1e-9)
+        Bn = B['noise']
+        X = la.solve_continuous_lyapunov(A, -(Bn @ Bn.T))
+        np.testing.assert_allclose(_modal_std(A, Bn, C),
+                                   np.sqrt(np.diag(C @ X @ C.T)),
+                                   rtol=1e-6, atol=1e-12)
+
+
+def test_an_unseen_mode_at_the_origin_does_not_count():
+    # A mode at 0 that the output does not see: the uniform grid cannot
+    # integrate it, the modal norm leaves it out.
+    A = np.diag([0.0, -2.0])
+    B = np.array([[1.0], [1.0]])
+    C = np.array([[0.0, 1.0]])
+    assert abs(_modal_l1(A, B, C)[0] - 0.5) < 1e-3
+    with pytest.raises(ValueError, match="mode at 0"):
+        _modal_l1(A, B, np.array([[1.0, 1.0]]), label='here')
+
+
+def _loop(example, code, faults):
+    """The example's plant under nominal control, its estimator told that
+    the set `code` is decided, noise-free, the example's disturbance."""
+    md = example.designs
+    bounds = {k: design.innovation_bound(e, example.model, d_rate=0.1,
+                                         active=[0.0], margin=1.25)
+              for k, e in md.estimators.items() if e is not None}
+    est = ftc.create_augmented_observer_iosystem(
+        example.model, md.estimators, select='iso_set',
+        consistency=bounds, consistency_hold=0.5)
+    sens = ftc.create_sensor_iosystem(example.states, faults)
+    ctrl = ftc.create_fuzzy_controller_iosystem(example.model, md.nominal)
+    const = ct.nlsys(None, lambda t, x, u, p: [float(code)], inputs=0,
+                     outputs='iso_set', name='decided')
+    loop = ftc.create_ftc_loop(example.plant, sens, ctrl,
+                               disturbance=example.disturbance_block,
+                               reference=example.reference, estimator=est,
+                               extra=[const])
+    T = np.linspace(0.0, 30.0, 601)
+    X0 = ftc.initial_state(loop, np.zeros(4), example.yd)
+    resp = ftc.simulate(loop, T, X0, U=np.zeros((loop.ninputs, T.size)))
+    k = est.faulty_sets.index(ftc.mask_set(code))
+    rows = [loop.state_labels.index(f"estimator_est{k}_w[{j}]")
+            for j in range(4)]
+    ratio = np.max(np.abs(resp.states[rows]) / bounds[
+        ftc.mask_set(code)].threshold[:, None], axis=0)
+    return resp, ratio, loop
+
+
+@pytest.mark.parametrize('kind', ['bias', 'ramp', 'sinusoid'])
+def test_the_right_sets_compensated_residual_stays_under_its_bound(
+        example, kind):
+    # Faults of the set itself, of any shape, do not enter its
+    # compensated residual: the set is never withdrawn.
+    shape = dict(omega=1.0) if kind == 'sinusoid' else {}
+    faults = {'x1': ftc.SensorFault(kind, 5.0, 0.5, **shape),
+              'x3': ftc.SensorFault('bias', 8.0, -0.3)}
+    resp, ratio, _ = _loop(example, ftc.set_mask((0, 2)), faults)
+    assert ratio.max() < 1.0
+    assert np.all(resp.outputs[resp.output_labels.index('est_trust')] == 1)
+
+
+def test_a_fault_outside_the_set_withdraws_its_compensation(example):
+    faults = {'x1': ftc.SensorFault('bias', 5.0, 0.5),
+              'x3': ftc.SensorFault('bias', 12.0, -0.3)}
+    resp, ratio, _ = _loop(example, ftc.set_mask((0,)), faults)
+    t = resp.time
+    trust = resp.outputs[resp.output_labels.index('est_trust')]
+    xfw = resp.outputs[resp.output_labels.index('est_xfw_x1')]
+    # Consistent with x1 alone until x3's fault; then, after the hold,
+    # withdrawn for good (the x1 estimate itself keeps running).
+    assert ratio[t < 12.0].max() < 1.0
+    first = t[np.argmax(ratio > 1.0)]
+    assert 12.0 <= first < 14.0
+    gone = t[np.argmax(trust == 0.0)]
+    assert first + 0.9 <= gone <= first + 1.1 + 0.05
+    assert np.all(trust[t >= gone] == 0.0) and np.all(xfw[t >= gone] == 0.0)
+    assert np.all(trust[t < first + 0.5] == 1.0)
+
+
+def test_consistency_is_refused_where_it_cannot_run(example):
+    md = example.designs
+    key = next(k for k, e in md.estimators.items() if e is not None)
+    good = {key: np.ones(4)}
+    make = ftc.create_augmented_observer_iosystem
+    with pytest.raises(ValueError, match="needs 'select'"):
+        make(example.model, md.estimators, consistency=good)
+    for bad, match in (({(3, 1, 2): np.ones(4)}, "has no design"),
+                       ({key: np.ones(3)}, "must be 4 positive"),
+                       ({key: [1.0, 0.0, 1.0, 1.0]}, "must be 4 positive")):
+        with pytest.raises(ValueError, match=match):
+            make(example.model, md.estimators, select='iso_set',
+                 consistency=bad)
+    with pytest.raises(TypeError, match="must map faulty sets"):
+        make(example.model, md.estimators, select='iso_set',
+             consistency=[1.0])
+    with pytest.raises(ValueError, match="'consistency_hold' must be"):
+        make(example.model, md.estimators, select='iso_set',
+             consistency=good, consistency_hold=0.0)
+    est = make(example.model, md.estimators, select='iso_set',
+               consistency=good)
+    loop = ftc.create_ftc_loop(
+        example.plant, example.sensors, example.controller,
+        disturbance=example.disturbance_block, reference=example.reference,
+        detector=example.detector, isolation=example.isolation,
+        estimator=est, pi_observer=example.pi_observer)
+    with pytest.raises(NotImplementedError, match="compensated residual"):
+        ftc.sample_stack(loop, 0.01)
+
+
+def test_innovation_bound_names_bad_input(example):
+    est = next(e for e in example.designs.estimators.values()
+               if e is not None)
+    model = example.model
+    for kw, match in ((dict(noise_std=[1.0]), "'noise_std' must be 4"),
+                      (dict(model_error=[-1.0] * 4), "'model_error' must"),
+                      (dict(d_rate=-1.0), "'d_rate' must be >= 0"),
+                      (dict(tau=0.0), "'tau' must be positive"),
+                      (dict(margin=0.5), "'margin' must be >= 1"),
+                      (dict(false_alarm=0.7), "'false_alarm' must be in")):
+        with pytest.raises(ValueError, match=match):
+            design.innovation_bound(est, model, **kw)
+    with pytest.raises(TypeError, match="augmented_observer"):
+        design.innovation_bound(example.designs.detection, model)
