@@ -557,3 +557,32 @@ def test_uncertain_fault_free_run_raises_no_alarm():
     reval = case.responses['ftc'].outputs[
         list(case.responses['ftc'].output_labels).index('det_reval')]
     assert reval.max() < 0.9 * sc['diagnosis']['epsilon']
+
+
+def test_a_set_the_compensated_residuals_disagree_with_is_withdrawn():
+    # Departure D41 on `paper`: {V} is decided at 21 s and stays the
+    # decided set after h's fault at 25 s, until {V, h} at 28 s.  Its
+    # compensated residual leaves its bound after h's onset, and its
+    # compensation is withdrawn before {V, h} is decided; that set agrees
+    # with the measurements and keeps its compensation.
+    sc = hfv.parse_scenario(dict(hfv.scenario_table('paper')[0],
+                                 final_time=32.0), 'paper')
+    sc['diagnosis']['consistency'] = True
+    results, case = hfv.run_case(sc, faultfree=False)
+    assert [e['sensors'] for e in results['isolation']['timeline']] == \
+        [['V'], ['V', 'h']]
+    gone = results['estimation']['withdrawn']
+    decided = results['isolation']['decision_time']
+    assert [e['sensors'] for e in gone] == [['V']]
+    assert 25.0 < gone[0]['time'] < decided
+    trust = ftc.signal(case.responses['ftc'], 'est_trust')
+    t = case.responses['ftc'].time
+    assert np.all(trust[t >= decided] == 1.0)
+    assert np.all(trust[t < 25.0] == 1.0)
+    with pytest.raises(ValueError, match="does not run 'diagnosis."
+                       "consistency'"):
+        hfv.run_case(sc, execution='discrete')
+    assert hfv.design_key(sc) != hfv.design_key(hfv.load_scenario('paper'))
+    with pytest.raises(hfv.ScenarioError, match="diagnosis.consistency"):
+        hfv.parse_scenario(dict(hfv.scenario_table('paper')[0], diagnosis=dict(
+            consistency='yes')), 'paper')

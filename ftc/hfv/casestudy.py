@@ -537,6 +537,19 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
         faults=faults, scenario=sc)
 
 
+def _withdrawn(resp, sensors):
+    """``[{time, sensors}]``: each time the estimator's trust reached 0,
+    with the set then decided (D41)."""
+    trust = signal(resp, 'est_trust')
+    code = np.rint(signal(resp, 'iso_set')).astype(int)
+    out = []
+    gone = (trust <= 0.0) & np.append(True, trust[:-1] > 0.0)
+    for k in np.flatnonzero(gone):
+        out.append(dict(time=float(resp.time[k]), sensors=[
+            s for j, s in enumerate(sensors) if code[k] >> j & 1]))
+    return out
+
+
 def _rms(d, time, after):
     """RMS of the disturbance d(t) over the samples at t >= `after`."""
     t = np.asarray(time)
@@ -874,7 +887,11 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
             # What both RMSEs compare with: the disturbance's own RMS over
             # the same window (an estimate of zero has this error).
             disturbance_rms=_rms(case.disturbance, resp.time, settle),
-            pi_error_gain=pi_gain),
+            pi_error_gain=pi_gain,
+            # The decided sets whose compensation was withdrawn, and when
+            # (their compensated residual disagreed; D41; None: no check).
+            withdrawn=_withdrawn(resp, case.sensors)
+            if sc['diagnosis']['consistency'] else None),
         tracking=tracking,
         timing=dict(design_s=t_design, simulation_s=t_sim,
                     accuracy_s=t_bound),
