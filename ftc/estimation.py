@@ -297,10 +297,11 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     if structure is not None:
         BS[:, iN, -1] = U @ structure.a_s
 
-    def selected(code):
-        # The stacked design of a decided set's code (-1: none).
-        m_ = int(np.rint(code))
-        return int(slots_[m_ if 0 <= m_ < slot.size else slot.size])
+    def designs_of(code):
+        # The stacked design of each decided set's code (-1: none); a code
+        # outside the table reads the slot past its end, -1.
+        m_ = np.rint(code).astype(int)
+        return slots_[np.where((m_ >= 0) & (m_ < slot.size), m_, slot.size)]
 
     def upd(t, x, u, params):
         y = u[nu:nu + p]
@@ -336,7 +337,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
         # The decided set's clock: time its compensated residual (the
         # filtered innovation w) has been above its thresholds.
         clocks = np.zeros(K)
-        k = selected(u[nu + p])
+        k = int(designs_of(u[nu + p]))
         if k >= 0 and np.max(np.abs(X[k, ip]) * check[0][k]) > 1.0:
             clocks[k] = 1.0
         return np.concatenate([dX.reshape(-1), clocks])
@@ -352,10 +353,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
         if select is None:
             ks = np.zeros(nt, dtype=int)
         else:
-            # A code outside the table reads the slot past its end: -1.
-            m_ = np.rint(code).astype(int)
-            ks = slots_[np.where((m_ >= 0) & (m_ < slot.size), m_,
-                                 slot.size)]
+            ks = designs_of(code)
         res = np.zeros((n + p + q + (check is not None), nt))
         if check is not None:
             res[-1] = 1.0
@@ -499,8 +497,9 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
         at twice that.  The clock never runs back, so a withdrawn set
         stays withdrawn (a refined decision's set has its own clock).
         The output ``<prefix>_trust`` is the factor (1: compensated, 0:
-        withdrawn).  Needs `select`; the sampled execution does not run it.  Default:
-        no check (the paper).
+        withdrawn).  Needs `select`; the sampled execution does not run
+        it.  The thresholds must be for this block's `tau` (the filter's
+        time constant).  Default: no check (the paper).
     consistency_hold : float, optional
         Seconds of disagreement before the withdrawal starts.
     prefix, name : str, optional

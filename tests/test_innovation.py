@@ -89,7 +89,9 @@ def test_the_right_sets_compensated_residual_stays_under_its_bound(
     faults = {'x1': ftc.SensorFault(kind, 5.0, 0.5, **shape),
               'x3': ftc.SensorFault('bias', 8.0, -0.3)}
     resp, ratio, _ = _loop(example, ftc.set_mask((0, 2)), faults)
-    assert ratio.max() < 1.0
+    # Under the threshold, and not by a wide margin: the bound is tight
+    # (0.74 of the threshold, 0.93 of the bound, whatever the shape).
+    assert 0.6 < ratio.max() < 1.0
     assert np.all(resp.outputs[resp.output_labels.index('est_trust')] == 1)
 
 
