@@ -39,7 +39,8 @@ from scipy import stats
 from ._options import number
 from .models import Model, vertices
 from .result import DesignResult
-from .thresholds import ResidualBound, _driven_peak, peak_gain
+from .thresholds import (ResidualBound, _check_drivers, _driven_peak,
+                         _signals, peak_gain)
 
 __all__ = ['innovation_error_system', 'innovation_bound']
 
@@ -316,31 +317,12 @@ def innovation_bound(estimator: DesignResult, model: Model,
         np.asarray(noise_std, dtype=float).reshape(-1)
     w = np.zeros(n) if model_error is None else \
         np.asarray(model_error, dtype=float).reshape(-1)
-    for label, arr, size in (('noise_std', sd, p), ('model_error', w, n)):
-        if arr.size != size or not np.all(np.isfinite(arr)) or \
-                np.any(arr < 0):
-            raise ValueError(f"'{label}' must be {size} nonnegative numbers")
-    for label, val, low in (('d_rate', d_rate, 0.0),
-                            ('noise_sample', noise_sample, None),
-                            ('tau', tau, None), ('margin', margin, 1.0)):
-        val = number(val, label)
-        if (low is None and not val > 0) or (low is not None and
-                                              not val >= low):
-            need = 'positive' if low is None else f">= {low:g}"
-            raise ValueError(f"'{label}' must be {need}, got {val}")
-    if not 0 < false_alarm < 0.5:
-        raise ValueError(f"'false_alarm' must be in (0, 0.5), got "
-                         f"{false_alarm}")
+    _check_drivers([('noise_std', sd, p), ('model_error', w, n)],
+                   [('d_rate', d_rate, 0.0), ('noise_sample', noise_sample,
+                                              None),
+                    ('tau', tau, None), ('margin', margin, 1.0)], false_alarm)
     if model_error_signals is not None:
-        w_dt, Ws = model_error_signals
-        w_dt = number(w_dt, 'model_error_signals')
-        Ws = np.asarray(Ws, dtype=float)
-        if Ws.ndim != 3 or Ws.shape[1] != n or not np.all(np.isfinite(Ws)):
-            raise ValueError(f"'model_error_signals' must be (dt, W) with W "
-                             f"finite, of shape (K, {n}, N)")
-        if not w_dt > 0:
-            raise ValueError(f"'model_error_signals' sample time must be "
-                             f"positive, got {w_dt}")
+        w_dt, Ws = _signals(model_error_signals, n)
     factor = float(stats.norm.ppf(1 - false_alarm / 2))
     dist, noise, werr = (np.zeros(p) for _ in range(3))
     for s in acts:

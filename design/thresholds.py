@@ -351,22 +351,11 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
         np.asarray(model_error, dtype=float).reshape(-1)
     xb = np.zeros(n) if state_bound is None else \
         np.asarray(state_bound, dtype=float).reshape(-1)
-    for label, arr, size in (('noise_std', sd, p), ('model_error', w, n),
-                             ('state_bound', xb, n)):
-        if arr.size != size or not np.all(np.isfinite(arr)) or \
-                np.any(arr < 0):
-            raise ValueError(f"'{label}' must be {size} nonnegative numbers")
-    for label, val, low in (('d_bound', d_bound, 0.0),
-                            ('noise_sample', noise_sample, None),
-                            ('tau', tau, None), ('margin', margin, 1.0)):
-        val = float(val)
-        if not np.isfinite(val) or (low is None and val <= 0) or \
-                (low is not None and val < low):
-            need = 'positive' if low is None else f">= {low:g}"
-            raise ValueError(f"'{label}' must be {need}, got {val}")
-    if not 0 < false_alarm < 0.5:
-        raise ValueError(f"'false_alarm' must be in (0, 0.5), got "
-                         f"{false_alarm}")
+    _check_drivers([('noise_std', sd, p), ('model_error', w, n),
+                    ('state_bound', xb, n)],
+                   [('d_bound', d_bound, 0.0), ('noise_sample', noise_sample,
+                                                None),
+                    ('tau', tau, None), ('margin', margin, 1.0)], false_alarm)
     if evaluation == 'rms':
         nu_held = max(2.0 * tau / noise_sample, 1.0)
 
@@ -383,15 +372,7 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
         raise ValueError(f"'evaluation' must be 'rms', 'lowpass' or 'raw', "
                          f"got {evaluation!r}")
     if model_error_signals is not None:
-        w_dt, Ws = model_error_signals
-        w_dt = float(w_dt)
-        Ws = np.asarray(Ws, dtype=float)
-        if Ws.ndim != 3 or Ws.shape[1] != n or not np.all(np.isfinite(Ws)):
-            raise ValueError(f"'model_error_signals' must be (dt, W) with W "
-                             f"finite, of shape (K, {n}, N)")
-        if not (np.isfinite(w_dt) and w_dt > 0):
-            raise ValueError(f"'model_error_signals' sample time must be "
-                             f"positive, got {w_dt}")
+        w_dt, Ws = _signals(model_error_signals, n)
     dist, noise, werr, qnoise = (np.zeros(len(rows)) for _ in range(4))
     # An unknown-input observer (xhat = z + H_u y, dz = T f + H e) has
     # error dynamics T A_i + H_i C, no d, and reads the noise through H_u.
@@ -493,6 +474,40 @@ def rms_dof(A, X, C, tau):
         var = float(c @ Y @ c)
         nu[j] = tau * r0 ** 2 / var if var > 0 else np.inf
     return nu
+
+
+def _check_drivers(vectors, scalars, false_alarm):
+    """The bounds' driver sizes, or a ValueError naming the first bad one:
+    `vectors` as ``(label, array, size)``, nonnegative and finite;
+    `scalars` as ``(label, value, low)``, finite and positive (low None)
+    or at least low."""
+    for label, arr, size in vectors:
+        if arr.size != size or not np.all(np.isfinite(arr)) or \
+                np.any(arr < 0):
+            raise ValueError(f"'{label}' must be {size} nonnegative numbers")
+    for label, val, low in scalars:
+        val = float(val)
+        if not np.isfinite(val) or (low is None and val <= 0) or \
+                (low is not None and val < low):
+            need = 'positive' if low is None else f">= {low:g}"
+            raise ValueError(f"'{label}' must be {need}, got {val}")
+    if not 0 < false_alarm < 0.5:
+        raise ValueError(f"'false_alarm' must be in (0, 0.5), got "
+                         f"{false_alarm}")
+
+
+def _signals(model_error_signals, n):
+    """``(dt, W)`` checked: W finite of shape (K, n, N), dt positive."""
+    w_dt, Ws = model_error_signals
+    w_dt = float(w_dt)
+    Ws = np.asarray(Ws, dtype=float)
+    if Ws.ndim != 3 or Ws.shape[1] != n or not np.all(np.isfinite(Ws)):
+        raise ValueError(f"'model_error_signals' must be (dt, W) with W "
+                         f"finite, of shape (K, {n}, N)")
+    if not (np.isfinite(w_dt) and w_dt > 0):
+        raise ValueError(f"'model_error_signals' sample time must be "
+                         f"positive, got {w_dt}")
+    return w_dt, Ws
 
 
 def _driven_peak(A, B, C, W, dt, evaluation, tau):
