@@ -42,7 +42,8 @@ from .result import DesignResult
 from .thresholds import (ResidualBound, _check_drivers, _driven_peak,
                          _signals, peak_gain)
 
-__all__ = ['innovation_error_system', 'innovation_bound']
+__all__ = ['innovation_error_system', 'estimator_modes',
+           'innovation_bound']
 
 
 def _law(gains):
@@ -102,7 +103,7 @@ def innovation_error_system(estimator: DesignResult, model: Model,
         raise TypeError("'estimator' must be an augmented_observer or "
                         "pi_observer design")
     g = estimator.gains
-    law = _law(g)
+    _law(g)
     tau = number(tau, 'tau')
     if not tau > 0:
         raise ValueError(f"'tau' must be positive, got {tau}")
@@ -110,8 +111,14 @@ def innovation_error_system(estimator: DesignResult, model: Model,
     if not 0 <= rule < v.nrules or len(g['M']) != v.nrules:
         raise ValueError(f"'rule' must be in 0..{v.nrules - 1} and the "
                          f"estimator designed for {v.nrules} rules")
+    return _error_system(g, v, rule, float(active), tau)
+
+
+def _error_system(g, v, rule, s, tau):
+    """`innovation_error_system` for checked arguments: gains `g`, the
+    model's vertices `v` at activation `s`."""
+    law = _law(g)
     n, p = v.nstates, v.noutputs
-    s = float(active)
     M = np.asarray(g['M'][rule]) + s * np.asarray(g['M_s'])
     Nn = np.asarray(g['N'][rule]) + s * np.asarray(g['N_s'])
     U, V, Cau, D = (np.asarray(g[k], float) for k in ('U', 'V', 'C_au',
@@ -159,6 +166,70 @@ def innovation_error_system(estimator: DesignResult, model: Model,
     C[:, iw] = I_p
     return A, dict(rate=Br, model_error=Bw, noise=Bn), C, coupling
 
+
+
+def estimator_modes(estimator: DesignResult, model: Model,
+                    tau: float = 0.05) -> dict[str, np.ndarray]:
+    """Frozen modes of an estimator block as it runs, per rule and
+    activation, for its gains and (PD law) for its standby gains.
+
+    The block low-passes the innovation for the PD law's derivative (time
+    constant `tau`), and that filter closes a loop through the
+    disturbance estimate that the design's own error dynamics do not
+    have: with a large ``Gamma_2 C_au U D`` it has a mode far faster than
+    any of the design's (the continuous execution's integrator then takes
+    steps to match it).  These are the eigenvalues of
+    `innovation_error_system`'s ``A``.
+
+    Parameters
+    ----------
+    estimator : DesignResult
+        A `design.augmented_observer` or `design.pi_observer` result.
+    model : IT2TSSystem or sequence of local models
+        The model it was designed for.
+    tau : float, optional
+        Time constant of the block's innovation filter (s).
+
+    Returns
+    -------
+    dict
+        ``'<rule>@<activation>'`` (and ``'standby: <rule>@<activation>'``
+        for standby gains) -> eigenvalues.
+
+    Examples
+    --------
+    >>> model = fuzzyt2.examples.paper_two_rule_system()
+    >>> F = np.zeros((5, 2)); F[0, 0] = F[2, 1] = 1
+    >>> est = design.augmented_observer(model, [0, 0, 0, 0, np.pi / 60],
+    ...                                 F=F, decay=0.02, lipschitz=0.01)
+    >>> modes = design.estimator_modes(est, model)
+    >>> sorted(modes), bool(max(abs(m).max() for m in modes.values()) < 25)
+    (['R1@0', 'R2@0'], True)
+    """
+    if not isinstance(estimator, DesignResult):
+        raise TypeError("'estimator' must be an augmented_observer or "
+                        "pi_observer design")
+    g = estimator.gains
+    _law(g)
+    tau = number(tau, 'tau')
+    if not tau > 0:
+        raise ValueError(f"'tau' must be positive, got {tau}")
+    acts = [float(a) for a in estimator.info.get('activations', [0.0])]
+    sets = [('', g)]
+    if 'standby' in g and 'Gamma2' in g:
+        sets.append(('standby: ', dict(g, **g['standby'])))
+    out = {}
+    for tag, gains in sets:
+        for s in acts:
+            v = vertices(model, s)
+            if len(gains['M']) != v.nrules:
+                raise ValueError(f"'estimator' was designed for "
+                                 f"{len(gains['M'])} rules, 'model' has "
+                                 f"{v.nrules}")
+            for i, name in enumerate(v.names):
+                A = _error_system(gains, v, i, s, tau)[0]
+                out[f"{tag}{name}@{s:g}"] = np.linalg.eigvals(A)
+    return out
 
 def _modes(A, B, C, rel_tol, label):
     """The modes of A that C sees and B drives: eigenvalues, output and

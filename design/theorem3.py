@@ -54,6 +54,7 @@ from numpy.typing import ArrayLike
 from .algebra import NUMPY_ALGEBRA
 from ._options import number
 from .descriptor import _setup, _reduction, _tagged, _zero_fault_rows
+from .innovation import estimator_modes
 from .lmi import LMIProblem, lipschitz_block, observer_lmi
 from .models import Model
 from .observer import check_decay
@@ -74,6 +75,8 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
                        state_scale: ArrayLike | None = None,
                        standby: bool = False, form: str = 'auto',
                        max_rate: float | None = None,
+                       max_modulus: float | None = None,
+                       filter_tau: float = 0.05,
                        solver: str = 'clarabel',
                        **options: Any) -> DesignResult:
     """Gains of the adaptive augmented observer (Theorem 3, eq. 70).
@@ -159,6 +162,21 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
         Coupled form only: no mode of the frozen error dynamics faster
         than ``-max_rate`` (an LMI region), so that maximising the margin
         does not make the estimator stiff.
+    max_modulus : float, optional
+        Verified after the solve: every frozen mode of the estimator block
+        as it runs (the PD law reads the innovation through a low-pass of
+        time constant `filter_tau`), at every rule and activation and for
+        the standby gains, lies in the disk ``|s| <= max_modulus``
+        (`design.estimator_modes`).  That filter closes a loop through
+        the disturbance estimate that eq. (70) does not contain, and a
+        large ``Gamma_2`` makes it fast: on the winged cone, alpha and q
+        faulty, a mode at -1197 1/s against -54 for the design's own, and
+        the continuous execution's integrator takes 2.5 ms steps to
+        follow it.  Gains outside the disk are refused
+        (`InfeasibleDesignError`, status ``'mode bound'``); a smaller
+        `gamma_bound` slows the mode.  None (default): no bound.
+    filter_tau : float, optional
+        Time constant of that filter (s); the block's ``tau``.
     solver : str, optional
     **options
         Passed to `LMIProblem.solve`.
@@ -205,6 +223,14 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
             max_rate, 'max_rate')) and max_rate > alpha):
         raise ValueError(f"'max_rate' must exceed 'decay' ({alpha:g}), got "
                          f"{max_rate!r}")
+    if max_modulus is not None and not (np.isfinite(number(
+            max_modulus, 'max_modulus')) and max_modulus > alpha):
+        raise ValueError(f"'max_modulus' must exceed 'decay' ({alpha:g}), "
+                         f"got {max_modulus!r}")
+    if not (np.isfinite(number(filter_tau, 'filter_tau')) and
+            filter_tau > 0):
+        raise ValueError(f"'filter_tau' must be a positive number of "
+                         f"seconds, got {filter_tau!r}")
     mu = base.lipschitz
     UD = U @ D
     Syi = scl.law_Syi
@@ -317,7 +343,32 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
     res.info['projection'] = scl.projection(Tu, default=To)
     # x_au = diag(scaling) x_au,s: the coordinates it was solved in.
     res.info['scaling'] = np.diag(scl.T).copy()
-    return res.require_ok()
+    res.require_ok()
+    if max_modulus is not None:
+        _check_modulus(res, model, max_modulus, filter_tau)
+    return res
+
+
+def _check_modulus(res, model, max_modulus, tau):
+    """Refuse gains whose block, as it runs, has a mode outside the disk
+    |s| <= max_modulus; record the check of each rule and gain set."""
+    condition = (f"|s| <= {max_modulus:g} for the block's frozen modes "
+                 f"(innovation filter {tau:g} s)")
+    worst, speeds = None, []
+    for label, lam in estimator_modes(res, model, tau).items():
+        fastest = float(np.abs(lam).max())
+        speeds.append(fastest)
+        chk = Check(condition, label, fastest - max_modulus, False,
+                    fastest <= max_modulus, scale=max_modulus)
+        res.checks.append(chk)
+        if not chk.ok and (worst is None or chk.margin > worst.margin):
+            worst = chk
+    res.info['fastest_mode'] = max(speeds)
+    if worst is not None:
+        raise InfeasibleDesignError(
+            res.design, 'mode bound', condition, worst.rule, worst.margin,
+            detail=f"a mode at |s| = {worst.margin + max_modulus:.4g} 1/s; "
+            f"a smaller 'gamma_bound' slows it")
 
 
 def _adaptation_step(title, label, M, Ms, To, U, UD, Cau, Syi, mu, lip, acts,

@@ -155,9 +155,13 @@ def _limits(state_limit, fault_limit, n, p):
                            _limit(fault_limit, p, 'fault_limit', 'output')])
 
 
-def _consistency(consistency, hold, faulty_sets, p):
+def _consistency(consistency, hold, faulty_sets, p, fallback='zero'):
     """Per stacked design, 1 / the thresholds of its compensated residual
-    (0 where unchecked), or None without the check."""
+    (0 where unchecked), the hold and whether the fault estimates fall
+    back to held values; None without the check."""
+    if fallback not in ('zero', 'hold'):
+        raise ValueError(f"'consistency_fallback' must be 'zero' or "
+                         f"'hold', got {fallback!r}")
     if consistency is None:
         return None
     if not isinstance(consistency, Mapping):
@@ -177,13 +181,13 @@ def _consistency(consistency, hold, faulty_sets, p):
             raise ValueError(f"'consistency'[{key!r}] must be {p} positive "
                              f"thresholds (inf: unchecked)")
         Jinv[k] = np.where(np.isfinite(J), 1.0 / J, 0.0)
-    return Jinv, hold
+    return Jinv, hold, fallback == 'hold'
 
 
 def _build(model, designs, law, tau, theta, measurements, select, prefix,
            name, sensors, premise='estimate', standby=None,
            state_limit=None, fault_limit=None, consistency=None,
-           consistency_hold=0.5):
+           consistency_hold=0.5, consistency_fallback='zero'):
     _check_model(model)
     limit = _limits(state_limit, fault_limit, model.nstates,
                     model.noutputs)
@@ -221,10 +225,15 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     sensors = list(sensors) if sensors is not None else [
         m[3:] if m.startswith('ym_') else m for m in meas]
     per = N + q + p + q          # xi, dhat, w (derivative filter), dhat'_f
-    check = _consistency(consistency, consistency_hold, faulty_sets, p)
+    check = _consistency(consistency, consistency_hold, faulty_sets, p,
+                         consistency_fallback)
     if check is not None and select is None:
         raise ValueError("'consistency' needs 'select' (the decided set)")
     nclock = 0 if check is None else K
+    # With the 'hold' fallback, per design the fault estimates it gave
+    # while decided and never in disagreement (zero if it never was).
+    nheld = K * p if check is not None and check[2] else 0
+    iheld = K * per + nclock
     # Design of each set code (-1: the decided set has no design).
     slot = np.full(1 << p, -1)
     for mask, k in slots.items():
@@ -323,8 +332,12 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             B_ = B_ + s * BS
         dX = np.matmul(A_, X[:, :, None])[:, :, 0] + B_ @ ext
         for i, g in model.nonlinear_terms:
-            gv = np.stack([np.asarray(g(xk, t), dtype=float)
-                           for xk in xhat])
+            # One call on the K estimates where the term takes a stack of
+            # states (the winged cone's do), one per estimate otherwise.
+            gv = np.asarray(g(xhat, t), dtype=float)
+            if gv.shape != xhat.shape:
+                gv = np.stack([np.asarray(g(xk, t), dtype=float)
+                               for xk in xhat])
             dX[:, iN] += h[:, i:i + 1] * np.matmul(U, gv[:, :, None])[:, :, 0]
         if theta and law == 'pd':
             # Fast adaptive compensation: ddhat scaled by 1 + rho.
@@ -340,7 +353,16 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
         k = int(designs_of(u[nu + p]))
         if k >= 0 and np.max(np.abs(X[k, ip]) * check[0][k]) > 1.0:
             clocks[k] = 1.0
-        return np.concatenate([dX.reshape(-1), clocks])
+        if not nheld:
+            return np.concatenate([dX.reshape(-1), clocks])
+        # The held copy follows the set's fault estimates (as compensated)
+        # until its clock first runs, then stays.
+        dH = np.zeros((K, p))
+        if k >= 0 and x[K * per + k] <= 0.0:
+            live = law(x[:, None], y[:, None], u[nu + p:nu + p + 1])
+            dH[k] = (live[n:n + p, 0] - x[iheld + k * p:
+                                         iheld + (k + 1) * p]) / tau
+        return np.concatenate([dX.reshape(-1), clocks, dH.reshape(-1)])
 
     def law(X, y, code, fade=True):
         # The block's output law over a trailing time axis (states X,
@@ -375,9 +397,14 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
                 # A set whose compensated residual has disagreed for
                 # `hold` seconds is withdrawn, fully after twice that:
                 # continuous, and latched (the clock only grows).
-                res[-1, cols] = np.clip(
-                    2.0 - X[K * per + k, cols] / check[1], 0.0, 1.0)
-                res[n:n + p + q, cols] *= res[-1, cols]
+                trust = np.clip(2.0 - X[K * per + k, cols] / check[1],
+                                0.0, 1.0)
+                res[-1, cols] = trust
+                res[n:n + p + q, cols] *= trust
+                if nheld:
+                    # Its fault estimates fade to their held values.
+                    res[n:n + p, cols] += (1.0 - trust) * X[
+                        iheld + k * p:iheld + (k + 1) * p, cols]
         return res
 
     def out(t, x, u, params, fade=True):
@@ -400,7 +427,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             xau0 = np.concatenate([x0, np.zeros(N - n)])
             blocks.append(np.concatenate([xau0 - V[k] @ y0, np.zeros(q),
                                           np.zeros(p), np.zeros(q)]))
-        return np.concatenate(blocks + [np.zeros(nclock)])
+        return np.concatenate(blocks + [np.zeros(nclock + nheld)])
 
     dnames = ['dhat'] if q == 1 else [f"dhat[{j}]" for j in range(q)]
     outputs = [f"{prefix}_xhat_{s_}" for s_ in model.state_labels] + \
@@ -410,7 +437,9 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     states = [f"{prefix}{k}_{part}[{j}]" for k in range(K)
               for part, size in (('xi', N), ('dhat', q), ('w', p),
                                  ('ddf', q)) for j in range(size)] + \
-        [f"{prefix}_inconsistent[{k}]" for k in range(nclock)]
+        [f"{prefix}_inconsistent[{k}]" for k in range(nclock)] + \
+        [f"{prefix}{k}_held[{j}]" for k in range(nheld // max(p, 1))
+         for j in range(p)]
     gate = [standby] if standby is not None else []
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas +
                    sel_inputs + gate, states=states, outputs=outputs, name=name,
@@ -433,8 +462,9 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
                                        sensors=None, premise='estimate',
                                        standby=None, state_limit=None,
                                        fault_limit=None, consistency=None,
-                                       consistency_hold=0.5, prefix='est',
-                                       name='estimator'):
+                                       consistency_hold=0.5,
+                                       consistency_fallback='zero',
+                                       prefix='est', name='estimator'):
     """Adaptive augmented observer block (Theorem 3, eqs. 61, 69, 90).
 
     Parameters
@@ -502,6 +532,17 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
         time constant).  Default: no check (the paper).
     consistency_hold : float, optional
         Seconds of disagreement before the withdrawal starts.
+    consistency_fallback : {'zero', 'hold'}, optional
+        What a withdrawn set's fault estimates fade to.  ``'zero'``
+        (default): nothing is compensated.  ``'hold'``: the values they
+        had, as compensated, when the set's compensated residual first
+        left its bound; a set that disagreed from its decision on holds
+        zero.  A compensated residual that leaves its bound says the set
+        is incomplete (a later fault outside it) or wrong, not which: the
+        first keeps the estimates of the faults it has right, the second
+        gets nothing.  The disturbance estimate fades to zero either way.
+        States ``<prefix><k>_held[j]`` (p per design) follow the estimates
+        (time constant `tau`) until the clock first runs.
     prefix, name : str, optional
 
     Returns
@@ -513,7 +554,8 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
         N entries: the largest design's augmented size, zero-padded),
         ``<prefix><k>_dhat[j]`` (q), ``<prefix><k>_w[j]`` (the derivative
         filter of e_y, p) and ``<prefix><k>_ddf[j]`` (the filtered ddhat,
-        q), then with `consistency` one clock per design.  Attribute
+        q), then with `consistency` one clock per design (and with the
+        ``'hold'`` fallback p held fault estimates per design).  Attribute
         ``designs``.  It declares (``block.ftc``,
         `ftc.protocol`) its model, the sensors, that its outputs read the
         measurements and the decided set only, its outputs over a time
@@ -533,7 +575,7 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
     return _build(model, designs, 'pd', float(tau), float(theta),
                   measurements, select, prefix, name, sensors, premise,
                   standby, state_limit, fault_limit, consistency,
-                  consistency_hold)
+                  consistency_hold, consistency_fallback)
 
 
 def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,

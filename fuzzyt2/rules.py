@@ -55,6 +55,10 @@ class Rule:
         Affine output term (p,), zero by default.
     g : callable, optional
         Nonlinear term ``g(x, t) -> (n,)`` added to the local dynamics.
+        Banks of observers call it once on a stack of states, shape
+        ``(k, n)``: a term written on the last axis (``x[..., j]``)
+        returns ``(k, n)`` and is evaluated in one call; for any other
+        shape the blocks call it once per state.
     lipschitz : float, optional
         Lipschitz constant mu of `g` in x (eq. 11 of the paper); used by
         observer designs.  Zero when `g` is None, required otherwise.

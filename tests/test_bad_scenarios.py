@@ -64,6 +64,14 @@ FAULT = "{sensor = 'V', kind = 'bias', onset = 20.0, magnitude = 30.0}"
      r"'diagnosis.estimator_decay' \(0.01\)"),
     (dict(diagnosis__estimator_decay_floor=-1.0),
      r"'diagnosis.estimator_decay_floor' must be positive"),
+    (dict(diagnosis__estimator_max_rate=0.005),
+     r"'diagnosis.estimator_max_rate' must exceed "
+     r"'diagnosis.estimator_decay'"),
+    (dict(diagnosis__estimator_max_rate=0.0),
+     r"'diagnosis.estimator_max_rate' must be positive"),
+    (dict(diagnosis__consistency_fallback='"keep"'),
+     r"'diagnosis.consistency_fallback' must be one of \['zero', 'hold'\], "
+     r"got 'keep'"),
     (dict(diagnosis__isolation_faults="[50.0, 0.01, -200.0, 0.04, 0.04]"),
      r"'diagnosis.isolation_faults' must be nonnegative"),
     (dict(diagnosis__isolation_faults="[50.0, 0.01]"),

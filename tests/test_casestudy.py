@@ -22,6 +22,7 @@ import pytest
 
 import ftc
 from ftc import hfv
+from ftc.simulation import FusedLoop
 
 
 @pytest.fixture(scope='module')
@@ -449,6 +450,39 @@ def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(
     for s in ('V', 'h'):
         assert tr['ftc'][f"{s}_rmse"] * 5 < tr['nominal'][f"{s}_rmse"]
 
+
+
+def test_no_estimator_block_is_stiff_on_the_winged_cone(nonlinear_run):
+    # Departure D42: alpha&q's first gains (||Gamma_2|| <= 10) met eq.
+    # (70), but their block, with its innovation filter, had a mode at
+    # -1197 1/s; they are refused and the ladder's next variant is used.
+    results, case = nonlinear_run
+    limit = hfv.load_scenario('nonlinear')['diagnosis']['estimator_max_rate']
+    ests = [e for e in case.method.estimators.values() if e is not None]
+    assert len(ests) == 10
+    assert all(e.info['fastest_mode'] <= limit for e in ests)
+    rejected = case.designs['theorem3[alpha&q]']['rejected']
+    assert rejected and 'mode bound' in rejected[0]
+    # Independent of the design's own account: the FTC loop's Jacobian,
+    # by finite differences, on each estimator block's states.
+    loop = case.loops['ftc']
+    fused = FusedLoop(loop)
+    loop._update_params({'switch_time': 1e9})
+    x, u = case.X0.copy(), np.zeros(loop.ninputs)
+    f0 = fused.rhs(1.0, x, u)
+    groups = {}
+    for i, label in enumerate(loop.state_labels):
+        m = re.match(r'estimator_(est\d+)_', label)
+        if m:
+            groups.setdefault(m.group(1), []).append(i)
+    assert len(groups) == 10
+    for idx in groups.values():
+        J = np.empty((len(idx), len(idx)))
+        for a, j in enumerate(idx):
+            xp = x.copy()
+            xp[j] += 1e-6
+            J[:, a] = (fused.rhs(1.0, xp, u) - f0)[idx] / 1e-6
+        assert np.abs(np.linalg.eigvals(J)).max() < 1.01 * limit
 
 def test_nonlinear_report_names_the_plant_and_the_g_terms(nonlinear_run,
                                                           tmp_path):

@@ -51,19 +51,61 @@ def test_an_unseen_mode_at_the_origin_does_not_count():
         _modal_l1(A, B, np.array([[1.0, 1.0]]), label='here')
 
 
-def _loop(example, code, faults):
+
+def test_estimator_modes_are_the_blocks_own(example):
+    # Independent of the error system's algebra: the estimator block's
+    # Jacobian (finite differences of its update), at a measurement where
+    # both rules fire.  Its modes are those of the grade-mixed error
+    # system plus the q poles -1/tau of the ddhat filter, which nothing
+    # reads back.
+    y = np.array([0.3, -0.2, 0.1, 0.05])
+    h = np.ravel(example.model.grades(y))
+    assert h.min() > 0.01
+    checked = 0
+    for key, est in example.designs.estimators.items():
+        if est is None or 'Gamma2' not in est.gains:
+            continue
+        blk = ftc.create_augmented_observer_iosystem(
+            example.model, {key: est}, premise='measurement')
+        u = np.concatenate([np.zeros(blk.ninputs - y.size), y])
+        x0 = np.zeros(blk.nstates)
+        f0 = blk.updfcn(0.0, x0, u, {})
+        J = np.column_stack([(blk.updfcn(0.0, x0 + 1e-6 * e, u, {}) - f0)
+                             / 1e-6 for e in np.eye(blk.nstates)])
+        A = sum(hi * design.innovation_error_system(est, example.model,
+                                                    rule=i)[0]
+                for i, hi in enumerate(h))
+        q = est.gains['Gamma2'].shape[0]
+        want = np.sort_complex(np.concatenate([np.linalg.eigvals(A),
+                                               [-20.0] * q]))
+        np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(J)),
+                                   want, atol=1e-4)
+        modes = design.estimator_modes(est, example.model)
+        assert sorted(modes) == ['R1@0', 'R2@0']
+        for i, name in enumerate(('R1@0', 'R2@0')):
+            np.testing.assert_allclose(
+                np.sort_complex(modes[name]), np.sort_complex(
+                    np.linalg.eigvals(design.innovation_error_system(
+                        est, example.model, rule=i)[0])))
+        checked += 1
+    assert checked >= 4
+
+def _loop(example, code, faults, fallback='zero', decided=0.0):
     """The example's plant under nominal control, its estimator told that
-    the set `code` is decided, noise-free, the example's disturbance."""
+    the set `code` is decided (from time `decided` on), noise-free, the
+    example's disturbance."""
     md = example.designs
     bounds = {k: design.innovation_bound(e, example.model, d_rate=0.1,
                                          active=[0.0], margin=1.25)
               for k, e in md.estimators.items() if e is not None}
     est = ftc.create_augmented_observer_iosystem(
         example.model, md.estimators, select='iso_set',
-        consistency=bounds, consistency_hold=0.5)
+        consistency=bounds, consistency_hold=0.5,
+        consistency_fallback=fallback)
     sens = ftc.create_sensor_iosystem(example.states, faults)
     ctrl = ftc.create_fuzzy_controller_iosystem(example.model, md.nominal)
-    const = ct.nlsys(None, lambda t, x, u, p: [float(code)], inputs=0,
+    const = ct.nlsys(None, lambda t, x, u, p: [
+        float(code) if t >= decided else 0.0], inputs=0,
                      outputs='iso_set', name='decided')
     loop = ftc.create_ftc_loop(example.plant, sens, ctrl,
                                disturbance=example.disturbance_block,
@@ -113,6 +155,59 @@ def test_a_fault_outside_the_set_withdraws_its_compensation(example):
     assert np.all(trust[t < first + 0.5] == 1.0)
 
 
+def test_the_hold_fallback_keeps_what_the_set_had_right(example):
+    # {x1} decided, right until x3's fault at 12 s: withdrawn, its x1
+    # estimate falls back to its value when the disagreement began (the
+    # true 0.5), not to zero.  The disturbance estimate still goes.
+    faults = {'x1': ftc.SensorFault('bias', 5.0, 0.5),
+              'x3': ftc.SensorFault('bias', 12.0, -0.3)}
+    resp, ratio, loop = _loop(example, ftc.set_mask((0,)), faults,
+                              fallback='hold')
+    t = resp.time
+    trust = resp.outputs[resp.output_labels.index('est_trust')]
+    xfw = resp.outputs[resp.output_labels.index('est_xfw_x1')]
+    dhat = resp.outputs[resp.output_labels.index('est_dhat')]
+    first = t[np.argmax(ratio > 1.0)]
+    gone = t[np.argmax(trust == 0.0)]
+    assert 12.0 <= first < 14.0 and gone < 15.0
+    k = loop.blocks['estimator'].faulty_sets.index((0,))
+    held = resp.states[loop.state_labels.index(f"estimator_est{k}_held[0]")]
+    # The held copy followed the estimate until the crossing, then stayed.
+    before = (t > 8.0) & (t < first - 0.3)
+    np.testing.assert_allclose(held[before], xfw[before], atol=2e-3)
+    assert np.ptp(held[t >= first]) < 1e-9
+    assert abs(held[-1] - 0.5) < 0.02
+    np.testing.assert_allclose(xfw[t >= gone], held[t >= gone], atol=1e-12)
+    assert np.all(dhat[t >= gone] == 0.0)
+    # Without the disagreement, the fallback changes nothing (up to the
+    # integrator's steps, which the held states change).
+    quiet, _, _ = _loop(example, ftc.set_mask((0,)),
+                        {'x1': ftc.SensorFault('bias', 5.0, 0.5)},
+                        fallback='hold')
+    plain, _, _ = _loop(example, ftc.set_mask((0,)),
+                        {'x1': ftc.SensorFault('bias', 5.0, 0.5)})
+    np.testing.assert_allclose(quiet.outputs, plain.outputs, atol=1e-5)
+
+
+def test_a_wrong_set_holds_nothing(example):
+    # {x1} decided at 6 s while only x3 is faulty (from 5 s): it
+    # disagrees from its decision on, so it never held anything and its
+    # fault estimate goes to zero.
+    faults = {'x3': ftc.SensorFault('bias', 5.0, -0.3)}
+    resp, ratio, loop = _loop(example, ftc.set_mask((0,)), faults,
+                              fallback='hold', decided=6.0)
+    t = resp.time
+    trust = resp.outputs[resp.output_labels.index('est_trust')]
+    xfw = resp.outputs[resp.output_labels.index('est_xfw_x1')]
+    gone = t[np.argmax(trust == 0.0)]
+    assert 6.9 < gone < 8.0          # 2 x hold after the decision
+    # (What it held is the estimate of the integrator's first instant
+    # after the decision, before the clock ran: a thousandth at most.)
+    live = np.abs(xfw[(t > 6.0) & (t < gone)]).max()
+    assert live > 0.01
+    assert np.abs(xfw[t >= gone]).max() < 1e-3 * live
+
+
 def test_consistency_is_refused_where_it_cannot_run(example):
     md = example.designs
     key = next(k for k, e in md.estimators.items() if e is not None)
@@ -157,3 +252,10 @@ def test_innovation_bound_names_bad_input(example):
             design.innovation_bound(est, model, **kw)
     with pytest.raises(TypeError, match="augmented_observer"):
         design.innovation_bound(example.designs.detection, model)
+    with pytest.raises(TypeError, match="augmented_observer"):
+        design.estimator_modes(example.designs.detection, model)
+    with pytest.raises(ValueError, match="'tau' must be positive"):
+        design.estimator_modes(est, model, tau=-0.05)
+    with pytest.raises(ValueError, match="designed for 2 rules, 'model' "
+                                         "has 1"):
+        design.estimator_modes(est, [model.local_models()[0]])

@@ -176,3 +176,47 @@ def test_scaled_design_verdicts_do_not_depend_on_units():
     with pytest.raises(ValueError, match="'state_scale' must be 5 positive"):
         design.augmented_observer(model, D, state_scale=[1.0, -1.0, 1, 1, 1],
                                   **kw)
+
+
+def test_max_modulus_refuses_gains_whose_block_has_a_faster_mode():
+    # The block's modes with its innovation filter (tau = 0.05 s): on the
+    # paper's model the fastest is the filter's own pole, 1/tau = 20.
+    sys, D, F = _paper_vh()
+    res = design.augmented_observer(sys, D, F=F, decay=0.02, lipschitz=0.01,
+                                    max_modulus=25.0, standby=True)
+    bound = [c for c in res.checks if c.condition.startswith('|s| <= 25')]
+    # One check per rule, for the gains and for the standby gains.
+    assert sorted(c.rule for c in bound) == [
+        'R1@0', 'R2@0', 'standby: R1@0', 'standby: R2@0']
+    assert all(c.ok for c in bound)
+    assert 19.9 < res.info['fastest_mode'] < 20.1
+    fastest = max(np.abs(m).max() for m in
+                  design.estimator_modes(res, sys).values())
+    assert res.info['fastest_mode'] == pytest.approx(fastest)
+    with pytest.raises(design.InfeasibleDesignError) as err:
+        design.augmented_observer(sys, D, F=F, decay=0.02, lipschitz=0.01,
+                                  max_modulus=15.0)
+    assert err.value.status == 'mode bound'
+    assert err.value.rule in ('R1@0', 'R2@0')
+    assert 4.9 < err.value.margin < 5.1
+    assert 'gamma_bound' in str(err.value)
+    # A slower filter slows that pole: 1/tau = 10 fits in 15.
+    slow = design.augmented_observer(sys, D, F=F, decay=0.02,
+                                     lipschitz=0.01, max_modulus=15.0,
+                                     filter_tau=0.1)
+    assert slow.info['fastest_mode'] < 15.0
+
+
+@pytest.mark.parametrize('opts, match', [
+    (dict(max_modulus=0.01), r"'max_modulus' must exceed 'decay' \(0.02\)"),
+    (dict(max_modulus=np.inf), r"'max_modulus' must be finite"),
+    (dict(max_modulus='fast'), r"'max_modulus'"),
+    (dict(max_modulus=25.0, filter_tau=0.0), r"'filter_tau' must be a "
+                                              r"positive number"),
+    (dict(filter_tau=np.nan), r"'filter_tau'"),
+])
+def test_max_modulus_names_bad_values(opts, match):
+    sys, D, F = _paper_vh()
+    with pytest.raises((ValueError, TypeError), match=match):
+        design.augmented_observer(sys, D, F=F, decay=0.02, lipschitz=0.01,
+                                  **opts)

@@ -80,6 +80,16 @@ RESIDUAL_SCALE = np.array([1.0, 0.01, 1.0, 0.01, 0.01])
 #: (`ftc.create_augmented_observer_iosystem`, departure D36).
 STATE_LIMIT = 20.0
 
+#: Time constant (s) of the estimator blocks' innovation filter (the PD
+#: law's derivative), which their designs' mode bound and the
+#: consistency thresholds read too.
+ESTIMATOR_TAU = 0.05
+
+#: Bounds on ``||Gamma_2||`` tried in turn for an estimator whose block
+#: would have a mode beyond ``diagnosis.estimator_max_rate`` (D42): the
+#: default of `design.augmented_observer` first, then by sqrt(10).
+GAMMA_LADDER = (10.0, 10 ** 0.5, 1.0, 10 ** -0.5)
+
 
 def state_envelope(sc: Scenario) -> np.ndarray:
     """A run's state envelope (deviations): the commanded change plus a
@@ -167,7 +177,7 @@ _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
                      'thresholds', 'margin', 'false_alarm', 'fault_scale',
                      'fault_band', 'fault_ramp', 'hold', 'attenuation',
                      'pi_objective', 'pi_attenuation', 'evaluation', 'tau',
-                     'estimator_decay_floor',
+                     'estimator_decay_floor', 'estimator_max_rate',
                      'uncertainty_box', 'isolation_box', 'isolation_faults',
                      'adaptive_thresholds', 'consistency')
 
@@ -251,15 +261,22 @@ def design_case(
         nominal_options=dict(active=act),
         detection_options=detection_options, bank_options=bank_options,
         # Scaled coordinates first (unit-free rank verdicts); the model's
-        # units where the scaled problem is numerically harder.
+        # units where the scaled problem is numerically harder.  Gains
+        # whose block would have a mode beyond estimator_max_rate are
+        # refused, and a slower disturbance law is tried at the same
+        # decay before a slower decay (departure D42).
         estimator_options=[
-            opts for rate in _decay_ladder(diag['estimator_decay'],
-                                           diag['estimator_decay_floor'])
+            dict(opts, decay=rate, gamma_bound=bound)
+            for rate in _decay_ladder(diag['estimator_decay'],
+                                      diag['estimator_decay_floor'])
+            for bound in GAMMA_LADDER
             for opts in (
-                dict(decay=rate, active=acts, output_scale=scale,
-                     state_scale=scale, standby=standby),
-                dict(decay=rate, active=acts, output_scale=scale,
-                     standby=standby))],
+                dict(active=acts, output_scale=scale, state_scale=scale,
+                     standby=standby, max_modulus=diag['estimator_max_rate'],
+                     filter_tau=ESTIMATOR_TAU),
+                dict(active=acts, output_scale=scale, standby=standby,
+                     max_modulus=diag['estimator_max_rate'],
+                     filter_tau=ESTIMATOR_TAU))],
         # The PI baseline: by default the smallest L2 gain from d-dot to
         # its disturbance error, every mode in the disk |s| <= max_rate
         # (departure D37); with 'gains', the smallest gains (and with
@@ -409,7 +426,7 @@ def _consistency(sc, designs, acts):
     # withdrawing a right set (a relative tolerance, unit-free).
     floor = 1e-3 * state_envelope(sc)
     return {key: np.maximum(design.innovation_bound(
-        est, designs.model, **options).threshold, floor)
+        est, designs.model, tau=ESTIMATOR_TAU, **options).threshold, floor)
         for key, est in designs.method.estimators.items() if est is not None}
 
 
@@ -517,10 +534,11 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
                 response_times=designs.thresholds['response_times']
                 if diag['latency'] else None, adaptive=adaptive),
             estimator=create_augmented_observer_iosystem(
-                model, md.estimators, select='iso_set', sensors=sensors,
-                premise='measurement', standby=gate,
+                model, md.estimators, tau=ESTIMATOR_TAU, select='iso_set',
+                sensors=sensors, premise='measurement', standby=gate,
                 consistency=designs.thresholds['consistency'],
-                consistency_hold=diag['hold'], **limits),
+                consistency_hold=diag['hold'],
+                consistency_fallback=diag['consistency_fallback'], **limits),
             pi_observer=create_pi_observer_iosystem(
                 model, md.pi_observers, select='iso_set', sensors=sensors,
                 premise='measurement', standby=gate, **limits),

@@ -361,7 +361,8 @@ def parse_scenario(data: Mapping[str, Any],
     diag = _table(data.get('diagnosis', {}), 'diagnosis')
     _known(diag, 'diagnosis', ('evaluation', 'tau', 'epsilon', 'beta',
                                'hold', 'decay', 'max_rate',
-                               'estimator_decay', 'estimator_decay_floor', 'standby',
+                               'estimator_decay', 'estimator_decay_floor',
+                               'estimator_max_rate', 'standby',
                                'thresholds',
                                'margin', 'false_alarm', 'fault_scale',
                                'fault_band', 'fault_ramp', 'settle',
@@ -369,7 +370,8 @@ def parse_scenario(data: Mapping[str, Any],
                                'attenuation', 'pi_objective',
                                'pi_attenuation', 'uncertainty_box',
                                'isolation_box', 'isolation_faults',
-                               'adaptive_thresholds', 'consistency'))
+                               'adaptive_thresholds', 'consistency',
+                               'consistency_fallback'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
                            'diagnosis.evaluation', ('raw', 'lowpass', 'rms')),
@@ -390,6 +392,11 @@ def parse_scenario(data: Mapping[str, Any],
         estimator_decay_floor=None if diag.get('estimator_decay_floor') is None
         else _number(diag['estimator_decay_floor'],
                      'diagnosis.estimator_decay_floor', positive=True),
+        # No mode of an estimator block, as it runs, outside the disk
+        # |s| <= estimator_max_rate (departure D42).
+        estimator_max_rate=_number(diag.get('estimator_max_rate', 100.0),
+                                   'diagnosis.estimator_max_rate',
+                                   positive=True),
         standby=_flag(diag.get('standby', False), 'diagnosis.standby'),
         thresholds=_string(diag.get('thresholds', 'bounds'),
                            'diagnosis.thresholds', ('bounds', 'paper')),
@@ -453,6 +460,11 @@ def parse_scenario(data: Mapping[str, Any],
     # has left its fault-free bound for `hold` seconds (D41).
     out['diagnosis']['consistency'] = _flag(
         diag.get('consistency', False), 'diagnosis.consistency')
+    # What a withdrawn set's fault estimates fade to: zero, or their
+    # values when its compensated residual first left its bound.
+    out['diagnosis']['consistency_fallback'] = _string(
+        diag.get('consistency_fallback', 'zero'),
+        'diagnosis.consistency_fallback', ('zero', 'hold'))
     if out['diagnosis']['isolation_faults'] is not None and \
             min(out['diagnosis']['isolation_faults']) < 0:
         raise ScenarioError("scenario: 'diagnosis.isolation_faults' must be "
@@ -474,6 +486,10 @@ def parse_scenario(data: Mapping[str, Any],
     if out['diagnosis']['max_rate'] <= out['diagnosis']['decay']:
         raise ScenarioError("scenario: 'diagnosis.max_rate' must exceed "
                             "'diagnosis.decay'")
+    if out['diagnosis']['estimator_max_rate'] <= out['diagnosis'][
+            'estimator_decay']:
+        raise ScenarioError("scenario: 'diagnosis.estimator_max_rate' must "
+                            "exceed 'diagnosis.estimator_decay'")
     floor = out['diagnosis']['estimator_decay_floor']
     if floor is not None and floor > out['diagnosis']['estimator_decay']:
         raise ScenarioError(
