@@ -22,6 +22,7 @@ import pytest
 
 import ftc
 from ftc import hfv
+from ftc.hfv import casestudy
 from ftc.simulation import FusedLoop
 
 
@@ -602,7 +603,8 @@ def test_a_set_the_compensated_residuals_disagree_with_is_withdrawn():
     sc = hfv.parse_scenario(dict(hfv.scenario_table('paper')[0],
                                  final_time=32.0), 'paper')
     sc['diagnosis']['consistency'] = True
-    results, case = hfv.run_case(sc, faultfree=False)
+    designs = casestudy.design_case(sc)
+    results, case = hfv.run_case(sc, faultfree=False, designs=designs)
     assert [e['sensors'] for e in results['isolation']['timeline']] == \
         [['V'], ['V', 'h']]
     gone = results['estimation']['withdrawn']
@@ -617,6 +619,16 @@ def test_a_set_the_compensated_residuals_disagree_with_is_withdrawn():
                        "consistency'"):
         hfv.run_case(sc, execution='discrete')
     assert hfv.design_key(sc) != hfv.design_key(hfv.load_scenario('paper'))
+    # The fallback acts at run time (same designs): with 'hold' the
+    # estimator carries a held copy of each design's fault estimates.
+    held = dict(sc, diagnosis=dict(sc['diagnosis'],
+                                   consistency_fallback='hold'))
+    assert hfv.design_key(held) == hfv.design_key(sc)
+    labels = casestudy.build_case(held, designs=designs).loops[
+        'ftc'].state_labels
+    assert sum('_held[' in s_ for s_ in labels) == 5 * len(
+        case.loops['ftc'].blocks['estimator'].faulty_sets)
+    assert not any('_held[' in s_ for s_ in case.loops['ftc'].state_labels)
     with pytest.raises(hfv.ScenarioError, match="diagnosis.consistency"):
         hfv.parse_scenario(dict(hfv.scenario_table('paper')[0], diagnosis=dict(
             consistency='yes')), 'paper')
