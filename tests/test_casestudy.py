@@ -453,38 +453,6 @@ def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(
 
 
 
-def test_no_estimator_block_is_stiff_on_the_winged_cone(nonlinear_run):
-    # Departure D42: alpha&q's first gains (||Gamma_2|| <= 10) met eq.
-    # (70), but their block, with its innovation filter, had a mode at
-    # -1197 1/s; they are refused and the ladder's next variant is used.
-    results, case = nonlinear_run
-    limit = hfv.load_scenario('nonlinear')['diagnosis']['estimator_max_rate']
-    ests = [e for e in case.method.estimators.values() if e is not None]
-    assert len(ests) == 10
-    assert all(e.info['fastest_mode'] <= limit for e in ests)
-    rejected = case.designs['theorem3[alpha&q]']['rejected']
-    assert rejected and 'mode bound' in rejected[0]
-    # Independent of the design's own account: the FTC loop's Jacobian,
-    # by finite differences, on each estimator block's states.
-    loop = case.loops['ftc']
-    fused = FusedLoop(loop)
-    loop._update_params({'switch_time': 1e9})
-    x, u = case.X0.copy(), np.zeros(loop.ninputs)
-    f0 = fused.rhs(1.0, x, u)
-    groups = {}
-    for i, label in enumerate(loop.state_labels):
-        m = re.match(r'estimator_(est\d+)_', label)
-        if m:
-            groups.setdefault(m.group(1), []).append(i)
-    assert len(groups) == 10
-    for idx in groups.values():
-        J = np.empty((len(idx), len(idx)))
-        for a, j in enumerate(idx):
-            xp = x.copy()
-            xp[j] += 1e-6
-            J[:, a] = (fused.rhs(1.0, xp, u) - f0)[idx] / 1e-6
-        assert np.abs(np.linalg.eigvals(J)).max() < 1.01 * limit
-
 def test_nonlinear_report_names_the_plant_and_the_g_terms(nonlinear_run,
                                                           tmp_path):
     results, case = nonlinear_run
@@ -549,17 +517,45 @@ def test_isolation_faults_size_each_observer_for_the_runs_they_fly():
     assert len(grew) == 10 and min(grew) > 1.0
 
 
+
+def _estimator_jacobian_modes(case):
+    """The largest |eigenvalue| of the FTC loop's Jacobian (finite
+    differences at the initial state) on each estimator block's states."""
+    loop = case.loops['ftc']
+    fused = FusedLoop(loop)
+    loop._update_params({'switch_time': 1e9})
+    x, u = case.X0.copy(), np.zeros(loop.ninputs)
+    f0 = fused.rhs(1.0, x, u)
+    groups = {}
+    for i, label in enumerate(loop.state_labels):
+        m = re.match(r'estimator_(est\d+)_', label)
+        if m:
+            groups.setdefault(m.group(1), []).append(i)
+    fastest = []
+    for idx in groups.values():
+        J = np.empty((len(idx), len(idx)))
+        for a, j in enumerate(idx):
+            xp = x.copy()
+            xp[j] += 1e-6
+            J[:, a] = (fused.rhs(1.0, xp, u) - f0)[idx] / 1e-6
+        fastest.append(float(np.abs(np.linalg.eigvals(J)).max()))
+    return fastest
+
 def test_adaptive_thresholds_isolate_v_and_h_on_the_winged_cone():
     # With thresholds from bounds the bank on the winged cone named alpha
     # and q and ended with nothing (D35): the observer ignoring V and h
     # fired once the faulty V steered the vehicle off the nominal run.
     # With the model error bounded online (D40) it stays quiet, and the
     # decision is {V} after the V bias, {V, h} after the h sinusoid.
+    # The estimators' mode bound (D42) leaves every set's design but
+    # alpha&q's as it is, and alpha&q is not decided here; without it
+    # that estimator's block makes the run stiff (30 min against 3).
     table, _ = hfv.scenario_table('nonlinear')
     for s in ('diagnosis.thresholds="bounds"', 'diagnosis.uncertainty_box=0.1',
               'diagnosis.estimator_decay_floor=0.003',
               'diagnosis.isolation_faults=[50.0, 0.015, 200.0, 0.04, 0.04]',
-              'diagnosis.adaptive_thresholds=true'):
+              'diagnosis.adaptive_thresholds=true',
+              'diagnosis.estimator_max_rate=100.0'):
         hfv.apply_setting(table, s)
     sc = hfv.parse_scenario(table)
     with pytest.raises(ValueError, match="'execution' = 'discrete' does "
@@ -576,6 +572,16 @@ def test_adaptive_thresholds_isolate_v_and_h_on_the_winged_cone():
     tr = res['tracking']
     assert 5 * tr['ftc']['h_rmse'] < tr['nominal']['h_rmse']
     assert 2 * tr['ftc']['V_rmse'] < tr['nominal']['V_rmse']
+    # D42: alpha&q's first gains met eq. (70) but their block, with its
+    # innovation filter, had a mode at -1197 1/s; they were refused for
+    # the next variant.  Every block stays in the disk, by the design's
+    # own account and by the loop's Jacobian (independent of it).
+    ests = [e for e in case.method.estimators.values() if e is not None]
+    assert ests and all(e.info['fastest_mode'] <= 100.0 for e in ests)
+    rejected = case.designs['theorem3[alpha&q]']['rejected']
+    assert rejected and 'mode bound' in rejected[0]
+    fastest = _estimator_jacobian_modes(case)
+    assert len(fastest) == len(ests) and max(fastest) < 101.0
 
 
 def test_uncertain_fault_free_run_raises_no_alarm():

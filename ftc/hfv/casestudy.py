@@ -261,15 +261,16 @@ def design_case(
         nominal_options=dict(active=act),
         detection_options=detection_options, bank_options=bank_options,
         # Scaled coordinates first (unit-free rank verdicts); the model's
-        # units where the scaled problem is numerically harder.  Gains
-        # whose block would have a mode beyond estimator_max_rate are
-        # refused, and a slower disturbance law is tried at the same
-        # decay before a slower decay (departure D42).
+        # units where the scaled problem is numerically harder.  With
+        # estimator_max_rate, gains whose block would have a mode beyond
+        # it are refused, and a slower disturbance law is tried at the
+        # same decay before a slower decay (departure D42).
         estimator_options=[
             dict(opts, decay=rate, gamma_bound=bound)
             for rate in _decay_ladder(diag['estimator_decay'],
                                       diag['estimator_decay_floor'])
-            for bound in GAMMA_LADDER
+            for bound in (GAMMA_LADDER if diag['estimator_max_rate']
+                          else GAMMA_LADDER[:1])
             for opts in (
                 dict(active=acts, output_scale=scale, state_scale=scale,
                      standby=standby, max_modulus=diag['estimator_max_rate'],

@@ -393,10 +393,10 @@ def parse_scenario(data: Mapping[str, Any],
         else _number(diag['estimator_decay_floor'],
                      'diagnosis.estimator_decay_floor', positive=True),
         # No mode of an estimator block, as it runs, outside the disk
-        # |s| <= estimator_max_rate (departure D42).
-        estimator_max_rate=_number(diag.get('estimator_max_rate', 100.0),
-                                   'diagnosis.estimator_max_rate',
-                                   positive=True),
+        # |s| <= estimator_max_rate (departure D42; None: no bound).
+        estimator_max_rate=None if diag.get('estimator_max_rate') is None
+        else _number(diag['estimator_max_rate'],
+                     'diagnosis.estimator_max_rate', positive=True),
         standby=_flag(diag.get('standby', False), 'diagnosis.standby'),
         thresholds=_string(diag.get('thresholds', 'bounds'),
                            'diagnosis.thresholds', ('bounds', 'paper')),
@@ -486,8 +486,9 @@ def parse_scenario(data: Mapping[str, Any],
     if out['diagnosis']['max_rate'] <= out['diagnosis']['decay']:
         raise ScenarioError("scenario: 'diagnosis.max_rate' must exceed "
                             "'diagnosis.decay'")
-    if out['diagnosis']['estimator_max_rate'] <= out['diagnosis'][
-            'estimator_decay']:
+    if out['diagnosis']['estimator_max_rate'] is not None and \
+            out['diagnosis']['estimator_max_rate'] <= out['diagnosis'][
+                'estimator_decay']:
         raise ScenarioError("scenario: 'diagnosis.estimator_max_rate' must "
                             "exceed 'diagnosis.estimator_decay'")
     floor = out['diagnosis']['estimator_decay_floor']
