@@ -55,6 +55,18 @@ def _law(gains):
                     "pi_observer design")
 
 
+
+def _checked(estimator, tau):
+    """The estimator's gains and the filter's time constant, checked."""
+    if not isinstance(estimator, DesignResult):
+        raise TypeError("'estimator' must be an augmented_observer or "
+                        "pi_observer design")
+    _law(estimator.gains)
+    tau = number(tau, 'tau')
+    if not tau > 0:
+        raise ValueError(f"'tau' must be positive, got {tau}")
+    return estimator.gains, tau
+
 def innovation_error_system(estimator: DesignResult, model: Model,
                             rule: int = 0, active: float = 0.0,
                             tau: float = 0.05):
@@ -99,14 +111,7 @@ def innovation_error_system(estimator: DesignResult, model: Model,
     >>> bool(np.max(np.linalg.eigvals(A).real) < 0), coupling < 1e-6
     (True, True)
     """
-    if not isinstance(estimator, DesignResult):
-        raise TypeError("'estimator' must be an augmented_observer or "
-                        "pi_observer design")
-    g = estimator.gains
-    _law(g)
-    tau = number(tau, 'tau')
-    if not tau > 0:
-        raise ValueError(f"'tau' must be positive, got {tau}")
+    g, tau = _checked(estimator, tau)
     v = vertices(model, float(active))
     if not 0 <= rule < v.nrules or len(g['M']) != v.nrules:
         raise ValueError(f"'rule' must be in 0..{v.nrules - 1} and the "
@@ -206,14 +211,7 @@ def estimator_modes(estimator: DesignResult, model: Model,
     >>> sorted(modes), bool(max(abs(m).max() for m in modes.values()) < 25)
     (['R1@0', 'R2@0'], True)
     """
-    if not isinstance(estimator, DesignResult):
-        raise TypeError("'estimator' must be an augmented_observer or "
-                        "pi_observer design")
-    g = estimator.gains
-    _law(g)
-    tau = number(tau, 'tau')
-    if not tau > 0:
-        raise ValueError(f"'tau' must be positive, got {tau}")
+    g, tau = _checked(estimator, tau)
     acts = [float(a) for a in estimator.info.get('activations', [0.0])]
     sets = [('', g)]
     if 'standby' in g and 'Gamma2' in g:
