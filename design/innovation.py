@@ -55,7 +55,6 @@ def _law(gains):
                     "pi_observer design")
 
 
-
 def _checked(estimator, tau):
     """The estimator's gains and the filter's time constant, checked."""
     if not isinstance(estimator, DesignResult):
@@ -66,6 +65,7 @@ def _checked(estimator, tau):
     if not tau > 0:
         raise ValueError(f"'tau' must be positive, got {tau}")
     return estimator.gains, tau
+
 
 def innovation_error_system(estimator: DesignResult, model: Model,
                             rule: int = 0, active: float = 0.0,
@@ -172,7 +172,6 @@ def _error_system(g, v, rule, s, tau):
     return A, dict(rate=Br, model_error=Bw, noise=Bn), C, coupling
 
 
-
 def estimator_modes(estimator: DesignResult, model: Model,
                     tau: float = 0.05) -> dict[str, np.ndarray]:
     """Frozen modes of an estimator block as it runs, per rule and
@@ -228,6 +227,7 @@ def estimator_modes(estimator: DesignResult, model: Model,
                 A = _error_system(gains, v, i, s, tau)[0]
                 out[f"{tag}{name}@{s:g}"] = np.linalg.eigvals(A)
     return out
+
 
 def _modes(A, B, C, rel_tol, label):
     """The modes of A that C sees and B drives: eigenvalues, output and
