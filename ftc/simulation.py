@@ -13,6 +13,15 @@ their outputs use, `ftc.protocol`), instead of python-control's repeated
 passes until the signals stop changing; outputs at the requested times are
 then computed with the same single pass, all times at once for the blocks
 that declare a bulk output.  Both give the same trajectories.
+
+``solve_ivp_method`` picks the integrator (python-control's name for it).
+RK45 is the default.  A loop with one fast, well-damped mode (a
+high-gain estimator) is stiff: RK45's steps are then bounded by that mode's
+stability, not by accuracy.  The implicit methods ('BDF', 'Radau') step by
+accuracy; on the fused path they get a sparse finite-difference Jacobian
+(`ftc._jacobian`) and are restarted at every breakpoint of the external
+input (the kinks of the linearly interpolated noise), where a step would
+otherwise be rejected.
 """
 
 from __future__ import annotations
@@ -29,6 +38,7 @@ from scipy.integrate import solve_ivp
 
 from fuzzyt2._check import finite_matrix, finite_scalar
 
+from ._jacobian import SparseJacobian
 from .protocol import block_info
 from .sources import event_times
 
@@ -37,6 +47,9 @@ __all__ = ['simulate', 'FusedLoop', 'loop_events', 'SimulationError']
 #: Largest state magnitude a run may reach before it is stopped as
 #: diverging (`simulate`'s ``bound``).
 DIVERGENCE_BOUND = 1e10
+
+#: Integrators `simulate` accepts (`scipy.integrate.solve_ivp`'s names).
+SOLVE_IVP_METHODS = ('RK45', 'BDF', 'Radau')
 
 
 class SimulationError(RuntimeError):
@@ -280,13 +293,51 @@ def _segments(T, events):
     return list(zip(cuts[:-1], cuts[1:]))
 
 
+def _input_breaks(T, U):
+    """Times of T where the linearly interpolated input changes slope."""
+    if U.shape[0] == 0 or T.size < 3:
+        return np.zeros(0)
+    slope = np.diff(U, axis=1) / np.diff(T)
+    scale = np.max(np.abs(slope), axis=1, keepdims=True)
+    kink = np.abs(np.diff(slope, axis=1)) > 1e-9 * np.maximum(scale, 1e-300)
+    return T[1:-1][np.any(kink, axis=0)]
+
+
+def _solve(loop, rhs, a, x, grid, too_large, bound, fallback=None,
+           **kwargs):
+    """solve_ivp over [grid[0], grid[-1]]: the states at the grid, or the
+    divergence as a SimulationError.
+
+    With ``fallback`` (a method), a run the first method cannot continue
+    is done again with it: an implicit method can stall on a switch that
+    depends on the state (a latch whose condition the Newton iterates
+    cross back and forth), which an explicit step passes.
+    """
+    sol = solve_ivp(rhs, (grid[0], grid[-1]), x, t_eval=grid,
+                    events=too_large, **kwargs)
+    if sol.status == -1 and fallback is not None:
+        kwargs.pop('jac', None)
+        kwargs['method'] = fallback
+        sol = solve_ivp(rhs, (grid[0], grid[-1]), x, t_eval=grid,
+                        events=too_large, **kwargs)
+    if sol.status == 1:
+        raise _diverged(loop, sol.t_events[0][0], sol.y_events[0][0],
+                        f"a state left the bound {bound:g}")
+    if not sol.success:
+        raise _diverged(loop, sol.t[-1] if sol.t.size else a,
+                        sol.y[:, -1] if sol.t.size else x,
+                        f"integration failed ({sol.message})")
+    return sol.y
+
+
 def simulate(loop: ct.InterconnectedSystem, T: ArrayLike, X0: ArrayLike,
              U: ArrayLike | None = None,
              params: Mapping[str, Any] | None = None,
              method: str = 'interconnect', rtol: float = 1e-06,
              atol: float = 1e-08, max_step: float = np.inf,
              events: Sequence[float] | None = None,
-             bound: float = DIVERGENCE_BOUND) -> ct.TimeResponseData:
+             bound: float = DIVERGENCE_BOUND,
+             solve_ivp_method: str = 'RK45') -> ct.TimeResponseData:
     """Simulate an assembled loop, split at its events.
 
     Parameters
@@ -302,13 +353,16 @@ def simulate(loop: ct.InterconnectedSystem, T: ArrayLike, X0: ArrayLike,
         Parameters for every block (for example ``switch_time``).
     method : {'interconnect', 'fused'}, optional
     rtol, atol, max_step : float, optional
-        Integrator settings (RK45).
+        Integrator settings.
     events : list of float, optional
         Split times; by default those of the blocks.
     bound : float, optional
         Largest state magnitude before the run is stopped as diverging
         (``method='fused'``: at once; ``'interconnect'``: checked per
         segment).
+    solve_ivp_method : {'RK45', 'BDF', 'Radau'}, optional
+        The integrator.  Use an implicit one ('BDF') for a stiff loop: one
+        with a fast, damped mode that the outputs do not need resolved.
 
     Returns
     -------
@@ -335,10 +389,18 @@ def simulate(loop: ct.InterconnectedSystem, T: ArrayLike, X0: ArrayLike,
     >>> bool(np.allclose(a.outputs, 1 - np.exp(-np.maximum(T - 1, 0)),
     ...                  atol=1e-5)), bool(np.allclose(a.outputs, b.outputs))
     (True, True)
+    >>> c = ftc.simulate(loop, T, [0.0], events=[1.0], method='fused',
+    ...                  solve_ivp_method='BDF')
+    >>> bool(np.allclose(c.outputs, b.outputs, atol=1e-4))
+    True
     """
     if method not in ('interconnect', 'fused'):
         raise ValueError(f"'method' must be 'interconnect' or 'fused', got "
                          f"{method!r}")
+    if solve_ivp_method not in SOLVE_IVP_METHODS:
+        raise ValueError(f"'solve_ivp_method' must be one of "
+                         f"{', '.join(SOLVE_IVP_METHODS)}, got "
+                         f"{solve_ivp_method!r}")
     if not isinstance(loop, ct.InterconnectedSystem):
         raise TypeError("'loop' must be a control.InterconnectedSystem "
                         "(ftc.create_ftc_loop)")
@@ -390,10 +452,17 @@ def simulate(loop: ct.InterconnectedSystem, T: ArrayLike, X0: ArrayLike,
     outputs = np.zeros((loop.noutputs, T.size))
     x = X0.copy()
     fused = FusedLoop(loop) if method == 'fused' else None
+    implicit = solve_ivp_method != 'RK45'
+
+    def rhs(t, z):
+        return fused.rhs(t, z, u_at(t))
 
     def too_large(t, z):
         return bound - np.max(np.abs(z))
     too_large.terminal = True
+    if fused is not None and implicit:
+        jac = SparseJacobian(rhs, loop.nstates)
+        breaks = _input_breaks(T, U)
     for a, b in _segments(T, events):
         inside = (T >= a) & ((T < b) | (b == T[-1]))
         grid = np.unique(np.concatenate([[a], T[inside], [b]]))
@@ -403,7 +472,7 @@ def simulate(loop: ct.InterconnectedSystem, T: ArrayLike, X0: ArrayLike,
             try:
                 resp = ct.input_output_response(
                     loop, grid, Useg, X0=x, params=params,
-                    solve_ivp_kwargs=dict(kwargs, method='RK45'))
+                    solve_ivp_kwargs=dict(kwargs, method=solve_ivp_method))
             except RuntimeError as exc:
                 raise _diverged(loop, a, x, f"integration failed "
                                 f"({exc})") from exc
@@ -415,19 +484,31 @@ def simulate(loop: ct.InterconnectedSystem, T: ArrayLike, X0: ArrayLike,
                                 f"a state left the bound {bound:g}")
             seg_x = seg_x.reshape(loop.nstates, -1)
             seg_y = seg_y.reshape(loop.noutputs, -1)
+        elif not implicit:
+            seg_x = _solve(loop, rhs, a, x, grid, too_large, bound,
+                           method='RK45', **kwargs)
         else:
-            sol = solve_ivp(lambda t, z: fused.rhs(t, z, u_at(t)), (a, b), x,
-                            t_eval=grid, method='RK45', events=too_large,
-                            **kwargs)
-            if sol.status == 1:
-                raise _diverged(loop, sol.t_events[0][0],
-                                sol.y_events[0][0],
-                                f"a state left the bound {bound:g}")
-            if not sol.success:
-                raise _diverged(loop, sol.t[-1] if sol.t.size else a,
-                                sol.y[:, -1] if sol.t.size else x,
-                                f"integration failed ({sol.message})")
-            seg_x = sol.y
+            # The pattern is probed again after each event (a switch or a
+            # fault onset can open a path); between the input's breakpoints
+            # each piece starts at order one with the last piece's
+            # Jacobian.
+            jac.probe(a, x)
+            cuts = [a] + [c for c in breaks if a < c < b] + [b]
+            pieces, xp = [], x
+            for lo, hi in zip(cuts[:-1], cuts[1:]):
+                sub = grid[(grid >= lo) & (grid <= hi)]
+                sub = np.unique(np.concatenate([[lo], sub, [hi]]))
+                jac.reuse_once()
+                sol_x = _solve(loop, rhs, lo, xp, sub, too_large, bound,
+                               method=solve_ivp_method, jac=jac,
+                               fallback='RK45', **kwargs)
+                keep = np.isin(sub, grid)
+                if pieces:
+                    keep &= sub > lo
+                pieces.append(sol_x[:, keep])
+                xp = sol_x[:, -1]
+            seg_x = np.concatenate(pieces, axis=1)
+        if method == 'fused':
             Useg = np.stack([u_at(t) for t in grid], axis=1) if nin else \
                 np.zeros((0, grid.size))
             seg_y = fused.bulk_outputs(grid, seg_x, Useg)

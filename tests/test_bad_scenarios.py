@@ -212,7 +212,7 @@ KEYS = ['name', 'description', 'plant', 'final_time', 'output_step', 'seed',
         'noise.sample', 'structure.kind', 'structure.switch_time',
         'uncertainty.dm', 'diagnosis', 'diagnosis.epsilon',
         'diagnosis.fault_scale', 'command.tau', 'integration.atol',
-        'bogus', 'model.bogus']
+        'integration.method', 'bogus', 'model.bogus']
 
 
 def _set(table, key, value):

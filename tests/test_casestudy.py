@@ -541,6 +541,7 @@ def _estimator_jacobian_modes(case):
         fastest.append(float(np.abs(np.linalg.eigvals(J)).max()))
     return fastest
 
+
 def test_adaptive_thresholds_isolate_v_and_h_on_the_winged_cone():
     # With thresholds from bounds the bank on the winged cone named alpha
     # and q and ended with nothing (D35): the observer ignoring V and h
@@ -549,13 +550,16 @@ def test_adaptive_thresholds_isolate_v_and_h_on_the_winged_cone():
     # decision is {V} after the V bias, {V, h} after the h sinusoid.
     # The estimators' mode bound (D42) leaves every set's design but
     # alpha&q's as it is, and alpha&q is not decided here; without it
-    # that estimator's block makes the run stiff (30 min against 3).
+    # that estimator's block makes the run stiff (30 min against 3 with
+    # RK45).  With the bound nothing is stiff, and RK45, the explicit
+    # method, is the faster one.
     table, _ = hfv.scenario_table('nonlinear')
     for s in ('diagnosis.thresholds="bounds"', 'diagnosis.uncertainty_box=0.1',
               'diagnosis.estimator_decay_floor=0.003',
               'diagnosis.isolation_faults=[50.0, 0.015, 200.0, 0.04, 0.04]',
               'diagnosis.adaptive_thresholds=true',
-              'diagnosis.estimator_max_rate=100.0'):
+              'diagnosis.estimator_max_rate=100.0',
+              'integration.method="RK45"'):
         hfv.apply_setting(table, s)
     sc = hfv.parse_scenario(table)
     with pytest.raises(ValueError, match="'execution' = 'discrete' does "

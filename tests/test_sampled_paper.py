@@ -26,7 +26,7 @@ def paper():
     params = {'switch_time': sc['structure']['switch_time']}
     loop = case.loops['ftc']
     cont = ftc.simulate(loop, T, case.X0, U=W, params=params,
-                        method='fused', **sc['integration'])
+                        method='fused', **hfv.integration_options(sc))
     return dict(sc=sc, case=case, T=T, W=W, params=params, loop=loop,
                 cont=cont, designs=designs)
 

@@ -76,3 +76,93 @@ def test_a_loop_is_split_at_its_blocks_events():
     with pytest.raises(ValueError, match="'method' must be 'interconnect' "
                                          "or 'fused'"):
         ftc.simulate(loop, T, [0.0], method='euler')
+
+
+def _stiff_loop(rate, counter):
+    """A slow plant read through a fast, well-damped sensor filter:
+    dx = -x + u + w, dz = rate (x - z), u = -z.  The closed loop has one
+    mode near -1 - 1/rate and one near -rate."""
+    def filt(t, z, u, p):
+        counter[0] += 1
+        return rate * (u[0] - z)
+    P = ct.nlsys(lambda t, x, u, p: -x + u[0] + u[1],
+                 lambda t, x, u, p: x, inputs=['u', 'w'], outputs='y',
+                 states=1, name='P')
+    F = ct.nlsys(filt, lambda t, z, u, p: z, inputs='y', outputs='z',
+                 states=1, name='F')
+    K = ct.nlsys(None, lambda t, x, u, p: -u, inputs='z', outputs='u',
+                 name='K')
+    for blk in (P, F):
+        ftc.attach(blk, feedthrough=())
+    return ct.interconnect([P, F, K], inplist='w', inputs='w',
+                           outlist='y', outputs='y')
+
+
+def test_an_implicit_integrator_steps_over_a_fast_damped_mode(noise):
+    """BDF gives RK45's trajectory of a stiff loop (a 2000 1/s mode) with
+    a tenth of the right-hand sides: RK45's step is held by that mode's
+    stability, BDF's by accuracy."""
+    Ts = T[T <= 10.0]
+    W = noise[:1, :Ts.size]
+    runs = {}
+    for solver in ('RK45', 'BDF', 'Radau'):
+        counter = [0]
+        loop = _stiff_loop(2000.0, counter)
+        runs[solver] = ftc.simulate(loop, Ts, [1.0, 1.0], U=W,
+                                    method='fused', rtol=1e-6, atol=1e-8,
+                                    solve_ivp_method=solver), counter[0]
+    ref = runs['RK45'][0].outputs
+    for solver in ('BDF', 'Radau'):
+        resp, calls = runs[solver]
+        np.testing.assert_allclose(resp.outputs, ref, atol=2e-5)
+        assert calls < 0.2 * runs['RK45'][1], (solver, calls,
+                                                runs['RK45'][1])
+
+
+def test_an_implicit_run_passes_a_switch_that_depends_on_the_state():
+    """A latch whose condition is a state: Newton's iterates cross it back
+    and forth, and the piece is finished by RK45."""
+    P = ct.nlsys(lambda t, x, u, p: [1.0 - 50.0 * x[1] * x[0],
+                                     1.0 if x[0] > 0.5 else 0.0],
+                 lambda t, x, u, p: x[:1], inputs=0, outputs='y', states=2,
+                 name='P')
+    ftc.attach(P, feedthrough=())
+    loop = ct.interconnect([P], inplist=[], outlist='y')
+    Ts = np.linspace(0.0, 3.0, 31)
+    a = ftc.simulate(loop, Ts, [0.0, 0.0], method='fused', rtol=1e-8,
+                     atol=1e-10)
+    b = ftc.simulate(loop, Ts, [0.0, 0.0], method='fused', rtol=1e-8,
+                     atol=1e-10, solve_ivp_method='BDF')
+    np.testing.assert_allclose(b.states, a.states, atol=1e-5)
+
+
+def test_the_four_sensor_loop_decides_alike_with_an_implicit_integrator(
+        noise):
+    """The x1 bias from 10 s: the alarm, the decision and the estimates
+    do not depend on the integrator."""
+    ex = four_sensor_example(ftc=True)
+    Ts = T[T <= 12.0]
+    U = noise[:, :Ts.size]
+    a = ftc.simulate(ex.loop, Ts, ex.X0, U=U, method='fused', rtol=1e-6,
+                     atol=1e-8)
+    b = ftc.simulate(ex.loop, Ts, ex.X0, U=U, method='fused', rtol=1e-6,
+                     atol=1e-8, solve_ivp_method='BDF')
+    labels = list(a.output_labels)
+    for name in ('det_alarm', 'iso_status'):
+        k = labels.index(name)
+        assert a.outputs[k].max() > 0, name       # it does decide
+        np.testing.assert_array_equal(b.outputs[k], a.outputs[k])
+    for name in ('est_xfw_x1', 'est_dhat', 'u1'):
+        k = labels.index(name)
+        scale = np.abs(a.outputs[k]).max()
+        np.testing.assert_allclose(b.outputs[k], a.outputs[k],
+                                   atol=1e-3 * scale)
+
+
+def test_the_integrator_is_named_in_its_error():
+    loop = _lag_and_gain(declare=True)
+    with pytest.raises(ValueError, match="'solve_ivp_method' must be one "
+                                         "of RK45, BDF, Radau, got 'LSODA'"):
+        ftc.simulate(loop, np.linspace(0, 1, 11), [0.0], method='fused',
+                     solve_ivp_method='LSODA')
+

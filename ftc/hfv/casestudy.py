@@ -55,7 +55,7 @@ from .envelope import (fault_runs, fuzzy_plant, model_error_signals,
                        model_error_size)
 from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 
-from .scenario import METRICS_DELAY, Scenario
+from .scenario import METRICS_DELAY, Scenario, integration_options
 
 __all__ = ['design_case', 'design_key', 'build_case', 'run_case',
            'accuracy_case', 'state_envelope', 'SIGNAL_SCALE',
@@ -797,7 +797,7 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
             if execution == 'continuous':
                 responses[kind] = simulate(loop, T, case.X0, U=W,
                                            params=params, method='fused',
-                                           **sc['integration'])
+                                           **integration_options(sc))
                 continue
             stack = stacks.get('ftc') if kind == 'faultfree' else None
             if stack is None:

@@ -52,7 +52,7 @@ from ..plant import create_deviation_iosystem, create_plant_iosystem
 from ..simulation import simulate
 from ..sources import (SensorFault, create_disturbance_iosystem,
                        create_reference_iosystem, create_sensor_iosystem)
-from .scenario import _UNCERTAIN, SENSORS, Scenario
+from .scenario import _UNCERTAIN, SENSORS, Scenario, integration_options
 from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 
 __all__ = ['model_error_signals', 'fuzzy_plant', 'fault_runs',
@@ -175,9 +175,11 @@ def _nominal_run(sc, designs, plant, step, faults=None):
     T = np.arange(0.0, sc['final_time'] + step / 2, step)
     yd0 = loop.blocks['reference'].output(0.0, [], [])
     X0 = initial_state(loop, np.array(sc['initial']), yd0)
+    # The nominal loop has no estimator, hence no stiff mode: RK45 whatever
+    # the scenario's integrator (`integration.method` is for the FTC loops).
     resp = simulate(loop, T, X0, params={
         'switch_time': sc['structure']['switch_time']}, method='fused',
-        **sc['integration'])
+        **dict(integration_options(sc), solve_ivp_method='RK45'))
     n = plant.nstates
     U = np.vstack([resp.outputs[list(resp.output_labels).index(s)]
                    for s in plant.input_labels[:designs.model.ninputs]])

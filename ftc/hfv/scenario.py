@@ -19,8 +19,9 @@ for the detector, ``diagnosis.isolation_box`` for the bank), the largest
 faults a bank observer must stay quiet under on the sensors it ignores
 (``diagnosis.isolation_faults``),
 an optional command filter (``command.tau``: 0 gives the paper's step
-commands) and the integrator's tolerances (``integration.rtol``,
-``integration.atol``).  The package ships ``paper`` (section 4 of the
+commands) and the integrator (``integration.rtol``,
+``integration.atol``, and ``integration.method``: RK45, or the implicit
+BDF or Radau for a stiff loop, see `ftc.simulate`).  The package ships ``paper`` (section 4 of the
 paper), ``nonlinear`` (the same on the nonlinear winged cone) and
 ``uncertain`` (fault-free, +-10 % parameter uncertainty);
 `load_scenario` takes a shipped name or a path.
@@ -52,6 +53,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..simulation import SOLVE_IVP_METHODS
 from ..sources import FAULT_KINDS
 
 #: A checked scenario (`load_scenario`, `parse_scenario`).
@@ -59,7 +61,8 @@ Scenario = dict[str, Any]
 
 __all__ = ['ScenarioError', 'ScenarioWarning', 'load_scenario',
            'parse_scenario', 'shipped_scenarios', 'scenario_table',
-           'apply_setting', 'run_cost', 'check_cost', 'SENSORS',
+           'apply_setting', 'run_cost', 'check_cost',
+           'integration_options', 'SENSORS',
            'ENVELOPE', 'LIMITS']
 
 SENSORS = ('V', 'gamma', 'h', 'alpha', 'q')
@@ -260,7 +263,7 @@ def parse_scenario(data: Mapping[str, Any],
                      for s in SENSORS]
 
     integ = _table(data.get('integration', {}), 'integration')
-    _known(integ, 'integration', ('rtol', 'atol'))
+    _known(integ, 'integration', ('rtol', 'atol', 'method'))
     # RK45 tolerances: 1e-4 / 1e-6 gives the figures of merit of the paper
     # scenario to 5 digits of the 1e-6 / 1e-8 run, with a third of the
     # right-hand-side evaluations.
@@ -268,7 +271,9 @@ def parse_scenario(data: Mapping[str, Any],
         rtol=_number(integ.get('rtol', 1e-4), 'integration.rtol',
                      positive=True),
         atol=_number(integ.get('atol', 1e-6), 'integration.atol',
-                     positive=True))
+                     positive=True),
+        method=_string(integ.get('method', 'RK45'), 'integration.method',
+                       SOLVE_IVP_METHODS))
 
     cmd = _table(data.get('command', {}), 'command')
     _known(cmd, 'command', ('tau',))
@@ -539,6 +544,29 @@ def parse_scenario(data: Mapping[str, Any],
                                  out['diagnosis']['fault_scale']]
     _semantics(out)
     return out
+
+
+def integration_options(sc: Scenario) -> dict[str, Any]:
+    """The scenario's integrator settings as `ftc.simulate` takes them.
+
+    Parameters
+    ----------
+    sc : dict
+        A parsed scenario (`parse_scenario`, `load_scenario`).
+
+    Returns
+    -------
+    dict
+        ``rtol``, ``atol`` and ``solve_ivp_method``.
+
+    Examples
+    --------
+    >>> integration_options(load_scenario('nonlinear'))
+    {'rtol': 0.0001, 'atol': 1e-06, 'solve_ivp_method': 'BDF'}
+    """
+    integ = sc['integration']
+    return dict(rtol=integ['rtol'], atol=integ['atol'],
+                solve_ivp_method=integ['method'])
 
 
 def _semantics(sc):
