@@ -91,10 +91,17 @@ class SparseJacobian:
                  n: int) -> None:
         self.fun = fun
         self.pattern = np.eye(n, dtype=bool)
-        self.groups = group_columns(self.pattern)
+        self._regroup()
         self.evaluations = 0
         self._last = None
         self._reuse = False
+
+    def _regroup(self):
+        # The groups and the entries' coordinates depend on the pattern
+        # only: computed once per probe, not per Jacobian.
+        self.groups = group_columns(self.pattern)
+        self._cols, self._rows = np.nonzero(self.pattern.T)
+        self._ngroups = int(self.groups.max()) + 1
 
     def _steps(self, x):
         return _STEP * np.maximum(1.0, np.abs(x))
@@ -115,7 +122,7 @@ class SparseJacobian:
                 xp[j] += h[j]
                 self.pattern[:, j] |= self.fun(t, xp) != f0
             self.evaluations += n + 1
-        self.groups = group_columns(self.pattern)
+        self._regroup()
 
     def reuse_once(self) -> None:
         """Let the next call return the last Jacobian (a new piece of the
@@ -129,20 +136,15 @@ class SparseJacobian:
         x = np.asarray(x, dtype=float)
         f0 = self.fun(t, x)
         h = self._steps(x)
-        rows_all, cols_all, vals = [], [], []
-        for g in range(int(self.groups.max()) + 1):
-            cols = np.flatnonzero(self.groups == g)
+        # One difference per group; each entry reads its column's group.
+        df = np.empty((self._ngroups, x.size))
+        for g in range(self._ngroups):
             xp = x.copy()
+            cols = self.groups == g
             xp[cols] += h[cols]
-            df = self.fun(t, xp) - f0
-            for j in cols:
-                rows = np.flatnonzero(self.pattern[:, j])
-                rows_all.append(rows)
-                cols_all.append(np.full(rows.size, j))
-                vals.append(df[rows] / h[j])
-        self.evaluations += int(self.groups.max()) + 2
-        n = x.size
-        self._last = sp.csc_matrix(
-            (np.concatenate(vals), (np.concatenate(rows_all),
-                                    np.concatenate(cols_all))), shape=(n, n))
+            df[g] = self.fun(t, xp) - f0
+        self.evaluations += self._ngroups + 1
+        vals = df[self.groups[self._cols], self._rows] / h[self._cols]
+        self._last = sp.csc_matrix((vals, (self._rows, self._cols)),
+                                   shape=(x.size, x.size))
         return self._last
