@@ -1,10 +1,6 @@
-"""The case study end to end: the paper's scenario on the winged cone's
-IT2 T-S model, the same on the nonlinear winged cone, and a fault-free run
-with +-10 % parameter uncertainty.
-
-The same checks hold on ``nonlinear``, with the alarm within 0.1 s, but for
-the disturbance: there the adaptive estimate is better than the PI
-baseline's by less than 2x (departure D37).
+"""The case study end to end on the paper's scenario (the winged cone's
+IT2 T-S model); the nonlinear winged cone is in ``test_winged_cone.py`` and
+its online thresholds in ``test_winged_cone_thresholds.py``.
 
 Checked on ``paper``: every design of the method is solved and verified;
 no alarm before the first fault at 20 s and one within 1 s of it; the
@@ -23,7 +19,6 @@ import pytest
 import ftc
 from ftc import hfv
 from ftc.hfv import casestudy
-from ftc.simulation import FusedLoop
 
 
 @pytest.fixture(scope='module')
@@ -416,55 +411,6 @@ def test_run_command_errors_are_one_line(tmp_path, capsys):
     assert main(['run', 'paper']) == 2          # --out is required
 
 
-@pytest.fixture(scope='module')
-def nonlinear_run():
-    return hfv.run_case(hfv.load_scenario('nonlinear'))
-
-
-def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(
-        nonlinear_run):
-    res = nonlinear_run[0]
-    assert res['plant'] == 'nonlinear'
-    assert res['detection']['false_alarms'] == 0
-    assert 20.0 <= res['detection']['alarm_time'] <= 20.1
-    assert res['isolation']['sensors'] == ['V', 'h']
-    assert res['isolation']['timeline'][0]['sensors'] == ['V']
-    assert 25.0 < res['isolation']['decision_time'] <= 29.0
-    assert res['isolation']['named_before_onset'] == []
-    est = res['estimation']
-    # V and h are dead-reckoned on the T-S model (the other sensors barely
-    # see them); its curvature terms keep the climb's model error small.
-    assert est['fault_rmse']['V'] < 0.1 * 30.0
-    assert est['fault_rmse']['h'] < 0.1 * 100.0
-    # Between the h fault (25 s) and its isolation (26 s) the {V} estimator
-    # compensates while h is already faulty; on the nonlinear plant the
-    # excursion biases d-hat for a few seconds.  Once the set is decided,
-    # the adaptive estimate is better than the PI observer's, but against
-    # a baseline designed for the disturbance not by the paper's margin
-    # (departure D37: 0.0042 against 0.0050), and both follow it.
-    resp, d = nonlinear_run[1].responses['ftc'], nonlinear_run[1].disturbance
-    after = res['isolation']['decision_time'] + 5.0
-    adaptive = ftc.rmse(resp, 'est_dhat', d, after=after)
-    pi = ftc.rmse(resp, 'pi_dhat', d, after=after)
-    assert adaptive < pi < 0.25 * est['disturbance_rms']
-    tr = res['tracking']
-    for s in ('V', 'h'):
-        assert tr['ftc'][f"{s}_rmse"] * 5 < tr['nominal'][f"{s}_rmse"]
-
-
-
-def test_nonlinear_report_names_the_plant_and_the_g_terms(nonlinear_run,
-                                                          tmp_path):
-    results, case = nonlinear_run
-    page = hfv.write_outputs(results, case, tmp_path)['report'].read_text()
-    assert 'the nonlinear winged cone' in page
-    mus = [r.lipschitz for r in case.model.rules]
-    assert all(25 < mu < 35 for mu in mus)
-    for mu in mus:
-        assert f"<td class=\"num\">{mu:.3g}</td>" in page
-    assert 'curvature of\ndV/dt in alpha' in page
-
-
 def test_fuzzy_plant_at_a_corner_is_quiet_with_the_box_in_its_thresholds():
     # The T-S plant of the perturbed vehicle at a corner of the +-10 % box
     # (every fault-free corner alarmed with thresholds sized for the
@@ -489,119 +435,6 @@ def test_fuzzy_plant_at_a_corner_is_quiet_with_the_box_in_its_thresholds():
         list(case.responses['ftc'].output_labels).index('det_reval')]
     assert reval.max() < 1.0
 
-
-def test_isolation_faults_size_each_observer_for_the_runs_they_fly():
-    # On the winged cone a fault on the sensors an observer ignores moves
-    # the loop: with diagnosis.isolation_faults each observer's model
-    # error term also counts the nominal runs with those faults, so it is
-    # at least the fault-free one everywhere and larger somewhere; the
-    # detector's is unchanged.  (Cut to 30 s: past the switch at 20 s.)
-    base = dict(hfv.load_scenario('nonlinear'), final_time=30.0)
-    base['diagnosis'] = dict(base['diagnosis'], thresholds='bounds')
-    plain = hfv.design_case(base)
-    robust = hfv.design_case(dict(base, diagnosis=dict(
-        base['diagnosis'],
-        isolation_faults=[50.0, 0.015, 200.0, 0.04, 0.04])))
-    assert hfv.design_key(base) != hfv.design_key(dict(
-        base, diagnosis=dict(base['diagnosis'],
-                             isolation_faults=[1.0] * 5)))
-    np.testing.assert_array_equal(
-        robust.thresholds['detector'].model_error,
-        plain.thresholds['detector'].model_error)
-    grew = []
-    for k, b in plain.thresholds['bank'].items():
-        r = robust.thresholds['bank'][k]
-        assert np.all(r.model_error >= b.model_error * (1 - 1e-12)), k
-        grew.append(float((r.model_error / np.maximum(
-            b.model_error, 1e-300)).max()))
-    assert len(grew) == 10 and min(grew) > 1.0
-
-
-
-def _estimator_jacobian_modes(case):
-    """The largest |eigenvalue| of the FTC loop's Jacobian (finite
-    differences at the initial state) on each estimator block's states."""
-    loop = case.loops['ftc']
-    fused = FusedLoop(loop)
-    loop._update_params({'switch_time': 1e9})
-    x, u = case.X0.copy(), np.zeros(loop.ninputs)
-    f0 = fused.rhs(1.0, x, u)
-    groups = {}
-    for i, label in enumerate(loop.state_labels):
-        m = re.match(r'estimator_(est\d+)_', label)
-        if m:
-            groups.setdefault(m.group(1), []).append(i)
-    fastest = []
-    for idx in groups.values():
-        J = np.empty((len(idx), len(idx)))
-        for a, j in enumerate(idx):
-            xp = x.copy()
-            xp[j] += 1e-6
-            J[:, a] = (fused.rhs(1.0, xp, u) - f0)[idx] / 1e-6
-        fastest.append(float(np.abs(np.linalg.eigvals(J)).max()))
-    return fastest
-
-
-def test_adaptive_thresholds_isolate_v_and_h_on_the_winged_cone():
-    # With thresholds from bounds the bank on the winged cone named alpha
-    # and q and ended with nothing (D35): the observer ignoring V and h
-    # fired once the faulty V steered the vehicle off the nominal run.
-    # With the model error bounded online (D40) it stays quiet, and the
-    # decision is {V} after the V bias, {V, h} after the h sinusoid.
-    # The estimators' mode bound (D42) leaves every set's design but
-    # alpha&q's as it is, and alpha&q is not decided here; without it
-    # that estimator's block makes the run stiff (30 min against 3 with
-    # RK45).  With the bound nothing is stiff, and RK45, the explicit
-    # method, is the faster one.
-    table, _ = hfv.scenario_table('nonlinear')
-    for s in ('diagnosis.thresholds="bounds"', 'diagnosis.uncertainty_box=0.1',
-              'diagnosis.estimator_decay_floor=0.003',
-              'diagnosis.isolation_faults=[50.0, 0.015, 200.0, 0.04, 0.04]',
-              'diagnosis.adaptive_thresholds=true',
-              'diagnosis.estimator_max_rate=100.0',
-              'integration.method="RK45"'):
-        hfv.apply_setting(table, s)
-    sc = hfv.parse_scenario(table)
-    with pytest.raises(ValueError, match="'execution' = 'discrete' does "
-                                         "not run"):
-        hfv.run_case(sc, execution='discrete')
-    res, case = hfv.run_case(sc, faultfree=False)
-    iso = res['isolation']
-    assert iso['sensors'] == ['V', 'h']
-    assert iso['timeline'][0]['sensors'] == ['V']
-    assert 20.0 < iso['timeline'][0]['time'] < 22.0
-    assert 25.0 < iso['decision_time'] < 40.0
-    assert iso['named_before_onset'] == []
-    assert res['detection']['false_alarms'] == 0
-    tr = res['tracking']
-    assert 5 * tr['ftc']['h_rmse'] < tr['nominal']['h_rmse']
-    assert 2 * tr['ftc']['V_rmse'] < tr['nominal']['V_rmse']
-    # D42: alpha&q's first gains met eq. (70) but their block, with its
-    # innovation filter, had a mode at -1197 1/s; they were refused for
-    # the next variant.  Every block stays in the disk, by the design's
-    # own account and by the loop's Jacobian (independent of it).
-    ests = [e for e in case.method.estimators.values() if e is not None]
-    assert ests and all(e.info['fastest_mode'] <= 100.0 for e in ests)
-    rejected = case.designs['theorem3[alpha&q]']['rejected']
-    assert rejected and 'mode bound' in rejected[0]
-    fastest = _estimator_jacobian_modes(case)
-    assert len(fastest) == len(ests) and max(fastest) < 101.0
-
-
-def test_uncertain_fault_free_run_raises_no_alarm():
-    sc = hfv.load_scenario('uncertain')
-    assert not sc['faults'] and all(abs(v) == 0.1 for v in
-                                    sc['uncertainty'].values())
-    res, case = hfv.run_case(sc)
-    # A fault-free scenario is its own fault-free reference.
-    assert res['detection'] == {'alarm_time': None, 'false_alarms': 0,
-                                'faultfree_alarm': None, 'delay': None}
-    assert 'faultfree' not in res['tracking']
-    assert res['isolation']['sensors'] is None
-    # The threshold keeps a margin over the largest evaluated residual.
-    reval = case.responses['ftc'].outputs[
-        list(case.responses['ftc'].output_labels).index('det_reval')]
-    assert reval.max() < 0.9 * sc['diagnosis']['epsilon']
 
 
 def test_a_set_the_compensated_residuals_disagree_with_is_withdrawn():
