@@ -2,13 +2,14 @@
 
 All functions read a `control.TimeResponseData` of an assembled loop by
 signal name: alarm time and detection delay, false alarms (alarms before
-the first fault onset), the isolation decisions over time, estimation
-RMSE after a settling time, and tracking RMSE against references.
+the first fault onset), the isolation decisions over time and the bank's
+evidence for each faulty sensor, estimation RMSE after a settling time, and
+tracking RMSE against references.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Union
 
 import control as ct
@@ -21,7 +22,8 @@ Reference = Union[float, ArrayLike,
                   Callable[[NDArray[np.float64]], ArrayLike]]
 
 __all__ = ['signal', 'alarm_time', 'false_alarms', 'detection_delay',
-           'isolation_timeline', 'isolation_decision', 'rmse']
+           'isolation_timeline', 'isolation_decision', 'isolation_evidence',
+           'rmse']
 
 
 def signal(resp: ct.TimeResponseData, name: str) -> NDArray[np.float64]:
@@ -188,6 +190,103 @@ def isolation_decision(
     if not line or not line[-1]['sensors']:
         return None, None
     return line[-1]['sensors'], line[-1]['time']
+
+
+def isolation_evidence(
+        resp: ct.TimeResponseData, faulty_sets: Sequence[Sequence[int]],
+        labels: Sequence[str], onsets: Mapping[str, float],
+        prefix: str = 'iso') -> dict[str, dict[str, Any]]:
+    """What the bank's residuals showed of each faulty sensor's fault.
+
+    A sensor can be named on evidence from the observers that use it.  An
+    observer that has already fired when the sensor's fault begins (on an
+    earlier fault) tells nothing new; the others that use it are the
+    fault's *witnesses*, and at least one of them must fire after the
+    onset for the fault to be seen.  So a faulty sensor the decision
+    leaves out was either not seen (no witness fired: the bank's
+    sensitivity at this magnitude, or no witness at all) or seen and
+    overruled by the decision logic: two different reasons, and a
+    campaign needs to tell them apart.
+
+    Parameters
+    ----------
+    resp : control.TimeResponseData
+        Response of a loop with an isolation block.
+    faulty_sets : sequence of sequence of int
+        The sensors each bank observer ignores, in the order of the
+        block's outputs ``<prefix>_r[m]`` (residual over threshold) and
+        ``<prefix>_fired[m]`` (latched firing).
+    labels : sequence of str
+        Sensor names, in the order of the indices.
+    onsets : mapping of str to float
+        The onset of each faulty sensor's fault (s).
+    prefix : str, optional
+        The isolation block's output prefix.
+
+    Returns
+    -------
+    dict
+        Per sensor of `onsets`: ``onset``; ``witnesses``, the observers
+        (named by the sets they ignore) that use the sensor and had not
+        fired by its onset; ``fired``, ``{'observer', 'time'}`` for those
+        that fired after it, in order; ``peak``, the largest ratio of a
+        witness's residual to its threshold after the onset (None without
+        witnesses), and ``peak_observer``, whose it is.
+
+    Raises
+    ------
+    ValueError
+        For a sensor of `onsets` not in `labels`, or an observer index
+        out of range.
+
+    Examples
+    --------
+    Two observers over sensors V, gamma, h, one ignoring V and one
+    ignoring h; an h fault from t = 1 fires the one that uses h:
+
+    >>> resp = ct.TimeResponseData(
+    ...     [0, 1, 2, 3], [[0.1, 0.3, 2.0, 3.0], [0.2, 0.2, 0.4, 0.5],
+    ...                    [0, 0, 1, 1], [0, 0, 0, 0]],
+    ...     output_labels=['iso_r[0]', 'iso_r[1]', 'iso_fired[0]',
+    ...                    'iso_fired[1]'], issiso=False)
+    >>> ev = ftc.isolation_evidence(resp, [(0,), (2,)], ['V', 'gamma', 'h'],
+    ...                             {'h': 1.0})
+    >>> ev['h']['witnesses'], ev['h']['fired'], ev['h']['peak']
+    (['V'], [{'observer': 'V', 'time': 2.0}], 3.0)
+    """
+    t = np.asarray(resp.time, dtype=float)
+    p = len(labels)
+    ignored = [set(int(j) for j in S) for S in faulty_sets]
+    for S in ignored:
+        if any(not 0 <= j < p for j in S):
+            raise ValueError(f"'faulty_sets' has the set {sorted(S)}, "
+                             f"outside the {p} sensors of 'labels'")
+    names = ['&'.join(labels[j] for j in sorted(S)) for S in ignored]
+    out = {}
+    for sensor, onset in onsets.items():
+        if sensor not in labels:
+            raise ValueError(f"'onsets' names the sensor {sensor!r}, not "
+                             f"one of {list(labels)}")
+        j, onset = list(labels).index(sensor), float(onset)
+        after = t >= onset
+        witnesses, fired, peak, peak_by = [], [], None, None
+        for m, S in enumerate(ignored):
+            if j in S:
+                continue
+            flag = signal(resp, f"{prefix}_fired[{m}]") > 0.5
+            if np.any(flag[~after]):
+                continue                    # fired on an earlier fault
+            witnesses.append(names[m])
+            if np.any(flag & after):
+                fired.append(dict(observer=names[m],
+                                  time=float(t[flag & after][0])))
+            ratio = signal(resp, f"{prefix}_r[{m}]")[after]
+            if ratio.size and (peak is None or ratio.max() > peak):
+                peak, peak_by = float(ratio.max()), names[m]
+        out[sensor] = dict(onset=onset, witnesses=witnesses,
+                           fired=sorted(fired, key=lambda e: e['time']),
+                           peak=peak, peak_observer=peak_by)
+    return out
 
 
 def rmse(resp: ct.TimeResponseData, name: str, reference: Reference,

@@ -21,8 +21,10 @@ def test_summary_statistics():
                                 {'time': 24.0, 'sensors': ['V', 'h']}],
          'estimation.fault_rmse.V': 1.0, 'estimation.fault_rmse.h': 2.0,
          'tracking.ftc.V_rmse': 1.0, 'tracking.nominal.V_rmse': 4.0},
-        # Wrong set, a false alarm before the onset, delay unmeasured.
+        # Wrong set, a false alarm before the onset, delay unmeasured; q
+        # left out although an observer that uses it fired.
         {'index': 1, 'status': 'ok', 'case.faulty': ['q'],
+         'isolation.missed.q': 'overruled', 'isolation.evidence.q.peak': 3.0,
          'case.onset.q': 20.0, 'case.amplitude.q': 0.01,
          'detection.alarm_time': 3.0, 'detection.false_alarms': 1,
          'detection.delay': 2.5, 'isolation.sensors': ['alpha'],
@@ -40,6 +42,8 @@ def test_summary_statistics():
                                 'none': {'none': 1}}
     assert iso['share_correct'] == pytest.approx(2 / 3)
     assert iso['status'] == {'decided': 1}
+    assert iso['missed'] == dict(count=1, reasons={'overruled': 1}, cases=[
+        dict(index=1, sensor='q', reason='overruled', peak=3.0)])
     assert s['detection']['delays']['median'] == pytest.approx(1.5)
     assert s['detection']['within_1s'] == 0.5
     fa = s['false_alarms']

@@ -71,6 +71,12 @@ def test_isolation_names_v_and_h(paper_run):
     assert last['sensors'] == ['V', 'h'] and 25.0 < last['time'] < 29.0
     assert iso['decision_time'] == last['time']
     assert iso['named_before_onset'] == []
+    # Each sensor was seen by an observer that uses it, after its own
+    # onset and before it was named; none is left out.
+    ev = iso['evidence']
+    assert set(ev) == {'V', 'h'} and iso['missed'] == {}
+    assert 20.0 <= ev['V']['fired'][0]['time'] <= first['time']
+    assert 25.0 <= ev['h']['fired'][0]['time'] <= last['time']
 
 
 def test_fault_estimates_within_ten_percent(paper_run):

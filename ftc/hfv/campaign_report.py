@@ -132,7 +132,10 @@ def summarise(
     dict
         ``cases``, ``ok``, ``failed``; ``isolation`` (``labels``,
         ``confusion`` {true: {decided: count}}, ``share_correct``,
-        ``status`` counts when the results carry it); ``detection``
+        ``status`` counts when the results carry it, ``missed``: the
+        faulty sensors left out of the final set, ``count``, ``reasons``
+        counts and ``cases`` with index, sensor, reason and the witnesses'
+        peak ratio, `ftc.isolation_evidence`); ``detection``
         (``delays`` statistics, ``within_1s`` share, ``missed``);
         ``false_alarms`` (``count``, ``cases``, ``rate``, ``wilson95``);
         ``early_decisions`` (``count``, ``cases``: index, time, sensors);
@@ -165,7 +168,7 @@ def summarise(
               for r in rows if r.get('status') != 'ok']
     confusion, correct, statuses = {}, 0, {}
     delays, within, missed, n_faulty = [], 0, 0, 0
-    alarms_false, early = [], []
+    alarms_false, early, left_out = [], [], []
     rel_sensor, rel_set = {}, {}
     bound_set: dict[str, list] = {}
     onset_set: dict[str, list] = {}
@@ -183,6 +186,12 @@ def summarise(
             statuses[status] = statuses.get(status, 0) + 1
         onsets = _onsets(r)
         first = min(onsets.values(), default=math.inf)
+        for s in faulty:
+            reason = _get(r, f"isolation.missed.{s}")
+            if reason is not None:
+                left_out.append(dict(
+                    index=int(r['index']), sensor=s, reason=reason,
+                    peak=_get(r, f"isolation.evidence.{s}.peak")))
         alarm = _get(r, 'detection.alarm_time')
         n_false = _get(r, 'detection.false_alarms') or 0
         if (alarm is not None and alarm < first) or n_false > 0:
@@ -242,7 +251,11 @@ def summarise(
         isolation=dict(labels=labels, confusion=confusion,
                        correct=correct,
                        share_correct=correct / n if n else None,
-                       status=statuses or None),
+                       status=statuses or None,
+                       missed=dict(count=len(left_out), reasons={
+                           k: sum(e['reason'] == k for e in left_out)
+                           for k in sorted({e['reason'] for e in left_out})},
+                           cases=left_out)),
         detection=dict(faulty_cases=n_faulty, delays=_stats(delays),
                        within_1s=within / n_faulty if n_faulty else None,
                        missed=missed),

@@ -44,7 +44,7 @@ from ..fixedstep import calibrate_thresholds, simulate_sampled
 from ..isolation import (STATUS, AdaptiveThreshold,
                          create_isolation_iosystem)
 from ..metrics import (alarm_time, false_alarms, isolation_decision,
-                       isolation_timeline, rmse, signal)
+                       isolation_evidence, isolation_timeline, rmse, signal)
 from ..plant import create_deviation_iosystem, create_plant_iosystem
 from ..sampled import UnstableRuleWarning, sample_stack
 from ..simulation import simulate
@@ -837,6 +837,14 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
     early = sorted({s for entry in timeline for s in entry['sensors']
                     if entry['time'] < onsets.get(s, np.inf)})
     decided = tuple(sorted(case.sensors.index(s) for s in iso_set or []))
+    # Why a faulty sensor is missing from the final set: no observer that
+    # uses it fired after its onset (not seen), or one did and the
+    # decision overruled it.
+    evidence = isolation_evidence(resp, case.faulty_sets, case.sensors,
+                                  onsets)
+    missed = {s: 'no witness' if not ev['witnesses'] else
+              'not seen' if not ev['fired'] else 'overruled'
+              for s, ev in evidence.items() if s not in (iso_set or [])}
     truth = {}
     for s, items in case.faults.items():
         truth[s] = (lambda t, items=items: np.array(
@@ -884,6 +892,7 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
         isolation=dict(sensors=iso_set, decision_time=iso_t,
                        timeline=timeline, status=status,
                        named_before_onset=early,
+                       evidence=evidence, missed=missed,
                        isolable=len(case.bank.isolable) ==
                        len(case.bank.observers)),
         thresholds=case.thresholds,
