@@ -230,6 +230,12 @@ def test_outputs_are_written_and_the_report_escapes(paper_run, tmp_path):
                     'timeline', 'Metrics', 'closed-loop eigenvalues'):
         assert section in page
     assert page.count('data:image/png;base64,') == 5
+    # The timeline says which observer first saw each fault.
+    text = html.unescape(page)
+    for s_ in ('V', 'h'):
+        first = results['isolation']['evidence'][s_]['fired'][0]
+        assert (f"{s_}'s fault: first seen by the observer ignoring "
+                f"{first['observer']}") in text
     html.parser.HTMLParser().feed(page)
 
 
