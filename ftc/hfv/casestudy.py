@@ -58,8 +58,8 @@ from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 from .scenario import METRICS_DELAY, Scenario, integration_options
 
 __all__ = ['design_case', 'design_key', 'build_case', 'run_case',
-           'accuracy_case', 'state_envelope', 'SIGNAL_SCALE',
-           'STATE_LIMIT']
+           'accuracy_case', 'missed_reasons', 'state_envelope',
+           'SIGNAL_SCALE', 'STATE_LIMIT']
 
 #: Typical sizes of the five signals (m/s, rad, m, rad, rad/s) used to
 #: scale the observer designs and the disturbance law.
@@ -556,6 +556,45 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
         faults=faults, scenario=sc)
 
 
+def missed_reasons(evidence: dict[str, dict[str, Any]],
+                   decided: list[str] | None, status: str) -> dict[str, str]:
+    """Why each faulty sensor is missing from the final set.
+
+    Parameters
+    ----------
+    evidence : dict
+        `ftc.isolation_evidence` of the faulty sensors.
+    decided : list of str or None
+        The final set.
+    status : str
+        The bank's final status (`ftc.isolation.STATUS`).
+
+    Returns
+    -------
+    dict
+        Per faulty sensor left out: ``'no witness'`` (every observer that
+        uses it had fired before its onset), ``'not seen'`` (none of them
+        fired after it), and where one did, ``'ambiguous'`` (another set
+        explains the firing as well), ``'confirming'`` (the decision
+        waits for slower observers) or ``'overruled'`` (a set without it
+        was decided: quiet observers that should have fired rule it out).
+
+    Examples
+    --------
+    >>> ev = {'V': dict(witnesses=['h'], fired=[]),
+    ...       'h': dict(witnesses=['V'], fired=[dict(observer='V', time=2.0)])}
+    >>> hfv.casestudy.missed_reasons(ev, None, 'ambiguous')
+    {'V': 'not seen', 'h': 'ambiguous'}
+    >>> hfv.casestudy.missed_reasons(ev, ['h'], 'decided')
+    {'V': 'not seen'}
+    """
+    seen = {'ambiguous': 'ambiguous', 'confirming': 'confirming'}.get(
+        status, 'overruled')
+    return {s: 'no witness' if not ev['witnesses'] else
+            'not seen' if not ev['fired'] else seen
+            for s, ev in evidence.items() if s not in (decided or [])}
+
+
 def _withdrawn(resp, sensors):
     """``[{time, sensors}]``: each time the estimator's trust reached 0,
     with the set then decided (D41)."""
@@ -837,14 +876,9 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
     early = sorted({s for entry in timeline for s in entry['sensors']
                     if entry['time'] < onsets.get(s, np.inf)})
     decided = tuple(sorted(case.sensors.index(s) for s in iso_set or []))
-    # Why a faulty sensor is missing from the final set: no observer that
-    # uses it fired after its onset (not seen), or one did and the
-    # decision overruled it.
     evidence = isolation_evidence(resp, case.faulty_sets, case.sensors,
                                   onsets)
-    missed = {s: 'no witness' if not ev['witnesses'] else
-              'not seen' if not ev['fired'] else 'overruled'
-              for s, ev in evidence.items() if s not in (iso_set or [])}
+    missed = missed_reasons(evidence, iso_set, status)
     truth = {}
     for s, items in case.faults.items():
         truth[s] = (lambda t, items=items: np.array(
