@@ -89,3 +89,28 @@ def test_summary_sets_the_lower_bounds_beside_the_error():
 def test_wilson_interval_matches_the_formula():
     lo, hi = R.wilson(5, 50)
     assert (round(lo, 4), round(hi, 4)) == (0.0435, 0.2136)
+
+
+def test_the_report_says_which_faulty_sensors_were_left_out_and_why(
+        tmp_path):
+    import html
+    rows = [{'index': 0, 'status': 'ok', 'case.faulty': ['V', 'h'],
+             'case.onset.V': 29.9, 'case.onset.h': 26.1,
+             'detection.alarm_time': 26.2, 'isolation.sensors': ['h'],
+             'isolation.missed.V': 'not seen',
+             'isolation.evidence.V.peak': 0.94, 'command': 'run 0'},
+            {'index': 1, 'status': 'ok', 'case.faulty': ['V', 'alpha'],
+             'case.onset.V': 27.2, 'case.onset.alpha': 21.8,
+             'detection.alarm_time': 21.9, 'isolation.sensors': ['alpha'],
+             'isolation.missed.V': 'ambiguous',
+             'isolation.evidence.V.peak': 2.5, 'command': 'run 1'}]
+    spec = dict(name='pairs', description='', base='nonlinear', seed=0,
+                faults=dict(mode='pairs', kinds=['bias'], onset=[15, 30]),
+                uncertainty=dict(mode='none'))
+    summary = R.write(pd.DataFrame(rows), spec, {}, tmp_path)
+    assert summary['isolation']['missed']['reasons'] == {'ambiguous': 1,
+                                                         'not seen': 1}
+    page = html.unescape((tmp_path / 'campaign.html').read_text())
+    assert 'left out of the final set: <b>2</b>' in page
+    assert "case 0 V (not seen, witnesses' peak 0.94 of threshold)" in page
+    assert '<td>V (ambiguous)</td>' in page

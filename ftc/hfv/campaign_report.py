@@ -385,6 +385,11 @@ def write(table: pd.DataFrame, spec: Mapping[str, Any],
                                   if k.startswith('case.kind.') and
                                   _get(r, k) is not None),
                   decided=set_label(_get(r, 'isolation.sensors')),
+                  missed=', '.join(
+                      f"{k[len('isolation.missed.'):]} ({v})"
+                      for k, v in r.items()
+                      if k.startswith('isolation.missed.') and
+                      _get(r, k) is not None),
                   alarm=_get(r, 'detection.alarm_time'),
                   wall=_get(r, 'wall_s'), command=r.get('command', ''),
                   error=_get(r, 'error') or '')
