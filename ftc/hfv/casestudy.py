@@ -577,7 +577,8 @@ def missed_reasons(evidence: dict[str, dict[str, Any]],
         fired after it), and where one did, ``'ambiguous'`` (another set
         explains the firing as well), ``'confirming'`` (the decision
         waits for slower observers) or ``'overruled'`` (a set without it
-        was decided: quiet observers that should have fired rule it out).
+        was decided: its other sensors explain the firing, or quiet
+        observers that should have fired rule the sensor out).
 
     Examples
     --------
