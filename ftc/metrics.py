@@ -16,6 +16,8 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from design import set_name
+
 #: A reference signal: a constant, samples on the response's time grid,
 #: or a function of time.
 Reference = Union[float, ArrayLike,
@@ -204,9 +206,9 @@ def isolation_evidence(
     fault's *witnesses*, and at least one of them must fire after the
     onset for the fault to be seen.  So a faulty sensor the decision
     leaves out was either not seen (no witness fired: the bank's
-    sensitivity at this magnitude, or no witness at all) or seen and
-    overruled by the decision logic: two different reasons, and a
-    campaign needs to tell them apart.
+    sensitivity at this magnitude, or no witness at all) or seen and left
+    out by the decision logic: different reasons, which a campaign needs to
+    tell apart (`ftc.hfv.casestudy.missed_reasons` names them).
 
     Parameters
     ----------
@@ -261,7 +263,11 @@ def isolation_evidence(
         if any(not 0 <= j < p for j in S):
             raise ValueError(f"'faulty_sets' has the set {sorted(S)}, "
                              f"outside the {p} sensors of 'labels'")
-    names = ['&'.join(labels[j] for j in sorted(S)) for S in ignored]
+    names = [set_name(S, labels) for S in ignored]
+    # Each observer's latched firing and ratio, read once for all sensors.
+    flags = [signal(resp, f"{prefix}_fired[{m}]") > 0.5
+             for m in range(len(ignored))]
+    ratios = [signal(resp, f"{prefix}_r[{m}]") for m in range(len(ignored))]
     out = {}
     for sensor, onset in onsets.items():
         if sensor not in labels:
@@ -273,14 +279,14 @@ def isolation_evidence(
         for m, S in enumerate(ignored):
             if j in S:
                 continue
-            flag = signal(resp, f"{prefix}_fired[{m}]") > 0.5
+            flag = flags[m]
             if np.any(flag[~after]):
                 continue                    # fired on an earlier fault
             witnesses.append(names[m])
             if np.any(flag & after):
                 fired.append(dict(observer=names[m],
                                   time=float(t[flag & after][0])))
-            ratio = signal(resp, f"{prefix}_r[{m}]")[after]
+            ratio = ratios[m][after]
             if ratio.size and (peak is None or ratio.max() > peak):
                 peak, peak_by = float(ratio.max()), names[m]
         out[sensor] = dict(onset=onset, witnesses=witnesses,

@@ -20,6 +20,7 @@ are left alone.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -252,10 +253,9 @@ def summarise(
                        correct=correct,
                        share_correct=correct / n if n else None,
                        status=statuses or None,
-                       missed=dict(count=len(left_out), reasons={
-                           k: sum(e['reason'] == k for e in left_out)
-                           for k in sorted({e['reason'] for e in left_out})},
-                           cases=left_out)),
+                       missed=dict(count=len(left_out), reasons=dict(
+                           sorted(Counter(e['reason'] for e in left_out)
+                                  .items())), cases=left_out)),
         detection=dict(faulty_cases=n_faulty, delays=_stats(delays),
                        within_1s=within / n_faulty if n_faulty else None,
                        missed=missed),
