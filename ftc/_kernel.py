@@ -303,19 +303,25 @@ def bank_decision(fired, settled, ready, last, ages, size, masks, sees,
     `ages` the time since each observer fired: a quiet observer that
     surely fires on a candidate rules it out once it has had its
     response time since the candidate's fault on that sensor began;
-    until then the candidate is not admitted (it is not named alone)."""
+    until then the candidate is not admitted (it is not named alone).
+    A fired observer that surely fires on a sensor within its response
+    time dates that sensor's fault: a firing older than the fault can be
+    is not explained by it."""
     C = sees.shape[0]
     return _bank_decision(fired, settled, ready, last, ages, size, masks,
                           sees, weight, wait, top, kept, full, margin,
-                          np.empty((4, C), dtype=np.bool_), np.empty(C))
+                          np.empty((4, C), dtype=np.bool_),
+                          np.empty(C + kept.shape[1]))
 
 
 @_jit
 def _bank_decision(fired, settled, ready, last, ages, size, masks, sees,
-                   weight, wait, top, kept, full, margin, flags, against):
-    """`bank_decision` in the work arrays flags (4, C) and against (C),
+                   weight, wait, top, kept, full, margin, flags, work):
+    """`bank_decision` in the work arrays flags (4, C) and work (C + p),
     which a replay allocates once."""
     C, M = sees.shape
+    p = kept.shape[1]
+    against, newest = work[:C], work[C:]
     some_fired = False
     pending = False
     youngest = np.inf
@@ -329,6 +335,22 @@ def _bank_decision(fired, settled, ready, last, ages, size, masks, sees,
     if not ready or not some_fired:
         return 0, 0
     consistent, ruled, early, pool = flags[0], flags[1], flags[2], flags[3]
+    # The order of events: an observer sure to fire on sensor j within its
+    # response time fired ages[s] ago, so a fault on j is at most
+    # ages[s] + wait old (newest[j]), and an older firing is not j's.
+    # Each single-sensor candidate carries its sensor's weights and waits;
+    # a wait of 0 is not known and bounds nothing.
+    for j in range(p):
+        newest[j] = np.inf
+    for c in range(C):
+        if size[c] == 1:
+            for j in range(p):
+                if (masks[c] >> j) & 1:
+                    for s in range(M):
+                        if fired[s] and weight[c, s] >= SURE and \
+                                wait[c, s] > 0.0 and \
+                                ages[s] + wait[c, s] < newest[j]:
+                            newest[j] = ages[s] + wait[c, s]
     some = False
     for c in range(C):
         ruled[c] = False
@@ -337,7 +359,14 @@ def _bank_decision(fired, settled, ready, last, ages, size, masks, sees,
         ok = True
         for m in range(M):
             if fired[m]:
-                if not sees[c, m]:
+                # Some sensor of c that m keeps, faulty by the time m fired.
+                seen = False
+                if sees[c, m]:
+                    for j in range(p):
+                        if (masks[c] >> j) & 1 and kept[m, j] > 0.5 and \
+                                ages[m] <= newest[j] + 1e-9:
+                            seen = True
+                if not seen:
                     ok = False
             else:
                 against[c] += weight[c, m]
@@ -449,11 +478,11 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
     settled = fired & (age >= settle)
     ready = enabled >= hold
     flags = np.empty((4, size.size), dtype=np.bool_)
-    against = np.empty(size.size)
+    work = np.empty(size.size + kept.shape[1])
     if not refine:
         return _bank_decision(fired, settled, ready, 0, age, size, masks,
                               sees, weight, wait, top, kept, full, margin,
-                              flags, against)
+                              flags, work)
     ago = np.empty(M * (delays.size + 2) + 1)
     k = 0
     for m in range(M):
@@ -519,7 +548,7 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
         code, status = _bank_decision(f, s, enabled - hold >= d - tol, last,
                                       ages, size, masks, sees, weight, wait,
                                       top, kept, full, margin, flags,
-                                      against)
+                                      work)
         if status == 1:
             last = code
     return code, status

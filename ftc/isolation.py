@@ -239,7 +239,8 @@ def candidate_sets(kept, nfaults, expected=None, times=None):
         As in `structure_decision` (`kept` by default).
     times : array_like, shape (M, p), optional
         Response time of observer m to a fault of sensor j (s,
-        `design.fault_sensitivity` with ``times=True``); 0 by default.
+        `design.fault_sensitivity` with ``times=True``); 0 (not known)
+        by default.
 
     Returns
     -------
@@ -331,7 +332,11 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
         the sensors that every explanation of the firing shares are
         (status ``confirming``), so a set whose slow observers are yet to
         react is not named in place of another (the field's decision
-        latency).
+        latency).  A fired observer that surely fires on sensor j dates
+        j's fault: it began at most its response time before that
+        firing, so an observer that fired earlier is explained by
+        another sensor of the set or not at all.  A time of 0 is not
+        known: the silence counts at once, and the firing dates nothing.
     ages : array_like, shape (M, T), optional
         Time since observer m fired, at each time (s; read where it has
         fired); every candidate is admitted by default.
@@ -384,25 +389,35 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
     cand = candidate_sets(kept, nfaults, expected, times)
     steps = np.unique(cand[4])
     full = (1 << kept.shape[1]) - 1
+    # Per sensor, the observers sure to fire on it and their response
+    # times (those of the single-sensor candidates; 0 bounds nothing).
+    single = cand[0] == 1
+    sensor = np.log2(cand[1][single]).round().astype(int)
+    sure = np.zeros(kept.shape, dtype=bool)
+    wait = np.zeros(kept.shape)
+    sure[:, sensor] = ((cand[3][single] >= _kernel.SURE)
+                       & (cand[4][single] > 0)).T
+    wait[:, sensor] = cand[4][single].T
     mask = np.zeros(ready.shape, dtype=int)
     status = np.zeros(ready.shape, dtype=int)
     memo = {}
     for k in range(ready.size):
         # The patterns change a few times per run: each is decided once
-        # (per set of response times the fired observers have passed).
+        # per set of response times the fired observers have passed and
+        # per order of events (which firings are older than the newest
+        # fault on each sensor that a later sure firing allows).
         f, s = fired[:, k], settled[:, k]
         a = np.where(f, ages[:, k], 0.0)
         passed = np.searchsorted(steps, a, side='right')
+        newest = np.min(np.where(sure & f[:, None], a[:, None] + wait,
+                                 np.inf), axis=0)
+        order = f[:, None] & (a[:, None] <= newest[None, :] + 1e-9)
         key = (f.tobytes(), s.tobytes(), bool(ready[k]), int(last[k]),
-               passed.tobytes())
+               passed.tobytes(), order.tobytes())
         if key not in memo:
-            # Each age at the largest response time it has passed: the
-            # decision reads ages only against those.
-            floor = np.where(passed > 0, steps[np.maximum(passed - 1, 0)],
-                             -1.0)
             memo[key] = _kernel.bank_decision(
                 np.ascontiguousarray(f), np.ascontiguousarray(s),
-                bool(ready[k]), int(last[k]), np.where(f, floor, 0.0),
+                bool(ready[k]), int(last[k]), np.ascontiguousarray(a),
                 *cand, kept, full, float(margin))
         mask[k], status[k] = memo[key]
     return mask, status

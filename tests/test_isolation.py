@@ -495,3 +495,32 @@ def test_the_scale_of_the_adaptive_state_does_not_change_the_threshold(
         ftc.create_isolation_iosystem(
             model, b, J, adaptive=ftc.AdaptiveThreshold(
                 envelopes, size, scales={k: [1.0] for k in J}))
+
+
+def test_a_firing_older_than_a_sensor_s_fault_allows_is_not_its():
+    # Three sensors, observers ignoring one each, at most two faults.  A
+    # fault on sensor 0 that no observer surely sees fired observer 2
+    # (keeps 0 and 1); later observer 0 (keeps 1 and 2), sure to fire on
+    # sensor 1 within 1.5 s, fired 1 s ago.  So a fault on sensor 1 is at
+    # most 2.5 s old.  Observer 1, quiet, would surely have fired on a
+    # fault of sensor 2 after 1 s: sensor 2 is ruled out.
+    kept = ~np.eye(3, dtype=bool)
+    expected = np.array([[0, 1, .5], [.05, 0, 1], [.05, .5, 0]])
+    times = np.array([[0, 1.5, 1], [2, 0, 1], [2, 2, 0]])
+    fired = np.array([[True], [False], [True]])
+
+    def decide(first):
+        ages = np.array([[1.0], [0.0], [first]])
+        mask, status = ftc.structure_decision(fired, kept, [True], 2,
+                                              expected, times=times,
+                                              ages=ages)
+        return ftc.mask_set(mask[0]), ftc.STATUS[status[0]]
+    # Observer 2 fired 2 s ago: sensor 1's fault explains both firings.
+    assert decide(2.0) == ((1,), 'decided')
+    # 3 s ago: before any fault of sensor 1 could have begun, so sensor 0
+    # fired it, and both are named.
+    assert decide(3.0) == ((0, 1), 'decided')
+    # Without response times the order is not known, and {1} is decided.
+    mask, _ = ftc.structure_decision(fired, kept, [True], 2, expected,
+                                     ages=np.array([[1.0], [0.0], [3.0]]))
+    assert ftc.mask_set(mask[0]) == (1,)
