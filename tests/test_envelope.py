@@ -221,9 +221,63 @@ def test_model_error_size_is_the_largest_error_over_the_fault_box(case):
                 want = np.maximum(want, np.abs(w))
             np.testing.assert_allclose(got[row], want, rtol=1e-9,
                                        atol=1e-12)
+    # With a box, the vehicle's corner is not known: the largest over
+    # the corners.
+    boxed = envelope.model_error_size(sc, designs, [(1, 4)], top, box=0.05)
+    want = np.zeros(5)
+    for theta in itertools.product((-0.05, 0.05), repeat=len(_UNCERTAIN)):
+        v = _vehicle(sc, dict(zip(_UNCERTAIN, theta)))
+        for sg in [(0, 0)] + list(itertools.product((-1, 1), repeat=2)):
+            x = y.copy()
+            x[[1, 4]] += np.asarray(sg) * np.asarray(top)[[1, 4]]
+            want = np.maximum(want, np.abs(
+                v.updfcn(t, x + xr, u + ur, v.params) -
+                designs.plain.dynamics(t, x, u, params)))
+    np.testing.assert_allclose(boxed(t, y, u)[0], want, rtol=1e-9,
+                               atol=1e-12)
     with pytest.raises(ValueError, match="'magnitude' must be 5 "
                                          "nonnegative"):
         envelope.model_error_size(sc, designs, [(0, 2)], [1.0, -1.0])
-    with pytest.raises(ValueError, match="plant must be 'nonlinear'"):
+    with pytest.raises(ValueError, match="on the T-S plant the plain "
+                                         "model is the nominal plant"):
         envelope.model_error_size(dict(sc, plant='fuzzy'), designs,
                                   [(0, 2)], top)
+    with pytest.raises(ValueError, match="'box' must be in"):
+        envelope.model_error_size(sc, designs, [(0, 2)], top, box=1.0)
+
+
+@pytest.mark.parametrize('curvature', [0.0, None])
+def test_on_the_fuzzy_plant_the_size_is_the_largest_over_the_box(
+        case, curvature):
+    # The T-S plant at an unknown corner of the box: the size is the
+    # largest |f_c - f_TS| over the corners' perturbed T-S models and the
+    # fault box of the ignored sensors, from each model's own right-hand
+    # side.  Without curvature terms the block stacks the rule matrices'
+    # differences; with them it evaluates each corner's model.
+    sc, designs = case
+    sc = dict(sc, plant='fuzzy')
+    if curvature is not None:
+        sc['model'] = dict(sc['model'], curvature=curvature)
+    box, top = 0.05, [50.0, 0.015, 200.0, 0.04, 0.04]
+    size = envelope.model_error_size(sc, designs, [(0, 2)], top, box=box)
+    plants = [envelope.fuzzy_plant(sc, designs.info, designs.structure,
+                                   dict(zip(_UNCERTAIN, signs)))
+              for signs in itertools.product((-box, box),
+                                             repeat=len(_UNCERTAIN))]
+    assert bool(plants[0].nonlinear_terms) == (curvature is None)
+    params = dict(switch_time=sc['structure']['switch_time'])
+    rng = np.random.default_rng(12)
+    for t in (3.0, 21.0):
+        y = rng.normal(size=5) * np.array([5.0, 1e-3, 30.0, 2e-3, 1e-3])
+        u = rng.normal(size=designs.plain.ninputs) * 0.01
+        want = np.zeros(5)
+        for sg in [(0, 0)] + list(itertools.product((-1, 1), repeat=2)):
+            x = y.copy()
+            x[[0, 2]] += np.asarray(sg) * np.asarray(top)[[0, 2]]
+            f_ts = designs.plain.dynamics(t, x, u, params)
+            for plant in plants:
+                want = np.maximum(want, np.abs(
+                    plant.dynamics(t, x, u, params) - f_ts))
+        np.testing.assert_allclose(size(t, y, u)[0], want, rtol=1e-9,
+                                   atol=1e-12)
+        assert want.max() > 0

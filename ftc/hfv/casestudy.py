@@ -508,7 +508,8 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
         adaptive = AdaptiveThreshold(
             parts['envelopes'], model_error_size(
                 sc, designs, [o.faulty for o in bank if o.isolable],
-                diag['isolation_faults']), margin=diag['margin'],
+                diag['isolation_faults'], box=diag['isolation_box']),
+            margin=diag['margin'],
             scales=parts['scales'])
     loops = {}
     kinds = [('nominal', False, faults), ('ftc', True, faults)]

@@ -312,29 +312,39 @@ def model_error_signals(sc: Scenario, designs, boxes: Sequence[float],
 
 
 def model_error_size(sc: Scenario, designs, faulty_sets,
-                     magnitude: Sequence[float]):
-    """The size of the plain T-S model's error against the winged cone at
-    each instant, per bank observer, from the measurements and controls.
+                     magnitude: Sequence[float], box: float = 0.0):
+    """The size of the plain T-S model's error against the scenario's
+    plant at each instant, per bank observer, from the measurements and
+    controls.
 
     For the observer ignoring the sensors S (the states are measured,
-    C = I): the largest ``|f(x, u) - f_TS(x, u)|`` per state over the
-    points ``x = y`` and ``x = y + sum_{j in S} +-magnitude_j e_j`` (every
-    pattern of signs), so that a fault of up to `magnitude` on the sensors
-    it ignores, which puts the measurement there, still leaves the
-    vehicle's state among the points.  The corners sample that box; they
-    do not bound the error over it (which is not multilinear in these
-    states), and the threshold's margin covers the rest.
+    C = I): the largest ``|f(x, u; theta) - f_TS(x, u)|`` per state over
+    the points ``x = y`` and ``x = y + sum_{j in S} +-magnitude_j e_j``
+    (every pattern of signs), so that a fault of up to `magnitude` on the
+    sensors it ignores, which puts the measurement there, still leaves the
+    vehicle's state among the points, and over the corners theta of the
+    box ``+-box`` on the seven uncertain parameters (the nominal plant
+    for ``box = 0``), since the plant's own corner is not known.  The
+    plant f is the scenario's: the winged cone, or on the T-S plant the
+    T-S model of the perturbed vehicle (`fuzzy_plant`), whose error is
+    the box's alone.  The corners sample these boxes; they do not bound
+    the error over them (which is not multilinear in the states), and the
+    threshold's margin covers the rest.
 
     Parameters
     ----------
     sc : dict
-        A checked scenario on the nonlinear plant.
+        A checked scenario.
     designs : types.SimpleNamespace
         `design_case`'s plain model and operating points.
     faulty_sets : sequence of tuple of int
         The bank's observers' ignored sets, in the block's order.
     magnitude : sequence of float
         The largest fault per sensor (``diagnosis.isolation_faults``).
+    box : float, optional
+        Relative half-width of the box on the uncertain parameters
+        (``diagnosis.isolation_box``); on the T-S plant it must be
+        positive, since the plain model is the nominal plant.
 
     Returns
     -------
@@ -366,9 +376,6 @@ def model_error_size(sc: Scenario, designs, faulty_sets,
     >>> float(size(0.0, y, u)[0, 0]).__round__(6)
     0.000778
     """
-    if sc['plant'] != 'nonlinear':
-        raise ValueError("model_error_size: the scenario's plant must be "
-                         "'nonlinear'")
     mag = np.asarray(magnitude, dtype=float).reshape(-1)
     ts = sc['structure']['switch_time']
     info = designs.info
@@ -376,8 +383,17 @@ def model_error_size(sc: Scenario, designs, faulty_sets,
     n = xr.size
     if mag.size != n or not np.all(np.isfinite(mag)) or np.any(mag < 0):
         raise ValueError(f"'magnitude' must be {n} nonnegative numbers")
-    vehicle = _vehicle(sc, designs.structure)
+    if not (np.isfinite(box) and 0.0 <= box < 1.0):
+        raise ValueError(f"'box' must be in [0, 1), got {box}")
+    fuzzy = sc['plant'] != 'nonlinear'
+    if fuzzy and box == 0.0:
+        raise ValueError("model_error_size: on the T-S plant the plain "
+                         "model is the nominal plant; give the box of "
+                         "the plant's uncertainty ('box' > 0)")
     plain = designs.plain
+    corners = [dict(zip(_UNCERTAIN, signs)) for signs in (
+        [()] if box == 0.0 else itertools.product((-box, box),
+                                                  repeat=len(_UNCERTAIN)))]
     offsets, owner = [], []
     for k, S in enumerate(faulty_sets):
         S = [int(j) for j in S]
@@ -391,14 +407,64 @@ def model_error_size(sc: Scenario, designs, faulty_sets,
     offsets = np.array(offsets).T                      # n, K
     owner = np.array(owner)
     M = len(faulty_sets)
+    if fuzzy:
+        plants = [fuzzy_plant(sc, info, designs.structure, theta)
+                  for theta in corners]
+        error = _fuzzy_error(plants, plain, ts)
+    else:
+        vehicles = [_vehicle(sc, designs.structure, theta)
+                    for theta in corners]
+
+        def error(T, X, U):
+            f_ts = _ts_dynamics(plain, T, X, U, ts)
+            return np.max([np.abs(_vehicle_dynamics(v, T, X, U, xr, ur, ts)
+                                  - f_ts) for v in vehicles], axis=0)
 
     def size(t, y, u):
         X = np.asarray(y, dtype=float)[:, None] + offsets
         U = np.repeat(np.asarray(u, dtype=float)[:, None], X.shape[1], 1)
-        T = np.full(X.shape[1], float(t))
-        w = np.abs(_vehicle_dynamics(vehicle, T, X, U, xr, ur, ts) -
-                   _ts_dynamics(plain, T, X, U, ts))
+        w = error(np.full(X.shape[1], float(t)), X, U)
         out = np.zeros((M, n))
         np.maximum.at(out, owner, w.T)
         return out
     return size
+
+
+def _fuzzy_error(plants, plain, switch):
+    """``(T, X, U) -> max_c |f_c - f_TS|`` over the T-S models `plants`
+    against `plain`.  Where they share its premise and have no nonlinear
+    terms, the error is linear in (x, u, 1) per rule: the differences of
+    the rule (and structure) matrices are stacked once, and each call is
+    two contractions instead of one model evaluation per corner."""
+    # States of every size, both signs, to compare the premises on.
+    probe = np.outer(np.concatenate([-np.logspace(-4, 3, 15),
+                                     np.logspace(-4, 3, 15)]),
+                     np.ones(plain.nstates))
+    same = all(not p.nonlinear_terms and (p.structure is None) == (
+        plain.structure is None) and p.rule_matrices.shape ==
+        plain.rule_matrices.shape and np.allclose(
+            p.grades(probe), plain.grades(probe), rtol=0, atol=1e-12)
+        for p in plants) and not plain.nonlinear_terms
+    if not same:
+        def error(T, X, U):
+            f_ts = _ts_dynamics(plain, T, X, U, switch)
+            return np.max([np.abs(_ts_dynamics(p, T, X, U, switch) - f_ts)
+                           for p in plants], axis=0)
+        return error
+    dM = np.stack([p.rule_matrices - plain.rule_matrices for p in plants])
+    dS = None
+    if plain.structure is not None:
+        dS = np.stack([np.hstack([a, b, c[:, None]]) for a, b, c in (
+            (A - plain.structure_matrices[0], B - plain.structure_matrices[1],
+             v - plain.structure_matrices[2])
+            for A, B, v in (p.structure_matrices for p in plants))])
+
+    def error(T, X, U):
+        Z = np.vstack([X, U, np.ones((1, X.shape[1]))])      # q, K
+        h = plain.grades(X.T)                                # K, r
+        W = np.einsum('kr,crik->cik', h, np.einsum('crij,jk->crik', dM, Z))
+        if dS is not None:
+            on = T >= switch
+            W[:, :, on] += np.einsum('cij,jk->cik', dS, Z[:, on])
+        return np.abs(W).max(axis=0)
+    return error

@@ -507,9 +507,10 @@ def parse_scenario(data: Mapping[str, Any],
         for key, ok, need in (
                 ('thresholds', out['diagnosis']['thresholds'] == 'bounds',
                  "'diagnosis.thresholds' = \"bounds\""),
-                ('plant', out['plant'] == 'nonlinear',
-                 "'plant' = \"nonlinear\" (on the T-S plant the model is "
-                 "the plant)"),
+                ('plant', out['plant'] == 'nonlinear' or
+                 out['diagnosis']['isolation_box'] > 0,
+                 "'plant' = \"nonlinear\" or 'diagnosis.isolation_box' > 0 "
+                 "(on the nominal T-S plant the model is the plant)"),
                 ('isolation_faults',
                  out['diagnosis']['isolation_faults'] is not None,
                  "'diagnosis.isolation_faults' (the fault range of the "
