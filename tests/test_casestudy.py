@@ -449,6 +449,36 @@ def test_fuzzy_plant_at_a_corner_is_quiet_with_the_box_in_its_thresholds():
 
 
 
+def test_at_a_corner_the_bank_bounded_online_fires_only_where_v_is_kept():
+    # A V bias on the T-S plant at a corner of the +-10 % box.  With the
+    # bank's thresholds sized for the nominal model, the corner's model
+    # error fires all ten observers, which no pair explains (D35).  With
+    # that error bounded online over the box's corners (D40 on the T-S
+    # plant), an observer fires only if it keeps V: the decision names
+    # no healthy sensor.
+    table, _ = hfv.scenario_table('paper')
+    table['final_time'] = 25.0
+    for s in ['diagnosis.uncertainty_box=0.1', 'diagnosis.isolation_box=0.1',
+              'diagnosis.isolation_faults=[50.0, 0.015, 200.0, 0.04, 0.04]',
+              'diagnosis.adaptive_thresholds=true',
+              'faults=[{sensor = "V", kind = "bias", onset = 20.0, '
+              'magnitude = 20.0}]']:
+        hfv.apply_setting(table, s)
+    for k, sign in zip(['dm', 'dIyy', 'dS', 'dSs', 'dce', 'dcq', 'drho'],
+                       (1, -1, 1, -1, 1, -1, 1)):
+        hfv.apply_setting(table, f'uncertainty.{k}={0.1 * sign}')
+    res, case = hfv.run_case(hfv.parse_scenario(table), faultfree=False)
+    resp = case.responses['ftc']
+    labels = list(resp.output_labels)
+    fired = [S for m, S in enumerate(case.faulty_sets)
+             if resp.outputs[labels.index(f'iso_fired[{m}]')].max() > 0.5]
+    assert fired and all(0 not in S for S in fired)
+    assert res['isolation']['named_before_onset'] == []
+    assert set(res['isolation']['sensors'] or []) <= {'V'}
+    assert res['isolation']['status'] != \
+        "more faulty sensors than the bank's hypothesis"
+
+
 def test_a_set_the_compensated_residuals_disagree_with_is_withdrawn():
     # Departure D41 on `paper`: {V} is decided at 21 s and stays the
     # decided set after h's fault at 25 s, until {V, h} at 28 s.  Its
