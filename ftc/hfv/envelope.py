@@ -452,12 +452,11 @@ def _fuzzy_error(plants, plain, switch):
                            for p in plants], axis=0)
         return error
     dM = np.stack([p.rule_matrices - plain.rule_matrices for p in plants])
-    dS = None
-    if plain.structure is not None:
-        dS = np.stack([np.hstack([a, b, c[:, None]]) for a, b, c in (
-            (A - plain.structure_matrices[0], B - plain.structure_matrices[1],
-             v - plain.structure_matrices[2])
-            for A, B, v in (p.structure_matrices for p in plants))])
+    def structure(model):
+        A_s, B_s, a_s = model.structure_matrices
+        return np.hstack([A_s, B_s, a_s[:, None]])
+    dS = None if plain.structure is None else np.stack(
+        [structure(p) - structure(plain) for p in plants])
 
     def error(T, X, U):
         Z = np.vstack([X, U, np.ones((1, X.shape[1]))])      # q, K
