@@ -765,8 +765,8 @@ def _estimator_out(off, bus, x, Phi, ind, outd, Cx, Cw, C0, cols, slot,
         vals = mv_cols(Cx[k], x, off, cols[k, 0], cols[k, 1]) + \
             mv(Cw[k], bus[ind]) + C0[k]
         # [xhat (n); x_fw (p); dhat]: the estimates the controller
-        # compensates fade where the state or fault estimates are
-        # implausible (`limit` covers the first n + p).
+        # compensates fade where an estimate is implausible (`limit`
+        # covers the first n + p, or all three in newer gains).
         n = V.shape[1]
         g = plausibility(vals[:limit.size].copy().reshape(limit.size, 1),
                          limit)[0]

@@ -148,11 +148,15 @@ def _limit(value, size, label, per):
     return lim
 
 
-def _limits(state_limit, fault_limit, n, p):
-    """What the plausibility check reads, ``[xhat (n); x_fw (p)]``
-    against one limit each."""
-    return np.concatenate([_limit(state_limit, n, 'state_limit', 'state'),
-                           _limit(fault_limit, p, 'fault_limit', 'output')])
+def _limits(state_limit, fault_limit, disturbance_limit, n, p, q):
+    """What the plausibility check reads, ``[xhat (n); x_fw (p); dhat
+    (q)]`` against one limit each."""
+    if disturbance_limit is not None and np.ndim(disturbance_limit) == 0:
+        disturbance_limit = [disturbance_limit]
+    return np.concatenate([
+        _limit(state_limit, n, 'state_limit', 'state'),
+        _limit(fault_limit, p, 'fault_limit', 'output'),
+        _limit(disturbance_limit, q, 'disturbance_limit', 'disturbance')])
 
 
 def _consistency(consistency, hold, faulty_sets, p, fallback='zero'):
@@ -184,13 +188,27 @@ def _consistency(consistency, hold, faulty_sets, p, fallback='zero'):
     return Jinv, hold, fallback == 'hold'
 
 
+def _handover(handover, select, nheld):
+    """The handover's time constant (s), None without one."""
+    if handover is None:
+        return None
+    ho = float(handover)
+    if not (np.isfinite(ho) and ho > 0):
+        raise ValueError(f"'handover' must be a positive time (s), got "
+                         f"{handover!r}")
+    if nheld:
+        raise ValueError("'handover' fades a withdrawn set's compensation "
+                         "to zero; it does not combine with "
+                         "consistency_fallback='hold'")
+    return ho
+
+
 def _build(model, designs, law, tau, theta, measurements, select, prefix,
            name, sensors, premise='estimate', standby=None,
-           state_limit=None, fault_limit=None, consistency=None,
-           consistency_hold=0.5, consistency_fallback='zero'):
+           state_limit=None, fault_limit=None, disturbance_limit=None,
+           consistency=None, consistency_hold=0.5,
+           consistency_fallback='zero', handover=None):
     _check_model(model)
-    limit = _limits(state_limit, fault_limit, model.nstates,
-                    model.noutputs)
     if standby is not None and not isinstance(standby, str):
         raise TypeError(f"'standby' must be a signal name, got {standby!r}")
     measured = _premise_source(model, premise)
@@ -207,6 +225,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     gains = [_padded(d.gains, N, n) for d in designs]
     g0 = gains[0]
     q = g0['D'].shape[1]
+    limit = _limits(state_limit, fault_limit, disturbance_limit, n, p, q)
     Ms = np.stack([g['M_s'] for g in gains])                      # K,N,N
     Ns = np.stack([g['N_s'] for g in gains])                      # K,N,p
     U = np.stack([g['U'] for g in gains])                         # K,N,n
@@ -234,6 +253,10 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     # while decided and never in disagreement (zero if it never was).
     nheld = K * p if check is not None and check[2] else 0
     iheld = K * per + nclock
+    ho = _handover(handover, select, nheld)
+    # With a handover, per design the weight of its compensation.
+    nweight = K if ho else 0
+    iweight = iheld + nheld
     # Design of each set code (-1: the decided set has no design).
     slot = np.full(1 << p, -1)
     for mask, k in slots.items():
@@ -345,24 +368,59 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             extra = rho * dX[:, iq]
             dX[:, iq] += extra
             dX[:, iq2] += extra / tau
-        if check is None:
+        if check is None and not ho:
             return dX.reshape(-1)
-        # The decided set's clock: time its compensated residual (the
-        # filtered innovation w) has been above its thresholds.
-        clocks = np.zeros(K)
-        k = int(designs_of(u[nu + p]))
-        if k >= 0 and np.max(np.abs(X[k, ip]) * check[0][k]) > 1.0:
-            clocks[k] = 1.0
-        if not nheld:
-            return np.concatenate([dX.reshape(-1), clocks])
-        # The held copy follows the set's fault estimates (as compensated)
-        # until its clock first runs, then stays.
-        dH = np.zeros((K, p))
-        if k >= 0 and x[K * per + k] <= 0.0:
-            live = law(x[:, None], y[:, None], u[nu + p:nu + p + 1])
-            dH[k] = (live[n:n + p, 0] - x[iheld + k * p:
-                                         iheld + (k + 1) * p]) / tau
-        return np.concatenate([dX.reshape(-1), clocks, dH.reshape(-1)])
+        parts = [dX.reshape(-1)]
+        k = int(designs_of(u[nu + p])) if select is not None else 0
+        if check is not None:
+            # The decided set's clock: time its compensated residual (the
+            # filtered innovation w) has been above its thresholds.
+            clocks = np.zeros(K)
+            if k >= 0 and np.max(np.abs(X[k, ip]) * check[0][k]) > 1.0:
+                clocks[k] = 1.0
+            parts.append(clocks)
+        if nheld:
+            # The held copy follows the set's fault estimates (as
+            # compensated) until its clock first runs, then stays.
+            dH = np.zeros((K, p))
+            if k >= 0 and x[K * per + k] <= 0.0:
+                live = law(x[:, None], y[:, None], u[nu + p:nu + p + 1])
+                dH[k] = (live[n:n + p, 0] - x[iheld + k * p:
+                                             iheld + (k + 1) * p]) / tau
+            parts.append(dH.reshape(-1))
+        if ho:
+            # Each design's weight follows what its compensation would be
+            # without the handover: the decided set's plausibility and
+            # trust, every other set's nothing.
+            target = np.zeros(K)
+            if k >= 0:
+                Xk = x[k * per:(k + 1) * per, None]
+                target[k] = weight_of(k, estimates(k, Xk, y[:, None]),
+                                      x[:, None])[0]
+            parts.append((target - x[iweight:iweight + K]) / ho)
+        return np.concatenate(parts)
+
+    def estimates(k, Xk, y):
+        # Design k's [xhat (n); x_fw (p); dhat (q)] over a time axis.
+        xau = Xk[:N] + matvec(V[k], y)
+        return np.concatenate([xau[:n], matvec(Fau[k], xau[n:]),
+                               Xk[N:N + q]])
+
+    def weight_of(k, est, X):
+        # What design k's compensation is worth: its plausibility, then
+        # with the consistency check its trust.
+        g = np.ones(est.shape[1])
+        if np.isfinite(limit).any():
+            g = _kernel.plausibility(np.ascontiguousarray(est), limit)
+        if check is not None:
+            g = g * trust_of(k, X)
+        return g
+
+    def trust_of(k, X):
+        # A set whose compensated residual has disagreed for `hold`
+        # seconds is withdrawn, fully after twice that: continuous, and
+        # latched (the clock only grows).
+        return np.clip(2.0 - X[K * per + k] / check[1], 0.0, 1.0)
 
     def law(X, y, code, fade=True):
         # The block's output law over a trailing time axis (states X,
@@ -382,29 +440,37 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
         which = set(ks.tolist())
         for k in which - {-1}:
             cols = slice(None) if len(which) == 1 else ks == k
-            Xk = Xr[k][:, cols]
-            xau = Xk[:N] + matvec(V[k], y[:, cols])
-            res[:n, cols] = xau[:n]
-            res[n:n + p, cols] = matvec(Fau[k], xau[n:])
-            res[n + p:, cols] = Xk[N:N + q]
-            if fade and np.isfinite(limit).any():
-                # An implausible estimate withdraws the set's fault and
+            res[:n + p + q, cols] = estimates(k, Xr[k][:, cols], y[:, cols])
+            if check is not None:
+                res[-1, cols] = trust_of(k, X[:, cols])
+            if ho:
+                continue
+            if fade:
+                # An implausible estimate or a set that its compensated
+                # residual contradicts withdraws the set's fault and
                 # disturbance estimates (what the controller compensates);
                 # the state estimate itself is left as it is.
-                res[n:n + p + q, cols] *= _kernel.plausibility(
-                    np.ascontiguousarray(res[:n + p, cols]), limit)
-            if check is not None:
-                # A set whose compensated residual has disagreed for
-                # `hold` seconds is withdrawn, fully after twice that:
-                # continuous, and latched (the clock only grows).
-                trust = np.clip(2.0 - X[K * per + k, cols] / check[1],
-                                0.0, 1.0)
-                res[-1, cols] = trust
-                res[n:n + p + q, cols] *= trust
-                if nheld:
-                    # Its fault estimates fade to their held values.
-                    res[n:n + p, cols] += (1.0 - trust) * X[
-                        iheld + k * p:iheld + (k + 1) * p, cols]
+                res[n:n + p + q, cols] *= weight_of(
+                    k, res[:n + p + q, cols], X[:, cols])
+            elif check is not None:
+                res[n:n + p + q, cols] *= res[-1, cols]
+            if nheld:
+                # Its fault estimates fade to their held values.
+                res[n:n + p, cols] += (1.0 - res[-1, cols]) * X[
+                    iheld + k * p:iheld + (k + 1) * p, cols]
+        if ho:
+            # The compensation is every design's estimates at its weight
+            # (a state): a decision, a refinement or a withdrawal hands it
+            # over within `handover` seconds instead of at once.  An
+            # estimate counts at most at twice its limit, where it is
+            # wholly implausible, so a wrong one fading out adds little.
+            res[n:n + p + q] = 0.0
+            W = X[iweight:iweight + K]
+            for k in np.flatnonzero(np.any(W != 0.0, axis=1)):
+                est = estimates(k, Xr[k], y)[n:]
+                est = np.clip(np.nan_to_num(est, nan=0.0), -2 * limit[n:, None],
+                              2 * limit[n:, None])
+                res[n:n + p + q] += W[k] * est
         return res
 
     def out(t, x, u, params, fade=True):
@@ -427,7 +493,8 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             xau0 = np.concatenate([x0, np.zeros(N - n)])
             blocks.append(np.concatenate([xau0 - V[k] @ y0, np.zeros(q),
                                           np.zeros(p), np.zeros(q)]))
-        return np.concatenate(blocks + [np.zeros(nclock + nheld)])
+        return np.concatenate(blocks + [np.zeros(nclock + nheld +
+                                                 nweight)])
 
     dnames = ['dhat'] if q == 1 else [f"dhat[{j}]" for j in range(q)]
     outputs = [f"{prefix}_xhat_{s_}" for s_ in model.state_labels] + \
@@ -439,7 +506,8 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
                                  ('ddf', q)) for j in range(size)] + \
         [f"{prefix}_inconsistent[{k}]" for k in range(nclock)] + \
         [f"{prefix}{k}_held[{j}]" for k in range(nheld // max(p, 1))
-         for j in range(p)]
+         for j in range(p)] + \
+        [f"{prefix}{k}_weight" for k in range(nweight)]
     gate = [standby] if standby is not None else []
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas +
                    sel_inputs + gate, states=states, outputs=outputs, name=name,
@@ -453,6 +521,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
                      layout=(K, per), V=V, theta=theta, select=select,
                      standby=standby, limit=limit,
                      consistency=None if check is None else check[0],
+                     handover=ho,
                      affine_output=lambda t, x, u, params: out(
                          t, x, u, params, fade=False)))
 
@@ -461,9 +530,12 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
                                        measurements=None, select=None,
                                        sensors=None, premise='estimate',
                                        standby=None, state_limit=None,
-                                       fault_limit=None, consistency=None,
+                                       fault_limit=None,
+                                       disturbance_limit=None,
+                                       consistency=None,
                                        consistency_hold=0.5,
                                        consistency_fallback='zero',
+                                       handover=None,
                                        prefix='est', name='estimator'):
     """Adaptive augmented observer block (Theorem 3, eqs. 61, 69, 90).
 
@@ -514,6 +586,13 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
         The same check on the fault estimates, per output (inf: no
         limit), for a user who knows how large a sensor's fault can be.
         Default: no limit.
+    disturbance_limit : array_like, optional
+        The same check on the disturbance estimates, one per disturbance
+        input (a number when there is one; inf: no limit).  Unlike a
+        fault, the disturbance has a bound the designs and thresholds
+        already assume: an estimator whose ``dhat`` leaves several times
+        it explains something else through d (a fault outside its set)
+        and its compensation can only harm.  Default: no limit.
     consistency : mapping, optional
         Faulty set -> thresholds of that design's compensated residual,
         its filtered innovation ``w`` per sensor (a
@@ -543,6 +622,22 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
         gets nothing.  The disturbance estimate fades to zero either way.
         States ``<prefix><k>_held[j]`` (p per design) follow the estimates
         (time constant `tau`) until the clock first runs.
+    handover : float, optional
+        Time constant (s) of a bumpless handover of the compensation.
+        Without it (the paper), a decision, a refinement or a withdrawal
+        changes the fault and disturbance estimates the controller
+        compensates at once, which the loop sees as a step in its
+        measured outputs: on a plant whose commands must be filtered, a
+        withdrawn 1 km altitude estimate is a 1 km step.  With it, each
+        design k has a weight ``<prefix><k>_weight`` (a state, from 0)
+        that follows, with this time constant, what its compensation
+        would be worth without the handover (1 for the decided set,
+        times its plausibility and trust; 0 for the others), and the
+        compensation is the sum of every design's estimates at its
+        weight, each estimate clipped at twice its limit.  The estimates
+        themselves pass unfiltered, so a compensated fault keeps its
+        bandwidth.  Not with ``consistency_fallback='hold'``; the sampled
+        execution does not run it.
     prefix, name : str, optional
 
     Returns
@@ -574,15 +669,17 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
     """
     return _build(model, designs, 'pd', float(tau), float(theta),
                   measurements, select, prefix, name, sensors, premise,
-                  standby, state_limit, fault_limit, consistency,
-                  consistency_hold, consistency_fallback)
+                  standby, state_limit, fault_limit, disturbance_limit,
+                  consistency, consistency_hold, consistency_fallback,
+                  handover)
 
 
 def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,
                                 select=None, sensors=None,
                                 premise='estimate', standby=None,
                                 state_limit=None, fault_limit=None,
-                                prefix='pi', name='pi_observer'):
+                                disturbance_limit=None, prefix='pi',
+                                name='pi_observer'):
     """PI observer block (constant-disturbance baseline, `design.pi_observer`).
 
     Same signals and options as `create_augmented_observer_iosystem`, with
@@ -593,7 +690,7 @@ def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,
     model, designs, tau, measurements, select, sensors, premise, standby
         As in `create_augmented_observer_iosystem`, with
         `design.pi_observer` results as `designs`.
-    state_limit, fault_limit : array_like, optional
+    state_limit, fault_limit, disturbance_limit : array_like, optional
         As in `create_augmented_observer_iosystem`.
     prefix, name : str, optional
 
@@ -608,4 +705,4 @@ def create_pi_observer_iosystem(model, designs, tau=0.05, measurements=None,
     """
     return _build(model, designs, 'pi', float(tau), 0.0, measurements,
                   select, prefix, name, sensors, premise, standby,
-                  state_limit, fault_limit)
+                  state_limit, fault_limit, disturbance_limit)

@@ -1009,6 +1009,11 @@ def sample_stack(loop, sample_time, params=None, grade_tol=1e-6, seed=0):
                 f"sampled stack: block {blk.name!r} checks its compensated "
                 f"residual ('consistency'), which runs in the continuous "
                 f"execution only")
+        if sd.get('handover'):
+            raise NotImplementedError(
+                f"sampled stack: block {blk.name!r} hands its compensation "
+                f"over ('handover'), which runs in the continuous execution "
+                f"only")
         if sd['theta']:
             raise NotImplementedError(
                 f"sampled stack: block {blk.name!r} uses the fast adaptive "

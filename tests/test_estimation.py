@@ -116,12 +116,13 @@ def test_implausible_estimates_fade_the_compensation(example, role):
     i = int(np.argmax(np.abs(raw[:n])))
     for ratio, weight in ((0.9, 1.0), (1.5, 0.5), (2.5, 0.0)):
         # Only fault j limited, at |its estimate| / ratio; then only
-        # state i.
+        # state i; then only the disturbance estimate.
         fault_limit, state_limit = np.full(p, np.inf), np.full(n, np.inf)
         fault_limit[j] = abs(raw[n + j]) / ratio
         state_limit[i] = abs(raw[i]) / ratio
         for limits in (dict(fault_limit=fault_limit),
-                       dict(state_limit=state_limit)):
+                       dict(state_limit=state_limit),
+                       dict(disturbance_limit=abs(raw[n + p]) / ratio)):
             blk = factory(example.model, designs, select='iso_set',
                           **limits)
             out = blk.outfcn(0.0, x, u, blk.params)
@@ -145,3 +146,72 @@ def test_implausible_estimates_fade_the_compensation(example, role):
                        "entry per state"):
         factory(example.model, designs, select='iso_set',
                 state_limit=[1.0])
+    for bad, match in (([1.0, 2.0], "must have one entry per disturbance"),
+                       (0.0, "must be positive"), (np.nan, "must be positive")):
+        with pytest.raises(ValueError, match=f"'disturbance_limit' {match}"):
+            factory(example.model, designs, select='iso_set',
+                    disturbance_limit=bad)
+
+
+def test_a_handover_weighs_every_design_by_its_weight_state(example):
+    # With a handover, the compensation is sum_k W_k est_k (each estimate
+    # clipped at twice its limit), W_k following the decided set's worth
+    # (1 within its limits, 0 for the others) with the handover's time
+    # constant; the state estimate stays the decided set's.
+    est = example.loop.blocks['estimator']
+    designs = dict(zip(est.faulty_sets, est.designs))
+    K, n, p = len(est.faulty_sets), 4, 4
+    blk = ftc.create_augmented_observer_iosystem(
+        example.model, designs, select='iso_set', handover=2.0,
+        disturbance_limit=1e6)
+    assert blk.nstates == est.nstates + K
+    assert blk.state_labels[-K:] == [f"est{k}_weight" for k in range(K)]
+    rng = np.random.default_rng(11)
+    x = np.concatenate([rng.normal(size=est.nstates), np.zeros(K)])
+    y = rng.normal(size=4)
+    a, b = est.faulty_sets[0], est.faulty_sets[-1]
+    ka, kb = 0, K - 1
+    x[est.nstates + ka], x[est.nstates + kb] = 0.3, 0.5
+    u = np.concatenate([np.zeros(2), y, [ftc.set_mask(b)]])
+    out = blk.outfcn(0.0, x, u, blk.params)
+    ea, eb = _expected(est, x, y, a), _expected(est, x, y, b)
+    np.testing.assert_allclose(out[:n], eb[:n], rtol=1e-12)
+    np.testing.assert_allclose(out[n:], 0.3 * ea[n:] + 0.5 * eb[n:],
+                               rtol=1e-10, atol=1e-14)
+    dW = blk.updfcn(0.0, x, u, blk.params)[-K:]
+    want = -x[est.nstates:] / 2.0
+    want[kb] = (1.0 - 0.5) / 2.0
+    np.testing.assert_allclose(dW, want, rtol=1e-12)
+    # An estimate beyond twice its limit counts at twice it, and its
+    # set's weight heads for 0.
+    j = int(np.argmax(np.abs(eb[n:n + p])))
+    limit = np.full(p, np.inf)
+    limit[j] = abs(eb[n + j]) / 3.0
+    tight = ftc.create_augmented_observer_iosystem(
+        example.model, designs, select='iso_set', handover=2.0,
+        fault_limit=limit)
+    out = tight.outfcn(0.0, x, u, tight.params)
+    assert out[n + j] == pytest.approx(
+        0.3 * ea[n + j] + 0.5 * np.sign(eb[n + j]) * 2 * limit[j],
+        rel=1e-10)
+    assert tight.updfcn(0.0, x, u, tight.params)[-K:][kb] == \
+        pytest.approx(-0.5 / 2.0)
+    # One law for one time and for all.
+    T = np.array([0.0, 1.0])
+    X, U = np.stack([x, 0.5 * x], axis=1), np.stack([u, u], axis=1)
+    bulk = blk.ftc.bulk_output(T, X, U, blk.params)
+    np.testing.assert_array_equal(bulk[:, 0], blk.outfcn(0.0, x, u,
+                                                         blk.params))
+    for bad, match in ((0.0, "'handover' must be a positive time"),
+                       (np.inf, "'handover' must be a positive time")):
+        with pytest.raises(ValueError, match=match):
+            ftc.create_augmented_observer_iosystem(
+                example.model, designs, select='iso_set', handover=bad)
+    with pytest.raises(NotImplementedError, match="hands its compensation"):
+        loop = ftc.create_ftc_loop(
+            example.plant, example.sensors, example.controller,
+            disturbance=example.disturbance_block,
+            reference=example.reference, detector=example.detector,
+            isolation=example.isolation, estimator=blk,
+            pi_observer=example.pi_observer)
+        ftc.sample_stack(loop, 0.01)

@@ -139,3 +139,25 @@ def test_gains_with_fault_limits_only_leave_the_states_unchecked():
     np.testing.assert_array_equal(args[where],
                                   [np.inf, np.inf, np.inf, 1.0, 2.0])
     assert old['est.limit'].size == 2          # the caller's arrays stay
+
+
+@pytest.mark.parametrize('limit, weight', [
+    ([np.inf, np.inf, np.inf, 2.0], 0.5),     # dhat 3 at 1.5 limits
+    ([np.inf, np.inf, np.inf, 4.0], 1.0),
+    ([np.inf, np.inf, np.inf], 1.0)])         # older gains: dhat unchecked
+def test_the_kernel_fades_on_the_disturbance_estimate(limit, weight):
+    # One design, n = 2 states, p = 1 fault, q = 1 disturbance: outputs
+    # [xhat (2); x_fw; dhat] = Cx x, with dhat = 3.  The fault and
+    # disturbance estimates fade by clip(2 - 3 / limit, 0, 1); the state
+    # estimate never does.
+    from ftc import _kernel
+    x = np.array([1.0, 2.0, 3.0])
+    Cx = np.array([[[1.0, 0, 0], [0, 1.0, 0], [0.5, 0, 0], [0, 0, 1.0]]])
+    bus = np.zeros(4)
+    _kernel._estimator_out(
+        0, bus, x, np.zeros((1, 1, 1, 1, 1)), np.zeros(0, dtype=np.int64),
+        np.arange(4, dtype=np.int64), Cx, np.zeros((1, 4, 0)),
+        np.zeros((1, 4)), np.array([[0, 3]], dtype=np.int64),
+        np.array([0], dtype=np.int64), np.array([-1], dtype=np.int64),
+        np.zeros((1, 2, 1)), np.array(limit))
+    np.testing.assert_allclose(bus, [1.0, 2.0, 0.5 * weight, 3.0 * weight])

@@ -74,6 +74,15 @@ def write(tmp_path, text):
      "'diagnosis.state_limit' must have 5 entries"),
     ("[diagnosis]\nstate_limit = [1, -1, 1, 1, 1]\n",
      "'diagnosis.state_limit' must be positive"),
+    ("[diagnosis]\ndisturbance_limit = 0.0\n",
+     "'diagnosis.disturbance_limit' must be positive"),
+    ("[diagnosis]\ndisturbance_limit = [0.2]\n",
+     "'diagnosis.disturbance_limit' must be a number, got list"),
+    ("[diagnosis]\nhandover = -1.0\n",
+     "'diagnosis.handover' must be positive"),
+    ("[diagnosis]\nhandover = 2.0\nconsistency = true\n"
+     "consistency_fallback = 'hold'\n",
+     "'diagnosis.handover' fades a withdrawn set's compensation"),
 ])
 def test_malformed_scenarios_name_the_key(tmp_path, text, message):
     path = write(tmp_path, text)
@@ -120,19 +129,25 @@ def test_command_line_as_a_process_has_no_traceback(tmp_path):
 
 
 def test_the_estimators_limits_default_to_the_state_envelope(tmp_path):
-    # No fault limit, and the state limited to 20 times the run's
-    # envelope (the commanded change plus each signal's typical size).
+    # No fault limit, the state limited to 20 times the run's envelope
+    # (the commanded change plus each signal's typical size), and the
+    # disturbance estimate to 5 times the disturbance's amplitude.
     sc = hfv.load_scenario('paper')
     assert sc['diagnosis']['fault_limit'] is None
     assert sc['diagnosis']['state_limit'] is None
+    assert sc['diagnosis']['disturbance_limit'] is None
     case = hfv.build_case(sc)
     est = case.loops['ftc'].blocks['estimator']
     expected = hfv.STATE_LIMIT * np.array([200.0, 0.01, 2000.0, 0.01, 0.01])
-    np.testing.assert_allclose(est.ftc.sampled['limit'][:5], expected)
-    assert np.all(np.isinf(est.ftc.sampled['limit'][5:]))
+    limit = est.ftc.sampled['limit']
+    np.testing.assert_allclose(limit[:5], expected)
+    assert np.all(np.isinf(limit[5:10]))
+    np.testing.assert_allclose(limit[10:], [hfv.DISTURBANCE_LIMIT * 0.04])
     sc = hfv.load_scenario(write(tmp_path, "[noise]\ngain = [0.1, 0, 0, "
                                  "0, 0]\n[diagnosis]\nfault_limit = "
                                  "[1, 2, 3, 4, 5]\nstate_limit = "
-                                 "[6, 7, 8, 9, 10]\n"))
+                                 "[6, 7, 8, 9, 10]\ndisturbance_limit = "
+                                 "0.5\n"))
     assert sc['diagnosis']['fault_limit'] == [1.0, 2.0, 3.0, 4.0, 5.0]
+    assert sc['diagnosis']['disturbance_limit'] == 0.5
     assert sc['diagnosis']['state_limit'] == [6.0, 7.0, 8.0, 9.0, 10.0]

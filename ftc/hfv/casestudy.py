@@ -59,7 +59,7 @@ from .scenario import METRICS_DELAY, Scenario, integration_options
 
 __all__ = ['design_case', 'design_key', 'build_case', 'run_case',
            'accuracy_case', 'missed_reasons', 'state_envelope',
-           'SIGNAL_SCALE', 'STATE_LIMIT']
+           'SIGNAL_SCALE', 'STATE_LIMIT', 'DISTURBANCE_LIMIT']
 
 #: Typical sizes of the five signals (m/s, rad, m, rad, rad/s) used to
 #: scale the observer designs and the disturbance law.
@@ -79,6 +79,13 @@ RESIDUAL_SCALE = np.array([1.0, 0.01, 1.0, 0.01, 0.01])
 #: leaves it has been handed the wrong set, and its compensation fades
 #: (`ftc.create_augmented_observer_iosystem`, departure D36).
 STATE_LIMIT = 20.0
+
+#: The estimators' plausible disturbance estimate
+#: (``diagnosis.disturbance_limit``), as a multiple of the disturbance's
+#: amplitude, the bound the thresholds assume: the right set's estimate
+#: stays near it (1.03 times on `paper`), while an estimator explaining a
+#: fault outside its set through d leaves it (departure D36).
+DISTURBANCE_LIMIT = 5.0
 
 #: Time constant (s) of the estimator blocks' innovation filter (the PD
 #: law's derivative), which their designs' mode bound and the
@@ -486,9 +493,13 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
     standby = diag['standby']
     bank = md.bank
     # The estimators' plausibility (departure D36).
+    amplitude = abs(sc['disturbance']['amplitude'])
     limits = dict(state_limit=diag['state_limit'] or
                   (STATE_LIMIT * state_envelope(sc)).tolist(),
-                  fault_limit=diag['fault_limit'])
+                  fault_limit=diag['fault_limit'],
+                  disturbance_limit=diag['disturbance_limit'] or (
+                      DISTURBANCE_LIMIT * amplitude if amplitude > 0
+                      else None))
 
     faults = {}
     for f in sc['faults']:
@@ -540,7 +551,8 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
                 sensors=sensors, premise='measurement', standby=gate,
                 consistency=designs.thresholds['consistency'],
                 consistency_hold=diag['hold'],
-                consistency_fallback=diag['consistency_fallback'], **limits),
+                consistency_fallback=diag['consistency_fallback'],
+                handover=diag['handover'], **limits),
             pi_observer=create_pi_observer_iosystem(
                 model, md.pi_observers, select='iso_set', sensors=sensors,
                 premise='measurement', standby=gate, **limits),
@@ -804,6 +816,10 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
     if execution == 'discrete' and sc['diagnosis']['consistency']:
         raise ValueError("'execution' = 'discrete' does not run "
                          "'diagnosis.consistency' (the continuous "
+                         "execution does)")
+    if execution == 'discrete' and sc['diagnosis']['handover']:
+        raise ValueError("'execution' = 'discrete' does not run "
+                         "'diagnosis.handover' (the continuous "
                          "execution does)")
     if execution == 'discrete' and sc['diagnosis']['adaptive_thresholds']:
         raise ValueError("'execution' = 'discrete' does not run "

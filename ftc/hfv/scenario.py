@@ -372,11 +372,12 @@ def parse_scenario(data: Mapping[str, Any],
                                'margin', 'false_alarm', 'fault_scale',
                                'fault_band', 'fault_ramp', 'settle',
                                'latency', 'fault_limit', 'state_limit',
+                               'disturbance_limit',
                                'attenuation', 'pi_objective',
                                'pi_attenuation', 'uncertainty_box',
                                'isolation_box', 'isolation_faults',
                                'adaptive_thresholds', 'consistency',
-                               'consistency_fallback'))
+                               'consistency_fallback', 'handover'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
                            'diagnosis.evaluation', ('raw', 'lowpass', 'rms')),
@@ -470,6 +471,15 @@ def parse_scenario(data: Mapping[str, Any],
     out['diagnosis']['consistency_fallback'] = _string(
         diag.get('consistency_fallback', 'zero'),
         'diagnosis.consistency_fallback', ('zero', 'hold'))
+    # The time constant (s) of the compensation's bumpless handover
+    # between decided sets (None: at once, the paper).
+    out['diagnosis']['handover'] = None if 'handover' not in diag else \
+        _number(diag['handover'], 'diagnosis.handover', positive=True)
+    if out['diagnosis']['handover'] is not None and \
+            out['diagnosis']['consistency_fallback'] == 'hold':
+        raise ScenarioError("scenario: 'diagnosis.handover' fades a withdrawn "
+                            "set's compensation to zero; it does not combine "
+                            "with 'diagnosis.consistency_fallback' = \"hold\"")
     if out['diagnosis']['isolation_faults'] is not None and \
             min(out['diagnosis']['isolation_faults']) < 0:
         raise ScenarioError("scenario: 'diagnosis.isolation_faults' must be "
@@ -540,6 +550,12 @@ def parse_scenario(data: Mapping[str, Any],
                 raise ScenarioError(f"scenario: 'diagnosis.{key}' must be "
                                     f"positive")
         out['diagnosis'][key] = val
+    # In the disturbance's own units (None: the case study's default, a
+    # multiple of its amplitude).
+    out['diagnosis']['disturbance_limit'] = None if \
+        'disturbance_limit' not in diag else _number(
+            diag['disturbance_limit'], 'diagnosis.disturbance_limit',
+            positive=True)
     if out['noise']['floor'] is None:
         out['noise']['floor'] = [NOISE_FLOOR * v for v in
                                  out['diagnosis']['fault_scale']]
