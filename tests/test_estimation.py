@@ -215,3 +215,39 @@ def test_a_handover_weighs_every_design_by_its_weight_state(example):
             isolation=example.isolation, estimator=blk,
             pi_observer=example.pi_observer)
         ftc.sample_stack(loop, 0.01)
+
+
+def test_a_decided_sets_compensation_is_handed_over_in_the_loop(example):
+    # The example's x1 bias from 10 s and x3 sinusoid from 15 s, with a
+    # 1 s handover: each decided set's weight rises as 1 - exp(-t / 1 s)
+    # from its decision, a set left behind decays from where it was, and
+    # the weights never exceed 1 in sum.
+    est = example.loop.blocks['estimator']
+    blk = ftc.create_augmented_observer_iosystem(
+        example.model, dict(zip(est.faulty_sets, est.designs)),
+        select='iso_set', handover=1.0)
+    loop = ftc.create_ftc_loop(
+        example.plant, example.sensors, example.controller,
+        disturbance=example.disturbance_block, reference=example.reference,
+        detector=example.detector, isolation=example.isolation,
+        estimator=blk, pi_observer=example.pi_observer)
+    T = np.linspace(0.0, 25.0, 2501)
+    resp = ftc.simulate(loop, T, ftc.initial_state(loop, np.zeros(4),
+                                                   example.yd),
+                        method='fused')
+    labels = list(loop.state_labels)
+    W = np.stack([resp.states[labels.index(f'estimator_est{k}_weight')]
+                  for k in range(len(est.faulty_sets))])
+    code = ftc.signal(resp, 'iso_set')
+    first = np.flatnonzero(code > 0)[0]
+    k = est.faulty_sets.index(ftc.mask_set(int(round(code[first]))))
+    assert not np.any(W[:, :first])
+    span = (T > T[first] + 0.1) & (T < T[first] + 2.0) & \
+        (code == code[first])
+    np.testing.assert_allclose(W[k, span],
+                               1.0 - np.exp(-(T[span] - T[first])),
+                               atol=0.02)
+    assert W.sum(axis=0).max() <= 1.0 + 1e-9
+    assert ftc.isolation_decision(resp, example.states)[0] == ['x1', 'x3']
+    final = est.faulty_sets.index((0, 2))
+    assert W[final, -1] > 0.95

@@ -151,3 +151,20 @@ def test_the_estimators_limits_default_to_the_state_envelope(tmp_path):
     assert sc['diagnosis']['fault_limit'] == [1.0, 2.0, 3.0, 4.0, 5.0]
     assert sc['diagnosis']['disturbance_limit'] == 0.5
     assert sc['diagnosis']['state_limit'] == [6.0, 7.0, 8.0, 9.0, 10.0]
+
+
+def test_the_handover_reaches_the_estimator_and_not_the_sampled_run():
+    # `diagnosis.handover` is the estimator block's `handover`, off by
+    # default (the paper), and the discrete execution refuses it before
+    # any work.
+    sc = hfv.load_scenario('paper')
+    assert sc['diagnosis']['handover'] is None
+    est = hfv.build_case(sc).loops['ftc'].blocks['estimator']
+    assert est.ftc.sampled['handover'] is None
+    sc['diagnosis']['handover'] = 2.0
+    est = hfv.build_case(sc).loops['ftc'].blocks['estimator']
+    assert est.ftc.sampled['handover'] == 2.0
+    assert est.state_labels[-1].endswith('_weight')
+    with pytest.raises(ValueError, match="does not run "
+                       "'diagnosis.handover'"):
+        hfv.run_case(sc, execution='discrete')
