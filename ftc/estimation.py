@@ -434,17 +434,16 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             ks = np.zeros(nt, dtype=int)
         else:
             ks = designs_of(code)
-        res = np.zeros((n + p + q + (check is not None), nt))
+        it = n + p + q                  # the trust's row, if any
+        res = np.zeros((it + (check is not None) + (p + q if ho else 0), nt))
         if check is not None:
-            res[-1] = 1.0
+            res[it] = 1.0
         which = set(ks.tolist())
         for k in which - {-1}:
             cols = slice(None) if len(which) == 1 else ks == k
             res[:n + p + q, cols] = estimates(k, Xr[k][:, cols], y[:, cols])
             if check is not None:
-                res[-1, cols] = trust_of(k, X[:, cols])
-            if ho:
-                continue
+                res[it, cols] = trust_of(k, X[:, cols])
             if fade:
                 # An implausible estimate or a set that its compensated
                 # residual contradicts withdraws the set's fault and
@@ -453,10 +452,10 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
                 res[n:n + p + q, cols] *= weight_of(
                     k, res[:n + p + q, cols], X[:, cols])
             elif check is not None:
-                res[n:n + p + q, cols] *= res[-1, cols]
+                res[n:n + p + q, cols] *= res[it, cols]
             if nheld:
                 # Its fault estimates fade to their held values.
-                res[n:n + p, cols] += (1.0 - res[-1, cols]) * X[
+                res[n:n + p, cols] += (1.0 - res[it, cols]) * X[
                     iheld + k * p:iheld + (k + 1) * p, cols]
         if ho:
             # The compensation is every design's estimates at its weight
@@ -464,13 +463,13 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             # over within `handover` seconds instead of at once.  An
             # estimate counts at most at twice its limit, where it is
             # wholly implausible, so a wrong one fading out adds little.
-            res[n:n + p + q] = 0.0
+            ic = res.shape[0] - p - q
             W = X[iweight:iweight + K]
             for k in np.flatnonzero(np.any(W != 0.0, axis=1)):
                 est = estimates(k, Xr[k], y)[n:]
                 est = np.clip(np.nan_to_num(est, nan=0.0), -2 * limit[n:, None],
                               2 * limit[n:, None])
-                res[n:n + p + q] += W[k] * est
+                res[ic:] += W[k] * est
         return res
 
     def out(t, x, u, params, fade=True):
@@ -500,7 +499,9 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     outputs = [f"{prefix}_xhat_{s_}" for s_ in model.state_labels] + \
         [f"{prefix}_xfw_{s_}" for s_ in sensors] + \
         [f"{prefix}_{d}" for d in dnames] + \
-        ([f"{prefix}_trust"] if check is not None else [])
+        ([f"{prefix}_trust"] if check is not None else []) + \
+        ([f"{prefix}_comp_{s_}" for s_ in sensors] +
+         [f"{prefix}_comp_{d}" for d in dnames] if ho else [])
     states = [f"{prefix}{k}_{part}[{j}]" for k in range(K)
               for part, size in (('xi', N), ('dhat', q), ('w', p),
                                  ('ddf', q)) for j in range(size)] + \
@@ -636,8 +637,12 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
         compensation is the sum of every design's estimates at its
         weight, each estimate clipped at twice its limit.  The estimates
         themselves pass unfiltered, so a compensated fault keeps its
-        bandwidth.  Not with ``consistency_fallback='hold'``; the sampled
-        execution does not run it.
+        bandwidth.  The handed-over compensation is in the outputs
+        ``<prefix>_comp_<sensor>`` and ``<prefix>_comp_dhat``, for the
+        controller's `compensation` and `disturbance`; the estimate
+        outputs stay the decided set's.  Not with
+        ``consistency_fallback='hold'``; the sampled execution does not
+        run it.
     prefix, name : str, optional
 
     Returns

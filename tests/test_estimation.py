@@ -154,10 +154,11 @@ def test_implausible_estimates_fade_the_compensation(example, role):
 
 
 def test_a_handover_weighs_every_design_by_its_weight_state(example):
-    # With a handover, the compensation is sum_k W_k est_k (each estimate
-    # clipped at twice its limit), W_k following the decided set's worth
-    # (1 within its limits, 0 for the others) with the handover's time
-    # constant; the state estimate stays the decided set's.
+    # With a handover, the compensation outputs are sum_k W_k est_k (each
+    # estimate clipped at twice its limit), W_k following the decided
+    # set's worth (1 within its limits, 0 for the others) with the
+    # handover's time constant; the estimate outputs stay the decided
+    # set's.
     est = example.loop.blocks['estimator']
     designs = dict(zip(est.faulty_sets, est.designs))
     K, n, p = len(est.faulty_sets), 4, 4
@@ -166,6 +167,9 @@ def test_a_handover_weighs_every_design_by_its_weight_state(example):
         disturbance_limit=1e6)
     assert blk.nstates == est.nstates + K
     assert blk.state_labels[-K:] == [f"est{k}_weight" for k in range(K)]
+    assert blk.output_labels == est.output_labels + [
+        f"est_comp_{s}" for s in example.states] + ['est_comp_dhat']
+    m = n + p + 1                               # the compensation's rows
     rng = np.random.default_rng(11)
     x = np.concatenate([rng.normal(size=est.nstates), np.zeros(K)])
     y = rng.normal(size=4)
@@ -175,8 +179,8 @@ def test_a_handover_weighs_every_design_by_its_weight_state(example):
     u = np.concatenate([np.zeros(2), y, [ftc.set_mask(b)]])
     out = blk.outfcn(0.0, x, u, blk.params)
     ea, eb = _expected(est, x, y, a), _expected(est, x, y, b)
-    np.testing.assert_allclose(out[:n], eb[:n], rtol=1e-12)
-    np.testing.assert_allclose(out[n:], 0.3 * ea[n:] + 0.5 * eb[n:],
+    np.testing.assert_allclose(out[:m], eb, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(out[m:], 0.3 * ea[n:] + 0.5 * eb[n:],
                                rtol=1e-10, atol=1e-14)
     dW = blk.updfcn(0.0, x, u, blk.params)[-K:]
     want = -x[est.nstates:] / 2.0
@@ -191,7 +195,8 @@ def test_a_handover_weighs_every_design_by_its_weight_state(example):
         example.model, designs, select='iso_set', handover=2.0,
         fault_limit=limit)
     out = tight.outfcn(0.0, x, u, tight.params)
-    assert out[n + j] == pytest.approx(
+    assert not np.any(out[n:m])             # the decided set's, faded
+    assert out[m + j] == pytest.approx(
         0.3 * ea[n + j] + 0.5 * np.sign(eb[n + j]) * 2 * limit[j],
         rel=1e-10)
     assert tight.updfcn(0.0, x, u, tight.params)[-K:][kb] == \
@@ -226,8 +231,12 @@ def test_a_decided_sets_compensation_is_handed_over_in_the_loop(example):
     blk = ftc.create_augmented_observer_iosystem(
         example.model, dict(zip(est.faulty_sets, est.designs)),
         select='iso_set', handover=1.0)
+    ctrl = ftc.create_fuzzy_controller_iosystem(
+        example.model, example.designs.nominal, ftc=True, D=example.D,
+        compensation=[f"est_comp_{s}" for s in example.states],
+        disturbance='est_comp_dhat')
     loop = ftc.create_ftc_loop(
-        example.plant, example.sensors, example.controller,
+        example.plant, example.sensors, ctrl,
         disturbance=example.disturbance_block, reference=example.reference,
         detector=example.detector, isolation=example.isolation,
         estimator=blk, pi_observer=example.pi_observer)
@@ -251,3 +260,8 @@ def test_a_decided_sets_compensation_is_handed_over_in_the_loop(example):
     assert ftc.isolation_decision(resp, example.states)[0] == ['x1', 'x3']
     final = est.faulty_sets.index((0, 2))
     assert W[final, -1] > 0.95
+    # The controller compensates the handed-over estimates.
+    comp = ftc.signal(resp, 'est_comp_x1')
+    assert abs(comp[-1] - ftc.signal(resp, 'est_xfw_x1')[-1]) < \
+        0.05 * abs(comp[-1])
+    assert not np.any(comp[:first])

@@ -162,9 +162,14 @@ def test_the_handover_reaches_the_estimator_and_not_the_sampled_run():
     est = hfv.build_case(sc).loops['ftc'].blocks['estimator']
     assert est.ftc.sampled['handover'] is None
     sc['diagnosis']['handover'] = 2.0
-    est = hfv.build_case(sc).loops['ftc'].blocks['estimator']
+    blocks = hfv.build_case(sc).loops['ftc'].blocks
+    est = blocks['estimator']
     assert est.ftc.sampled['handover'] == 2.0
     assert est.state_labels[-1].endswith('_weight')
+    # The FTC controller compensates the handed-over estimates.
+    assert {'est_comp_V', 'est_comp_dhat'} <= set(
+        blocks['controller'].input_labels)
+    assert 'est_xfw_V' not in blocks['controller'].input_labels
     with pytest.raises(ValueError, match="does not run "
                        "'diagnosis.handover'"):
         hfv.run_case(sc, execution='discrete')

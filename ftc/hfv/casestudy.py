@@ -557,7 +557,10 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
                 model, md.pi_observers, select='iso_set', sensors=sensors,
                 premise='measurement', standby=gate, **limits),
             controller=create_fuzzy_controller_iosystem(
-                model, md.nominal, ftc=tolerant, D=D))
+                model, md.nominal, ftc=tolerant, D=D, **(dict(
+                    compensation=[f"est_comp_{s}" for s in sensors],
+                    disturbance='est_comp_dhat')
+                    if tolerant and diag['handover'] else {})))
         loops[kind] = create_ftc_loop(**blocks)
     yd0 = loops['ftc'].blocks['reference'].output(0.0, [], [])
     X0 = initial_state(loops['ftc'], np.array(sc['initial']), yd0)
