@@ -254,9 +254,12 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     nheld = K * p if check is not None and check[2] else 0
     iheld = K * per + nclock
     ho = _handover(handover, select, nheld)
-    # With a handover, per design the weight of its compensation.
+    # With a handover, per design the weight of its compensation, then
+    # its copy of the estimates it compensates.
     nweight = K if ho else 0
     iweight = iheld + nheld
+    ncopy = K * (p + q) if ho else 0
+    icopy = iweight + nweight
     # Design of each set code (-1: the decided set has no design).
     slot = np.full(1 << p, -1)
     for mask, k in slots.items():
@@ -398,6 +401,17 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
                 target[k] = weight_of(k, estimates(k, Xk, y[:, None]),
                                       x[:, None])[0]
             parts.append((target - x[iweight:iweight + K]) / ho)
+            # Its copy follows the decided set's estimates as fast as
+            # they are worth (time constant tau when fully): a withdrawn
+            # set's copy stays where its estimates last deserved it.
+            H = x[icopy:icopy + ncopy].reshape(K, p + q)
+            dC = np.zeros((K, p + q))
+            if k >= 0 and target[k] > 0.0:
+                live = np.clip(np.nan_to_num(estimates(
+                    k, Xk, y[:, None])[n:, 0], nan=0.0), -2 * limit[n:],
+                    2 * limit[n:])
+                dC[k] = target[k] * (live - H[k]) / tau
+            parts.append(dC.reshape(-1))
         return np.concatenate(parts)
 
     def estimates(k, Xk, y):
@@ -458,18 +472,13 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
                 res[n:n + p, cols] += (1.0 - res[it, cols]) * X[
                     iheld + k * p:iheld + (k + 1) * p, cols]
         if ho:
-            # The compensation is every design's estimates at its weight
-            # (a state): a decision, a refinement or a withdrawal hands it
-            # over within `handover` seconds instead of at once.  An
-            # estimate counts at most at twice its limit, where it is
-            # wholly implausible, so a wrong one fading out adds little.
-            ic = res.shape[0] - p - q
+            # The compensation is every design's copy at its weight (both
+            # states): a decision, a refinement or a withdrawal hands it
+            # over within `handover` seconds instead of at once, and a
+            # withdrawn set's part decays from what it was.
             W = X[iweight:iweight + K]
-            for k in np.flatnonzero(np.any(W != 0.0, axis=1)):
-                est = estimates(k, Xr[k], y)[n:]
-                est = np.clip(np.nan_to_num(est, nan=0.0), -2 * limit[n:, None],
-                              2 * limit[n:, None])
-                res[ic:] += W[k] * est
+            H = X[icopy:icopy + ncopy].reshape(K, p + q, nt)
+            res[res.shape[0] - p - q:] = np.einsum('kt,kjt->jt', W, H)
         return res
 
     def out(t, x, u, params, fade=True):
@@ -493,7 +502,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             blocks.append(np.concatenate([xau0 - V[k] @ y0, np.zeros(q),
                                           np.zeros(p), np.zeros(q)]))
         return np.concatenate(blocks + [np.zeros(nclock + nheld +
-                                                 nweight)])
+                                                 nweight + ncopy)])
 
     dnames = ['dhat'] if q == 1 else [f"dhat[{j}]" for j in range(q)]
     outputs = [f"{prefix}_xhat_{s_}" for s_ in model.state_labels] + \
@@ -508,7 +517,10 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
         [f"{prefix}_inconsistent[{k}]" for k in range(nclock)] + \
         [f"{prefix}{k}_held[{j}]" for k in range(nheld // max(p, 1))
          for j in range(p)] + \
-        [f"{prefix}{k}_weight" for k in range(nweight)]
+        [f"{prefix}{k}_weight" for k in range(nweight)] + \
+        [f"{prefix}{k}_comp[{j}]" for k in range(ncopy // (p + q) if ho
+                                                 else 0)
+         for j in range(p + q)]
     gate = [standby] if standby is not None else []
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas +
                    sel_inputs + gate, states=states, outputs=outputs, name=name,
@@ -633,11 +645,15 @@ def create_augmented_observer_iosystem(model, designs, tau=0.05, theta=0.0,
         design k has a weight ``<prefix><k>_weight`` (a state, from 0)
         that follows, with this time constant, what its compensation
         would be worth without the handover (1 for the decided set,
-        times its plausibility and trust; 0 for the others), and the
-        compensation is the sum of every design's estimates at its
-        weight, each estimate clipped at twice its limit.  The estimates
-        themselves pass unfiltered, so a compensated fault keeps its
-        bandwidth.  The handed-over compensation is in the outputs
+        times its plausibility and trust; 0 for the others), and a copy
+        ``<prefix><k>_comp[j]`` of its fault and disturbance estimates
+        (each clipped at twice its limit) that follows them with time
+        constant `tau` times that worth, so that it freezes as the set
+        is withdrawn.  The compensation is the sum of every design's
+        copy at its weight: a withdrawn set's part decays from what it
+        was, never from a live estimate that is losing the plant, and
+        the decided set's copy follows its estimates within `tau`, so a
+        compensated fault keeps its bandwidth.  The handed-over compensation is in the outputs
         ``<prefix>_comp_<sensor>`` and ``<prefix>_comp_dhat``, for the
         controller's `compensation` and `disturbance`; the estimate
         outputs stay the decided set's.  Not with

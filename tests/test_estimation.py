@@ -154,40 +154,50 @@ def test_implausible_estimates_fade_the_compensation(example, role):
 
 
 def test_a_handover_weighs_every_design_by_its_weight_state(example):
-    # With a handover, the compensation outputs are sum_k W_k est_k (each
-    # estimate clipped at twice its limit), W_k following the decided
-    # set's worth (1 within its limits, 0 for the others) with the
-    # handover's time constant; the estimate outputs stay the decided
-    # set's.
+    # With a handover, the compensation outputs are sum_k W_k C_k: design
+    # k's weight W_k follows the decided set's worth (1 within its
+    # limits, 0 for the others) with the handover's time constant, and
+    # its copy C_k follows its estimates (clipped at twice their limits)
+    # with the block's tau times that worth, so a withdrawn set's copy
+    # stays.  The estimate outputs stay the decided set's.
     est = example.loop.blocks['estimator']
     designs = dict(zip(est.faulty_sets, est.designs))
-    K, n, p = len(est.faulty_sets), 4, 4
+    K, n, p, q = len(est.faulty_sets), 4, 4, 1
     blk = ftc.create_augmented_observer_iosystem(
         example.model, designs, select='iso_set', handover=2.0,
         disturbance_limit=1e6)
-    assert blk.nstates == est.nstates + K
-    assert blk.state_labels[-K:] == [f"est{k}_weight" for k in range(K)]
+    nx = est.nstates
+    assert blk.nstates == nx + K + K * (p + q)
+    assert blk.state_labels[nx:nx + K] == [f"est{k}_weight"
+                                           for k in range(K)]
+    assert blk.state_labels[-1] == f"est{K - 1}_comp[{p + q - 1}]"
     assert blk.output_labels == est.output_labels + [
         f"est_comp_{s}" for s in example.states] + ['est_comp_dhat']
-    m = n + p + 1                               # the compensation's rows
+    m = n + p + q                               # the compensation's rows
     rng = np.random.default_rng(11)
-    x = np.concatenate([rng.normal(size=est.nstates), np.zeros(K)])
+    x = np.concatenate([rng.normal(size=nx), np.zeros(K),
+                        rng.normal(size=K * (p + q))])
+    C = x[nx + K:].reshape(K, p + q)
     y = rng.normal(size=4)
-    a, b = est.faulty_sets[0], est.faulty_sets[-1]
+    b = est.faulty_sets[-1]
     ka, kb = 0, K - 1
-    x[est.nstates + ka], x[est.nstates + kb] = 0.3, 0.5
+    x[nx + ka], x[nx + kb] = 0.3, 0.5
     u = np.concatenate([np.zeros(2), y, [ftc.set_mask(b)]])
     out = blk.outfcn(0.0, x, u, blk.params)
-    ea, eb = _expected(est, x, y, a), _expected(est, x, y, b)
+    eb = _expected(est, x, y, b)
     np.testing.assert_allclose(out[:m], eb, rtol=1e-12, atol=1e-14)
-    np.testing.assert_allclose(out[m:], 0.3 * ea[n:] + 0.5 * eb[n:],
-                               rtol=1e-10, atol=1e-14)
-    dW = blk.updfcn(0.0, x, u, blk.params)[-K:]
-    want = -x[est.nstates:] / 2.0
+    np.testing.assert_allclose(out[m:], 0.3 * C[ka] + 0.5 * C[kb],
+                               rtol=1e-12)
+    tau = 0.05                                  # the block's default
+    dx = blk.updfcn(0.0, x, u, blk.params)
+    want = -x[nx:nx + K] / 2.0
     want[kb] = (1.0 - 0.5) / 2.0
-    np.testing.assert_allclose(dW, want, rtol=1e-12)
-    # An estimate beyond twice its limit counts at twice it, and its
-    # set's weight heads for 0.
+    np.testing.assert_allclose(dx[nx:nx + K], want, rtol=1e-12)
+    dC = dx[nx + K:].reshape(K, p + q)
+    np.testing.assert_allclose(dC[kb], (eb[n:] - C[kb]) / tau, rtol=1e-9)
+    assert not np.any(np.delete(dC, kb, axis=0))
+    # An estimate beyond twice its limit: its set is worth 0, its weight
+    # heads for 0 and its copy stays.
     j = int(np.argmax(np.abs(eb[n:n + p])))
     limit = np.full(p, np.inf)
     limit[j] = abs(eb[n + j]) / 3.0
@@ -196,11 +206,9 @@ def test_a_handover_weighs_every_design_by_its_weight_state(example):
         fault_limit=limit)
     out = tight.outfcn(0.0, x, u, tight.params)
     assert not np.any(out[n:m])             # the decided set's, faded
-    assert out[m + j] == pytest.approx(
-        0.3 * ea[n + j] + 0.5 * np.sign(eb[n + j]) * 2 * limit[j],
-        rel=1e-10)
-    assert tight.updfcn(0.0, x, u, tight.params)[-K:][kb] == \
-        pytest.approx(-0.5 / 2.0)
+    dx = tight.updfcn(0.0, x, u, tight.params)
+    assert dx[nx + kb] == pytest.approx(-0.5 / 2.0)
+    assert not np.any(dx[nx + K:])
     # One law for one time and for all.
     T = np.array([0.0, 1.0])
     X, U = np.stack([x, 0.5 * x], axis=1), np.stack([u, u], axis=1)
