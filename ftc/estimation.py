@@ -188,7 +188,7 @@ def _consistency(consistency, hold, faulty_sets, p, fallback='zero'):
     return Jinv, hold, fallback == 'hold'
 
 
-def _handover(handover, select, nheld):
+def _handover(handover, nheld):
     """The handover's time constant (s), None without one."""
     if handover is None:
         return None
@@ -253,7 +253,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
     # while decided and never in disagreement (zero if it never was).
     nheld = K * p if check is not None and check[2] else 0
     iheld = K * per + nclock
-    ho = _handover(handover, select, nheld)
+    ho = _handover(handover, nheld)
     # With a handover, per design the weight of its compensation, then
     # its copy of the estimates it compensates.
     nweight = K if ho else 0
@@ -518,8 +518,7 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
         [f"{prefix}{k}_held[{j}]" for k in range(nheld // max(p, 1))
          for j in range(p)] + \
         [f"{prefix}{k}_weight" for k in range(nweight)] + \
-        [f"{prefix}{k}_comp[{j}]" for k in range(ncopy // (p + q) if ho
-                                                 else 0)
+        [f"{prefix}{k}_comp[{j}]" for k in range(K if ho else 0)
          for j in range(p + q)]
     gate = [standby] if standby is not None else []
     blk = ct.nlsys(upd, out, inputs=list(model.input_labels) + meas +
