@@ -129,9 +129,9 @@ def test_command_line_as_a_process_has_no_traceback(tmp_path):
 
 
 def test_the_estimators_limits_default_to_the_state_envelope(tmp_path):
-    # No fault limit, the state limited to 20 times the run's envelope
-    # (the commanded change plus each signal's typical size), and the
-    # disturbance estimate to 5 times the disturbance's amplitude.
+    # No fault or disturbance limit, and the state limited to 20 times
+    # the run's envelope (the commanded change plus each signal's typical
+    # size).
     sc = hfv.load_scenario('paper')
     assert sc['diagnosis']['fault_limit'] is None
     assert sc['diagnosis']['state_limit'] is None
@@ -141,8 +141,7 @@ def test_the_estimators_limits_default_to_the_state_envelope(tmp_path):
     expected = hfv.STATE_LIMIT * np.array([200.0, 0.01, 2000.0, 0.01, 0.01])
     limit = est.ftc.sampled['limit']
     np.testing.assert_allclose(limit[:5], expected)
-    assert np.all(np.isinf(limit[5:10]))
-    np.testing.assert_allclose(limit[10:], [hfv.DISTURBANCE_LIMIT * 0.04])
+    assert np.all(np.isinf(limit[5:]))
     sc = hfv.load_scenario(write(tmp_path, "[noise]\ngain = [0.1, 0, 0, "
                                  "0, 0]\n[diagnosis]\nfault_limit = "
                                  "[1, 2, 3, 4, 5]\nstate_limit = "
@@ -165,7 +164,7 @@ def test_the_handover_reaches_the_estimator_and_not_the_sampled_run():
     blocks = hfv.build_case(sc).loops['ftc'].blocks
     est = blocks['estimator']
     assert est.ftc.sampled['handover'] == 2.0
-    assert est.state_labels[-1].endswith('_weight')
+    assert 'est0_weight' in est.state_labels
     # The FTC controller compensates the handed-over estimates.
     assert {'est_comp_V', 'est_comp_dhat'} <= set(
         blocks['controller'].input_labels)

@@ -59,7 +59,7 @@ from .scenario import METRICS_DELAY, Scenario, integration_options
 
 __all__ = ['design_case', 'design_key', 'build_case', 'run_case',
            'accuracy_case', 'missed_reasons', 'state_envelope',
-           'SIGNAL_SCALE', 'STATE_LIMIT', 'DISTURBANCE_LIMIT']
+           'SIGNAL_SCALE', 'STATE_LIMIT']
 
 #: Typical sizes of the five signals (m/s, rad, m, rad, rad/s) used to
 #: scale the observer designs and the disturbance law.
@@ -79,13 +79,6 @@ RESIDUAL_SCALE = np.array([1.0, 0.01, 1.0, 0.01, 0.01])
 #: leaves it has been handed the wrong set, and its compensation fades
 #: (`ftc.create_augmented_observer_iosystem`, departure D36).
 STATE_LIMIT = 20.0
-
-#: The estimators' plausible disturbance estimate
-#: (``diagnosis.disturbance_limit``), as a multiple of the disturbance's
-#: amplitude, the bound the thresholds assume: the right set's estimate
-#: stays near it (1.03 times on `paper`), while an estimator explaining a
-#: fault outside its set through d leaves it (departure D36).
-DISTURBANCE_LIMIT = 5.0
 
 #: Time constant (s) of the estimator blocks' innovation filter (the PD
 #: law's derivative), which their designs' mode bound and the
@@ -493,13 +486,10 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
     standby = diag['standby']
     bank = md.bank
     # The estimators' plausibility (departure D36).
-    amplitude = abs(sc['disturbance']['amplitude'])
     limits = dict(state_limit=diag['state_limit'] or
                   (STATE_LIMIT * state_envelope(sc)).tolist(),
                   fault_limit=diag['fault_limit'],
-                  disturbance_limit=diag['disturbance_limit'] or (
-                      DISTURBANCE_LIMIT * amplitude if amplitude > 0
-                      else None))
+                  disturbance_limit=diag['disturbance_limit'])
 
     faults = {}
     for f in sc['faults']:

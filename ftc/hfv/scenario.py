@@ -550,8 +550,8 @@ def parse_scenario(data: Mapping[str, Any],
                 raise ScenarioError(f"scenario: 'diagnosis.{key}' must be "
                                     f"positive")
         out['diagnosis'][key] = val
-    # In the disturbance's own units (None: the case study's default, a
-    # multiple of its amplitude).
+    # In the disturbance's own units (None: unchecked, the default;
+    # departure D36 gives the measurements).
     out['diagnosis']['disturbance_limit'] = None if \
         'disturbance_limit' not in diag else _number(
             diag['disturbance_limit'], 'diagnosis.disturbance_limit',
