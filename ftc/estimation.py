@@ -397,9 +397,9 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             # trust, every other set's nothing.
             target = np.zeros(K)
             if k >= 0:
-                Xk = x[k * per:(k + 1) * per, None]
-                target[k] = weight_of(k, estimates(k, Xk, y[:, None]),
-                                      x[:, None])[0]
+                est = estimates(k, x[k * per:(k + 1) * per, None],
+                                y[:, None])
+                target[k] = weight_of(k, est, x[:, None])[0]
             parts.append((target - x[iweight:iweight + K]) / ho)
             # Its copy follows the decided set's estimates as fast as
             # they are worth (time constant tau when fully): a withdrawn
@@ -407,9 +407,8 @@ def _build(model, designs, law, tau, theta, measurements, select, prefix,
             H = x[icopy:icopy + ncopy].reshape(K, p + q)
             dC = np.zeros((K, p + q))
             if k >= 0 and target[k] > 0.0:
-                live = np.clip(np.nan_to_num(estimates(
-                    k, Xk, y[:, None])[n:, 0], nan=0.0), -2 * limit[n:],
-                    2 * limit[n:])
+                live = np.clip(np.nan_to_num(est[n:, 0], nan=0.0),
+                               -2 * limit[n:], 2 * limit[n:])
                 dC[k] = target[k] * (live - H[k]) / tau
             parts.append(dC.reshape(-1))
         return np.concatenate(parts)
