@@ -517,3 +517,34 @@ def test_a_set_the_compensated_residuals_disagree_with_is_withdrawn():
     with pytest.raises(hfv.ScenarioError, match="diagnosis.consistency"):
         hfv.parse_scenario(dict(hfv.scenario_table('paper')[0], diagnosis=dict(
             consistency='yes')), 'paper')
+
+
+def test_v_and_alpha_are_estimated_at_a_slower_decay_and_compensated():
+    # With V and alpha faulty, gamma, h and q see V only through gamma-dot's
+    # weak dependence on V: no estimator meets the paper's decay 0.01, and
+    # `paper` accepts the slower ones down to estimator_decay_floor
+    # (departure D38).  Theorem 3 (coupled form) and the PI baseline are
+    # then both designed, and the decided {V, alpha} is compensated.
+    table = dict(hfv.scenario_table('paper')[0], faults=[
+        dict(sensor='V', kind='bias', onset=18.0, magnitude=20.0),
+        dict(sensor='alpha', kind='bias', onset=24.0, magnitude=0.015)])
+    sc = hfv.parse_scenario(table, 'paper')
+    results, case = hfv.run_case(sc)
+    d = results['design']
+    rate = sc['diagnosis']['estimator_decay']
+    for name in ('theorem3[V&alpha]', 'pi_observer[V&alpha]', 'ftc[V&alpha]'):
+        assert d[name]['feasible'], name
+    for name in ('theorem3[V&alpha]', 'pi_observer[V&alpha]'):
+        assert sc['diagnosis']['estimator_decay_floor'] <= d[name]['decay'] \
+            < rate, name
+        assert d[name]['rejected'], name        # the faster attempts
+    assert d['theorem3[V&alpha]']['form'] == 'coupled'
+    assert [e['sensors'] for e in results['isolation']['timeline']] == \
+        [['V'], ['V', 'alpha']]
+    assert results['isolation']['timeline'][1]['time'] > 24.0
+    est = results['estimation']['fault_rmse']
+    assert est['V'] < 0.1 * 20.0 and est['alpha'] < 0.1 * 0.015
+    track = results['tracking']
+    for k in ('V_rmse', 'h_rmse'):
+        assert track['ftc'][k] <= 1.5 * track['faultfree'][k], k
+    assert track['ftc']['V_rmse'] < track['nominal']['V_rmse'] / 2

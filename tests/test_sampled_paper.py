@@ -104,11 +104,14 @@ def test_run_case_discrete(paper):
     assert results['execution']['mode'] == 'discrete'
     assert results['execution']['sample_time'] == 0.01
     assert results['isolation']['sensors'] == ['V', 'h']
-    # No block is unstable at a rule in its own law: {V, alpha}, whose PI
-    # baseline was, has none now (its disturbance is not observable in
-    # the coordinates its LMI can be solved in, departure D37).  The
-    # inherited-and-listed path is tested in tests/test_sampled.py.
-    assert results['design']['pi_observer[V&alpha]']['feasible'] is False
+    # No block is unstable at a rule in its own law.  {V, alpha}, whose
+    # first PI baseline was, now has both its designs at a slower decay
+    # (departure D38), and neither is.  The inherited-and-listed path is
+    # tested in tests/test_sampled.py.
+    for name in ('theorem3[V&alpha]', 'pi_observer[V&alpha]'):
+        record = results['design'][name]
+        assert record['feasible'] is True, name
+        assert record['decay'] < sc['diagnosis']['estimator_decay'], name
     assert results['execution']['unstable_rules'] == []
     assert abs(results['detection']['alarm_time'] -
                ftc.alarm_time(paper['cont'])) <= 0.02 + 1e-9

@@ -282,11 +282,14 @@ def design_case(
         # its disturbance error, every mode in the disk |s| <= max_rate
         # (departure D37); with 'gains', the smallest gains (and with
         # pi_attenuation > 0 that bound, weighted).
-        pi_options=[dict(base, **pi_shape) for base in (
-            dict(decay=diag['estimator_decay'], active=acts,
-                 output_scale=scale, state_scale=scale, standby=standby),
-            dict(decay=diag['estimator_decay'], active=acts,
-                 standby=standby))],
+        # It follows Theorem 3's decay ladder, so a slow set has both.
+        pi_options=[dict(base, **pi_shape)
+                    for rate in _decay_ladder(diag['estimator_decay'],
+                                              diag['estimator_decay_floor'])
+                    for base in (
+                        dict(decay=rate, active=acts, output_scale=scale,
+                             state_scale=scale, standby=standby),
+                        dict(decay=rate, active=acts, standby=standby))],
         ftc_options=dict(active=act, state_scale=scale),
         analysis_options=dict(state_scale=scale, output_scale=scale,
                               band=tuple(diag['fault_band']), active=acts),
