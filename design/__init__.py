@@ -43,6 +43,9 @@ innovation
 analysis
     `diagnosability`: which sensor faults a bank can detect, isolate and
     estimate, before any synthesis, with unit-free numbers.
+estimator_error
+    `estimator_error`: how accurately a designed estimator follows its
+    faults and the disturbance, predicted from its frozen error dynamics.
 accuracy
     `estimation_bound`: how accurately a faulty set's biases can be
     estimated at all, a Cramer-Rao lower bound from the noise and the
@@ -64,6 +67,7 @@ from .pi_baseline import *   # noqa: F401,F403
 from .compensation import *  # noqa: F401,F403
 from .thresholds import *    # noqa: F401,F403
 from .innovation import *    # noqa: F401,F403
+from .estimator_error import *  # noqa: F401,F403
 from .error_envelope import *  # noqa: F401,F403
 from .mfd import *           # noqa: F401,F403
 from .method import *        # noqa: F401,F403

@@ -213,26 +213,60 @@ class MethodDesign:
                 {k: v[1] for k, v in out.items()})
 
 
-def _recorded(record, key, fn, variants=None):
+#: Scores within this fraction of a group's best count as equal: the
+#: earlier alternative wins, so a group's order states the preference.
+SCORE_TIE = 0.01
+
+
+def _recorded(record, key, fn, variants=None, score=None, stop=None):
     """Run a design, recording it; with `variants` (a list of option
     dicts), the first variant that is feasible wins and the record says
-    which, with the errors of those tried before it."""
+    which, with the errors of those tried before it.  A variant may also
+    be a list of option dicts, a group: its members are solved in order
+    until ``stop(result)`` holds for a feasible one, and the feasible one
+    with the smallest ``score(result)`` wins (within `SCORE_TIE`, the
+    earlier; without `score`, the first feasible one); the record keeps
+    every member's score (None where infeasible, not solved or without a
+    finite score)."""
     start = time.perf_counter()
     tried = []
     for k, opts in enumerate(variants or [{}]):
-        try:
-            res = fn(**opts)
-        except InfeasibleDesignError as exc:
-            tried.append(str(exc))
+        group = opts if isinstance(opts, list) else [opts]
+        ranked = score is not None and len(group) > 1
+        found, scores = [], []
+        for member in group:
+            try:
+                res = fn(**member)
+            except InfeasibleDesignError as exc:
+                tried.append(str(exc))
+                scores.append(None)
+                continue
+            value = float(score(res)) if ranked else 0.0
+            scores.append(value if ranked and np.isfinite(value) else None)
+            found.append((value, member, res))
+            if not ranked or (stop is not None and stop(res)):
+                break
+        if not found:
             continue
+        scores += [None] * (len(group) - len(scores))
+        best = min(value for value, _, _ in found)
+        _, member, res = next(item for item in found
+                              if item[0] <= best + SCORE_TIE * abs(best))
         record[key] = dict(feasible=True, margin=float(res.margin),
                            solve_time_s=time.perf_counter() - start)
         if 'form' in res.info:          # Theorem 3: which Lyapunov form
             record[key]['form'] = res.info['form']
         if variants is not None and len(variants) > 1:
             record[key].update(variant=k, rejected=tried)
-            if 'decay' in opts:
-                record[key]['decay'] = opts['decay']
+        if 'decay' in member and variants is not None and (
+                len(variants) > 1 or len(group) > 1):
+            record[key]['decay'] = member['decay']
+        if ranked:
+            record[key].update(choice=group.index(member), scores=scores)
+            if 'gamma_bound' in member:
+                record[key].update(gamma_bound=member['gamma_bound'],
+                                   gamma_bounds=[m.get('gamma_bound')
+                                                 for m in group])
         return res
     record[key] = dict(feasible=False, margin=None,
                        solve_time_s=time.perf_counter() - start,
@@ -242,12 +276,19 @@ def _recorded(record, key, fn, variants=None):
     return None
 
 
+def _bound_not_reached(result):
+    """A Theorem 3 design whose ``||Gamma_2||`` stays below its bound: a
+    larger bound would give the same design."""
+    return result.info.get('gamma_norm', 0.0) < \
+        0.99 * result.info.get('gamma_bound', np.inf)
+
+
 def method_designs(model, D, faults=2, sets=None, detection_model=None,
                    nominal_options=None, detection_options=None,
                    bank_options=None, estimator_options=None,
                    pi_options=None, ftc_options=None, analysis_options=None,
                    labels=None, solver='clarabel', progress=None,
-                   workers=1):
+                   workers=1, estimator_score=None):
     """Solve the method's design set for a fuzzy model.
 
     Parameters
@@ -273,7 +314,11 @@ pi_options, ftc_options : dict, optional
         `ftc_conditions`.  `estimator_options` and `pi_options` may also
         be a list of dicts, variants tried in order per faulty set until
         one is feasible (for example scaled coordinates first, then the
-        model's units); the record names the variant used.
+        model's units); the record names the variant used.  A variant of
+        `estimator_options` may itself be a list of dicts, alternatives
+        ranked by `estimator_score`; list them by increasing
+        ``gamma_bound``: once a design stays below its bound, the larger
+        ones are not solved (they would give the same design).
     analysis_options : dict, optional
         Keyword arguments of `diagnosability` (its scaling above all),
         run on the residual generators' model before any design.
@@ -287,6 +332,14 @@ pi_options, ftc_options : dict, optional
         Processes that solve the faulty sets' designs side by side (forked;
         the results are those of a serial solve, and ``solve_time_s`` is
         each design's own wall time).
+    estimator_score : callable, optional
+        ``score(result, faulty) -> float`` of a feasible Theorem 3 design
+        of the faulty set (a tuple of output indices): within a
+        group of alternatives the smallest score wins (for example
+        `estimator_error` of the scenario's disturbance and noise), and
+        the record keeps each alternative's score (``scores``, None where
+        infeasible) and the one chosen (``choice``).  Without it the first
+        feasible alternative wins.
 
     Returns
     -------
@@ -333,8 +386,9 @@ pi_options, ftc_options : dict, optional
     opts = {name: dict(val or {}) for name, val in (
         ('nominal', nominal_options), ('detection', detection_options),
         ('bank', bank_options), ('ftc', ftc_options))}
-    variants = {name: [dict(v) for v in val] if isinstance(val, (list, tuple))
-                else [dict(val or {})]
+    variants = {name: [[dict(m) for m in v] if isinstance(v, list)
+                       else dict(v) for v in val]
+                if isinstance(val, (list, tuple)) else [dict(val or {})]
                 for name, val in (('estimator', estimator_options),
                                   ('pi', pi_options))}
     record = {}
@@ -368,7 +422,10 @@ pi_options, ftc_options : dict, optional
         F = fault_matrix(key, p)
         est = _recorded(rec, f"theorem3[{tag}]", lambda **o:
                         augmented_observer(model, D, F=F, solver=solver, **o),
-                        variants['estimator'])
+                        variants['estimator'],
+                        score=None if estimator_score is None else
+                        lambda res: estimator_score(res, key),
+                        stop=_bound_not_reached)
         pio = _recorded(rec, f"pi_observer[{tag}]", lambda **o:
                         pi_observer(model, D, F=F, solver=solver, **o),
                         variants['pi'])

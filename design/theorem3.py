@@ -189,7 +189,10 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
         ``R``, ``Gamma2``); ``variables``: ``P1``, ``P2``,
         ``S2 = tau I`` (and ``kappa``) of step 2; ``info``: ``sigma``
         (``lambda_min(-Xi)`` per rule and vertex), ``eta2``, ``bound``
-        (eq. 89), ``steps``.  Step 2 maximises tau in ``Xi <= -tau I`` with
+        (eq. 89), ``steps``, ``gamma_bound`` and ``gamma_norm``
+        (``||Gamma_2||`` on the signals the bound is stated for: below the
+        bound, a larger one gives the same design).  Step 2 maximises tau
+        in ``Xi <= -tau I`` with
         ``S2 = tau I``, so the margin and the bound improve together.
 
     Examples
@@ -281,6 +284,9 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
             [mu[i] for _, i in labels], terms, gamma_bound, max_rate, solver,
             options)
     res, R, Gamma2, sigma, extra = out
+    # ||Gamma_2|| on the signals the bound is stated for (S_y^-1 e_y):
+    # below the bound, a larger bound would not change the design.
+    gamma_norm = float(np.linalg.norm(Gamma2 @ np.linalg.inv(Syi), 2))
     checks = res.checks
     if form == 'coupled':
         # d-dot enters z: V-dot <= -sigma |e|^2 + 2 |e| ||P [0; I]|| d1.
@@ -301,7 +307,8 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
         dimension=int(Tu.shape[1]),
         modes=[complex(m_) for m_ in modes]), projection=To,
         sigma=sigma, eta2=eta2, bound=bound, form=form,
-        activations=acts, rate_range=(rho_lo, rho_hi))
+        activations=acts, rate_range=(rho_lo, rho_hi),
+        gamma_bound=float(gamma_bound), gamma_norm=gamma_norm)
     if why is not None:
         res.info['diagonal_infeasible'] = why
     if standby:

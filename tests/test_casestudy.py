@@ -53,6 +53,30 @@ def test_theorem3_and_ftc_for_the_sets_whose_q_fault_hides_the_disturbance(
         assert d[f'ftc[{name}]']['feasible'], name
 
 
+def test_each_estimator_keeps_the_adaptation_bound_it_predicts_best(
+        paper_run):
+    # Departure D44: every bound of diagnosis.adaptation_bounds is designed
+    # (until one is not reached), and the one with the smallest predicted
+    # error is kept.  With gamma and h faulty, h is integrated from the
+    # flight path the disturbance moves, so the faster law's better
+    # disturbance estimate is worth its noise.
+    d = paper_run[0]['design']
+    bounds = hfv.load_scenario('paper')['diagnosis']['adaptation_bounds']
+    rec = d['theorem3[gamma&h]']
+    assert rec['gamma_bound'] > bounds[0]
+    scores = rec['scores']
+    assert len(scores) == len(bounds) and None not in scores
+    assert scores[rec['choice']] <= min(scores) * 1.01
+    assert scores[0] > 2 * min(scores)
+    # The reduction of V&h leaves a mode at rest: no stationary error to
+    # rank by, so the first bound is kept.
+    assert d['theorem3[V&h]']['gamma_bound'] == bounds[0]
+    assert d['theorem3[V&h]']['scores'][0] is None
+    # A coupled design below its bound ends the search.
+    rec = d['theorem3[q]']
+    assert rec['form'] == 'coupled' and rec['scores'][1:] == [None, None]
+
+
 def test_alarm_within_a_second_of_the_first_fault(paper_run):
     det = paper_run[0]['detection']
     assert det['false_alarms'] == 0

@@ -166,6 +166,7 @@ def design_key(sc: Scenario) -> str:
         plant=sc['plant'] if erred else None,
         command=sc['command'] if erred else None,
         D=sc['disturbance']['D'], d_bound=abs(sc['disturbance']['amplitude']),
+        d_omega=sc['disturbance']['omega'],
         noise=[sc['noise'][k] for k in ('gain', 'std', 'sample')],
         envelope=[sc['desired'], sc['initial']],
         diagnosis={k: diag[k] for k in _DESIGN_DIAGNOSIS}), sort_keys=True)
@@ -179,7 +180,8 @@ _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
                      'pi_objective', 'pi_attenuation', 'evaluation', 'tau',
                      'estimator_decay_floor', 'estimator_max_rate',
                      'uncertainty_box', 'isolation_box', 'isolation_faults',
-                     'adaptive_thresholds', 'consistency')
+                     'adaptive_thresholds', 'consistency',
+                     'adaptation_bounds')
 
 
 def design_case(
@@ -238,6 +240,10 @@ def design_case(
     scale = SIGNAL_SCALE
     diag = sc['diagnosis']
     standby = diag['standby']
+    # Smallest first: a tie goes to the slower law, and a design that
+    # stays below its bound ends the search.
+    bounds = sorted(set(diag['adaptation_bounds']) | (
+        set(GAMMA_LADDER) if diag['estimator_max_rate'] else set()))
     pi_shape = dict(objective='disturbance', max_modulus=diag['max_rate']) \
         if diag['pi_objective'] == 'disturbance' else dict(
             attenuation=diag['pi_attenuation'] or None)
@@ -261,16 +267,16 @@ def design_case(
         nominal_options=dict(active=act),
         detection_options=detection_options, bank_options=bank_options,
         # Scaled coordinates first (unit-free rank verdicts); the model's
-        # units where the scaled problem is numerically harder.  With
+        # units where the scaled problem is numerically harder.  At each
+        # decay every adaptation bound is designed and the one with the
+        # smallest predicted error wins (departure D44).  With
         # estimator_max_rate, gains whose block would have a mode beyond
-        # it are refused, and a slower disturbance law is tried at the
-        # same decay before a slower decay (departure D42).
+        # it are refused, and slower disturbance laws join the candidates
+        # before a slower decay is tried (departure D42).
         estimator_options=[
-            dict(opts, decay=rate, gamma_bound=bound)
+            [dict(opts, decay=rate, gamma_bound=bound) for bound in bounds]
             for rate in _decay_ladder(diag['estimator_decay'],
                                       diag['estimator_decay_floor'])
-            for bound in (GAMMA_LADDER if diag['estimator_max_rate']
-                          else GAMMA_LADDER[:1])
             for opts in (
                 dict(active=acts, output_scale=scale, state_scale=scale,
                      standby=standby, max_modulus=diag['estimator_max_rate'],
@@ -278,6 +284,7 @@ def design_case(
                 dict(active=acts, output_scale=scale, standby=standby,
                      max_modulus=diag['estimator_max_rate'],
                      filter_tau=ESTIMATOR_TAU))],
+        estimator_score=_estimation_score(sc, model),
         # The PI baseline: by default the smallest L2 gain from d-dot to
         # its disturbance error, every mode in the disk |s| <= max_rate
         # (departure D37); with 'gains', the smallest gains (and with
@@ -308,6 +315,29 @@ def design_case(
     out.thresholds['consistency'] = _consistency(sc, out, acts)
     out.design_s = time.perf_counter() - start
     return out
+
+
+def _estimation_score(sc, model):
+    """How a Theorem 3 design of a faulty set is ranked among its
+    alternatives (departure D44): the predicted RMS errors of its fault
+    estimates, each over the smallest fault of interest of its sensor,
+    and of its disturbance estimate over the disturbance's amplitude,
+    combined as a root sum of squares (`design.estimator_error` with the
+    scenario's disturbance and noise)."""
+    dist, diag = sc['disturbance'], sc['diagnosis']
+    amp = abs(float(dist['amplitude']))
+    noise = np.abs(np.array(sc['noise']['gain'])) * sc['noise']['std']
+    scale = np.asarray(diag['fault_scale'], float)
+
+    def score(result, faulty):
+        err = design.estimator_error(
+            result, model, float(dist['omega']), amp, noise,
+            sc['noise']['sample'], tau=ESTIMATOR_TAU)
+        parts = [err['faults'] / scale[list(faulty)]]
+        if amp > 0:
+            parts.append(err['disturbance'] / amp)
+        return float(np.sqrt(np.sum(np.concatenate(parts) ** 2)))
+    return score
 
 
 def _decay_ladder(rate, floor):

@@ -525,6 +525,13 @@ def _design_rows(case):
         if rec.get('rejected'):
             note = (f"variant {rec['variant']} kept; rejected before it: "
                     + " | ".join(rec['rejected']))
+        if rec.get('scores') and rec.get('gamma_bounds'):
+            shown = ", ".join(
+                f"{b:.3g}: {'none' if s_ is None else f'{s_:.3g}'}"
+                for b, s_ in zip(rec['gamma_bounds'], rec['scores']))
+            note = (note + "; " if note else "") + (
+                f"adaptation bound {rec['gamma_bound']:.3g} kept by predicted "
+                f"error (bound: score, {shown}; departure D44)")
         groups = {}
         for c in checks:
             g = groups.setdefault(c.condition, dict(

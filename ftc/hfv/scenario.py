@@ -71,6 +71,10 @@ SENSORS = ('V', 'gamma', 'h', 'alpha', 'q')
 #: the residual generators attenuate the disturbance in these units.
 FAULT_SCALE = (10.0, 0.002, 50.0, 0.005, 0.005)
 
+#: Candidate bounds on Theorem 3's ``||Gamma_2||`` (``diagnosis.
+#: adaptation_bounds``): the paper's adaptation speed, 10, and two faster
+#: ones by sqrt(10).
+ADAPTATION_BOUNDS = (10.0, 10 ** 1.5, 100.0)
 
 
 #: Default noise floor per sensor, as a fraction of the smallest fault of
@@ -155,6 +159,19 @@ def _vector(value, key, size=None):
     if size is not None and len(vals) != size:
         raise ScenarioError(f"scenario: '{key}' must have {size} entries, "
                             f"got {len(vals)}")
+    return vals
+
+
+def _positive_list(value, key):
+    vals = _vector(value, key)
+    if not vals:
+        raise ScenarioError(f"scenario: '{key}' must not be empty")
+    for k, v in enumerate(vals):
+        if not (np.isfinite(v) and v > 0):
+            raise ScenarioError(f"scenario: '{key}[{k}]' must be a positive "
+                                f"number, got {v!r}")
+    if len(set(vals)) != len(vals):
+        raise ScenarioError(f"scenario: '{key}' lists a value twice")
     return vals
 
 
@@ -367,7 +384,8 @@ def parse_scenario(data: Mapping[str, Any],
     _known(diag, 'diagnosis', ('evaluation', 'tau', 'epsilon', 'beta',
                                'hold', 'decay', 'max_rate',
                                'estimator_decay', 'estimator_decay_floor',
-                               'estimator_max_rate', 'standby',
+                               'estimator_max_rate', 'adaptation_bounds',
+                               'standby',
                                'thresholds',
                                'margin', 'false_alarm', 'fault_scale',
                                'fault_band', 'fault_ramp', 'settle',
@@ -403,6 +421,12 @@ def parse_scenario(data: Mapping[str, Any],
         estimator_max_rate=None if diag.get('estimator_max_rate') is None
         else _number(diag['estimator_max_rate'],
                      'diagnosis.estimator_max_rate', positive=True),
+        # Candidate bounds on Theorem 3's ||Gamma_2||: each is designed and
+        # the one with the smallest predicted estimation error is kept
+        # (departure D44); one entry fixes it.
+        adaptation_bounds=_positive_list(
+            diag.get('adaptation_bounds', list(ADAPTATION_BOUNDS)),
+            'diagnosis.adaptation_bounds'),
         standby=_flag(diag.get('standby', False), 'diagnosis.standby'),
         thresholds=_string(diag.get('thresholds', 'bounds'),
                            'diagnosis.thresholds', ('bounds', 'paper')),
