@@ -22,8 +22,13 @@ from ftc.hfv import casestudy
 
 
 @pytest.fixture(scope='module')
-def paper_run():
-    return hfv.run_case(hfv.load_scenario('paper'))
+def paper_designs():
+    return casestudy.design_case(hfv.load_scenario('paper'))
+
+
+@pytest.fixture(scope='module')
+def paper_run(paper_designs):
+    return hfv.run_case(hfv.load_scenario('paper'), designs=paper_designs)
 
 
 def test_every_design_of_the_method_is_verified(paper_run):
@@ -543,17 +548,20 @@ def test_a_set_the_compensated_residuals_disagree_with_is_withdrawn():
             consistency='yes')), 'paper')
 
 
-def test_v_and_alpha_are_estimated_at_a_slower_decay_and_compensated():
+def test_v_and_alpha_are_estimated_at_a_slower_decay_and_compensated(
+        paper_designs):
     # With V and alpha faulty, gamma, h and q see V only through gamma-dot's
     # weak dependence on V: no estimator meets the paper's decay 0.01, and
     # `paper` accepts the slower ones down to estimator_decay_floor
     # (departure D38).  Theorem 3 (coupled form) and the PI baseline are
     # then both designed, and the decided {V, alpha} is compensated.
-    table = dict(hfv.scenario_table('paper')[0], faults=[
+    # The faults do not change the designs; 48 s leave 20 s of tracking
+    # from 4 s after the decision.
+    table = dict(hfv.scenario_table('paper')[0], final_time=48.0, faults=[
         dict(sensor='V', kind='bias', onset=18.0, magnitude=20.0),
         dict(sensor='alpha', kind='bias', onset=24.0, magnitude=0.015)])
     sc = hfv.parse_scenario(table, 'paper')
-    results, case = hfv.run_case(sc)
+    results, case = hfv.run_case(sc, designs=paper_designs)
     d = results['design']
     rate = sc['diagnosis']['estimator_decay']
     for name in ('theorem3[V&alpha]', 'pi_observer[V&alpha]', 'ftc[V&alpha]'):

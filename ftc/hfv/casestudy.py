@@ -240,10 +240,15 @@ def design_case(
     scale = SIGNAL_SCALE
     diag = sc['diagnosis']
     standby = diag['standby']
-    # Smallest first: a tie goes to the slower law, and a design that
-    # stays below its bound ends the search.
-    bounds = sorted(set(diag['adaptation_bounds']) | (
-        set(GAMMA_LADDER) if diag['estimator_max_rate'] else set()))
+    # The adaptation bounds: several are designed together and ranked,
+    # smallest first (a tie goes to the slower law, and a design that
+    # stays below its bound ends the search); a single one is tried, with
+    # estimator_max_rate, before the slower ones in turn (departure D42).
+    first = diag['adaptation_bounds']
+    slower = [b for b in GAMMA_LADDER if b < min(first)] \
+        if diag['estimator_max_rate'] else []
+    groups = [sorted(first + slower)] if len(first) > 1 else \
+        [[b] for b in first + slower]
     pi_shape = dict(objective='disturbance', max_modulus=diag['max_rate']) \
         if diag['pi_objective'] == 'disturbance' else dict(
             attenuation=diag['pi_attenuation'] or None)
@@ -271,12 +276,14 @@ def design_case(
         # decay every adaptation bound is designed and the one with the
         # smallest predicted error wins (departure D44).  With
         # estimator_max_rate, gains whose block would have a mode beyond
-        # it are refused, and slower disturbance laws join the candidates
-        # before a slower decay is tried (departure D42).
+        # it are refused, and slower disturbance laws join the ranked
+        # candidates, or follow a single bound in turn, before a slower
+        # decay is tried (departure D42).
         estimator_options=[
-            [dict(opts, decay=rate, gamma_bound=bound) for bound in bounds]
+            [dict(opts, decay=rate, gamma_bound=bound) for bound in group]
             for rate in _decay_ladder(diag['estimator_decay'],
                                       diag['estimator_decay_floor'])
+            for group in groups
             for opts in (
                 dict(active=acts, output_scale=scale, state_scale=scale,
                      standby=standby, max_modulus=diag['estimator_max_rate'],

@@ -72,8 +72,8 @@ SENSORS = ('V', 'gamma', 'h', 'alpha', 'q')
 FAULT_SCALE = (10.0, 0.002, 50.0, 0.005, 0.005)
 
 #: Candidate bounds on Theorem 3's ``||Gamma_2||`` (``diagnosis.
-#: adaptation_bounds``): the paper's adaptation speed, 10, and two faster
-#: ones by sqrt(10).
+#: adaptation_bounds``): `design.augmented_observer`'s default, 10, and two
+#: faster ones by sqrt(10).
 ADAPTATION_BOUNDS = (10.0, 10 ** 1.5, 100.0)
 
 
