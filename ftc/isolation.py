@@ -71,6 +71,13 @@ that ignore V but keep h fire as well, and the decision refines to
 
 ``<prefix>_set`` is the decided set's code (`ftc.set_mask`, 0 while
 nothing is decided) and ``<prefix>_status`` one of `STATUS`.
+
+**What the designed bank can isolate.**  `signature_decision` replays the
+same decision on the firing the signature promises for given faults,
+sizes and onsets, without simulating a residual, and `bank_isolability`
+does so for every candidate set: a set whose only witnesses against a
+rival are observers that absorb its faults is reported, with the rival
+and the gap (departure D45).
 """
 
 import functools
@@ -85,10 +92,12 @@ import design as _design
 
 from . import _kernel
 from .detection import _check_model, _measurements, _premise_source
+from .estimation import mask_set
 from .protocol import attach
 from .residuals import Evaluation, residual_memo
 
 __all__ = ['create_isolation_iosystem', 'STATUS', 'structure_decision',
+           'bank_isolability', 'signature_decision',
            'AdaptiveThreshold']
 
 
@@ -421,6 +430,243 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
                 *cand, kept, full, float(margin))
         mask[k], status[k] = memo[key]
     return mask, status
+
+
+
+def _signature(kept, expected, times):
+    """Checked (kept, scores, response times) of a bank's signature."""
+    kept = np.asarray(kept, dtype=bool)
+    if kept.ndim != 2:
+        raise ValueError(f"'kept' must be an (M, p) array, got shape "
+                         f"{kept.shape}")
+    M, p = kept.shape
+    score = kept.astype(float) if expected is None else np.asarray(
+        expected, dtype=float)
+    if score.shape != (M, p) or not np.all(np.isfinite(score)) or \
+            np.any(score < 0):
+        raise ValueError(f"'expected' must be {M} x {p} nonnegative finite "
+                         f"scores, got shape {score.shape}")
+    wait = np.zeros((M, p)) if times is None else np.asarray(times,
+                                                             dtype=float)
+    if wait.shape != (M, p) or not np.all(np.isfinite(wait)) or \
+            np.any(wait < 0):
+        raise ValueError(f"'times' must be {M} x {p} nonnegative finite "
+                         f"response times, got shape {wait.shape}")
+    return kept, score * kept, wait * kept
+
+
+def signature_decision(kept, nfaults, faults, expected=None, times=None,
+                       hold=1.0, settle=None, margin=0.25, refine=True):
+    """The decision a bank's signature predicts for a sequence of faults.
+
+    No residual is simulated: observer m is taken to fire on the faults
+    exactly as its signature says (`design.MethodDesign.fault_signatures`),
+    at the first onset of a sensor j it surely fires on (``expected[m, j]``
+    times the fault's size at least 1) plus its response time
+    ``times[m, j]`` (`hold` where that is not known), and never otherwise.
+    The block's decision (`structure_decision`, with its order of events
+    and its refinement) is then replayed on those clocks, the alarm taken
+    at the first onset.  Where the simulated decision differs from this
+    one, an observer did not behave as its design says; where this one is
+    wrong, the bank cannot isolate these faults even then.
+
+    Parameters
+    ----------
+    kept : array_like of bool, shape (M, p)
+        ``kept[m, j]``: observer m uses sensor j.
+    nfaults : int
+        The bank's hypothesis: at most this many faulty sensors.
+    faults : mapping
+        Faulty sensor index -> ``(onset, size)``: onset in s, size in
+        multiples of the smallest fault of interest the signature is for.
+    expected : array_like, shape (M, p), optional
+        How surely observer m fires on that smallest fault of sensor j
+        (not capped here); `kept` by default (the bare structure).
+    times : array_like, shape (M, p), optional
+        Response time of observer m to it (s; 0: not known).
+    hold, settle, margin : float, optional
+        The block's `hold`, `settle` (`hold` by default) and
+        `decision_margin`.
+    refine : bool, optional
+        The block's `refine`.
+
+    Returns
+    -------
+    sensors : tuple of int
+        The final decided set (empty when nothing is named).
+    status : str
+        Its `STATUS` text.
+    timeline : list of (float, tuple)
+        Each time the named set changes, and the set.
+
+    Raises
+    ------
+    ValueError
+        For shapes that do not match `kept`, a sensor outside it, or
+        scores, times, onsets or sizes that are negative or not finite.
+
+    Examples
+    --------
+    Four sensors and one observer per ignored pair, at most two faults.
+    Sensor 0 fails at 10 s and sensor 2 at 20 s: first {0}, then the
+    refinement {0, 2} once the observers ignoring 0 fire on sensor 2.
+
+    >>> pairs = list(itertools.combinations(range(4), 2))
+    >>> kept = np.array([[j not in pair for j in range(4)] for pair in pairs])
+    >>> ftc.signature_decision(kept, 2, {0: (10.0, 1.0), 2: (20.0, 1.0)},
+    ...                        times=np.ones(kept.shape))
+    ((0, 2), 'decided', [(11.0, (0,)), (21.0, (0, 2))])
+    """
+    kept, score, wait = _signature(kept, expected, times)
+    M, p = kept.shape
+    fire = np.full(M, np.inf)
+    for j, spec in dict(faults).items():
+        j = int(j)
+        onset, size = (float(v) for v in spec)
+        if not 0 <= j < p:
+            raise ValueError(f"'faults' names the sensor {j}; the bank has "
+                             f"{p}")
+        if not (np.isfinite(onset) and onset >= 0 and np.isfinite(size)
+                and size >= 0):
+            raise ValueError(f"'faults'[{j}] must be a nonnegative finite "
+                             f"(onset, size), got {spec!r}")
+        sure = score[:, j] * size >= _kernel.SURE
+        when = onset + np.where(wait[:, j] > 0, wait[:, j], hold)
+        fire = np.where(sure, np.minimum(fire, when), fire)
+    hold = float(hold)
+    settle = hold if settle is None else float(settle)
+    if not faults:
+        return (), STATUS[0], []
+    first = min(float(v[0]) for v in dict(faults).values())
+    cand = candidate_sets(kept, nfaults, score, wait)
+    delays = _kernel.response_delays(cand[3], cand[4])
+    full = (1 << p) - 1
+    fired_at = fire[np.isfinite(fire)]
+    # The decision changes only at a firing, a settling, a response time
+    # after a firing, or when the bank becomes ready.
+    instants = sorted({first + hold, *fired_at, *(fired_at + settle),
+                       *(f + d for f in fired_at for d in delays)})
+    timeline, named, status = [], (), STATUS[0]
+    for t in instants:
+        evidence = np.where(fire <= t + 1e-12, hold, 0.0)
+        age = np.where(fire <= t + 1e-12, t - fire, 0.0)
+        code, st = _kernel.refined_decision(
+            evidence, np.ascontiguousarray(age), t - first, hold, settle,
+            bool(refine), *cand, delays, kept, full, float(margin))
+        sensors = mask_set(int(code))
+        if sensors != named:
+            timeline.append((float(t), sensors))
+        named, status = sensors, STATUS[int(st)]
+    return named, status, timeline
+
+
+def bank_isolability(kept, nfaults, expected=None, times=None, sizes=None,
+                     hold=1.0, settle=None, margin=0.25):
+    """Which faulty sets a bank's decision tells apart, from its signature.
+
+    The structure matrix says which observers *can* see a set; the fault
+    signature (`design.MethodDesign.fault_signatures`) says how surely each
+    one fires on faults of a given size, through its own thresholds.  For
+    each candidate set, with every fault starting at once, this replays
+    the block's decision on the firing the signature predicts
+    (`signature_decision`): observers that might fire (a score under 1)
+    are taken as quiet, and a quiet one weighs against each other
+    candidate by its score for the smallest faults, as in the block.  So
+    a set whose only witnesses against a rival are weak observers is
+    reported as such, and the number says by how much it misses.  Faults
+    that start one after the other can fare better (the decision
+    refines the set named first) or worse; `signature_decision` tells.
+
+    Parameters
+    ----------
+    kept : array_like of bool, shape (M, p)
+        ``kept[m, j]``: observer m uses sensor j.
+    nfaults : int
+        The bank's hypothesis: at most this many faulty sensors.
+    expected : array_like, shape (M, p), optional
+        How surely observer m fires on the smallest fault of interest of
+        sensor j (not capped here); `kept` by default (the bare structure).
+    times : array_like, shape (M, p), optional
+        Response time of observer m to it (s; 0: not known).
+    sizes : array_like, shape (p,), optional
+        The faults' sizes in multiples of those smallest faults (1 by
+        default).
+    hold, settle, margin : float, optional
+        The block's `hold`, `settle` and `decision_margin`.
+
+    Returns
+    -------
+    dict
+        Set (sorted tuple of sensor indices) -> dict with ``isolable``
+        (the decision names exactly the set), ``decided`` (the set it
+        names), ``status`` (`STATUS` text), ``gap`` (how much more the
+        quiet observers contradict the nearest rival of at most the set's
+        size that also explains the firing, in observers' worth; inf when
+        a quiet observer rules every such rival out, -inf when a smaller
+        one explains it; a decision needs `margin`) and ``rival`` (that
+        rival, None when there is none).
+
+    Raises
+    ------
+    ValueError
+        As `signature_decision`, and for sizes that are negative or not
+        finite.
+
+    Examples
+    --------
+    Three sensors, one observer per ignored sensor, one fault.  With the
+    bare structure every single fault is told apart.
+
+    >>> kept = ~np.eye(3, dtype=bool)
+    >>> iso = ftc.bank_isolability(kept, 1)
+    >>> [iso[(j,)]['isolable'] for j in range(3)]
+    [True, True, True]
+
+    If the observer ignoring sensor 0 barely sees sensor 1, and the one
+    ignoring sensor 1 barely sees sensor 0 (each absorbs those faults), a
+    fault on sensor 1 fires only the third observer, which keeps 0 and 1,
+    and the two weak silences cannot tell 1 from 0: the bank names
+    nothing, unless the fault is large enough for the first to fire.
+
+    >>> weak = kept.astype(float); weak[0, 1], weak[1, 0] = 0.2, 0.1
+    >>> iso = ftc.bank_isolability(kept, 1, weak)[(1,)]
+    >>> iso['isolable'], iso['status'], iso['rival'], round(iso['gap'], 2)
+    (False, 'ambiguous', (0,), -0.1)
+    >>> ftc.bank_isolability(kept, 1, weak, sizes=[1, 5, 1])[(1,)]['isolable']
+    True
+    """
+    kept, score, wait = _signature(kept, expected, times)
+    M, p = kept.shape
+    size = np.ones(p) if sizes is None else np.asarray(sizes, dtype=float)
+    if size.shape != (p,) or not np.all(np.isfinite(size)) or \
+            np.any(size < 0):
+        raise ValueError(f"'sizes' must be {p} nonnegative finite numbers, "
+                         f"got {sizes!r}")
+    n_, codes, sees, weight = candidate_sets(kept, nfaults, score, wait)[:4]
+    sets = [mask_set(int(c)) for c in codes]
+    out = {}
+    for c, truth in enumerate(sets):
+        decided, status, _ = signature_decision(
+            kept, nfaults, {j: (0.0, size[j]) for j in truth}, score, wait,
+            hold=hold, settle=settle, margin=margin)
+        # Rivals: the other sets of at most this size that every fired
+        # observer can see, and that no quiet observer surely rules out.
+        fired = np.any(score[:, list(truth)] * size[list(truth)]
+                       >= _kernel.SURE, axis=1)
+        quiet = ~fired
+        against = weight[:, quiet].sum(axis=1)
+        explains = np.all(sees[:, fired], axis=1)
+        ruled = np.any(weight[:, quiet] >= _kernel.SURE, axis=1)
+        gap, rival = np.inf, None
+        for d in np.flatnonzero(explains & ~ruled):
+            if d == c or n_[d] > n_[c]:
+                continue
+            g = -np.inf if n_[d] < n_[c] else against[d] - against[c]
+            if g < gap:
+                gap, rival = float(g), sets[d]
+        out[truth] = dict(isolable=decided == truth, decided=decided,
+                          status=status, gap=gap, rival=rival)
+    return out
 
 
 def _per_observer(table, label, observers, p):

@@ -59,6 +59,38 @@ def test_summary_statistics():
     assert s['estimation']['per_set']['V+h']['max'] == 0.1
     assert s['tracking']['nominal_V']['median'] == 0.25
     assert s['failures'] == [dict(index=3, error='boom')]
+    # No case carries the signature's prediction: nothing to say.
+    assert iso['signature'] is None
+
+
+def test_the_summary_counts_right_decisions_among_predicted_isolable():
+    rows = [
+        # Predicted isolable and decided right.
+        {'index': 0, 'status': 'ok', 'case.faulty': ['V', 'h'],
+         'isolation.sensors': ['V', 'h'],
+         'isolation.signature.sensors': ['V', 'h'],
+         'isolation.signature.isolable': True},
+        # Predicted ambiguous ({alpha}) and decided so: not isolable by
+        # the bank, and the prediction agrees.
+        {'index': 1, 'status': 'ok', 'case.faulty': ['V', 'alpha'],
+         'isolation.sensors': ['alpha'],
+         'isolation.signature.sensors': ['alpha'],
+         'isolation.signature.isolable': False},
+        # Predicted isolable, decided wrong.
+        {'index': 2, 'status': 'ok', 'case.faulty': ['q'],
+         'isolation.sensors': ['h', 'q'],
+         'isolation.signature.sensors': ['q'],
+         'isolation.signature.isolable': True},
+        # Fault-free: no prediction.
+        {'index': 3, 'status': 'ok', 'case.faulty': [],
+         'isolation.sensors': None, 'isolation.signature': None},
+    ]
+    sig = R.summarise(rows)['isolation']['signature']
+    assert (sig['cases'], sig['isolable'], sig['correct'], sig['agree']) \
+        == (3, 2, 1, 2)
+    assert sig['share_correct'] == 0.5
+    assert sig['not_isolable'] == [dict(index=1, faulty='V+alpha',
+                                        predicted='alpha', decided='alpha')]
 
 
 def test_summary_sets_the_lower_bounds_beside_the_error():

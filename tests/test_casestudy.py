@@ -108,6 +108,27 @@ def test_isolation_names_v_and_h(paper_run):
     assert 25.0 <= ev['h']['fired'][0]['time'] <= last['time']
 
 
+def test_the_bank_signature_predicts_the_decision_and_its_limits(
+        paper_run):
+    results = paper_run[0]
+    # Replayed on the firing its observers' scores promise, the bank
+    # names {V} after V's onset and {V, h} after h's, as simulated.
+    sig = results['isolation']['signature']
+    assert sig['isolable'] and sig['sensors'] == ['V', 'h']
+    assert [e['sensors'] for e in sig['timeline']] == [['V'], ['V', 'h']]
+    assert 20.0 < sig['timeline'][0]['time'] < 25.0 < \
+        sig['timeline'][1]['time']
+    # For the smallest faults, all at once: every single fault and V&h are
+    # isolable.  Every observer sure to fire on a smallest h fault also
+    # keeps q, so h and q at once read as q alone.
+    bank = results['analysis']['bank']
+    assert len(bank) == 15
+    assert all(bank[s]['isolable'] for s in ('V', 'gamma', 'h', 'alpha',
+                                             'q', 'V&h'))
+    assert bank['h&q']['decided'] == ['q'] and bank['h&q']['rival'] == \
+        ['q'] and bank['h&q']['gap'] is None
+
+
 def test_fault_estimates_within_ten_percent(paper_run):
     results, _ = paper_run
     rmse = results['estimation']['fault_rmse']
@@ -256,7 +277,8 @@ def test_outputs_are_written_and_the_report_escapes(paper_run, tmp_path):
     page = paths['report'].read_text()
     assert '&lt;script&gt;' in page and '<script>' not in page
     for section in ('LMI designs', 'Isolation observers', 'Fault diagnosis '
-                    'timeline', 'Metrics', 'closed-loop eigenvalues'):
+                    'timeline', 'Metrics', 'closed-loop eigenvalues',
+                    'What these scores let the bank isolate'):
         assert section in page
     assert page.count('data:image/png;base64,') == 5
     # The timeline says which observer first saw each fault.

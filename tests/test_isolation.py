@@ -524,3 +524,102 @@ def test_a_firing_older_than_a_sensor_s_fault_allows_is_not_its():
     mask, _ = ftc.structure_decision(fired, kept, [True], 2, expected,
                                      ages=np.array([[1.0], [0.0], [3.0]]))
     assert ftc.mask_set(mask[0]) == (1,)
+
+
+# What the signature predicts (ftc.bank_isolability, ftc.signature_decision).
+
+@given(p=st.integers(3, 6), m=st.integers(1, 2), data=st.data())
+def test_an_ideal_signature_predicts_every_set_in_any_order(p, m, data):
+    # With the bare structure every observer surely fires on every sensor
+    # it keeps: each set of at most m sensors is isolable at once, and in
+    # any order of onsets and response times the final set is the truth.
+    if m >= p - 1:
+        m = 1
+    sets, kept = _bank(p, m)
+    iso = ftc.bank_isolability(kept, m)
+    assert all(v['isolable'] and v['status'] == 'decided' and
+               v['rival'] is None and v['gap'] == np.inf
+               for v in iso.values())
+    size = data.draw(st.integers(1, m))
+    faulty = data.draw(st.lists(st.integers(0, p - 1), min_size=size,
+                                max_size=size, unique=True))
+    onsets = data.draw(st.lists(st.floats(0.0, 30.0), min_size=size,
+                                max_size=size))
+    times = data.draw(st.lists(st.floats(0.5, 8.0), min_size=kept.size,
+                               max_size=kept.size))
+    named, status, timeline = ftc.signature_decision(
+        kept, m, {j: (t, 1.0) for j, t in zip(faulty, onsets)},
+        times=np.reshape(times, kept.shape), hold=1.0, settle=2.0)
+    assert named == tuple(sorted(faulty)) and status == 'decided'
+    # Nothing is named before its own onset, and the set only grows.
+    onset = dict(zip(faulty, onsets))
+    for t, got in timeline:
+        assert all(t >= onset.get(j, np.inf) for j in got)
+    assert timeline[-1][1] == named
+
+
+def _weak_bank():
+    # Five sensors, observers ignoring pairs; the observer ignoring (3, 4)
+    # barely sees 0 and the one ignoring (0, 3) barely sees 4, as on the
+    # paper's bank (V&alpha against alpha&q); every other score is sure.
+    sets, kept = _bank(5, 2)
+    expected = kept.astype(float)
+    expected[sets.index((3, 4)), 0] = 0.03
+    expected[sets.index((0, 3)), 4] = 0.18
+    return sets, kept, expected
+
+
+def test_weak_witnesses_leave_a_pair_ambiguous_by_a_measured_gap():
+    sets, kept, expected = _weak_bank()
+    iso = ftc.bank_isolability(kept, 2, expected)
+    # With 0 and 3 faulty, the fired observers are those keeping 0 or 3
+    # surely; {3, 4} explains them as well, and the quiet observers
+    # contradict {3, 4} by 0.18, {0, 3} by 0.03: 0.15 short of a decision.
+    v = iso[(0, 3)]
+    assert not v['isolable'] and v['status'] == 'ambiguous'
+    assert v['decided'] == (3,) and v['rival'] == (3, 4)
+    assert v['gap'] == pytest.approx(0.18 - 0.03)
+    # Every set the weak scores do not touch stays isolable.
+    assert sum(not v['isolable'] for v in iso.values()) == 2
+    # Five times larger faults on sensor 0 fire the weak observer (5 x 0.03
+    # is still under 1, so not yet), 40 times larger do.
+    assert not ftc.bank_isolability(kept, 2, expected,
+                                    sizes=[5, 1, 1, 1, 1])[(0, 3)]['isolable']
+    assert ftc.bank_isolability(kept, 2, expected,
+                                sizes=[40, 1, 1, 1, 1])[(0, 3)]['isolable']
+
+
+def test_the_order_of_onsets_decides_what_a_weak_bank_can_isolate():
+    sets, kept, expected = _weak_bank()
+    times = np.ones(kept.shape)
+    # 3 first, then 0: {3} is named and refined only as far as the firing
+    # allows; 0 first, then 3: {0} is named and refined to {0, 3}.
+    late, status, _ = ftc.signature_decision(
+        kept, 2, {3: (10.0, 1.0), 0: (20.0, 1.0)}, expected, times)
+    assert late == (3,) and status == 'ambiguous'
+    early, status, timeline = ftc.signature_decision(
+        kept, 2, {0: (10.0, 1.0), 3: (20.0, 1.0)}, expected, times)
+    assert early == (0, 3) and status == 'decided'
+    assert [named for _, named in timeline] == [(0,), (0, 3)]
+    assert timeline[0][0] == pytest.approx(11.0)
+
+
+def test_signature_predictions_refuse_bad_input():
+    sets, kept = _bank(4, 1)
+    with pytest.raises(ValueError, match="'kept' must be an"):
+        ftc.bank_isolability(kept[0], 1)
+    with pytest.raises(ValueError, match="'expected' must be"):
+        ftc.bank_isolability(kept, 1, np.ones((2, 4)))
+    with pytest.raises(ValueError, match="'expected' must be"):
+        ftc.bank_isolability(kept, 1, np.full(kept.shape, np.nan))
+    with pytest.raises(ValueError, match="'times' must be"):
+        ftc.bank_isolability(kept, 1, times=-np.ones(kept.shape))
+    with pytest.raises(ValueError, match="'sizes' must be"):
+        ftc.bank_isolability(kept, 1, sizes=[1, 1, -1, 1])
+    with pytest.raises(ValueError, match="names the sensor 7"):
+        ftc.signature_decision(kept, 1, {7: (1.0, 1.0)})
+    with pytest.raises(ValueError, match=r"'faults'\[0\] must be"):
+        ftc.signature_decision(kept, 1, {0: (np.nan, 1.0)})
+    with pytest.raises(ValueError, match=r"'faults'\[0\] must be"):
+        ftc.signature_decision(kept, 1, {0: (1.0, -2.0)})
+    assert ftc.signature_decision(kept, 1, {}) == ((), 'waiting', [])

@@ -131,16 +131,21 @@ def test_command_line_as_a_process_has_no_traceback(tmp_path):
 def test_the_estimators_limits_default_to_the_state_envelope(tmp_path):
     # No fault or disturbance limit, and the state limited to 20 times
     # the run's envelope (the commanded change plus each signal's typical
-    # size).
+    # size), or twice where the nominal loop flies the plant without
+    # faults where that is further: on `paper` the T-S plant's pull-up
+    # reaches 0.853 rad of alpha and 1.61 rad/s of q (the fault-free run's
+    # time series), beyond the envelope's 0.2.
     sc = hfv.load_scenario('paper')
     assert sc['diagnosis']['fault_limit'] is None
     assert sc['diagnosis']['state_limit'] is None
     assert sc['diagnosis']['disturbance_limit'] is None
     case = hfv.build_case(sc)
     est = case.loops['ftc'].blocks['estimator']
-    expected = hfv.STATE_LIMIT * np.array([200.0, 0.01, 2000.0, 0.01, 0.01])
+    envelope = hfv.STATE_LIMIT * np.array([200.0, 0.01, 2000.0, 0.01, 0.01])
     limit = est.ftc.sampled['limit']
-    np.testing.assert_allclose(limit[:5], expected)
+    np.testing.assert_allclose(limit[:3], envelope[:3])
+    np.testing.assert_allclose(limit[3:5], hfv.REACH_MARGIN * np.array(
+        [0.853, 1.61]), rtol=0.01)
     assert np.all(np.isinf(limit[5:]))
     sc = hfv.load_scenario(write(tmp_path, "[noise]\ngain = [0.1, 0, 0, "
                                  "0, 0]\n[diagnosis]\nfault_limit = "

@@ -136,7 +136,13 @@ def summarise(
         ``status`` counts when the results carry it, ``missed``: the
         faulty sensors left out of the final set, ``count``, ``reasons``
         counts and ``cases`` with index, sensor, reason and the witnesses'
-        peak ratio, `ftc.isolation_evidence`); ``detection``
+        peak ratio, `ftc.isolation_evidence`; ``signature``, for cases
+        run with the bank's predicted decision,
+        `ftc.hfv.casestudy.signature_prediction`: ``cases``, how many it
+        calls ``isolable``, how many of those were decided right
+        (``correct``, ``share_correct``), how often it ``agree``-s with
+        the simulated decision, and the ``not_isolable`` cases, or None);
+        ``detection``
         (``delays`` statistics, ``within_1s`` share, ``missed``);
         ``false_alarms`` (``count``, ``cases``, ``rate``, ``wilson95``);
         ``early_decisions`` (``count``, ``cases``: index, time, sensors);
@@ -168,6 +174,8 @@ def summarise(
     failed = [dict(index=int(r['index']), error=_get(r, 'error'))
               for r in rows if r.get('status') != 'ok']
     confusion, correct, statuses = {}, 0, {}
+    # What the bank's signature predicts (cases run with it).
+    sig = dict(cases=0, isolable=0, correct=0, agree=0, not_isolable=[])
     delays, within, missed, n_faulty = [], 0, 0, 0
     alarms_false, early, left_out = [], [], []
     rel_sensor, rel_set = {}, {}
@@ -182,6 +190,18 @@ def summarise(
         confusion.setdefault(truth, {}).setdefault(decided, 0)
         confusion[truth][decided] += 1
         correct += truth == decided
+        predicted = _get(r, 'isolation.signature.isolable')
+        if predicted is not None:
+            expect = set_label(_get(r, 'isolation.signature.sensors'))
+            sig['cases'] += 1
+            sig['agree'] += expect == decided
+            if predicted:
+                sig['isolable'] += 1
+                sig['correct'] += truth == decided
+            else:
+                sig['not_isolable'].append(dict(
+                    index=int(r['index']), faulty=truth, predicted=expect,
+                    decided=decided))
         status = _get(r, 'isolation.status')
         if status is not None:
             statuses[status] = statuses.get(status, 0) + 1
@@ -253,6 +273,9 @@ def summarise(
                        correct=correct,
                        share_correct=correct / n if n else None,
                        status=statuses or None,
+                       signature=dict(sig, share_correct=sig['correct'] /
+                                      sig['isolable'] if sig['isolable']
+                                      else None) if sig['cases'] else None,
                        missed=dict(count=len(left_out), reasons=dict(
                            sorted(Counter(e['reason'] for e in left_out)
                                   .items())), cases=left_out)),

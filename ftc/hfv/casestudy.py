@@ -41,25 +41,28 @@ from ..detection import create_detection_iosystem
 from ..estimation import (create_augmented_observer_iosystem,
                          create_pi_observer_iosystem)
 from ..fixedstep import calibrate_thresholds, simulate_sampled
-from ..isolation import (STATUS, AdaptiveThreshold,
-                         create_isolation_iosystem)
+from ..isolation import (STATUS, AdaptiveThreshold, bank_isolability,
+                         create_isolation_iosystem, signature_decision)
 from ..metrics import (alarm_time, false_alarms, isolation_decision,
                        isolation_evidence, isolation_timeline, rmse, signal)
 from ..plant import create_deviation_iosystem, create_plant_iosystem
+from ..protocol import block_info
 from ..sampled import UnstableRuleWarning, sample_stack
 from ..simulation import simulate
 from ..sources import (SensorFault, create_disturbance_iosystem,
                       create_reference_iosystem, create_sensor_iosystem,
                       noise_signal)
-from .envelope import (fault_runs, fuzzy_plant, model_error_signals,
-                       model_error_size)
+from .envelope import (_nominal_run, fault_runs, fuzzy_plant,
+                       model_error_signals, model_error_size)
 from .vehicle import create_hfv_iosystem, hfv_fuzzy_model
 
 from .scenario import METRICS_DELAY, Scenario, integration_options
 
 __all__ = ['design_case', 'design_key', 'build_case', 'run_case',
-           'accuracy_case', 'missed_reasons', 'state_envelope',
-           'SIGNAL_SCALE', 'STATE_LIMIT']
+           'accuracy_case', 'missed_reasons', 'bank_table',
+           'signature_prediction',
+           'state_envelope', 'plausible_state',
+           'SIGNAL_SCALE', 'STATE_LIMIT', 'REACH_MARGIN']
 
 #: Typical sizes of the five signals (m/s, rad, m, rad, rad/s) used to
 #: scale the observer designs and the disturbance law.
@@ -74,11 +77,16 @@ RESIDUAL_SCALE = np.array([1.0, 0.01, 1.0, 0.01, 0.01])
 
 #: The estimators' plausible state (``diagnosis.state_limit``), as a
 #: multiple of the run's state envelope (`state_envelope`): 0.2 rad on
-#: gamma and alpha, 0.2 rad/s on q for the paper's commands, beyond which
-#: the T-S model describes no flight.  An estimator whose state estimate
-#: leaves it has been handed the wrong set, and its compensation fades
-#: (`ftc.create_augmented_observer_iosystem`, departure D36).
+#: gamma and alpha, 0.2 rad/s on q for the paper's commands.  An estimator
+#: whose state estimate leaves it has been handed the wrong set, and its
+#: compensation fades (`ftc.create_augmented_observer_iosystem`,
+#: departure D36).  See `plausible_state` for where the plant flies
+#: beyond it.
 STATE_LIMIT = 20.0
+
+#: The plausible state is also at least this multiple of where the
+#: nominal loop flies the plant without faults (`plausible_state`).
+REACH_MARGIN = 2.0
 
 #: Time constant (s) of the estimator blocks' innovation filter (the PD
 #: law's derivative), which their designs' mode bound and the
@@ -112,6 +120,40 @@ def state_envelope(sc: Scenario) -> np.ndarray:
     """
     return np.abs(np.array(sc['desired']) - np.array(sc['initial'])) \
         + SIGNAL_SCALE
+
+
+def plausible_state(sc: Scenario, designs: SimpleNamespace,
+                    plant: Any) -> np.ndarray:
+    """The largest plausible state per entry (the estimators' default
+    ``state_limit``, departure D36).
+
+    `STATE_LIMIT` times the run's envelope (`state_envelope`), and at least
+    `REACH_MARGIN` times the largest deviation the nominal loop flies the
+    case's plant through without faults.  The envelope is a typical size;
+    the plant can fly well beyond it, and then the estimator of the right
+    set, which puts the state where the plant is, must not be taken for a
+    wrong one.  On `paper` the T-S plant's pull-up to the commanded climb
+    reaches 0.85 rad of alpha and 1.6 rad/s of q, eight times the
+    envelope's limit; a gamma bias that the controller follows before the
+    decision takes q to 0.4 rad/s.
+
+    Parameters
+    ----------
+    sc : dict
+        A checked scenario.
+    designs : types.SimpleNamespace
+        Its `design_case` result (the nominal controller).
+    plant : control.NonlinearIOSystem
+        The case's plant, in deviations from the trim.
+
+    Returns
+    -------
+    ndarray, shape (5,)
+        Per state, in its units.
+    """
+    _, X, _ = _nominal_run(sc, designs, plant, sc['output_step'])
+    return np.maximum(STATE_LIMIT * state_envelope(sc),
+                      REACH_MARGIN * np.abs(X).max(axis=1))
 
 
 def _plant_model(sc, model, info, structure):
@@ -527,7 +569,7 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
     bank = md.bank
     # The estimators' plausibility (departure D36).
     limits = dict(state_limit=diag['state_limit'] or
-                  (STATE_LIMIT * state_envelope(sc)).tolist(),
+                  plausible_state(sc, designs, plant_model).tolist(),
                   fault_limit=diag['fault_limit'],
                   disturbance_limit=diag['disturbance_limit'])
 
@@ -600,6 +642,110 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
         X0=X0, bank=bank, faulty_sets=loops['ftc'].blocks[
             'isolation'].faulty_sets, sensors=sensors, disturbance=d,
         faults=faults, scenario=sc)
+
+
+def bank_table(block: Any, sensors: list[str]) -> dict[str, Any]:
+    """Which faulty sets the case's bank isolates, from its signature.
+
+    `ftc.bank_isolability` on the isolation block's own signature, for the
+    smallest faults of interest, all starting at once, as JSON.
+
+    Parameters
+    ----------
+    block : control.NonlinearIOSystem
+        The case's isolation block.
+    sensors : list of str
+
+    Returns
+    -------
+    dict
+        Set name (``'V&h'``) -> ``isolable``, ``decided`` (the sensors the
+        decision names), ``status``, ``rival`` (the nearest other set
+        that explains the same firing, None when there is none) and
+        ``gap`` (how much more the quiet observers contradict it, in
+        observers' worth; None when there is no rival or it is smaller,
+        which wins by size).
+
+    Examples
+    --------
+    >>> case = hfv.build_case(hfv.load_scenario('paper'))
+    >>> table = hfv.casestudy.bank_table(case.loops['ftc'].blocks[
+    ...     'isolation'], case.sensors)
+    >>> table['V&h']['isolable'], table['h&q']['decided']
+    (True, ['q'])
+    """
+    info = block_info(block).sampled
+    iso = bank_isolability(info['kept'], info['nfaults'], info['expected'],
+                           info['times'], hold=info['hold'],
+                           settle=info['settle'], margin=info['margin'])
+
+    def names(key):
+        return None if key is None else [sensors[j] for j in key]
+    return {design.set_name(key, sensors): dict(
+        isolable=v['isolable'], decided=names(v['decided']),
+        status=v['status'], rival=names(v['rival']),
+        gap=v['gap'] if np.isfinite(v['gap']) else None)
+        for key, v in iso.items()}
+
+
+def signature_prediction(block: Any, faults: dict[str, list],
+                         sensors: list[str], sc: Scenario
+                         ) -> dict[str, Any] | None:
+    """What the isolation bank's signature predicts for a case's faults.
+
+    Each fault's size is taken in multiples of the smallest fault of its
+    sensor that the signature is for (``diagnosis.fault_scale``; a ramp by
+    what it reaches in ``diagnosis.fault_ramp`` seconds, a stuck sensor as
+    the smallest fault), and `ftc.signature_decision` replays the block's
+    decision on the firing that the signature predicts.
+
+    Parameters
+    ----------
+    block : control.NonlinearIOSystem
+        The case's isolation block (`ftc.create_isolation_iosystem`).
+    faults : dict
+        Sensor name -> its `ftc.SensorFault` list.
+    sensors : list of str
+    sc : dict
+        The checked scenario.
+
+    Returns
+    -------
+    dict or None
+        ``sensors`` (the predicted final set), ``status``, ``timeline``
+        (``[{time, sensors}]``) and ``isolable`` (the prediction is the
+        faulty set); None for a fault-free case.
+
+    Examples
+    --------
+    >>> sc = hfv.load_scenario('paper')
+    >>> case = hfv.build_case(sc)
+    >>> pred = hfv.casestudy.signature_prediction(
+    ...     case.loops['ftc'].blocks['isolation'], case.faults,
+    ...     case.sensors, sc)
+    >>> pred['sensors'], pred['isolable']
+    (['V', 'h'], True)
+    """
+    if not faults:
+        return None
+    info = block_info(block).sampled
+    scale = sc['diagnosis']['fault_scale']
+    ramp = sc['diagnosis']['fault_ramp']
+    spec = {}
+    for s, items in faults.items():
+        j = sensors.index(s)
+        size = max(abs(f.magnitude) * (ramp if f.kind == 'ramp' else 1.0)
+                   / scale[j] if f.kind != 'stuck' else 1.0 for f in items)
+        spec[j] = (min(f.onset for f in items), size)
+    named, status, timeline = signature_decision(
+        info['kept'], info['nfaults'], spec, info['expected'],
+        info['times'], hold=info['hold'], settle=info['settle'],
+        margin=info['margin'], refine=info['refine'])
+    names = [sensors[j] for j in named]
+    return dict(sensors=names, status=status,
+                timeline=[dict(time=t, sensors=[sensors[j] for j in named_])
+                          for t, named_ in timeline],
+                isolable=set(names) == set(faults))
 
 
 def missed_reasons(evidence: dict[str, dict[str, Any]],
@@ -930,6 +1076,8 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
     evidence = isolation_evidence(resp, case.faulty_sets, case.sensors,
                                   onsets)
     missed = missed_reasons(evidence, iso_set, status)
+    predicted = signature_prediction(case.loops['ftc'].blocks['isolation'],
+                                     case.faults, case.sensors, sc)
     truth = {}
     for s, items in case.faults.items():
         truth[s] = (lambda t, items=items: np.array(
@@ -978,11 +1126,14 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
                        timeline=timeline, status=status,
                        named_before_onset=early,
                        evidence=evidence, missed=missed,
+                       signature=predicted,
                        isolable=len(case.bank.isolable) ==
                        len(case.bank.observers)),
         thresholds=case.thresholds,
         analysis=dict(case.method.analysis.to_dict(),
-                      bound=dict(sets=acc['sets'], options=acc['options'])),
+                      bound=dict(sets=acc['sets'], options=acc['options']),
+                      bank=bank_table(case.loops['ftc'].blocks['isolation'],
+                                      case.sensors)),
         estimation=dict(
             fault_rmse=fault_rmse,
             # The lower bound on it (sensor units; accuracy_case): with the

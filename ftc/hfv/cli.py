@@ -278,10 +278,14 @@ def _campaign(args):
     s = res['summary']
     share = s['isolation']['share_correct']
     fa = s['false_alarms']
+    sig = s['isolation'].get('signature')
+    among = '' if not sig else (
+        f" ({sig['correct']}/{sig['isolable']} of the cases its signature "
+        f"calls isolable)")
     print(f"{s['spec']}: {s['cases']} cases ({res['ran']} run now, "
           f"{res['skipped']} already done; {s['failed']} failed); isolation "
-          f"correct {'n/a' if share is None else f'{share:.1%}'}, false "
-          f"alarms {fa['count']}/{s['ok']}; report in "
+          f"correct {'n/a' if share is None else f'{share:.1%}'}{among}, "
+          f"false alarms {fa['count']}/{s['ok']}; report in "
           f"{Path(args.out) / 'campaign.html'}")
 
 

@@ -664,6 +664,26 @@ def _analysis(results):
                 output_scale=an['output_scale'], tol=an['tol'], rows=rows)
 
 
+def _bank_isolability(results):
+    """The bank's isolability from its signature (results.json's
+    ``analysis.bank``) as table rows, and the case's own prediction."""
+    table = (results.get('analysis') or {}).get('bank')
+    if not table:
+        return None
+
+    def text(names):
+        return '{' + ', '.join(names) + '}' if names else 'nothing'
+    rows = [dict(key=key.replace('&', ' & '), isolable=v['isolable'],
+                 decided=text(v['decided']), status=v['status'],
+                 rival=text(v['rival']) if v['rival'] is not None else '',
+                 gap=v['gap'])
+            for key, v in table.items()]
+    own = results['isolation'].get('signature')
+    return dict(rows=rows, isolable=sum(r['isolable'] for r in rows),
+                own=None if own is None else dict(
+                    own, named=text(own['sensors'])))
+
+
 def _bounds(results, scenario):
     """The accuracy bounds of results.json as table rows: per faulty set,
     and for the run's own faults beside their measured RMSE."""
@@ -949,7 +969,7 @@ def write_outputs(results: dict[str, Any], case: SimpleNamespace,
         more_gains=more,
         sensors=sensors, thresholds=thresholds, structure=structure,
         analysis=_analysis(results), bounds=_bounds(results, case.scenario),
-        timeline=timeline, units=_units(case), prov=provenance(solver),
+        bank_iso=_bank_isolability(results), timeline=timeline, units=_units(case), prov=provenance(solver),
         points=[dict(V=x[0], h=x[2], alpha=x[3], de=u[0], dT=u[1],
                      mu=rule.lipschitz)
                 for (x, u), rule in zip(case.info['points'], model.rules)],
