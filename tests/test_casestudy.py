@@ -602,3 +602,17 @@ def test_v_and_alpha_are_estimated_at_a_slower_decay_and_compensated(
     for k in ('V_rmse', 'h_rmse'):
         assert track['ftc'][k] <= 1.5 * track['faultfree'][k], k
     assert track['ftc']['V_rmse'] < track['nominal']['V_rmse'] / 2
+
+
+def test_a_bank_without_a_signature_predicts_nothing():
+    # The paper's thresholds give the bank no fault signature: no table
+    # and no prediction, rather than the bare structure's.
+    import control as ct
+    block = ftc.attach(ct.nlsys(None, lambda t, x, u, p: u, inputs=1,
+                                outputs=1, name='isolation'),
+                       sampled=dict(expected=None))
+    sc = hfv.load_scenario('paper')
+    assert casestudy.bank_table(block, list(hfv.SENSORS)) is None
+    faults = {'V': [ftc.SensorFault('bias', 20.0, 30.0)]}
+    assert casestudy.signature_prediction(block, faults, list(hfv.SENSORS),
+                                          sc) is None

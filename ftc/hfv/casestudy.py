@@ -123,7 +123,7 @@ def state_envelope(sc: Scenario) -> np.ndarray:
 
 
 def plausible_state(sc: Scenario, designs: SimpleNamespace,
-                    plant: Any) -> np.ndarray:
+                    plant: Any = None) -> np.ndarray:
     """The largest plausible state per entry (the estimators' default
     ``state_limit``, departure D36).
 
@@ -143,14 +143,28 @@ def plausible_state(sc: Scenario, designs: SimpleNamespace,
         A checked scenario.
     designs : types.SimpleNamespace
         Its `design_case` result (the nominal controller).
-    plant : control.NonlinearIOSystem
-        The case's plant, in deviations from the trim.
+    plant : control.NonlinearIOSystem, optional
+        The case's plant, in deviations from the trim (the scenario's by
+        default).
 
     Returns
     -------
     ndarray, shape (5,)
         Per state, in its units.
+
+    Examples
+    --------
+    On `paper`, V, gamma and h keep the envelope's limit; alpha and q get
+    twice the pull-up's 0.85 rad and 1.6 rad/s.
+
+    >>> sc = hfv.load_scenario('paper')
+    >>> limit = hfv.plausible_state(sc, hfv.design_case(sc))
+    >>> np.round(limit, 2).tolist()
+    [4000.0, 0.2, 40000.0, 1.71, 3.22]
     """
+    if plant is None:
+        plant = _plant_model(sc, designs.model, designs.info,
+                             designs.structure)
     _, X, _ = _nominal_run(sc, designs, plant, sc['output_step'])
     return np.maximum(STATE_LIMIT * state_envelope(sc),
                       REACH_MARGIN * np.abs(X).max(axis=1))
@@ -658,13 +672,14 @@ def bank_table(block: Any, sensors: list[str]) -> dict[str, Any]:
 
     Returns
     -------
-    dict
+    dict or None
         Set name (``'V&h'``) -> ``isolable``, ``decided`` (the sensors the
         decision names), ``status``, ``rival`` (the nearest other set
         that explains the same firing, None when there is none) and
         ``gap`` (how much more the quiet observers contradict it, in
         observers' worth; None when there is no rival or it is smaller,
-        which wins by size).
+        which wins by size).  None for a bank without a signature (the
+        paper's thresholds).
 
     Examples
     --------
@@ -675,6 +690,8 @@ def bank_table(block: Any, sensors: list[str]) -> dict[str, Any]:
     (True, ['q'])
     """
     info = block_info(block).sampled
+    if info['expected'] is None:
+        return None
     iso = bank_isolability(info['kept'], info['nfaults'], info['expected'],
                            info['times'], hold=info['hold'],
                            settle=info['settle'], margin=info['margin'])
@@ -714,7 +731,9 @@ def signature_prediction(block: Any, faults: dict[str, list],
     dict or None
         ``sensors`` (the predicted final set), ``status``, ``timeline``
         (``[{time, sensors}]``) and ``isolable`` (the prediction is the
-        faulty set); None for a fault-free case.
+        faulty set); None for a fault-free case, and for a bank without
+        a signature (the paper's thresholds, ``diagnosis.thresholds =
+        'paper'``).
 
     Examples
     --------
@@ -726,9 +745,9 @@ def signature_prediction(block: Any, faults: dict[str, list],
     >>> pred['sensors'], pred['isolable']
     (['V', 'h'], True)
     """
-    if not faults:
-        return None
     info = block_info(block).sampled
+    if not faults or info['expected'] is None:
+        return None
     scale = sc['diagnosis']['fault_scale']
     ramp = sc['diagnosis']['fault_ramp']
     spec = {}
