@@ -519,13 +519,22 @@ def signature_decision(kept, nfaults, faults, expected=None, times=None,
     """
     kept, score, wait = _signature(kept, expected, times)
     M, p = kept.shape
+    hold = float(hold)
+    settle = hold if settle is None else float(settle)
+    if not (np.isfinite(hold) and hold > 0 and np.isfinite(settle)
+            and settle >= 0):
+        raise ValueError(f"'hold' must be positive and 'settle' "
+                         f"nonnegative, got {hold!r} and {settle!r}")
     fire = np.full(M, np.inf)
+    onsets = []
     for j, spec in dict(faults).items():
-        j = int(j)
-        onset, size = (float(v) for v in spec)
-        if not 0 <= j < p:
-            raise ValueError(f"'faults' names the sensor {j}; the bank has "
-                             f"{p}")
+        try:
+            onset, size = (float(v) for v in spec)
+        except (TypeError, ValueError):
+            onset = size = np.nan
+        if not (isinstance(j, (int, np.integer)) and 0 <= j < p):
+            raise ValueError(f"'faults' names the sensor {j!r}; the bank "
+                             f"has sensors 0 to {p - 1}")
         if not (np.isfinite(onset) and onset >= 0 and np.isfinite(size)
                 and size >= 0):
             raise ValueError(f"'faults'[{j}] must be a nonnegative finite "
@@ -533,11 +542,10 @@ def signature_decision(kept, nfaults, faults, expected=None, times=None,
         sure = score[:, j] * size >= _kernel.SURE
         when = onset + np.where(wait[:, j] > 0, wait[:, j], hold)
         fire = np.where(sure, np.minimum(fire, when), fire)
-    hold = float(hold)
-    settle = hold if settle is None else float(settle)
-    if not faults:
+        onsets.append(onset)
+    if not onsets:
         return (), STATUS[0], []
-    first = min(float(v[0]) for v in dict(faults).values())
+    first = min(onsets)
     cand = candidate_sets(kept, nfaults, score, wait)
     delays = _kernel.response_delays(cand[3], cand[4])
     full = (1 << p) - 1

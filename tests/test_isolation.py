@@ -619,6 +619,10 @@ def test_signature_predictions_refuse_bad_input():
     with pytest.raises(ValueError, match="names the sensor 7"):
         ftc.signature_decision(kept, 1, {7: (1.0, 1.0)})
     with pytest.raises(ValueError, match=r"'faults'\[0\] must be"):
+        ftc.signature_decision(kept, 1, {0: 1.0})
+    with pytest.raises(ValueError, match="'hold' must be positive"):
+        ftc.signature_decision(kept, 1, {0: (1.0, 1.0)}, hold=0.0)
+    with pytest.raises(ValueError, match=r"'faults'\[0\] must be"):
         ftc.signature_decision(kept, 1, {0: (np.nan, 1.0)})
     with pytest.raises(ValueError, match=r"'faults'\[0\] must be"):
         ftc.signature_decision(kept, 1, {0: (1.0, -2.0)})
