@@ -525,10 +525,10 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
             if f[m]:
                 nf += 1
             pending = pending or (f[m] and not s[m])
-        # Only a set decided (status 1: the bank ready, some observer
-        # fired, all fired ones settled, some candidate explaining them)
-        # is refined later: a pattern that cannot give one is decided
-        # only at the present instant.
+        # Only a set decided (status 1, or 3 with sensors named: the bank
+        # ready, some observer fired, all fired ones settled, some
+        # candidate explaining them) is refined later: a pattern that
+        # cannot give one is decided only at the present instant.
         if prev - order[k - 1] > tol:
             if nf == 0 or pending or not enabled - hold >= d - tol:
                 continue
@@ -549,7 +549,9 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
                                       ages, size, masks, sees, weight, wait,
                                       top, kept, full, margin, flags,
                                       work)
-        if status == 1:
+        # The sensors an ambiguous decision names are in every candidate
+        # left, so they are refined like a decided set's (D24).
+        if status == 1 or (status == 3 and code != 0):
             last = code
     return code, status
 

@@ -322,8 +322,9 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
         chosen candidate must be than any other of its size; closer ones
         are ambiguous, and only their common sensors are named.
     decided : array_like of int, shape (T,), optional
-        The set last decided before time k (its code, 0 for none): a
-        decision is a refinement of it.  While some set that contains it
+        The set last decided before time k (its code, 0 for none; the
+        sensors an ``ambiguous`` decision named count as decided, since
+        every candidate left had them): a decision is a refinement of it.  While some set that contains it
         explains the firing and no quiet observer surely rules that set
         out, only such sets are candidates, so a sensor once decided
         stays named (faults persist) and the decision grows from {V} to

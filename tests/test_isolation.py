@@ -213,7 +213,7 @@ def test_the_replay_equals_deciding_sample_by_sample(data):
             fired[:, None], kept, [ready], 2, expected,
             settled=settled[:, None], decided=[last], times=times,
             ages=ages[:, None])
-        if status[0] == 1:
+        if status[0] == 1 or (status[0] == 3 and mask[0]):
             last = int(mask[0])
         decided.append((int(mask[0]), int(status[0])))
     k = steps - 1
@@ -627,3 +627,40 @@ def test_signature_predictions_refuse_bad_input():
     with pytest.raises(ValueError, match=r"'faults'\[0\] must be"):
         ftc.signature_decision(kept, 1, {0: (1.0, -2.0)})
     assert ftc.signature_decision(kept, 1, {}) == ((), 'waiting', [])
+
+
+def test_an_ambiguous_decisions_sensors_are_refined_like_a_decided_set():
+    # `paper-mixed --seed 23`, case 5: an alpha ramp at 18.37 s, a gamma
+    # ramp at 20.62 s, the bank's signature and firing times as recorded.
+    # At 24.94 s the decision is ambiguous and names {gamma}, the sensor
+    # every candidate left shares.  When the observer ignoring gamma and
+    # q fires at 32.05 s, {alpha} alone is the core of the smallest
+    # explanations; gamma, named already, must stay named.
+    sets, kept = _bank(5, 2)
+    expected = np.array([
+        [0, 0, 75.9, 141.6, 868.357], [0, 0, 0, 0.418, 2.763],
+        [0, 0.013, 0, 0, 0.176], [0, 23.838, 0, 2.981, 0],
+        [30.912, 0, 0, 46.65, 76.252], [23.33, 0, 65.9, 0, 0.302],
+        [0.111, 0, 0.111, 0.491, 0], [41.648, 139.075, 0, 0, 4.17],
+        [0, 11.397, 0, 2.508, 0], [0.031, 0.474, 0.03, 0, 0]])
+    times = np.array([
+        [0, 0, 1.4, 1, 1.2], [0, 1, 0, 1, 5.9], [0, 0, 0, 0, 0],
+        [0, 1.95, 1, 5.85, 0], [1.8, 0, 0, 1.15, 1.8], [1.7, 0, 1.45, 0, 6],
+        [1, 0, 1, 32.15, 0], [1.7, 1.2, 0, 0, 3.3], [1, 2.1, 0, 8.2, 0],
+        [1.2, 1, 1, 0, 0]])
+    fired_at = {(0, 1): 19.39, (1, 2): 19.45, (2, 4): 21.72, (0, 4): 21.76,
+                (0, 2): 22.94, (1, 4): 32.05, (2, 3): 21.69, (3, 4): 22.49}
+    fire = np.array([fired_at.get(s, np.inf) for s in sets])
+    alarm, hold, settle = 18.38, 1.0, 2.0
+
+    def at(t):
+        fired = fire <= t
+        code, status = _replay(np.where(fired, hold, 0.0),
+                               np.where(fired, t - fire, 0.0), t - alarm,
+                               hold, settle, True, kept, expected,
+                               times=times)
+        return ftc.mask_set(code), ftc.STATUS[status]
+    assert at(30.0) == ((1,), 'ambiguous')
+    # Confirming the new firing, and then decided: gamma stays named.
+    assert at(32.5) == ((1, 3), 'confirming')
+    assert at(40.0) == ((1, 3), 'decided')
