@@ -179,7 +179,7 @@ class MethodDesign:
         return det, bank
 
     def fault_signatures(self, model, bounds, fault_scale, times=False,
-                         **options):
+                         mean_bounds=None, **options):
         """The bank's fault signature with numbers (`fault_sensitivity`).
 
         Parameters
@@ -193,6 +193,10 @@ class MethodDesign:
             Smallest fault of interest per sensor.
         times : bool, optional
             Also the observers' response times per sensor.
+        mean_bounds : dict, optional
+            Faulty set -> the thresholds of that observer's mean test
+            (`residual_bounds` with ``evaluation='mean'``), tested beside
+            `bounds`.
         **options
             Passed to `fault_sensitivity` (``band``, ``active``).
 
@@ -203,9 +207,10 @@ class MethodDesign:
             with `times`, a pair of such dicts (sensitivities, response
             times in s).
         """
-        out = {o.faulty: fault_sensitivity(o.result, model,
-                                           bounds[o.faulty], fault_scale,
-                                           times=times, **options)
+        out = {o.faulty: fault_sensitivity(
+            o.result, model, bounds[o.faulty], fault_scale, times=times,
+            mean_thresholds=None if mean_bounds is None else
+            mean_bounds[o.faulty], **options)
                for o in (self.bank or []) if o.isolable}
         if not times:
             return out

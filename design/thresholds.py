@@ -196,6 +196,9 @@ class ResidualBound:
         channel's noise response varies: `rms_dof`).
     margin : float
         Safety factor of the threshold.
+    evaluation : str or None
+        The evaluation it bounds (`residual_bound`'s), None when not
+        known.
     """
     outputs: tuple
     disturbance: np.ndarray
@@ -203,6 +206,7 @@ class ResidualBound:
     model_error: np.ndarray
     noise_factor: np.ndarray
     margin: float
+    evaluation: str | None = None
 
     @property
     def bound(self):
@@ -303,8 +307,13 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
         Bound on each entry of the state over the run (the envelope),
         for the unobserved part of a reduced observer; without it that
         part is taken as zero.
-    evaluation : {'rms', 'lowpass', 'raw'}, optional
-        The residual evaluation the threshold is used with.
+    evaluation : {'rms', 'lowpass', 'raw', 'mean'}, optional
+        The residual evaluation the threshold is used with.  ``'mean'``
+        is the magnitude of each channel's signed first-order low-pass
+        (time constant `tau`): the bank's mean test, which sees a small
+        steady offset that the RMS of the noise hides.  Its bound is the
+        same sum of parts through the filter; the noise part is then
+        Gaussian, with no direct term.
     tau : float, optional
         Its time constant (s).
     active : sequence of float, optional
@@ -363,14 +372,15 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
             nu = min(max(nu, 1.0), nu_held)
             return float(np.sqrt(stats.chi2.ppf(1 - false_alarm, nu) / nu))
         factor = quantile(nu_held)
-    elif evaluation in ('lowpass', 'raw'):
+    elif evaluation in ('lowpass', 'raw', 'mean'):
         factor = float(stats.norm.ppf(1 - false_alarm / 2))
 
         def quantile(nu):
             return factor
     else:
-        raise ValueError(f"'evaluation' must be 'rms', 'lowpass' or 'raw', "
-                         f"got {evaluation!r}")
+        raise ValueError(f"'evaluation' must be 'rms', 'lowpass', 'raw' or "
+                         f"'mean', got {evaluation!r}")
+    mean = evaluation == 'mean'
     if model_error_signals is not None:
         w_dt, Ws = _signals(model_error_signals, n)
     dist, noise, werr, qnoise = (np.zeros(len(rows)) for _ in range(4))
@@ -386,18 +396,24 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
             C = vv.C[i]
             A_cl = PiT @ vv.A[i] @ R + H[i] @ C[rows] @ R
             Cr = C[rows] @ R
+            # The gains below are of the residual itself, or, for the
+            # mean test, of its low-pass (the filter's states appended).
+            A_e, C_e, lift = _evaluated_system(A_cl, Cr, tau, mean)
             into_d = PiT @ D
             if d_bound and np.any(np.abs(into_d) > 1e-12 * np.abs(D).max()):
                 dist = np.maximum(dist, d_bound * peak_gain(
-                    A_cl, into_d, Cr))
+                    A_e, lift(into_d), C_e))
             g = np.zeros(len(rows))
             for k in np.flatnonzero(w):
-                g += w[k] * peak_gain(A_cl, PiT[:, k:k + 1], Cr)
+                g += w[k] * peak_gain(A_e, lift(PiT[:, k:k + 1]), C_e)
             if np.any(xu > 0) and np.any(np.abs(hidden) > 1e-12):
                 into = PiT @ vv.A[i]
                 for k in np.flatnonzero(xu):
                     if np.any(into[:, k]):
-                        g += xu[k] * peak_gain(A_cl, into[:, k:k + 1], Cr)
+                        g += xu[k] * peak_gain(A_e, lift(into[:, k:k + 1]),
+                                               C_e)
+                # The filter has unit DC gain and a positive impulse
+                # response: it does not raise the bound of C x_u.
                 g += np.abs(C[rows]) @ xu
             if model_error_signals is not None:
                 g += _driven_peak(A_cl, PiT, Cr, Ws, w_dt, evaluation, tau)
@@ -406,11 +422,22 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
                 # eps = z - Pi T x: d eps = A_cl eps + (A_cl H_u - H) n,
                 # r = C R eps - (I - C H_u) n.
                 Bn = (A_cl @ Pi @ Hu - H[i]) * sd[rows]
+                Dn = -(np.eye(len(rows)) - C[rows] @ Hu) * sd[rows]
+                if mean:
+                    # The low-pass of the white noise: Gaussian, all of
+                    # it through the filter.
+                    Bm = lift(Bn, Dn)
+                    X = la.solve_continuous_lyapunov(
+                        A_e, -(Bm @ Bm.T) * noise_sample)
+                    filt = np.sqrt(np.maximum(np.diag(C_e @ X @ C_e.T),
+                                              0.0))
+                    noise = np.maximum(noise, filt)
+                    qnoise = np.maximum(qnoise, factor * filt)
+                    continue
                 X = la.solve_continuous_lyapunov(
                     A_cl, -(Bn @ Bn.T) * noise_sample)
                 filt = np.sqrt(np.maximum(np.diag(Cr @ X @ Cr.T), 0.0))
-                direct = np.sqrt((((np.eye(len(rows)) - C[rows] @ Hu) *
-                                   sd[rows]) ** 2).sum(axis=1))
+                direct = np.sqrt((Dn ** 2).sum(axis=1))
                 noise = np.maximum(noise, filt + direct)
                 # Each part's quantile at its own degrees of freedom.
                 nu = rms_dof(A_cl, X, Cr, tau) if evaluation == 'rms' \
@@ -420,7 +447,7 @@ def residual_bound(observer, model, disturbance=None, d_bound=0.0,
     factors = np.where(noise > 0, qnoise / np.where(noise > 0, noise, 1.0),
                        factor)
     return ResidualBound(tuple(rows), dist, noise, werr, factors,
-                         float(margin))
+                         float(margin), evaluation)
 
 
 def rms_dof(A, X, C, tau):
@@ -510,6 +537,24 @@ def _signals(model_error_signals, n):
     return w_dt, Ws
 
 
+def _evaluated_system(A, C, tau, mean):
+    """``(A_e, C_e, lift)`` of the evaluated residual: (A, C, identity)
+    as given, or, for the mean test, with the low-pass ``tau df/dt =
+    C e + D v - f`` appended to the state and read at f; ``lift(B, D)``
+    gives the input matrix of a drive entering as ``B v`` and with the
+    direct term ``D v``."""
+    if not mean:
+        return A, C, lambda B, D=None: B
+    k, r = A.shape[0], C.shape[0]
+    A_e = np.block([[A, np.zeros((k, r))], [C / tau, -np.eye(r) / tau]])
+    C_e = np.hstack([np.zeros((r, k)), np.eye(r)])
+
+    def lift(B, D=None):
+        return np.vstack([B, (np.zeros((r, B.shape[1])) if D is None else D)
+                          / tau])
+    return A_e, C_e, lift
+
+
 def _driven_peak(A, B, C, W, dt, evaluation, tau):
     """Per output: the peak over time and cases of the evaluated response
     of ``de = A e + B w(t)``, ``r = C e`` to the held samples of W (K, n,
@@ -523,7 +568,10 @@ def _driven_peak(A, B, C, W, dt, evaluation, tau):
     peak = np.zeros(C.shape[0])
     for j in range(W.shape[2]):
         r = np.abs(C @ e)
-        if evaluation == 'rms':
+        if evaluation == 'mean':
+            s = a * s + (1 - a) * (C @ e)
+            val = np.abs(s)
+        elif evaluation == 'rms':
             s = a * s + (1 - a) * r ** 2
             val = np.sqrt(s)
         elif evaluation == 'lowpass':
@@ -539,7 +587,8 @@ def _driven_peak(A, B, C, W, dt, evaluation, tau):
 def fault_sensitivity(observer, model, thresholds, fault_scale,
                       band=(0.5, 2.0), bias=True, ramp=None,
                       evaluation='rms', tau=1.0, hold=1.0,
-                      active=(0.0, 1.0), points=41, times=False):
+                      active=(0.0, 1.0), points=41, times=False,
+                      mean_thresholds=None):
     """How surely a sensor fault lifts an observer's residual over its
     thresholds: the observer's row of the fault signature, with numbers.
 
@@ -567,6 +616,12 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
     rules and activations.  Above 1 the observer fires on every such
     fault; below 1 it may miss it.  Ignored sensors get 0.
 
+    With `mean_thresholds`, a channel is also over when the magnitude of
+    its signed low-pass (time constant `tau`, the ``'mean'`` evaluation
+    of `residual_bound`) exceeds its own threshold: the bank's mean test.
+    The time above is then the time either test is over, as in the
+    block.
+
     Parameters
     ----------
     observer : DesignResult
@@ -583,7 +638,7 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
         Whether biases are faults of interest.
     ramp : float, optional
         Rise time (s) of the ramp faults of interest; None for none.
-    evaluation : {'rms', 'lowpass', 'raw'}, optional
+    evaluation : {'rms', 'lowpass', 'raw', 'mean'}, optional
     tau : float, optional
         The residual evaluation of the block, for the bias transient.
     hold : float, optional
@@ -599,6 +654,10 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
         or, where it does not, until its residual was last over the
         thresholds.  Until then the observer's silence is not evidence
         against the fault (the decision waits for it).
+    mean_thresholds : ResidualBound or array_like, optional
+        Thresholds of the mean test over the used outputs (a
+        `residual_bound` with ``evaluation='mean'``), tested beside
+        `thresholds`.
 
     Returns
     -------
@@ -618,11 +677,17 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
     vs = [vertices(model, a) for a in acts]
     n, p = vs[0].nstates, vs[0].noutputs
     rows = list(observer.info.get('outputs', range(p)))
-    J = thresholds.threshold if isinstance(thresholds, ResidualBound) \
-        else np.asarray(thresholds, dtype=float).reshape(-1)
+    def limits(th, label):
+        J = th.threshold if isinstance(th, ResidualBound) \
+            else np.asarray(th, dtype=float).reshape(-1)
+        if J.size != len(rows) or np.any(J <= 0) or np.any(np.isnan(J)):
+            raise ValueError(f"'{label}' must be {len(rows)} positive "
+                             f"numbers")
+        return J
+    J = limits(thresholds, 'thresholds')
+    Jm = None if mean_thresholds is None else \
+        limits(mean_thresholds, 'mean_thresholds')
     fs = np.asarray(fault_scale, dtype=float).reshape(-1)
-    if J.size != len(rows) or np.any(J <= 0):
-        raise ValueError(f"'thresholds' must be {len(rows)} positive numbers")
     if fs.size != p or np.any(fs <= 0):
         raise ValueError(f"'fault_scale' must be {p} positive numbers")
     if band is None and not bias and ramp is None:
@@ -640,9 +705,17 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
     for label, val in (('tau', tau), ('hold', hold)):
         if not (np.isfinite(val) and val > 0):
             raise ValueError(f"'{label}' must be positive, got {val}")
-    if evaluation not in ('rms', 'lowpass', 'raw'):
-        raise ValueError(f"'evaluation' must be 'rms', 'lowpass' or 'raw', "
-                         f"got {evaluation!r}")
+    if evaluation not in ('rms', 'lowpass', 'raw', 'mean'):
+        raise ValueError(f"'evaluation' must be 'rms', 'lowpass', 'raw' or "
+                         f"'mean', got {evaluation!r}")
+    if evaluation == 'mean':
+        # The mean test alone: its thresholds in the place of the others.
+        if Jm is not None:
+            raise ValueError("'mean_thresholds' is for a second test beside "
+                             "'evaluation'; with evaluation 'mean' pass "
+                             "its thresholds as 'thresholds'")
+        J, Jm = np.zeros(0), J
+    r = len(rows)
     Pi = observer.info.get('projection', np.eye(n))
     R = observer.info.get('reconstruction', np.eye(n))
     Tu = observer.info.get('input_transform', np.eye(n))
@@ -655,16 +728,32 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
             H = observer.gains['H'][i]
             A_cl = Pi @ Tu @ vv.A[i] @ R + H @ C @ R
             B = (A_cl @ Pi @ Hu - H) * fs[rows]
-            Dd = -(np.eye(len(rows)) - C @ Hu) * fs[rows]
+            Dd = -(np.eye(r) - C @ Hu) * fs[rows]
             k = A_cl.shape[0]
             for wk in w:
                 G = C @ R @ np.linalg.solve(1j * wk * np.eye(k) - A_cl, B) \
                     + Dd
-                out = np.minimum(out, np.max(np.abs(G) / J[:, None], axis=0))
-            steps += [(A_cl, B, C @ R, Dd, rise) for rise in
+                ratio = np.abs(G[:J.size]) / J[:, None]
+                if Jm is not None:
+                    ratio = np.vstack([ratio, np.abs(G) / abs(
+                        1 + 1j * wk * tau) / Jm[:, None]])
+                out = np.minimum(out, np.max(ratio, axis=0))
+            # Channels: the residual (for `evaluation`), then, for the
+            # mean test, its low-pass (read raw).
+            if Jm is None:
+                case = (A_cl, B, C @ R, Dd)
+            else:
+                A_e, C_e, lift = _evaluated_system(A_cl, C @ R, tau, True)
+                case = (A_e, lift(B, Dd),
+                        np.vstack([np.hstack([C @ R, np.zeros((r, r))]),
+                                   C_e])[-(J.size + r):],
+                        np.vstack([Dd, np.zeros((r, r))])[-(J.size + r):])
+            steps += [case + (rise,) for rise in
                       ([0.0] if bias else []) +
                       ([float(ramp)] if ramp is not None else [])]
-    scored = _step_scores(steps, J, evaluation, tau, hold, times=times)
+    both = J if Jm is None else np.concatenate([J, Jm])
+    scored = _step_scores(steps, both, evaluation, tau, hold, times=times,
+                          evaluated=J.size)
     for score in (scored[0] if times else scored):
         out = np.minimum(out, score)
     full = np.zeros(p)
@@ -687,12 +776,15 @@ _RATIO_CAP = 1e12
 _BLOCK = 4096
 
 
-def _step_scores(cases, J, evaluation, tau, hold, times=False):
+def _step_scores(cases, J, evaluation, tau, hold, times=False,
+                 evaluated=None):
     """Per case (A, B, C, D, rise) and input column: for a step (`rise` 0)
     or a ramp rising to 1 in `rise` seconds, the DC ratio of the response
     to the thresholds J when it stays above them, otherwise the time the
-    evaluated response spends above them, over `hold`.  The cases share
-    their shapes (one observer's rules and activations).
+    evaluated response spends above them (on any channel), over `hold`.
+    The cases share their shapes (one observer's rules and activations).
+    `evaluation` acts on the first `evaluated` outputs (all by default);
+    the others are read raw (a filter already in the case's state).
 
     With `times`, also the response time per case and column: when the
     time above the thresholds reaches `hold` (the block fires), or, for a
@@ -700,6 +792,9 @@ def _step_scores(cases, J, evaluation, tau, hold, times=False):
     after it, the response's silence says all it will say."""
     from scipy.signal import lfilter    # slow to import: only here
     scores, live, when = [], [], []
+    ne = J.size if evaluated is None else int(evaluated)
+    if evaluation == 'raw':
+        ne = 0
     for A, B, C, D, rise in cases:
         dc = C @ np.linalg.solve(-A, B) + D
         scores.append(np.max(np.abs(dc) / J[:, None], axis=0))
@@ -720,7 +815,7 @@ def _step_scores(cases, J, evaluation, tau, hold, times=False):
             Gam=np.linalg.solve(A, (Phi - np.eye(A.shape[0])) @ B),
             level=np.minimum(1.0, (np.arange(steps) + 0.5) * dt / rise)
             if rise else np.ones(steps), a=np.exp(-dt / tau),
-            s=np.zeros((C.shape[0], B.shape[1])), above=np.zeros(B.shape[1]),
+            s=np.zeros((ne, B.shape[1])), above=np.zeros(B.shape[1]),
             fired=np.full(B.shape[1], np.nan), last=np.zeros(B.shape[1])))
     if not live:
         return (scores, when) if times else scores
@@ -749,13 +844,16 @@ def _step_scores(cases, J, evaluation, tau, hold, times=False):
                 continue
             val = np.abs(c['C'] @ E[:lev.size, m] + c['D'] *
                          lev[:, None, None])
-            if evaluation != 'raw':
+            if ne:
                 a = c['a']
-                val = lfilter([1 - a], [1.0, -a], val ** 2 if evaluation ==
-                              'rms' else val, axis=0, zi=(a * c['s'])[None])[0]
-                c['s'] = val[-1]
+                part = lfilter([1 - a], [1.0, -a], val[:, :ne] ** 2 if
+                               evaluation == 'rms' else val[:, :ne], axis=0,
+                               zi=(a * c['s'])[None])[0]
+                c['s'] = part[-1]
                 if evaluation == 'rms':
-                    val = np.sqrt(val)
+                    part = np.sqrt(part)
+                val = np.concatenate([part, val[:, ne:]], axis=1) \
+                    if ne < val.shape[1] else part
             over = np.any(val > J[:, None], axis=1)
             cum = np.cumsum(np.vstack([c['above'], c['dt'] * over]), axis=0)
             if times:

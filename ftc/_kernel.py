@@ -182,6 +182,9 @@ def _iso_loops(x, off, n, y, R, Hu, tab, grid, Nx, Nc, kept, measured,
                     acc += h[i] * v
             if perch:
                 ci[m, c] = abs(acc) * kept[m, c]
+                if ci.shape[1] > p:
+                    # The mean test's columns: the signed residual.
+                    ci[m, p + c] = acc * kept[m, c]
             else:
                 norm += acc * acc * kept[m, c]
         if not perch:
@@ -202,7 +205,9 @@ def _iso_numpy(x, off, n, y, R, Hu, tab, grid, Nx, Nc, kept, measured,
     hi[:] = np.stack([grades(tab, grid, float(z)) for z in zp])
     E = np.einsum('mr,rcb,mb->mc', hi, Nx, X) + hi @ Nc - y
     if perch:
-        ci[:] = np.abs(E) * kept
+        ci[:, :E.shape[1]] = np.abs(E) * kept
+        if ci.shape[1] > E.shape[1]:
+            ci[:, E.shape[1]:] = E * kept      # the mean test: signed
     else:
         ci[:, 0] = np.sqrt(np.sum(E * E * kept, axis=1))
 
@@ -659,12 +664,16 @@ def step(t, bus, x, xn, ints, floats,
         kind = int(iev[0])
         nev = 0 if kind == 0 else M * Q
         base = off + M * n + nev
+        # Columns from qm on are the mean test's (signed low-pass).
+        qm = p if Q == 2 * p else Q
         vali = np.empty((M, Q))
         for m in range(M):
             best = -np.inf
             for q in range(Q):
                 v = ci[m, q]
-                if kind == 1:
+                if q >= qm:
+                    v = abs(x[off + M * n + m * Q + q])
+                elif kind == 1:
                     v = x[off + M * n + m * Q + q]
                 elif kind == 2:
                     v = np.sqrt(max(x[off + M * n + m * Q + q], 0.0))
@@ -724,6 +733,7 @@ def step(t, bus, x, xn, ints, floats,
         kind = int(iev[0])
         nev = 0 if kind == 0 else M * Q
         base = off + M * n + nev
+        qm = p if Q == 2 * p else Q
         on = ien[0] < 0 or bus[ien[0]] > 0.5
         for m in range(M):
             blend_into(iPhi, iGam, m, s, pair_weights(hi[m], ipairs), x,
@@ -731,7 +741,8 @@ def step(t, bus, x, xn, ints, floats,
             if nev:
                 for q in range(Q):
                     fq = off + M * n + m * Q + q
-                    c = ci[m, q] if kind == 1 else ci[m, q] * ci[m, q]
+                    c = ci[m, q] if kind == 1 or q >= qm else \
+                        ci[m, q] * ci[m, q]
                     xn[fq] = iev[1] * x[fq] + (1.0 - iev[1]) * c
             above = False
             if on:

@@ -60,6 +60,7 @@ def four_sensor_model() -> fuzzyt2.IT2TSSystem:
 def four_sensor_example(ftc: bool = True, noise_std: float = 0.01,
                         epsilon: float | None = None, evaluation: str = 'rms',
                         tau: float = 0.5, noise_sample: float = 0.1,
+                        mean_test: bool = False,
                         solver: str = 'clarabel') -> SimpleNamespace:
     """Designs, blocks and the assembled loop of the example.
 
@@ -78,6 +79,10 @@ def four_sensor_example(ftc: bool = True, noise_std: float = 0.01,
     noise_sample : float, optional
         Sample time of the noise signal the loop will be simulated with
         (for the thresholds' noise bound).
+    mean_test : bool, optional
+        The bank also tests each channel's signed low-pass against its
+        own bound (`ftc.create_isolation_iosystem`'s ``mean_thresholds``);
+        needs the thresholds from bounds (no `epsilon`).
     solver : str, optional
 
     Returns
@@ -113,17 +118,24 @@ def four_sensor_example(ftc: bool = True, noise_std: float = 0.01,
                                      noise_gain=noise_std * np.eye(4))
     dist = create_disturbance_iosystem(d)
     ref = create_reference_iosystem(yd, [f"yd_{s}" for s in STATES])
+    if mean_test and epsilon is not None:
+        raise ValueError("'mean_test' needs the thresholds from bounds: "
+                         "leave 'epsilon' None")
+    bounds = dict(d_bound=0.2, noise_std=[noise_std] * 4,
+                  noise_sample=noise_sample, tau=tau, active=[0.0])
+    mean_J = md.residual_bounds(model, D, evaluation='mean', **bounds)[1] \
+        if mean_test else None
     if epsilon is None:
-        det_J, iso_J = md.residual_bounds(
-            model, D, d_bound=0.2, noise_std=[noise_std] * 4,
-            noise_sample=noise_sample, evaluation=evaluation, tau=tau, active=[0.0])
+        det_J, iso_J = md.residual_bounds(model, D, evaluation=evaluation,
+                                          **bounds)
     else:
         det_J, iso_J = design.threshold(det_design, epsilon=epsilon), epsilon
     det = create_detection_iosystem(model, det_design, det_J,
                                     evaluation=evaluation, tau=tau)
     iso = create_isolation_iosystem(model, bank, iso_J,
                                     evaluation=evaluation, tau=tau,
-                                    enable='det_latch')
+                                    enable='det_latch',
+                                    mean_thresholds=mean_J)
     est = create_augmented_observer_iosystem(model, md.estimators,
                                              select='iso_set')
     pio = create_pi_observer_iosystem(model, md.pi_observers,

@@ -389,7 +389,7 @@ def _residual_channels(stack, resp):
         M, p = kept.shape
         y = rows([stack.bus_labels[k] for k in a['iso.in_idx'][nu:nu + p]])
         j = int(a['iso.grid'][2])
-        C = []
+        C, S = [], []
         for m in range(M):
             Xm = a['iso.R'][m] @ X[off + m * n:off + (m + 1) * n] + \
                 a['iso.Hu'][m] @ y
@@ -398,8 +398,14 @@ def _residual_channels(stack, resp):
             e = residual('iso', Xm, y, zp) * kept[m][:, None]
             C.append(np.abs(e) if ints['iso_perch'] else np.sqrt(
                 np.sum(e * e, axis=0, keepdims=True)))
+            S.append(e)
         out['iso'] = _evaluated(a['iso.ev'], Ts, np.stack(C), dt).max(
             axis=-1)
+        if a['iso.J'].shape[1] == 2 * p:
+            # The mean test's columns: the signed residual's low-pass.
+            mean = np.array([1.0, a['iso.ev'][1]])
+            out['iso'] = np.hstack([out['iso'], np.abs(_evaluated(
+                mean, Ts, np.stack(S), dt)).max(axis=-1)])
     return out
 
 

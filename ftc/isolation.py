@@ -19,6 +19,15 @@ own fault-free bound, in its own units), or, in the paper's form, as one
 norm against one number.  ``<prefix>_r[m]`` is the largest ratio of
 evaluated residual to threshold (unit-free: the observer fires above 1).
 
+**The mean test.**  The moving RMS sees a fault against the noise's RMS,
+so a small steady offset under the noise, such as the residual left by a
+slow ramp that an observer's gains mostly absorb, never crosses it.  With
+``mean_thresholds``, each channel is also tested on the magnitude of its
+signed first-order low-pass (``tau df/dt = r - f``), against its own
+threshold (``design.residual_bound`` with ``evaluation='mean'``): the
+noise averages out of f over tau, an offset does not.  A channel is over
+when either test is (departure D46).
+
 **Thresholds that follow the run flown.**  With ``adaptive`` (an
 `AdaptiveThreshold`), each channel's threshold is its constant one plus
 the margin times a bound of the residual that the model error causes
@@ -696,18 +705,18 @@ def _per_observer(table, label, observers, p):
     return out
 
 
-def _thresholds(observers, thresholds, p):
+def _thresholds(observers, thresholds, p, label='thresholds'):
     """Per observer, its thresholds as an (M, Q) array; Q = p (per
     channel) or 1 (the paper's norm)."""
     if isinstance(thresholds, (int, float)) and not isinstance(
             thresholds, bool):
         eps = float(thresholds)
         if not (np.isfinite(eps) and eps > 0):
-            raise ValueError(f"'thresholds' must be positive, got "
+            raise ValueError(f"'{label}' must be positive, got "
                              f"{thresholds!r}")
         return np.full((len(observers), 1), eps), False
     if not isinstance(thresholds, Mapping):
-        raise TypeError("'thresholds' must be a number (the paper's "
+        raise TypeError(f"'{label}' must be a number (the paper's "
                         "epsilon on each reduced residual norm) or a "
                         "mapping from faulty sets to per-sensor thresholds "
                         "(design.residual_bound results or arrays over the "
@@ -717,19 +726,30 @@ def _thresholds(observers, thresholds, p):
     J = np.full((len(observers), p), np.inf)
     for m, obs in enumerate(observers):
         if obs.faulty not in keyed:
-            raise ValueError(f"'thresholds' has no entry for the observer "
+            raise ValueError(f"'{label}' has no entry for the observer "
                              f"{obs.name} (faulty set {obs.faulty})")
         val = keyed[obs.faulty]
         if isinstance(val, _design.ResidualBound):
+            kind = val.evaluation
+            if kind is not None and (kind == 'mean') != (
+                    label == 'mean_thresholds'):
+                raise ValueError(
+                    f"'{label}'[{obs.faulty}] bounds the {kind!r} "
+                    f"evaluation; " + ("the mean test needs "
+                                       "residual_bound(..., "
+                                       "evaluation='mean')"
+                                       if label == 'mean_thresholds' else
+                                       "the mean test's bounds go in "
+                                       "'mean_thresholds'"))
             if tuple(val.outputs) != tuple(obs.kept):
-                raise ValueError(f"'thresholds'[{obs.faulty}] bounds the "
+                raise ValueError(f"'{label}'[{obs.faulty}] bounds the "
                                  f"outputs {val.outputs}, observer "
                                  f"{obs.name} keeps {obs.kept}")
             val = val.threshold
         val = np.asarray(val, dtype=float).reshape(-1)
         if val.size != len(obs.kept) or not np.all(np.isfinite(val)) or \
                 np.any(val <= 0):
-            raise ValueError(f"'thresholds'[{obs.faulty}] must be "
+            raise ValueError(f"'{label}'[{obs.faulty}] must be "
                              f"{len(obs.kept)} positive numbers (one per "
                              f"kept sensor of {obs.name})")
         J[m, list(obs.kept)] = val
@@ -742,7 +762,8 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
                               measurements=None, premise='estimate',
                               enable=None, signatures=None,
                               response_times=None, adaptive=None,
-                              prefix='iso', name='isolation'):
+                              mean_thresholds=None, prefix='iso',
+                              name='isolation'):
     """Isolation bank block: residuals, thresholds and the set decision.
 
     Parameters
@@ -803,6 +824,13 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         flown"); the block then has the envelopes' filter states
         ``<prefix>_adapt[k]`` after its others.  Needs thresholds per
         channel; the sampled execution does not run it.
+    mean_thresholds : mapping, optional
+        Per observer, as `thresholds` (per channel): the thresholds of the
+        mean test (the module's "The mean test"), run beside the
+        `evaluation`.  Each observer's filters are then its evaluation's,
+        followed by one mean filter per sensor, and ``thresholds`` has
+        the mean test's columns after the others.  Not with `adaptive`,
+        nor with the ``'raw'`` evaluation.
     prefix : str, optional
         Outputs ``<prefix>_r[m]`` (largest evaluated residual over
         threshold of observer m), ``<prefix>_fired[m]``, ``<prefix>_set``
@@ -852,11 +880,28 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
                              f"{len(obs.result.gains['H'])} gains, 'model' "
                              f"has {r} rules")
     J, per_channel = _thresholds(observers, thresholds, p)
+    ev = evaluation if isinstance(evaluation, Evaluation) else \
+        Evaluation(evaluation, tau)
+    mean = mean_thresholds is not None
+    if mean:
+        if not per_channel:
+            raise ValueError("'mean_thresholds' needs thresholds per channel "
+                             "(a mapping), not the paper's epsilon")
+        if adaptive is not None:
+            raise ValueError("'mean_thresholds' and 'adaptive' cannot be "
+                             "combined")
+        if ev.kind == 'raw':
+            raise ValueError("'mean_thresholds' needs a filtered "
+                             "'evaluation' ('rms' or 'lowpass'), not 'raw'")
+        Jm = _thresholds(observers, mean_thresholds, p, 'mean_thresholds')[0]
     expected = _per_observer(signatures, 'signatures', observers, p)
     times = _per_observer(response_times, 'response_times', observers, p)
     Q = J.shape[1]
-    Jinv = np.where(np.isfinite(J), 1.0 / J, 0.0)    # ignored channels: 0
     adapt = _adaptive(adaptive, observers, n, p, per_channel, J)
+    if mean:
+        # One table: the evaluation's columns, then the mean test's.
+        J = np.hstack([J, Jm])
+    Jinv = np.where(np.isfinite(J), 1.0 / J, 0.0)    # ignored channels: 0
     if not (np.isfinite(hold) and hold > 0):
         raise ValueError(f"'hold' must be positive, got {hold}")
     settle = float(hold if settle is None else settle)
@@ -890,9 +935,9 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     PiT = np.matmul(Pi, Tu)
     meas = _measurements(model, measurements)
     measured = _premise_source(model, premise)
-    ev = evaluation if isinstance(evaluation, Evaluation) else \
-        Evaluation(evaluation, tau)
-    nev = ev.nstates(M * Q)
+    # Filters per observer: the evaluation's, then the mean test's.
+    F = ev.nstates(Q) + (p if mean else 0)
+    nev = M * F
     base = M * n + nev          # start of the evidence states
     ien = base + 2 * M          # the enable clock
     # The adaptive thresholds' states, after the enable clock: the
@@ -970,10 +1015,19 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
             mask[k], status[k] = decisions[key]
         return mask, status
 
+    def evaluated(raw, filt):
+        # Evaluated channels (M, Q or Q + p, ...) from the filters (M, F,
+        # ...): the evaluation's, then the mean test's magnitudes.
+        if not nev:
+            return raw
+        val = ev.value(filt[:, :Q], raw)
+        return np.concatenate([val, np.abs(filt[:, Q:])], axis=1) if mean \
+            else val
+
     def law(raw, filt, evidence, age, enabled, Jinv_t):
         # The block's output law over a trailing time axis: evaluated
         # residuals against thresholds, latched firing, the decision.
-        val = ev.value(filt, raw) if nev else raw
+        val = evaluated(raw, filt)
         ratio = np.max(val * Jinv_t, axis=1)                        # M, T
         mask, status = decide(evidence, age, np.asarray(enabled, float))
         return ratio, evidence >= hold, mask, status
@@ -1062,10 +1116,18 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
             dZ = dZ + h[:, i:i + 1] * np.matmul(PiT, gv[:, :, None])[:, :, 0]
         on = enable is None or u[ny] > 0.5
         parts = [dZ.reshape(-1)]
-        if nev:
+        filt = x[M * n:base].reshape(M, F)
+        if mean:
+            # The evaluation's filters, then the signed residual of the
+            # kept sensors, low-passed.
+            parts.append(np.hstack([
+                ev.derivative(filt[:, :Q].reshape(-1), raw.reshape(-1))
+                .reshape(M, Q), (E * kept - filt[:, Q:]) / ev.tau])
+                .reshape(-1))
+        elif nev:
             parts.append(ev.derivative(x[M * n:base], raw.reshape(-1)))
         if on:
-            val = ev.value(x[M * n:base].reshape(M, Q), raw) if nev else raw
+            val = evaluated(raw, filt)
             above = np.any(val > limits(x[:, None])[:, :, 0], axis=1)
             parts.append(above.astype(float))
         else:
@@ -1089,7 +1151,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     def out(t, x, u, params):
         raw = errors(t, x, u)[4]
         ratio, fired, mask, status = law(
-            raw[:, :, None], x[M * n:base].reshape(M, Q, 1) if nev else None,
+            raw[:, :, None], x[M * n:base].reshape(M, F, 1),
             x[base:base + M, None], x[base + M:base + 2 * M, None],
             x[ien:ien + 1], inverse_limits(x[:, None]))
         return np.concatenate([ratio[:, 0], fired[:, 0].astype(float),
@@ -1105,7 +1167,7 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
         X = np.einsum('mab,mbt->mat', R, Z) + np.einsum('map,pt->mat', Hu, Y)
         E = np.einsum('ij,mjt->mit', Cc, X) - Y[None]
         ratio, fired, mask, status = law(
-            components(E), Xs[M * n:base].reshape(M, Q, -1) if nev else None,
+            components(E), Xs[M * n:base].reshape(M, F, -1),
             Xs[base:base + M], Xs[base + M:base + 2 * M], Xs[ien],
             inverse_limits(Xs))
         return np.vstack([ratio, fired.astype(float), mask[None],

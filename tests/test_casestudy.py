@@ -118,15 +118,18 @@ def test_the_bank_signature_predicts_the_decision_and_its_limits(
     assert [e['sensors'] for e in sig['timeline']] == [['V'], ['V', 'h']]
     assert 20.0 < sig['timeline'][0]['time'] < 25.0 < \
         sig['timeline'][1]['time']
-    # For the smallest faults, all at once: every single fault and V&h are
-    # isolable.  Every observer sure to fire on a smallest h fault also
-    # keeps q, so h and q at once read as q alone.
+    # For the smallest faults, all at once: 14 of the 15 sets.  The mean
+    # test (D46) makes the observers that keep V or h and ignore q
+    # witnesses of slow V and h faults, so h&q and V&q are told from q
+    # alone.  gamma&q reads as gamma&alpha: the observer ignoring
+    # gamma&alpha scores only 0.3 on q.
     bank = results['analysis']['bank']
     assert len(bank) == 15
+    assert sum(v['isolable'] for v in bank.values()) == 14
     assert all(bank[s]['isolable'] for s in ('V', 'gamma', 'h', 'alpha',
-                                             'q', 'V&h'))
-    assert bank['h&q']['decided'] == ['q'] and bank['h&q']['rival'] == \
-        ['q'] and bank['h&q']['gap'] is None
+                                             'q', 'V&h', 'h&q', 'V&q'))
+    assert bank['gamma&q']['decided'] == ['gamma', 'alpha'] and \
+        bank['gamma&q']['status'] == 'decided'
 
 
 def test_fault_estimates_within_ten_percent(paper_run):
@@ -312,6 +315,12 @@ def test_exports_load_back(paper_run, tmp_path):
         row = data['thresholds/bank/not V&h']
         np.testing.assert_allclose(row[bank['outputs']], bank['threshold'])
         assert np.isnan(row[[0, 2]]).all()
+        # The mean test's thresholds (D46), under their own name.
+        row = data['thresholds/bank_mean/not V&h']
+        np.testing.assert_allclose(row[bank['outputs']],
+                                   bank['mean_threshold'])
+        assert 'mean test' in index['arrays'][
+            'thresholds/bank_mean/not V&h']['what']
     assert index['rules'] == ['R1', 'R2'] and index['units']['h'] == 'm'
     series = pd.read_parquet(paths['timeseries'])
     resp = case.responses['ftc']
@@ -512,6 +521,8 @@ def test_at_a_corner_the_bank_bounded_online_fires_only_where_v_is_kept():
     for s in ['diagnosis.uncertainty_box=0.1', 'diagnosis.isolation_box=0.1',
               'diagnosis.isolation_faults=[50.0, 0.015, 200.0, 0.04, 0.04]',
               'diagnosis.adaptive_thresholds=true',
+              # The online bounds have no mean test (D46).
+              'diagnosis.mean_test=false',
               'faults=[{sensor = "V", kind = "bias", onset = 20.0, '
               'magnitude = 20.0}]']:
         hfv.apply_setting(table, s)

@@ -506,6 +506,19 @@ def threshold_equations(case: SimpleNamespace) -> Section:
                 r"(eq. 46, below) is the option "
                 r"<code>thresholds = \"paper\"</code>.")
         display = bounds + paper
+        if diag['mean_test']:
+            lead += (r" Each bank channel is also tested on its mean "
+                     r"(departure D46): the magnitude of the signed "
+                     r"low-pass \(f_j\), \(\tau \dot f_j = r_j - f_j\), "
+                     r"against its own threshold \(J^m_j\), the same sum "
+                     r"through the filter with a Gaussian quantile; a "
+                     r"channel is over when either test is.")
+            display = bounds + [
+                r"J^m_j = m \big(\bar d\, \lVert C^f_j e^{A^f t} D^f "
+                r"\rVert_1 + \textstyle\sum_k \bar w_k \lVert C^f_j "
+                r"e^{A^f t} e^f_k \rVert_1 + q_G\, \sigma^f_j\big), \qquad "
+                r"A^f = \begin{bmatrix} A_{cl} & 0 \\ C / \tau & -I / \tau "
+                r"\end{bmatrix}"] + paper
     else:
         lead = (r"The paper's threshold (eqs. 43-46), one number for the "
                 r"evaluated residual norm of each observer; with the "

@@ -236,7 +236,7 @@ _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
                      'pi_objective', 'pi_attenuation', 'evaluation', 'tau',
                      'estimator_decay_floor', 'estimator_max_rate',
                      'uncertainty_box', 'isolation_box', 'isolation_faults',
-                     'adaptive_thresholds', 'consistency',
+                     'adaptive_thresholds', 'mean_test', 'consistency',
                      'adaptation_bounds')
 
 
@@ -423,7 +423,7 @@ def _thresholds(sc, designs, D, acts):
         return dict(detector=design.threshold(md.detection, diag['epsilon'],
                                               diag['beta']),
                     bank=diag['epsilon'], signatures=None,
-                    response_times=None, bounds=None)
+                    response_times=None, bounds=None, mean=None)
     noise = np.abs(np.array(sc['noise']['gain'])) * sc['noise']['std']
     envelope = state_envelope(sc)
     options = dict(
@@ -455,10 +455,16 @@ def _thresholds(sc, designs, D, acts):
                         sc, designs, [diag['isolation_box']], faults=runs)
                     own[o.faulty] = dict(model_error_signals=(
                         dt, np.concatenate([W_bank, W])))
-        bank = md.residual_bounds(plain, D, model_error_signals=(dt, W_bank),
-                                  observer_options=own, **options)[1]
+        bank_options = dict(model_error_signals=(dt, W_bank),
+                            observer_options=own)
+        bank = md.residual_bounds(plain, D, **bank_options, **options)[1]
     else:
+        bank_options = {}
         det, bank = md.residual_bounds(plain, D, **options)
+    # The mean test's thresholds (D46): the same parts through the
+    # low-pass of the signed residual.
+    mean = md.residual_bounds(plain, D, **bank_options, **dict(
+        options, evaluation='mean'))[1] if diag['mean_test'] else None
     nominal_bank, adaptive = bank, None
     if diag['adaptive_thresholds']:
         # The model error is bounded online instead (D40): the constant
@@ -483,15 +489,18 @@ def _thresholds(sc, designs, D, acts):
         plain, nominal_bank, diag['fault_scale'],
         band=tuple(diag['fault_band']),
         bias=True, ramp=diag['fault_ramp'], evaluation=diag['evaluation'],
-        tau=diag['tau'], hold=diag['hold'], active=acts, times=True)
+        tau=diag['tau'], hold=diag['hold'], active=acts, times=True,
+        mean_bounds=mean)
     return dict(detector=det, bank=bank, signatures=signatures,
-                response_times=times, adaptive=adaptive,
+                response_times=times, adaptive=adaptive, mean=mean,
                 # With adaptive thresholds the bank's rows are their value
                 # along the nominal run, with the constant part beside.
                 bounds=dict(detector=det.to_dict(), bank={
                     design.set_name(k, md.labels): dict(
                         b.to_dict(), sensitivity=signatures[k].tolist(),
                         response_time=times[k].tolist(),
+                        **({} if mean is None else dict(
+                            mean_threshold=mean[k].threshold.tolist())),
                         **({} if adaptive is None else dict(
                             constant=bank[k].threshold.tolist())))
                     for k, b in nominal_bank.items()},
@@ -631,7 +640,8 @@ def build_case(sc: Scenario, solver: str = 'clarabel',
                 premise='measurement', enable='det_latch',
                 signatures=designs.thresholds['signatures'],
                 response_times=designs.thresholds['response_times']
-                if diag['latency'] else None, adaptive=adaptive),
+                if diag['latency'] else None, adaptive=adaptive,
+                mean_thresholds=designs.thresholds['mean']),
             estimator=create_augmented_observer_iosystem(
                 model, md.estimators, tau=ESTIMATOR_TAU, select='iso_set',
                 sensors=sensors, premise='measurement', standby=gate,
@@ -686,8 +696,8 @@ def bank_table(block: Any, sensors: list[str]) -> dict[str, Any]:
     >>> case = hfv.build_case(hfv.load_scenario('paper'))
     >>> table = hfv.casestudy.bank_table(case.loops['ftc'].blocks[
     ...     'isolation'], case.sensors)
-    >>> table['V&h']['isolable'], table['h&q']['decided']
-    (True, ['q'])
+    >>> table['V&h']['isolable'], sum(v['isolable'] for v in table.values())
+    (True, 14)
     """
     info = block_info(block).sampled
     if info['expected'] is None:

@@ -642,6 +642,13 @@ def _thresholds(case, results):
         rows.append(dict(observer='not ' + name, values={
             sensors[k]: v for k, v in zip(b['outputs'], b['threshold'])},
             sensitivity=dict(zip(sensors, b.get('sensitivity', [])))))
+    # The mean test's thresholds (D46), after the others.
+    for name, b in (th.get('bank') or {}).items():
+        if 'mean_threshold' in b:
+            rows.append(dict(observer=f"not {name}, mean test", values={
+                sensors[k]: v for k, v in zip(b['outputs'],
+                                              b['mean_threshold'])},
+                sensitivity={}, test='mean', name='not ' + name))
     return sensors, rows
 
 
@@ -746,7 +753,10 @@ def _unit_of(key, case):
     if parts[0] == 'thresholds':
         return ('sensor units: ' + ', '.join(
             f"{s} [{UNITS.get(s, '-')}]" for s in case.sensors),
-            "threshold per sensor (NaN: the observer does not use it)")
+            "threshold per sensor" + (
+                " of the mean test (departure D46)" if parts[1:2] ==
+                ['bank_mean'] else "") +
+            " (NaN: the observer does not use it)")
     if 'gains' in parts:
         name = parts[parts.index('gains') + 1]
         if parts[0] == 'theorem1' and name == 'K':
@@ -780,7 +790,8 @@ def write_exports(results: dict[str, Any], case: SimpleNamespace,
     ``<design>/<group>/<name>[/<rule index>]`` (for example
     ``theorem1/gains/K/0``, ``isolation_bank/not V&h/gains/H/1``,
     ``theorem3[V&h]/gains/M/0``), and the thresholds under
-    ``thresholds/detector`` and ``thresholds/bank/not V&h``;
+    ``thresholds/detector``, ``thresholds/bank/not V&h`` and, with the
+    mean test, ``thresholds/bank_mean/not V&h``;
     ``designs.json`` indexes them (shape, unit, meaning) with the rule,
     state, input and sensor names. ``timeseries.parquet`` has one row
     per output time: ``time`` and ``<loop>/<signal>`` for the inputs and
@@ -823,6 +834,7 @@ def write_exports(results: dict[str, Any], case: SimpleNamespace,
         vec = np.array([row['values'].get(s, np.nan) for s in case.sensors],
                        dtype=float)
         name = 'detector' if row['observer'] == 'detector' else \
+            f"bank_mean/{row['name']}" if row.get('test') == 'mean' else \
             f"bank/{row['observer']}"
         arrays[f"thresholds/{name}"] = vec
     paths = dict(designs=out / 'designs.npz', index=out / 'designs.json',

@@ -394,7 +394,8 @@ def parse_scenario(data: Mapping[str, Any],
                                'attenuation', 'pi_objective',
                                'pi_attenuation', 'uncertainty_box',
                                'isolation_box', 'isolation_faults',
-                               'adaptive_thresholds', 'consistency',
+                               'adaptive_thresholds', 'mean_test',
+                               'consistency',
                                'consistency_fallback', 'handover'))
     out['diagnosis'] = dict(
         evaluation=_string(diag.get('evaluation', 'rms'),
@@ -486,6 +487,11 @@ def parse_scenario(data: Mapping[str, Any],
     out['diagnosis']['adaptive_thresholds'] = _flag(
         diag.get('adaptive_thresholds', False),
         'diagnosis.adaptive_thresholds')
+    # Each bank channel is also tested on its signed low-pass over tau,
+    # against its own bound (departure D46): a slow ramp that the RMS of
+    # the noise hides still moves the mean.
+    out['diagnosis']['mean_test'] = _flag(diag.get('mean_test', False),
+                                          'diagnosis.mean_test')
     # Withdraw a decided set's compensation once its compensated residual
     # has left its fault-free bound for `hold` seconds (D41).
     out['diagnosis']['consistency'] = _flag(
@@ -552,6 +558,19 @@ def parse_scenario(data: Mapping[str, Any],
             if not ok:
                 raise ScenarioError(f"scenario: 'diagnosis."
                                     f"adaptive_thresholds' needs {need}")
+    if out['diagnosis']['mean_test']:
+        for ok, need in (
+                (out['diagnosis']['thresholds'] == 'bounds',
+                 "'diagnosis.thresholds' = \"bounds\" (its thresholds are "
+                 "bounds)"),
+                (not out['diagnosis']['adaptive_thresholds'],
+                 "'diagnosis.adaptive_thresholds' = false"),
+                (out['diagnosis']['evaluation'] != 'raw',
+                 "a filtered 'diagnosis.evaluation' (\"rms\" or "
+                 "\"lowpass\")")):
+            if not ok:
+                raise ScenarioError(f"scenario: 'diagnosis.mean_test' needs "
+                                    f"{need}")
     if out['diagnosis']['pi_objective'] == 'disturbance':
         if out['diagnosis']['pi_attenuation']:
             raise ScenarioError(
