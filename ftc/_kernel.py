@@ -555,8 +555,9 @@ def refined_decision(evidence, age, enabled, hold, settle, refine, size,
                                       top, kept, full, margin, flags,
                                       work)
         # The sensors an ambiguous decision names are in every candidate
-        # left, so they are refined like a decided set's (D24).
-        if status == 1 or (status == 3 and code != 0):
+        # left, and those a confirming one names in every explanation not
+        # ruled out: they are refined like a decided set's (D24).
+        if status == 1 or (status >= 3 and code != 0):
             last = code
     return code, status
 

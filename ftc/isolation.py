@@ -66,7 +66,9 @@ seconds after the enable input rose (the detector's alarm):
   (``confirming``);
 * a decision refines the last set decided (``refine``): while some set
   that contains it explains the firing and no quiet observer surely
-  rules that set out, only such sets are candidates.  Faults persist, so
+  rules that set out, only such sets are candidates (the sensors an
+  ``ambiguous`` or ``confirming`` decision names count as decided: every
+  explanation left has them).  Faults persist, so
   a sensor once decided stays named, and {V} grows to {V, h} instead of
   giving way to a smaller set that a slow fault's absorbed residuals
   happen to leave consistent.  The block needs no memory for this: its
@@ -332,8 +334,9 @@ def structure_decision(fired, kept, ready, nfaults, expected=None,
         are ambiguous, and only their common sensors are named.
     decided : array_like of int, shape (T,), optional
         The set last decided before time k (its code, 0 for none; the
-        sensors an ``ambiguous`` decision named count as decided, since
-        every candidate left had them): a decision is a refinement of it.  While some set that contains it
+        sensors an ``ambiguous`` or ``confirming`` decision named count as
+        decided, since every candidate left had them): a decision is a
+        refinement of it.  While some set that contains it
         explains the firing and no quiet observer surely rules that set
         out, only such sets are candidates, so a sensor once decided
         stays named (faults persist) and the decision grows from {V} to

@@ -664,3 +664,44 @@ def test_an_ambiguous_decisions_sensors_are_refined_like_a_decided_set():
     # Confirming the new firing, and then decided: gamma stays named.
     assert at(32.5) == ((1, 3), 'confirming')
     assert at(40.0) == ((1, 3), 'decided')
+
+
+def test_a_confirming_decisions_sensors_are_refined_like_a_decided_set():
+    # `paper-mixed --seed 11` with the mean test and a 0.5 s hold, case
+    # 19: a gamma ramp at 26.18 s, an h ramp at 26.42 s, the bank's
+    # signature and firing times as recorded.  From 29.32 s the decision
+    # names {gamma, h}, confirming: the quiet observers rule out {V, h}
+    # and {V, alpha}, which explain the firing too, and one of {gamma, h}'s
+    # witnesses is yet to have its response time.  When the observer
+    # ignoring alpha and q fires at 30.33 s the quiet ones do not count
+    # for `settle`, and the core of the three explanations is empty: the
+    # sensors named must stay named, as a decided set's do.
+    sets, kept = _bank(5, 2)
+    expected = np.array([
+        [0, 0, 156.19, 283.2, 1098.362], [0, 0, 0, 0.42, 2.763],
+        [0, 0.017, 0, 0, 0.883], [0, 23.838, 0, 2.981, 0],
+        [44.394, 0, 0, 172.7, 96.616], [40.793, 0, 75.531, 0, 0.302],
+        [1.684, 0, 1.677, 0.878, 0], [41.648, 139.075, 0, 0, 4.17],
+        [15.25, 11.397, 0, 2.508, 0], [0.034, 3.781, 0.034, 0, 0]])
+    times = np.array([
+        [0, 0, 0.9, 0.525, 0.675], [0, 0.5, 0, 0.525, 5.4],
+        [0, 0, 0, 0, 17.5], [0, 1.45, 0.5, 5.325, 0],
+        [1, 0, 0, 0.65, 0.925], [1, 0, 0.925, 0, 4.575],
+        [31.675, 0, 0.85, 6.575, 0], [1.175, 0.725, 0, 0, 2.8],
+        [0.95, 1.625, 0, 6.95, 0], [0.675, 12.8, 0.5, 0, 0]])
+    fired_at = {(2, 3): 26.79, (0, 4): 27.08, (2, 4): 27.09, (1, 4): 27.21,
+                (0, 1): 27.29, (1, 3): 27.32, (3, 4): 30.33}
+    fire = np.array([fired_at.get(s, np.inf) for s in sets])
+    alarm, hold, settle = 26.2, 0.5, 2.0
+
+    def at(t):
+        fired = fire <= t
+        code, status = _replay(np.where(fired, hold + t - fire, 0.0),
+                               np.where(fired, t - fire, 0.0), t - alarm,
+                               hold, settle, True, kept, expected,
+                               times=times)
+        return ftc.mask_set(code), ftc.STATUS[status]
+    assert at(30.0) == ((1, 2), 'confirming')
+    # Confirming the new firing, then decided: gamma and h stay named.
+    assert at(31.0) == ((1, 2), 'confirming')
+    assert at(33.0) == ((1, 2), 'decided')
