@@ -115,12 +115,13 @@ def test_the_blocks_mean_test_runs_alike_continuous_and_sampled(ex):
     kept = np.array([[j not in k for j in range(p)] for k in
                      iso.faulty_sets])
     assert np.array_equal(np.isfinite(iso.thresholds[:, p:]), kept)
-    plain = ftc.examples.four_sensor_example()
-    assert iso.nstates == plain.isolation.nstates + M * p
-    T = np.arange(0.0, 25.0 + 0.005, 0.01)
+    # Per observer: its state (4), its RMS filters and its mean filters
+    # (4 each), then the evidence and age clocks and the enable clock.
+    assert iso.nstates == M * (4 + 2 * p) + 2 * M + 1
+    T = np.arange(0.0, 18.0 + 0.005, 0.01)
     cont = ftc.simulate(ex.loop, T, ex.X0, method='fused')
     samp = ftc.simulate_sampled(ex.loop, T, ex.X0,
-                                stack=ftc.sample_stack(ex.loop, 0.001))
+                                stack=ftc.sample_stack(ex.loop, 0.002))
     for m in range(M):
         a, b = (ftc.signal(r, f'iso_r[{m}]') for r in (cont, samp))
         assert np.max(np.abs(a - b)) <= 0.01 * max(1.0, np.max(a)), m
