@@ -629,6 +629,23 @@ def test_signature_predictions_refuse_bad_input():
     assert ftc.signature_decision(kept, 1, {}) == ((), 'waiting', [])
 
 
+def _recorded_decision(expected, times, fired_at, alarm, hold, settle=2.0):
+    """The decision at time t of a five-sensor bank of pairs replayed
+    from a case's recorded signature and firing times."""
+    sets, kept = _bank(5, 2)
+    fire = np.array([fired_at.get(s, np.inf) for s in sets])
+
+    def at(t):
+        fired = fire <= t
+        code, status = _replay(np.where(fired, hold + t - fire, 0.0),
+                               np.where(fired, t - fire, 0.0), t - alarm,
+                               hold, settle, True, kept,
+                               np.asarray(expected, float),
+                               times=np.asarray(times, float))
+        return ftc.mask_set(code), ftc.STATUS[status]
+    return at
+
+
 def test_an_ambiguous_decisions_sensors_are_refined_like_a_decided_set():
     # `paper-mixed --seed 23`, case 5: an alpha ramp at 18.37 s, a gamma
     # ramp at 20.62 s, the bank's signature and firing times as recorded.
@@ -636,30 +653,21 @@ def test_an_ambiguous_decisions_sensors_are_refined_like_a_decided_set():
     # every candidate left shares.  When the observer ignoring gamma and
     # q fires at 32.05 s, {alpha} alone is the core of the smallest
     # explanations; gamma, named already, must stay named.
-    sets, kept = _bank(5, 2)
-    expected = np.array([
+    expected = [
         [0, 0, 75.9, 141.6, 868.357], [0, 0, 0, 0.418, 2.763],
         [0, 0.013, 0, 0, 0.176], [0, 23.838, 0, 2.981, 0],
         [30.912, 0, 0, 46.65, 76.252], [23.33, 0, 65.9, 0, 0.302],
         [0.111, 0, 0.111, 0.491, 0], [41.648, 139.075, 0, 0, 4.17],
-        [0, 11.397, 0, 2.508, 0], [0.031, 0.474, 0.03, 0, 0]])
-    times = np.array([
+        [0, 11.397, 0, 2.508, 0], [0.031, 0.474, 0.03, 0, 0]]
+    times = [
         [0, 0, 1.4, 1, 1.2], [0, 1, 0, 1, 5.9], [0, 0, 0, 0, 0],
         [0, 1.95, 1, 5.85, 0], [1.8, 0, 0, 1.15, 1.8], [1.7, 0, 1.45, 0, 6],
         [1, 0, 1, 32.15, 0], [1.7, 1.2, 0, 0, 3.3], [1, 2.1, 0, 8.2, 0],
-        [1.2, 1, 1, 0, 0]])
-    fired_at = {(0, 1): 19.39, (1, 2): 19.45, (2, 4): 21.72, (0, 4): 21.76,
-                (0, 2): 22.94, (1, 4): 32.05, (2, 3): 21.69, (3, 4): 22.49}
-    fire = np.array([fired_at.get(s, np.inf) for s in sets])
-    alarm, hold, settle = 18.38, 1.0, 2.0
-
-    def at(t):
-        fired = fire <= t
-        code, status = _replay(np.where(fired, hold, 0.0),
-                               np.where(fired, t - fire, 0.0), t - alarm,
-                               hold, settle, True, kept, expected,
-                               times=times)
-        return ftc.mask_set(code), ftc.STATUS[status]
+        [1.2, 1, 1, 0, 0]]
+    at = _recorded_decision(expected, times, {
+        (0, 1): 19.39, (1, 2): 19.45, (2, 4): 21.72, (0, 4): 21.76,
+        (0, 2): 22.94, (1, 4): 32.05, (2, 3): 21.69, (3, 4): 22.49},
+        alarm=18.38, hold=1.0)
     assert at(30.0) == ((1,), 'ambiguous')
     # Confirming the new firing, and then decided: gamma stays named.
     assert at(32.5) == ((1, 3), 'confirming')
@@ -676,31 +684,21 @@ def test_a_confirming_decisions_sensors_are_refined_like_a_decided_set():
     # ignoring alpha and q fires at 30.33 s the quiet ones do not count
     # for `settle`, and the core of the three explanations is empty: the
     # sensors named must stay named, as a decided set's do.
-    sets, kept = _bank(5, 2)
-    expected = np.array([
+    expected = [
         [0, 0, 156.19, 283.2, 1098.362], [0, 0, 0, 0.42, 2.763],
         [0, 0.017, 0, 0, 0.883], [0, 23.838, 0, 2.981, 0],
         [44.394, 0, 0, 172.7, 96.616], [40.793, 0, 75.531, 0, 0.302],
         [1.684, 0, 1.677, 0.878, 0], [41.648, 139.075, 0, 0, 4.17],
-        [15.25, 11.397, 0, 2.508, 0], [0.034, 3.781, 0.034, 0, 0]])
-    times = np.array([
+        [15.25, 11.397, 0, 2.508, 0], [0.034, 3.781, 0.034, 0, 0]]
+    times = [
         [0, 0, 0.9, 0.525, 0.675], [0, 0.5, 0, 0.525, 5.4],
         [0, 0, 0, 0, 17.5], [0, 1.45, 0.5, 5.325, 0],
         [1, 0, 0, 0.65, 0.925], [1, 0, 0.925, 0, 4.575],
         [31.675, 0, 0.85, 6.575, 0], [1.175, 0.725, 0, 0, 2.8],
-        [0.95, 1.625, 0, 6.95, 0], [0.675, 12.8, 0.5, 0, 0]])
-    fired_at = {(2, 3): 26.79, (0, 4): 27.08, (2, 4): 27.09, (1, 4): 27.21,
-                (0, 1): 27.29, (1, 3): 27.32, (3, 4): 30.33}
-    fire = np.array([fired_at.get(s, np.inf) for s in sets])
-    alarm, hold, settle = 26.2, 0.5, 2.0
-
-    def at(t):
-        fired = fire <= t
-        code, status = _replay(np.where(fired, hold + t - fire, 0.0),
-                               np.where(fired, t - fire, 0.0), t - alarm,
-                               hold, settle, True, kept, expected,
-                               times=times)
-        return ftc.mask_set(code), ftc.STATUS[status]
+        [0.95, 1.625, 0, 6.95, 0], [0.675, 12.8, 0.5, 0, 0]]
+    at = _recorded_decision(expected, times, {
+        (2, 3): 26.79, (0, 4): 27.08, (2, 4): 27.09, (1, 4): 27.21,
+        (0, 1): 27.29, (1, 3): 27.32, (3, 4): 30.33}, alarm=26.2, hold=0.5)
     assert at(30.0) == ((1, 2), 'confirming')
     # Confirming the new firing, then decided: gamma and h stay named.
     assert at(31.0) == ((1, 2), 'confirming')
