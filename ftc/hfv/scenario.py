@@ -17,7 +17,9 @@ attenuate the disturbance (``diagnosis.attenuation``, weighted by
 thresholds count (``diagnosis.uncertainty_box``
 for the detector, ``diagnosis.isolation_box`` for the bank), the largest
 faults a bank observer must stay quiet under on the sensors it ignores
-(``diagnosis.isolation_faults``),
+(``diagnosis.isolation_faults``), the bank's mean test beside its
+evaluation (``diagnosis.mean_test``: each channel's signed low-pass
+against its own bound, departure D46),
 an optional command filter (``command.tau``: 0 gives the paper's step
 commands) and the integrator (``integration.rtol``,
 ``integration.atol``, and ``integration.method``: RK45, or the implicit
