@@ -738,16 +738,18 @@ def fault_sensitivity(observer, model, thresholds, fault_scale,
                     ratio = np.vstack([ratio, np.abs(G) / abs(
                         1 + 1j * wk * tau) / Jm[:, None]])
                 out = np.minimum(out, np.max(ratio, axis=0))
-            # Channels: the residual (for `evaluation`), then, for the
-            # mean test, its low-pass (read raw).
+            # Channels: the residual (for `evaluation`, unless the mean
+            # test is alone), then, for the mean test, its low-pass (read
+            # raw).
             if Jm is None:
                 case = (A_cl, B, C @ R, Dd)
             else:
                 A_e, C_e, lift = _evaluated_system(A_cl, C @ R, tau, True)
-                case = (A_e, lift(B, Dd),
-                        np.vstack([np.hstack([C @ R, np.zeros((r, r))]),
-                                   C_e])[-(J.size + r):],
-                        np.vstack([Dd, np.zeros((r, r))])[-(J.size + r):])
+                Cs, Ds = [C_e], [np.zeros((r, r))]
+                if J.size:
+                    Cs.insert(0, np.hstack([C @ R, np.zeros((r, r))]))
+                    Ds.insert(0, Dd)
+                case = (A_e, lift(B, Dd), np.vstack(Cs), np.vstack(Ds))
             steps += [case + (rise,) for rise in
                       ([0.0] if bias else []) +
                       ([float(ramp)] if ramp is not None else [])]
