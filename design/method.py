@@ -272,6 +272,10 @@ def _recorded(record, key, fn, variants=None, score=None, stop=None):
                 record[key].update(gamma_bound=member['gamma_bound'],
                                    gamma_bounds=[m.get('gamma_bound')
                                                  for m in group])
+            if 'max_modulus' in member:
+                record[key].update(max_modulus=member['max_modulus'],
+                                   max_moduli=[m.get('max_modulus')
+                                               for m in group])
         return res
     record[key] = dict(feasible=False, margin=None,
                        solve_time_s=time.perf_counter() - start,
@@ -293,7 +297,7 @@ def method_designs(model, D, faults=2, sets=None, detection_model=None,
                    bank_options=None, estimator_options=None,
                    pi_options=None, ftc_options=None, analysis_options=None,
                    labels=None, solver='clarabel', progress=None,
-                   workers=1, estimator_score=None):
+                   workers=1, estimator_score=None, pi_score=None):
     """Solve the method's design set for a fuzzy model.
 
     Parameters
@@ -345,6 +349,14 @@ pi_options, ftc_options : dict, optional
         the record keeps each alternative's score (``scores``, None where
         infeasible) and the one chosen (``choice``).  Without it the first
         feasible alternative wins.
+    pi_score : callable, optional
+        ``score(result, faulty) -> float`` of a feasible PI baseline
+        design, for `pi_options` given as groups: the members of a group
+        are solved in order until one scores below 1 (or has no finite
+        score: nothing to rank by), and the smallest score of those solved
+        wins (for example the predicted
+        disturbance-estimate error over the disturbance's RMS, where 1 is
+        no better than no estimate).
 
     Returns
     -------
@@ -431,9 +443,18 @@ pi_options, ftc_options : dict, optional
                         score=None if estimator_score is None else
                         lambda res: estimator_score(res, key),
                         stop=_bound_not_reached)
+        scored = {}             # each design's score, computed once
+
+        def pi_scored(res):
+            if id(res) not in scored:
+                scored[id(res)] = (res, float(pi_score(res, key)))
+            return scored[id(res)][1]
         pio = _recorded(rec, f"pi_observer[{tag}]", lambda **o:
                         pi_observer(model, D, F=F, solver=solver, **o),
-                        variants['pi'])
+                        variants['pi'],
+                        score=None if pi_score is None else pi_scored,
+                        stop=None if pi_score is None else
+                        lambda res: not pi_scored(res) >= 1.0)
         for res in (est, pio):
             if res is not None:
                 res.info['faulty'] = key

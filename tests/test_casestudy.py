@@ -206,12 +206,33 @@ def test_adaptive_observer_beats_pi(paper_run):
     assert est['disturbance_rms'] == pytest.approx(0.04 / np.sqrt(2),
                                                    rel=0.02)
     # Every set with a baseline follows it; those that keep the q sensor
-    # within 0.2 (the rest see d only through alpha or further).
+    # within 0.2 (the rest see d only through alpha or further).  alpha&q,
+    # on its slower disk (below), follows it no longer (1.54).
     for tag, g in gain['sets'].items():
+        if tag == 'alpha&q':
+            assert 1.0 < g < 2.0
+            continue
         assert g is None or g < (0.2 if 'q' not in tag.split('&') else 0.5)
         assert (g is None) == (not results['design'][f"pi_observer[{tag}]"][
             'feasible']), tag
     assert results['design']['pi_observer[V&h]']['attenuation'] > 0
+    # With the sensor noise, the baseline's predicted error: every set
+    # that keeps alpha or q beats no estimate on the first disk.  alpha&q
+    # needs gains that pass V's and h's noise: on the first disk its
+    # disturbance error would be 300 times the disturbance's RMS, so the
+    # slower disk (1 1/s) is kept, still above 1, and the report says so.
+    predicted = gain['predicted']
+    for tag, value in predicted.items():
+        rec = results['design'][f"pi_observer[{tag}]"]
+        if tag == 'alpha&q':
+            assert rec['max_modulus'] == pytest.approx(1.0)
+            assert rec['scores'][1] > 100 and 1.0 < value < 2.0
+            assert value == pytest.approx(min(
+                v for v in rec['scores'] if v is not None))
+        elif tag != 'V&h':      # V&h's mode at rest has no stationary error
+            assert rec['max_modulus'] == pytest.approx(10.0), tag
+            assert value < 0.25, tag
+    assert predicted['V&h'] is None
 
 
 def test_ftc_tracking_five_times_better(paper_run):

@@ -154,3 +154,36 @@ def test_an_observer_own_bound_options_change_only_its_thresholds(method):
                        match="names the set x1&x2&x3, which has no"):
         md.residual_bounds(model, D, observer_options={(0, 1, 2): own},
                            **common)
+
+
+def test_a_pi_baseline_worse_than_no_estimate_goes_on_to_slower_disks(
+        monkeypatch):
+    # The PI baseline's group (departure D37): its members are solved in
+    # order until one beats no estimate (score below 1), and the best of
+    # those solved wins.  Here on the 4-sensor example, the disk of radius
+    # 4 is scored 3 (worse than no estimate), radius 2 is infeasible,
+    # radius 1 scores 0.5: radius 1 is kept and radius 0.5 is never solved.
+    model = four_sensor_model()
+    solved = []
+    fake = {4.0: 3.0, 1.0: 0.5, 0.5: 0.1}
+
+    def score(res, faulty):
+        return fake[res.info['max_modulus']]
+    radii = [4.0, 2.0, 1.0, 0.5]
+    opts = dict(_OPTIONS, sets=[(1, 2)], pi_options=[[
+        dict(decay=0.2, objective='disturbance', max_modulus=r)
+        for r in radii]])
+    real = design.method.pi_observer
+
+    def pi(*args, **kw):
+        solved.append(kw['max_modulus'])
+        if kw['max_modulus'] == 2.0:
+            raise design.InfeasibleDesignError('PI observer', 'demo')
+        return real(*args, **kw)
+    monkeypatch.setattr(design.method, 'pi_observer', pi)
+    md = design.method_designs(model, **opts, pi_score=score)
+    rec = md.record['pi_observer[x2&x3]']
+    assert solved == [4.0, 2.0, 1.0]
+    assert rec['max_modulus'] == 1.0 and rec['choice'] == 2
+    assert rec['scores'] == [3.0, None, 0.5, None]
+    assert md.pi_observers[(1, 2)].info['max_modulus'] == 1.0

@@ -93,6 +93,11 @@ REACH_MARGIN = 2.0
 #: consistency thresholds read too.
 ESTIMATOR_TAU = 0.05
 
+#: The PI baseline's disks, as fractions of ``diagnosis.max_rate``: the
+#: first whose predicted disturbance error beats no estimate is kept
+#: (departure D37).
+PI_RADII = np.array([1.0, 0.1])
+
 #: Bounds on ``||Gamma_2||`` tried in turn for an estimator whose block
 #: would have a mode beyond ``diagnosis.estimator_max_rate`` (D42): the
 #: default of `design.augmented_observer` first, then by sqrt(10).
@@ -353,13 +358,17 @@ def design_case(
         # (departure D37); with 'gains', the smallest gains (and with
         # pi_attenuation > 0 that bound, weighted).
         # It follows Theorem 3's decay ladder, so a slow set has both.
-        pi_options=[dict(base, **pi_shape)
-                    for rate in _decay_ladder(diag['estimator_decay'],
-                                              diag['estimator_decay_floor'])
-                    for base in (
-                        dict(decay=rate, active=acts, output_scale=scale,
-                             state_scale=scale, standby=standby),
-                        dict(decay=rate, active=acts, standby=standby))],
+        # With the objective 'disturbance', slower disks follow where the
+        # baseline's predicted error, sensor noise included, is no better
+        # than no estimate (its gains then pass more noise than they
+        # remove disturbance); the smallest predicted error wins.
+        pi_options=[variant for rate in _decay_ladder(
+            diag['estimator_decay'], diag['estimator_decay_floor'])
+            for variant in _pi_variants(pi_shape, diag['max_rate'], (
+                dict(decay=rate, active=acts, output_scale=scale,
+                     state_scale=scale, standby=standby),
+                dict(decay=rate, active=acts, standby=standby)))],
+        pi_score=_pi_score(sc, model),
         ftc_options=dict(active=act, state_scale=scale),
         analysis_options=dict(state_scale=scale, output_scale=scale,
                               band=tuple(diag['fault_band']), active=acts),
@@ -400,6 +409,36 @@ def _estimation_score(sc, model):
         if amp > 0:
             parts.append(err['disturbance'] / amp)
         return float(np.sqrt(np.sum(np.concatenate(parts) ** 2)))
+    return score
+
+
+def _pi_variants(shape, max_rate, bases):
+    """The PI baseline's variants at one decay: each base (scaled
+    coordinates, then the model's units) with `shape`; for the objective
+    'disturbance' one ranked group that goes on to the slower disks of
+    `PI_RADII`."""
+    if shape.get('objective') != 'disturbance':
+        return [dict(base, **shape) for base in bases]
+    return [[dict(base, **dict(shape, max_modulus=float(r)))
+             for r in PI_RADII * max_rate for base in bases]]
+
+
+def _pi_score(sc, model):
+    """How a PI baseline design is ranked among its alternatives: its
+    predicted disturbance-estimate error (`design.estimator_error`, the
+    scenario's disturbance and sensor noise) over the disturbance's RMS,
+    1 being no better than no estimate."""
+    dist = sc['disturbance']
+    amp = abs(float(dist['amplitude']))
+    noise = np.abs(np.array(sc['noise']['gain'])) * sc['noise']['std']
+
+    def score(result, faulty):
+        if not amp > 0:
+            return 0.0
+        err = design.estimator_error(
+            result, model, float(dist['omega']), amp, noise,
+            sc['noise']['sample'], tau=ESTIMATOR_TAU)
+        return float(np.max(err['disturbance']) / (amp / np.sqrt(2)))
     return score
 
 
@@ -839,17 +878,24 @@ def _rms(d, time, after):
 def _pi_error_gains(case, sc, decided):
     """The PI baseline's designed error gain ``|e_d / d|`` at the
     disturbance's frequency, per faulty set (`design.disturbance_error_gain`,
-    the largest over the rules and activations; None without a design)."""
+    the largest over the rules and activations; None without a design),
+    and its predicted disturbance error with the sensor noise, over the
+    disturbance's RMS (`_pi_score`; 1: no better than no estimate)."""
     omega = abs(sc['disturbance']['omega'])
     if not omega > 0:
         return None         # a constant: integral action leaves no error
-    sets = {}
+    sets, predicted = {}, {}
+    score = _pi_score(sc, case.model)
     for key, res in case.method.pi_observers.items():
         tag = design.set_name(key, case.sensors)
         sets[tag] = None if res is None else float(np.max(
             design.disturbance_error_gain(res, omega)))
+        value = None if res is None else score(res, key)
+        predicted[tag] = value if value is not None and np.isfinite(
+            value) else None
     tag = design.set_name(decided, case.sensors) if decided else None
-    return dict(omega=omega, sets=sets, decided=sets.get(tag))
+    return dict(omega=omega, sets=sets, decided=sets.get(tag),
+                predicted=predicted, predicted_decided=predicted.get(tag))
 
 
 def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
