@@ -50,6 +50,9 @@ accuracy
     `estimation_bound`: how accurately a faulty set's biases can be
     estimated at all, a Cramer-Rao lower bound from the noise and the
     set's observability.
+reach
+    `estimation_reach`: the error of the best stationary linear
+    estimator of a faulty set's faults of unknown shape.
 method
     `method_designs`: the method's whole design set, keyed by faulty set.
 """
@@ -73,3 +76,4 @@ from .mfd import *           # noqa: F401,F403
 from .method import *        # noqa: F401,F403
 from .analysis import *      # noqa: F401,F403
 from .accuracy import *      # noqa: F401,F403
+from .reach import *         # noqa: F401,F403

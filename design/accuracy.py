@@ -147,10 +147,7 @@ class AccuracyBound:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain types; an infinite bound becomes None."""
-        def fin(d):
-            return None if d is None else {
-                k: (float(v) if np.isfinite(v) else None)
-                for k, v in d.items()}
+        fin = _finite
         return dict(set=self.name, estimable=self.estimable,
                     conditioning=self.conditioning, bound=fin(self.bound),
                     scored=fin(self.scored), relative=fin(self.relative),
@@ -174,6 +171,12 @@ class AccuracyBound:
                 f"({self.vertex[s]})"
             lines.append(part)
         return '\n'.join(lines)
+
+
+def _finite(d):
+    """A per-sensor mapping as plain floats, None for an infinite one."""
+    return None if d is None else {
+        k: (float(v) if np.isfinite(v) else None) for k, v in d.items()}
 
 
 def _per_channel(value, labels, what, default=None):

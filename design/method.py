@@ -228,7 +228,8 @@ def _recorded(record, key, fn, variants=None, score=None, stop=None):
     dicts), the first variant that is feasible wins and the record says
     which, with the errors of those tried before it.  A variant may also
     be a list of option dicts, a group: its members are solved in order
-    until ``stop(result)`` holds for a feasible one, and the feasible one
+    until ``stop(result)`` holds for a feasible one (then the rest of its
+    kind, `_kind`, is skipped), and the feasible one
     with the smallest ``score(result)`` wins (within `SCORE_TIE`, the
     earlier; without `score`, the first feasible one); the record keeps
     every member's score (None where infeasible, not solved or without a
@@ -238,8 +239,11 @@ def _recorded(record, key, fn, variants=None, score=None, stop=None):
     for k, opts in enumerate(variants or [{}]):
         group = opts if isinstance(opts, list) else [opts]
         ranked = score is not None and len(group) > 1
-        found, scores = [], []
+        found, scores, done = [], [], set()
         for member in group:
+            if _kind(member) in done:
+                scores.append(None)
+                continue
             try:
                 res = fn(**member)
             except InfeasibleDesignError as exc:
@@ -249,8 +253,12 @@ def _recorded(record, key, fn, variants=None, score=None, stop=None):
             value = float(score(res)) if ranked else 0.0
             scores.append(value if ranked and np.isfinite(value) else None)
             found.append((value, member, res))
-            if not ranked or (stop is not None and stop(res)):
+            if not ranked:
                 break
+            if stop is not None and stop(res):
+                # The stop ends the search among the members of its kind;
+                # Theorem 3's Kalman first stages are still tried.
+                done.add(_kind(member))
         if not found:
             continue
         scores += [None] * (len(group) - len(scores))
@@ -261,6 +269,9 @@ def _recorded(record, key, fn, variants=None, score=None, stop=None):
                            solve_time_s=time.perf_counter() - start)
         if 'form' in res.info:          # Theorem 3: which Lyapunov form
             record[key]['form'] = res.info['form']
+            record[key]['first_stage'] = res.info.get('first_stage', 'lmi')
+            if 'intensity' in res.info:
+                record[key]['intensity'] = res.info['intensity']
         if variants is not None and len(variants) > 1:
             record[key].update(variant=k, rejected=tried)
         if 'decay' in member and variants is not None and (
@@ -268,10 +279,14 @@ def _recorded(record, key, fn, variants=None, score=None, stop=None):
             record[key]['decay'] = member['decay']
         if ranked:
             record[key].update(choice=group.index(member), scores=scores)
-            if 'gamma_bound' in member:
-                record[key].update(gamma_bound=member['gamma_bound'],
+            if any('gamma_bound' in m or m.get('kalman') for m in group):
+                record[key].update(gamma_bound=member.get('gamma_bound'),
                                    gamma_bounds=[m.get('gamma_bound')
                                                  for m in group])
+            if any(m.get('kalman') for m in group):
+                record[key]['intensities'] = [
+                    m['kalman']['intensity'] if m.get('kalman') else None
+                    for m in group]
             if 'max_modulus' in member:
                 record[key].update(max_modulus=member['max_modulus'],
                                    max_moduli=[m.get('max_modulus')
@@ -285,9 +300,18 @@ def _recorded(record, key, fn, variants=None, score=None, stop=None):
     return None
 
 
+def _kind(member):
+    """What a group's stop ends: the members with the same first stage
+    (Theorem 3's LMI or Kalman one, D47)."""
+    return member.get('kalman') is not None
+
+
 def _bound_not_reached(result):
     """A Theorem 3 design whose ``||Gamma_2||`` stays below its bound: a
-    larger bound would give the same design."""
+    larger bound would give the same design (a Kalman first stage's gain
+    is not set by the bound, and says nothing of it)."""
+    if result.info.get('first_stage') == 'kalman':
+        return False
     return result.info.get('gamma_norm', 0.0) < \
         0.99 * result.info.get('gamma_bound', np.inf)
 

@@ -45,10 +45,11 @@ solves the same law with a coupled Lyapunov function (departure D32).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+import scipy.linalg as la
 from numpy.typing import ArrayLike
 
 from .algebra import NUMPY_ALGEBRA
@@ -77,6 +78,7 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
                        max_rate: float | None = None,
                        max_modulus: float | None = None,
                        filter_tau: float = 0.05,
+                       kalman: Mapping[str, Any] | None = None,
                        solver: str = 'clarabel',
                        **options: Any) -> DesignResult:
     """Gains of the adaptive augmented observer (Theorem 3, eq. 70).
@@ -177,6 +179,19 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
         `gamma_bound` slows the mode.  None (default): no bound.
     filter_tau : float, optional
         Time constant of that filter (s); the block's ``tau``.
+    kalman : dict, optional
+        The coupled form with a Kalman filter's gains as its first stage
+        instead of the LMI's (departure D47): ``noise_std`` (each output's
+        noise, the model's units, positive), ``noise_sample`` (its hold
+        time, s) and ``intensity`` (of d-dot, white; what
+        `estimation_reach` keeps for the set).  Per rule, the stationary
+        Kalman gain of the coupled pair ``([[A_i, U D], [0, 0]], [C_au,
+        0])`` at the mean activation; then a Lyapunov matrix common to
+        every rule and activation for those gains (an LMI in P alone,
+        with the decay and the Lipschitz block), and stage 2 as usual.
+        The noise then caps the gains, not their norm: a set whose faulty
+        sensors must be rebuilt from weakly coupled ones gets the gains
+        its measurements allow.  Implies ``form='coupled'``.
     solver : str, optional
     **options
         Passed to `LMIProblem.solve`.
@@ -234,6 +249,9 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
             filter_tau > 0):
         raise ValueError(f"'filter_tau' must be a positive number of "
                          f"seconds, got {filter_tau!r}")
+    kf = _kalman_weights(kalman, form, standby, p, scl)
+    if kf is not None:
+        form = 'coupled'
     mu = base.lipschitz
     UD = U @ D
     Syi = scl.law_Syi
@@ -282,7 +300,7 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
             "Theorem 3", cases, Cau @ To.T, Syi, Syi, To, To @ UD,
             _zero_fault_rows(n, N) @ To.T, r, alpha,
             [mu[i] for _, i in labels], terms, gamma_bound, max_rate, solver,
-            options)
+            options, kf)
     res, R, Gamma2, sigma, extra = out
     # ||Gamma_2|| on the signals the bound is stated for (S_y^-1 e_y):
     # below the bound, a larger bound would not change the design.
@@ -308,7 +326,10 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
         modes=[complex(m_) for m_ in modes]), projection=To,
         sigma=sigma, eta2=eta2, bound=bound, form=form,
         activations=acts, rate_range=(rho_lo, rho_hi),
-        gamma_bound=float(gamma_bound), gamma_norm=gamma_norm)
+        gamma_bound=float(gamma_bound), gamma_norm=gamma_norm,
+        first_stage='lmi' if kf is None else 'kalman')
+    if kf is not None:
+        res.info['intensity'] = kf['intensity']
     if why is not None:
         res.info['diagonal_infeasible'] = why
     if standby:
@@ -350,10 +371,33 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
     res.info['projection'] = scl.projection(Tu, default=To)
     # x_au = diag(scaling) x_au,s: the coordinates it was solved in.
     res.info['scaling'] = np.diag(scl.T).copy()
+    if kf is not None:
+        _check_block_stable(res, model, filter_tau)
     res.require_ok()
     if max_modulus is not None:
         _check_modulus(res, model, max_modulus, filter_tau)
     return res
+
+
+def _check_block_stable(res, model, tau):
+    """The block as it runs, innovation filter included, has every frozen
+    mode in the open left half-plane.  Eq. (70) assumes an exact
+    derivative: with a Kalman first stage's large gains the filter's loop
+    through the disturbance estimate can be unstable, and such gains are
+    refused."""
+    condition = (f"Re(s) < 0 for the block's frozen modes (innovation "
+                 f"filter {tau:g} s)")
+    for label, lam in estimator_modes(res, model, tau).items():
+        worst = float(np.max(lam.real))
+        chk = Check(condition, label, worst, True, worst < 0,
+                    scale=float(np.max(np.abs(lam))))
+        res.checks.append(chk)
+        if not chk.ok:
+            raise InfeasibleDesignError(
+                res.design, 'verification', condition, label, worst,
+                detail="the Kalman gains meet eq. (70) but not with the "
+                "filtered derivative the block runs; a smaller "
+                "'kalman' intensity slows them")
 
 
 def _check_modulus(res, model, max_modulus, tau):
@@ -513,14 +557,88 @@ def _diagonal_design(titles, cases, C_full, To, U, UD, Cau, Syi, UA, UAs,
                  step1_P1=step1.variables['P']))
 
 
+def _kalman_weights(kalman, form, standby, p, scl):
+    """The Kalman first stage's noise and intensity in the solved
+    coordinates (None without `kalman`)."""
+    if kalman is None:
+        return None
+    if not isinstance(kalman, Mapping):
+        raise TypeError("'kalman' must be a dict with 'noise_std', "
+                        "'noise_sample' and 'intensity'")
+    unknown = set(kalman) - {'noise_std', 'noise_sample', 'intensity'}
+    if unknown:
+        raise ValueError(f"'kalman' has the unknown key "
+                         f"{sorted(unknown)[0]!r} (noise_std, noise_sample, "
+                         f"intensity)")
+    missing = [k for k in ('noise_std', 'noise_sample', 'intensity')
+               if k not in kalman]
+    if missing:
+        raise ValueError(f"'kalman' needs {missing[0]!r}")
+    if form == 'diagonal':
+        raise ValueError("'kalman' sets the coupled form's first stage; "
+                         "form='diagonal' has none (use 'auto' or "
+                         "'coupled')")
+    if standby:
+        raise ValueError("'kalman' has no standby gains yet (the "
+                         "pseudo-measurement fbar = 0 has no noise to "
+                         "weigh); use standby=False")
+    sd = np.asarray(kalman['noise_std'], dtype=float).reshape(-1)
+    if sd.shape != (p,) or not np.all(np.isfinite(sd)) or \
+            not np.all(sd > 0):
+        raise ValueError(f"'kalman'['noise_std'] must be {p} positive finite "
+                         f"numbers (a noise-free channel would take an "
+                         f"unbounded gain), got {kalman['noise_std']!r}")
+    ts = number(kalman['noise_sample'], "kalman['noise_sample']")
+    qd = number(kalman['intensity'], "kalman['intensity']")
+    for key, val in (('noise_sample', ts), ('intensity', qd)):
+        if not (np.isfinite(val) and val > 0):
+            raise ValueError(f"'kalman'[{key!r}] must be positive, got "
+                             f"{val!r}")
+    # Held noise of std sigma over ts: white of intensity sigma^2 ts, on
+    # the solved outputs S_y^-1 y.
+    Wn = scl.Syi @ np.diag(sd * np.sqrt(ts))
+    return dict(R=Wn @ Wn.T, intensity=qd)
+
+
+def _kalman_stage(title, cases, Abar, Cbar, nrules, alpha, q, kf):
+    """The Kalman first stage of the coupled form: per rule the
+    stationary gain of its pair at the mean activation, shifted by twice
+    the decay.  Returns a result holding the rules' mean Riccati solution
+    ``X``, and the gains."""
+    k = Cbar.shape[1]
+    Q = np.zeros((k, k))
+    Q[k - q:, k - q:] = kf['intensity'] * np.eye(q)
+    Rinv = np.linalg.inv(kf['R'])
+    gains, Xs = [], []
+    for j in range(nrules):
+        mine = [Ab for (_, jj, _), Ab in zip(cases, Abar) if jj == j]
+        # Shifted by twice the decay: every mode of the rule's filter then
+        # lies left of -2 alpha, one that no noise drives included.
+        A = sum(mine) / len(mine) + 2 * alpha * np.eye(k)
+        try:
+            X = la.solve_continuous_are(A.T, Cbar.T, Q, kf['R'])
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise InfeasibleDesignError(
+                title, 'Riccati', f"the stationary Kalman filter of rule "
+                f"{j + 1}", detail=f"the Riccati equation has no "
+                f"stabilising solution ({exc})") from None
+        gains.append(X @ Cbar.T @ Rinv)
+        Xs.append(X)
+    return DesignResult(f"{title} (stationary Kalman gains)", gains={},
+                        variables=dict(X=sum(Xs) / len(Xs)),
+                        status='optimal',
+                        solver='scipy.linalg.solve_continuous_are',
+                        solve_time=0.0), gains
+
+
 def _coupled_design(title, cases, C_R, S, Syi, To, UD, Cz, r, alpha, mus,
-                    terms, gamma_bound, max_rate, solver, options):
+                    terms, gamma_bound, max_rate, solver, options, kf=None):
     """The coupled form (`_coupled_step`), its gains in the augmented
     coordinates and its checks; same return as `_diagonal_design`."""
     res, Rt, Gamma, xi = _coupled_step(
         f"{title}, coupled form of eq. (70) (departure D32)",
         'eq. (70), coupled Lyapunov function', cases, C_R, S, UD, Cz, r,
-        alpha, mus, terms, gamma_bound, max_rate, solver, options)
+        alpha, mus, terms, gamma_bound, max_rate, solver, options, kf)
     res.checks = res.checks + _coupled_checks(cases, Rt, C_R, S @ C_R, UD,
                                               Gamma)
     res.require_ok()
@@ -546,7 +664,7 @@ def _seen_by_law(CG, UD, tol=1e-9):
 
 
 def _coupled_step(title, label, cases, C_R, S, UD, Cz, nrules, alpha, mu,
-                  terms, gamma_bound, max_rate, solver, options):
+                  terms, gamma_bound, max_rate, solver, options, kf=None):
     """Theorem 3 with a full Lyapunov matrix, in two LMI stages (D32).
 
     The law reads ``C_G e = S C_R e`` (``e``: the observable part of
@@ -576,14 +694,21 @@ def _coupled_step(title, label, cases, C_R, S, UD, Cz, nrules, alpha, mu,
             for GE, arg in terms]
     brl = (np.vstack([np.zeros((No, q)), np.eye(q)]),
            np.hstack([Cz, np.zeros((Cz.shape[0], q))]))
-    first = observer_lmi(
-        f"{title}, stage 1 (free gains)", [
-            (lab, j, Ab, Cbar) for (lab, j, _), Ab in zip(cases, Abar)],
-        maps[0][0], alpha, mu, 'Y', nrules, max_rate=max_rate,
-        maps=maps, disturbance=brl).solve(solver=solver, **options)
-    P = first.variables['P']
-    Pinv = np.linalg.inv(P)
-    free = [Pinv @ first.variables[f"Y{j}"] for j in range(nrules)]
+    if kf is None:
+        first = observer_lmi(
+            f"{title}, stage 1 (free gains)", [
+                (lab, j, Ab, Cbar) for (lab, j, _), Ab in zip(cases, Abar)],
+            maps[0][0], alpha, mu, 'Y', nrules, max_rate=max_rate,
+            maps=maps, disturbance=brl).solve(solver=solver, **options)
+        P = first.variables['P']
+        Pinv = np.linalg.inv(P)
+        free = [Pinv @ first.variables[f"Y{j}"] for j in range(nrules)]
+    else:
+        first, free = _kalman_stage(f"{title}, stage 1", cases, Abar, Cbar,
+                                    nrules, alpha, q, kf)
+        return _kalman_gains(title, label, cases, first, free, S, UD, q,
+                             No, nrules, alpha, Abar, Cbar, maps, lip,
+                             solver, options)
 
     lp = LMIProblem(f"{title}, stage 2 (common Gamma_2, P fixed)")
     lp.scalar('t')
@@ -595,15 +720,8 @@ def _coupled_step(title, label, cases, C_R, S, UD, Cz, nrules, alpha, mu,
         lp.positive('kappa > 0', lambda alg, x: alg.scale(x['kappa'],
                                                           np.eye(1)))
 
-    def gain(alg, x, j):
-        return alg.block([[x[f"R{j}"]], [alg.mm(x['Gamma'], S)]])
-
-    def xi(alg, x, c, decay):
-        body = alg.he(alg.mm(P, Abar[c]) - alg.mm(
-            P, gain(alg, x, cases[c][1]), Cbar)) + 2 * decay * P
-        GE, arg = maps[c]
-        return lipschitz_block(alg, x, body, P @ GE, mu[c] if lip else None,
-                               GE.shape[1], arg)
+    gain, xi = _coupled_condition(P, Abar, Cbar, S, cases, maps,
+                                  mu if lip else None)
 
     for c, (lab, _, _) in enumerate(cases):
         lp.negative(label, lambda alg, x, c=c: xi(alg, x, c, alpha), rule=lab)
@@ -626,8 +744,103 @@ def _coupled_step(title, label, cases, C_R, S, UD, Cz, nrules, alpha, mu,
     res.checks = first.checks + res.checks
     res.info['steps'] = [first.to_dict()]
     # Stage 1's L2 bound (stage 2 moves the gains by t).
-    res.info['attenuation'] = float(np.sqrt(max(first.variables['g'], 0.0)))
+    if kf is None:
+        res.info['attenuation'] = float(np.sqrt(max(first.variables['g'],
+                                                    0.0)))
     res.info['gain_change'] = float(x['t'])
+    return res, R, Gamma2, xi
+
+
+def _coupled_condition(P, Abar, Cbar, S, cases, maps, mu):
+    """Eq. (70) with the coupled function at a fixed P: the PD structure's
+    gain ``[R'_j; Gamma_2 S]`` and the condition ``xi(alg, x, c, decay)``
+    of case c (mu: the cases' Lipschitz constants, None without the
+    block)."""
+    def gain(alg, x, j):
+        return alg.block([[x[f"R{j}"]], [alg.mm(x['Gamma'], S)]])
+
+    def xi(alg, x, c, decay):
+        body = alg.he(alg.mm(P, Abar[c]) - alg.mm(
+            P, gain(alg, x, cases[c][1]), Cbar)) + 2 * decay * P
+        GE, arg = maps[c]
+        return lipschitz_block(alg, x, body, P @ GE,
+                               None if mu is None else mu[c], GE.shape[1],
+                               arg)
+    return gain, xi
+
+
+def _kalman_gains(title, label, cases, first, free, S, UD, q, No, nrules,
+                  alpha, Abar, Cbar, maps, lip, solver, options):
+    """Stage 2 of the Kalman first stage: the PD structure takes the
+    rules' mean disturbance row as its common ``Gamma_2 S`` and each
+    rule's state rows as ``R'_i``.  One Lyapunov matrix for every rule and
+    activation is then found for these gains (an LMI in P alone, started
+    from the mean of the frozen closed loops' own), and eq. (70) with the
+    coupled function is checked at it."""
+    if lip:
+        raise StructuralInfeasibilityError(
+            title, f"{title}: the Kalman first stage takes no Lipschitz "
+            f"block (the model has nonlinear terms with mu > 0); use the "
+            f"LMI first stage")
+    drow = sum(g[No:] for g in free) / nrules
+    Gamma = drow @ np.linalg.inv(S)
+    x = {f"R{j}": free[j][:No] for j in range(nrules)}
+    x.update(Gamma=Gamma, t=float(max(
+        np.linalg.norm(free[j][No:] - drow, 2) for j in range(nrules))))
+    closed = [Ab - np.vstack([x[f"R{cases[c][1]}"], Gamma @ S]) @ Cbar
+              for c, Ab in enumerate(Abar)]
+    # A common Lyapunov matrix: the mean of each frozen closed loop's own
+    # (``(A_c + 2 alpha I)' P_c + P_c (A_c + 2 alpha I) = -I``, scaled to
+    # unit trace); eq. (70) is then checked with it at every case.
+    Ps = []
+    for A_ in closed:
+        Pc = la.solve_continuous_lyapunov((A_ + 2 * alpha * np.eye(
+            A_.shape[0])).T, -np.eye(A_.shape[0]))
+        Ps.append(Pc / np.trace(Pc))
+    P0 = sum(Ps) / len(Ps)
+    P0 = 0.5 * (P0 + P0.T)
+    # That mean is close but not always enough: an LMI in P alone, posed
+    # in the coordinates where it is I (so well conditioned), corrects it.
+    w, E = np.linalg.eigh(P0)
+    w = np.maximum(w, 1e-12 * w.max())      # P0 > 0 up to rounding
+    T, Ti = E @ np.diag(np.sqrt(w)) @ E.T, E @ np.diag(w ** -0.5) @ E.T
+    k = P0.shape[0]
+    lp = LMIProblem(f"{title}, stage 2 (common P for the Kalman gains)")
+    lp.symmetric('Pt', k)
+    lp.scalar('pbar')
+    lp.positive('Pt >= I', lambda alg, x_: x_['Pt'] - np.eye(k),
+                strict=False)
+    lp.positive('Pt <= pbar I', lambda alg, x_: alg.scale(
+        x_['pbar'], np.eye(k)) - x_['Pt'], strict=False)
+    for c, (lab, _, _) in enumerate(cases):
+        At = T @ closed[c] @ Ti
+        lp.negative("He(Pt At) + 2 alpha Pt", lambda alg, x_, At=At: alg.he(
+            alg.mm(x_['Pt'], At)) + 2 * alpha * x_['Pt'], rule=lab)
+    lp.minimize(lambda alg, x_: x_['pbar'])
+    found = lp.solve(solver=solver, **options)
+    P = T @ found.variables['Pt'] @ T
+    x['P'] = P = 0.5 * (P + P.T)
+
+    _, xi = _coupled_condition(P, Abar, Cbar, S, cases, maps, None)
+
+    check = LMIProblem(f"{title}, stage 2 (Kalman gains, common Gamma_2)")
+    for c, (lab, _, _) in enumerate(cases):
+        check.negative(label, lambda alg, x, c=c: xi(alg, x, c, alpha),
+                       rule=lab)
+    checks = check.verify(x, 1e-7)
+    for chk in checks:
+        if not chk.ok:
+            raise InfeasibleDesignError(
+                check.design, 'verification', chk.condition, chk.rule,
+                chk.margin, detail="the Kalman gains with the rules' mean "
+                "disturbance row do not meet it with the common P found")
+    res = DesignResult(check.design, {}, x, 'optimal',
+                       'scipy.linalg.solve_continuous_are', 0.0, checks, {})
+    Gamma2 = x['Gamma']
+    R = [x[f"R{j}"] - UD @ Gamma2 @ S for j in range(nrules)]
+    res.checks = found.checks + res.checks
+    res.info['steps'] = [first.to_dict(), found.to_dict()]
+    res.info['gain_change'] = x['t']
     return res, R, Gamma2, xi
 
 

@@ -77,6 +77,10 @@ FAULT = "{sensor = 'V', kind = 'bias', onset = 20.0, magnitude = 30.0}"
      r"'diagnosis.adaptation_bounds' lists a value twice"),
     (dict(diagnosis__adaptation_bounds="10.0"),
      r"'diagnosis.adaptation_bounds' must be a list of numbers"),
+    (dict(diagnosis__kalman_intensities="[10.0, 0.0]"),
+     r"'diagnosis.kalman_intensities\[1\]' must be a positive number"),
+    (dict(diagnosis__kalman_intensities="[1.0, 1.0]"),
+     r"'diagnosis.kalman_intensities' lists a value twice"),
     (dict(diagnosis__consistency_fallback='"keep"'),
      r"'diagnosis.consistency_fallback' must be one of \['zero', 'hold'\], "
      r"got 'keep'"),

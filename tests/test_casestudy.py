@@ -16,6 +16,7 @@ import re
 import numpy as np
 import pytest
 
+import design
 import ftc
 from ftc import hfv
 from ftc.hfv import casestudy
@@ -67,19 +68,61 @@ def test_each_estimator_keeps_the_adaptation_bound_it_predicts_best(
     # disturbance estimate is worth its noise.
     d = paper_run[0]['design']
     bounds = hfv.load_scenario('paper')['diagnosis']['adaptation_bounds']
+    nb = len(bounds)
     rec = d['theorem3[gamma&h]']
-    assert rec['gamma_bound'] > bounds[0]
-    scores = rec['scores']
-    assert len(scores) == len(bounds) and None not in scores
-    assert scores[rec['choice']] <= min(scores) * 1.01
+    assert rec['gamma_bound'] > bounds[0] and rec['first_stage'] == 'lmi'
+    scores = rec['scores'][:nb]
+    assert None not in scores
+    assert rec['scores'][rec['choice']] <= min(scores) * 1.01
     assert scores[0] > 2 * min(scores)
+    # The Kalman first stages (D47) follow the bounds in each group; for
+    # gamma&h their filtered derivative makes every one of them unstable
+    # as the block runs, so they are refused.
+    assert rec['gamma_bounds'][nb:] == [None] * (len(rec['scores']) - nb)
+    assert rec['scores'][nb:] == [None] * (len(rec['scores']) - nb)
     # The reduction of V&h leaves a mode at rest: no stationary error to
     # rank by, so the first bound is kept.
     assert d['theorem3[V&h]']['gamma_bound'] == bounds[0]
     assert d['theorem3[V&h]']['scores'][0] is None
-    # A coupled design below its bound ends the search.
+    # A coupled design below its bound ends the search among the bounds;
+    # the Kalman stages are still tried (only the slowest is stable in the
+    # block, and it scores worse).
     rec = d['theorem3[q]']
-    assert rec['form'] == 'coupled' and rec['scores'][1:] == [None, None]
+    assert rec['form'] == 'coupled' and rec['scores'][1:nb] == [None, None]
+    assert rec['first_stage'] == 'lmi' and rec['scores'][nb] > \
+        rec['scores'][0]
+
+
+def test_alpha_and_q_are_estimated_with_a_kalman_first_stage(paper_run):
+    # With alpha and q faulty, q is rebuilt from gamma's second derivative.
+    # The LMI first stage's gains follow the disturbance too slowly: its
+    # predicted fault errors are 27 and 8 times what the best stationary
+    # filter reaches (design.estimation_reach).  A Kalman first stage at
+    # 10 times the disturbance's rate power wins the ranking of D44.
+    results, case = paper_run
+    rec = results['design']['theorem3[alpha&q]']
+    assert rec['first_stage'] == 'kalman' and rec['form'] == 'coupled'
+    rate = (0.04 * 1.05) ** 2 / 2
+    assert rec['intensity'] == pytest.approx(10 * rate)
+    nb = rec['intensities'].index(rec['intensity'])
+    assert rec['scores'][nb] < 0.5 * min(rec['scores'][:3])
+    sc = case.scenario
+    est = case.method.estimators[(3, 4)]
+    pred = design.estimator_error(
+        est, case.model, 1.05, 0.04, np.abs(np.array(sc['noise']['gain'])),
+        sc['noise']['sample'], tau=hfv.casestudy.ESTIMATOR_TAU)['faults']
+    reach = design.estimation_reach(
+        case.model, (3, 4), sc['disturbance']['D'], 1.05, 0.04,
+        np.abs(np.array(sc['noise']['gain'])), sc['noise']['sample'],
+        noise_floor=sc['noise']['floor'],
+        scale=sc['diagnosis']['fault_scale'],
+        state_scale=hfv.casestudy.SIGNAL_SCALE, active=[0.0, 1.0])
+    # Within 3.1 times the reach (3.0 and 2.3; the ranking also weighs
+    # the disturbance estimate), where the LMI stage was 27 and 8 times it.
+    ratio = pred / np.array(list(reach.error.values()))
+    assert np.all(ratio < 3.1), ratio
+    assert all(c.ok for c in est.checks)
+    assert any('block' in c.condition for c in est.checks)
 
 
 def test_alarm_within_a_second_of_the_first_fault(paper_run):

@@ -220,3 +220,60 @@ def test_max_modulus_names_bad_values(opts, match):
     with pytest.raises((ValueError, TypeError), match=match):
         design.augmented_observer(sys, D, F=F, decay=0.02, lipschitz=0.01,
                                   **opts)
+
+
+_KALMAN = dict(noise_std=[0.1, 1e-4, 0.3, 1e-4, 1e-4], noise_sample=0.05,
+               intensity=1e-3)
+_PITCH = [0, 0, 0, 0, np.pi / 60]
+
+
+def test_a_kalman_first_stage_follows_the_disturbance_the_lmi_one_lags():
+    # alpha and q faulty on the teaching model: q is rebuilt from the
+    # other sensors, and the LMI first stage's gains (their norm in the
+    # objective) follow the 1.05 rad/s disturbance too slowly.  The
+    # stationary Kalman gains of the same coupled pair, noise-capped, are
+    # verified like any design (eq. 70 at a common P, the error matrix and
+    # the block with its filter Hurwitz) and predict errors 8 times
+    # smaller (D47).
+    model = paper_two_rule_system()
+    F = design.fault_matrix((3, 4), 5)
+    kal = design.augmented_observer(model, _PITCH, F=F, decay=0.02,
+                                    kalman=_KALMAN)
+    lmi = design.augmented_observer(model, _PITCH, F=F, decay=0.02,
+                                    form='coupled')
+    assert kal.info['first_stage'] == 'kalman' and kal.info['form'] == \
+        'coupled' and lmi.info['first_stage'] == 'lmi'
+    assert kal.info['intensity'] == 1e-3
+    assert all(c.ok for c in kal.checks)
+    conditions = {c.condition for c in kal.checks}
+    assert any(c.startswith('Re(s) < 0') for c in conditions)
+    assert 'eq. (70), coupled Lyapunov function' in conditions
+    noise = [0.1, 0, 0.3, 0, 0]
+    ek = design.estimator_error(kal, model, 1.05, 0.04, noise, 0.05)
+    el = design.estimator_error(lmi, model, 1.05, 0.04, noise, 0.05)
+    assert np.all(ek['faults'] * 5 < el['faults'])
+
+
+@pytest.mark.parametrize('kalman, extra, match', [
+    (dict(_KALMAN, noise_std=[0.1, 0.0, 0.3, 1e-4, 1e-4]), {},
+     'positive finite'),
+    (dict(_KALMAN, intensity=-1.0), {}, r"'intensity'\] must be positive"),
+    ({k: v for k, v in _KALMAN.items() if k != 'noise_sample'}, {},
+     "needs 'noise_sample'"),
+    (dict(_KALMAN, gain=1.0), {}, "unknown key 'gain'"),
+    (_KALMAN, dict(form='diagonal'), "form='diagonal' has none"),
+    (_KALMAN, dict(standby=True), 'no standby gains'),
+])
+def test_a_kalman_first_stage_names_bad_options(kalman, extra, match):
+    with pytest.raises(ValueError, match=match):
+        design.augmented_observer(paper_two_rule_system(), _PITCH,
+                                  F=design.fault_matrix((3, 4), 5),
+                                  decay=0.02, kalman=kalman, **extra)
+
+
+def test_a_kalman_first_stage_is_refused_with_a_lipschitz_block():
+    with pytest.raises(StructuralInfeasibilityError, match='no Lipschitz'):
+        design.augmented_observer(paper_two_rule_system(), _PITCH,
+                                  F=design.fault_matrix((3, 4), 5),
+                                  decay=0.02, lipschitz=0.01,
+                                  kalman=_KALMAN)

@@ -242,7 +242,7 @@ _DESIGN_DIAGNOSIS = ('decay', 'max_rate', 'estimator_decay', 'standby',
                      'estimator_decay_floor', 'estimator_max_rate',
                      'uncertainty_box', 'isolation_box', 'isolation_faults',
                      'adaptive_thresholds', 'mean_test', 'consistency',
-                     'adaptation_bounds')
+                     'adaptation_bounds', 'kalman_intensities')
 
 
 def design_case(
@@ -310,6 +310,7 @@ def design_case(
         if diag['estimator_max_rate'] else []
     groups = [sorted(first + slower)] if len(first) > 1 else \
         [[b] for b in first + slower]
+    kalman = _kalman_options(sc)
     pi_shape = dict(objective='disturbance', max_modulus=diag['max_rate']) \
         if diag['pi_objective'] == 'disturbance' else dict(
             attenuation=diag['pi_attenuation'] or None)
@@ -341,7 +342,8 @@ def design_case(
         # candidates, or follow a single bound in turn, before a slower
         # decay is tried (departure D42).
         estimator_options=[
-            [dict(opts, decay=rate, gamma_bound=bound) for bound in group]
+            [dict(opts, decay=rate, gamma_bound=bound) for bound in group] +
+            [dict(opts, decay=rate, kalman=kf) for kf in kalman]
             for rate in _decay_ladder(diag['estimator_decay'],
                                       diag['estimator_decay_floor'])
             for group in groups
@@ -410,6 +412,24 @@ def _estimation_score(sc, model):
             parts.append(err['disturbance'] / amp)
         return float(np.sqrt(np.sum(np.concatenate(parts) ** 2)))
     return score
+
+
+def _kalman_options(sc):
+    """Theorem 3's Kalman first stages to rank beside the adaptation
+    bounds (departure D47): one per ``diagnosis.kalman_intensities``, the
+    sensors' noise raised to ``noise.floor``.  None where the scenario
+    has no disturbance to weigh, a channel with neither noise nor floor,
+    or standby gains (which the Kalman stage does not design)."""
+    dist, diag = sc['disturbance'], sc['diagnosis']
+    rate = (float(dist['amplitude']) * float(dist['omega'])) ** 2 / 2
+    if not rate > 0 or diag['standby']:
+        return []
+    noise = np.maximum(np.abs(np.array(sc['noise']['gain'])) *
+                       sc['noise']['std'], np.array(sc['noise']['floor']))
+    if not np.all(noise > 0):
+        return []           # a noise-free channel: no stationary filter
+    return [dict(noise_std=noise, noise_sample=float(sc['noise']['sample']),
+                 intensity=f * rate) for f in diag['kalman_intensities']]
 
 
 def _pi_variants(shape, max_rate, bases):
@@ -943,7 +963,10 @@ def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
     dict
         ``sets`` (set name -> ``estimable``, ``conditioning``,
         ``at_delay``, ``from_onset``, ``history``, ``relative`` and
-        ``floor_share`` per sensor; None for a bound that is infinite),
+        ``floor_share`` per sensor; None for a bound that is infinite; and
+        with a sinusoidal disturbance ``reach`` and ``reach_relative``,
+        `design.estimation_reach`: the error of the best stationary
+        filter of faults of unknown shape, and it over the fault scale),
         ``truth`` (the scenario's faulty set with each fault's own onset:
         ``set``, ``from_onset``, ``history``, or None) and ``options``.
     """
@@ -983,6 +1006,7 @@ def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
             model, sets, window=tf, onset=t1,
             scored_from=min(t1 + METRICS_DELAY, tf - Ts), **common)
     table = {}
+    amp_d = abs(float(sc['disturbance']['amplitude']))
     for c in sets:
         a, b, h = first[c], run.get(c), hist.get(c)
         table[a.name] = dict(
@@ -992,6 +1016,16 @@ def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
             history=fin(h.scored) if h else None,
             relative=fin(b.relative_scored) if b else None,
             floor_share=fin((b or a).floor_share))
+        if omega > 0 and amp_d > 0 and np.any(D):
+            # What the best stationary filter reaches on faults of unknown
+            # shape (D47): the fair reference for Theorem 3, which makes
+            # no assumption on them either.
+            r = design.estimation_reach(
+                model, c, D, omega, amp_d, noise, Ts,
+                noise_floor=sc['noise']['floor'], scale=scale,
+                state_scale=SIGNAL_SCALE, active=acts, labels=sensors)
+            table[a.name].update(reach=fin(r.error),
+                                 reach_relative=fin(r.relative))
     truth = None
     key = tuple(sorted(sensors.index(s) for s in onsets))
     if onsets and len(key) <= max((len(c) for c in sets), default=0):

@@ -526,12 +526,19 @@ def _design_rows(case):
             note = (f"variant {rec['variant']} kept; rejected before it: "
                     + " | ".join(rec['rejected']))
         if rec.get('scores') and rec.get('gamma_bounds'):
+            kinds = rec.get('intensities') or [None] * len(rec['scores'])
             shown = ", ".join(
-                f"{b:.3g}: {'none' if s_ is None else f'{s_:.3g}'}"
-                for b, s_ in zip(rec['gamma_bounds'], rec['scores']))
+                f"{'Kalman ' + format(i, '.3g') if b is None else format(b, '.3g')}"
+                f": {'none' if s_ is None else f'{s_:.3g}'}"
+                for b, i, s_ in zip(rec['gamma_bounds'], kinds,
+                                    rec['scores']))
+            kept = (f"Kalman first stage (d-dot intensity "
+                    f"{rec['intensity']:.3g}; departure D47)"
+                    if rec.get('first_stage') == 'kalman' else
+                    f"adaptation bound {rec['gamma_bound']:.3g}")
             note = (note + "; " if note else "") + (
-                f"adaptation bound {rec['gamma_bound']:.3g} kept by predicted "
-                f"error (bound: score, {shown}; departure D44)")
+                f"{kept} kept by predicted error (candidate: score, {shown}; "
+                f"departure D44)")
         groups = {}
         for c in checks:
             g = groups.setdefault(c.condition, dict(
@@ -709,7 +716,9 @@ def _bounds(results, scenario):
                 from_onset=(row['from_onset'] or {}).get(s),
                 history=(row['history'] or {}).get(s),
                 relative=(row['relative'] or {}).get(s),
-                floor_share=(row['floor_share'] or {}).get(s)))
+                floor_share=(row['floor_share'] or {}).get(s),
+                reach=(row.get('reach') or {}).get(s),
+                reach_relative=(row.get('reach_relative') or {}).get(s)))
     est = results['estimation']
     own = []
     amp = {}

@@ -19,7 +19,10 @@ for the detector, ``diagnosis.isolation_box`` for the bank), the largest
 faults a bank observer must stay quiet under on the sensors it ignores
 (``diagnosis.isolation_faults``), the bank's mean test beside its
 evaluation (``diagnosis.mean_test``: each channel's signed low-pass
-against its own bound, departure D46),
+against its own bound, departure D46), the estimators' candidate
+first stages (``diagnosis.adaptation_bounds`` for Theorem 3's LMI one,
+``diagnosis.kalman_intensities`` for a Kalman filter's gains, D44 and
+D47, ranked by their predicted error),
 an optional command filter (``command.tau``: 0 gives the paper's step
 commands) and the integrator (``integration.rtol``,
 ``integration.atol``, and ``integration.method``: RK45, or the implicit
@@ -77,6 +80,11 @@ FAULT_SCALE = (10.0, 0.002, 50.0, 0.005, 0.005)
 #: adaptation_bounds``): `design.augmented_observer`'s default, 10, and two
 #: faster ones by sqrt(10).
 ADAPTATION_BOUNDS = (10.0, 10 ** 1.5, 100.0)
+
+#: Candidate d-dot intensities of Theorem 3's Kalman first stage
+#: (``diagnosis.kalman_intensities``, departure D47), as multiples of the
+#: disturbance's rate power ``(a w)^2 / 2``; ranked with the bounds above.
+KALMAN_INTENSITIES = (1.0, 10.0, 100.0, 1000.0)
 
 
 #: Default noise floor per sensor, as a fraction of the smallest fault of
@@ -164,9 +172,9 @@ def _vector(value, key, size=None):
     return vals
 
 
-def _positive_list(value, key):
+def _positive_list(value, key, empty=False):
     vals = _vector(value, key)
-    if not vals:
+    if not vals and not empty:
         raise ScenarioError(f"scenario: '{key}' must not be empty")
     for k, v in enumerate(vals):
         if not (np.isfinite(v) and v > 0):
@@ -387,7 +395,7 @@ def parse_scenario(data: Mapping[str, Any],
                                'hold', 'decay', 'max_rate',
                                'estimator_decay', 'estimator_decay_floor',
                                'estimator_max_rate', 'adaptation_bounds',
-                               'standby',
+                               'kalman_intensities', 'standby',
                                'thresholds',
                                'margin', 'false_alarm', 'fault_scale',
                                'fault_band', 'fault_ramp', 'settle',
@@ -430,6 +438,12 @@ def parse_scenario(data: Mapping[str, Any],
         adaptation_bounds=_positive_list(
             diag.get('adaptation_bounds', list(ADAPTATION_BOUNDS)),
             'diagnosis.adaptation_bounds'),
+        # Theorem 3 with a Kalman filter's gains as its first stage, at
+        # these multiples of the disturbance's rate power, ranked with the
+        # bounds (departure D47; empty: the LMI first stage only).
+        kalman_intensities=_positive_list(
+            diag.get('kalman_intensities', list(KALMAN_INTENSITIES)),
+            'diagnosis.kalman_intensities', empty=True),
         standby=_flag(diag.get('standby', False), 'diagnosis.standby'),
         thresholds=_string(diag.get('thresholds', 'bounds'),
                            'diagnosis.thresholds', ('bounds', 'paper')),
