@@ -252,6 +252,9 @@ def _recorded(record, key, fn, variants=None, score=None, stop=None):
                 continue
             value = float(score(res)) if ranked else 0.0
             scores.append(value if ranked and np.isfinite(value) else None)
+            if not np.isfinite(value):
+                value = np.inf          # nothing to rank by: last
+
             found.append((value, member, res))
             if not ranked:
                 break
@@ -432,6 +435,11 @@ pi_options, ftc_options : dict, optional
                 if isinstance(val, (list, tuple)) else [dict(val or {})]
                 for name, val in (('estimator', estimator_options),
                                   ('pi', pi_options))}
+    for label, fn in (('estimator_score', estimator_score),
+                      ('pi_score', pi_score)):
+        if fn is not None and not callable(fn):
+            raise TypeError(f"'{label}' must be callable as score(result, "
+                            f"faulty), got {fn!r}")
     record = {}
     say("detectability, isolability and estimability")
     analysis = diagnosability(residual_model, faults=faults, labels=labels,
@@ -478,7 +486,8 @@ pi_options, ftc_options : dict, optional
                         variants['pi'],
                         score=None if pi_score is None else pi_scored,
                         stop=None if pi_score is None else
-                        lambda res: not pi_scored(res) >= 1.0)
+                        lambda res: not (np.isfinite(pi_scored(res)) and
+                                         pi_scored(res) >= 1.0))
         for res in (est, pio):
             if res is not None:
                 res.info['faulty'] = key

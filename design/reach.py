@@ -23,7 +23,8 @@ white of intensity ``sigma^2 T_s`` (held samples, floored as in
 * from the disturbance, the steady state ``|T(j w)| a / sqrt(2)`` RMS of
   ``T(s) = s C_S (s I - A_e)^-1 [0; I]`` (the error is driven by d-dot);
 * from the noise, the stationary RMS from a Lyapunov equation with the
-  sensors' actual noise, plus the faulty sensor's own noise ``n_S``.
+  sensors' actual noise (held samples taken as white noise of their
+  low-frequency power), plus the faulty sensor's own noise ``n_S``.
 
 ``q_d`` is the filter's one free choice: a fast law follows the
 disturbance and lets in noise.  It is searched on a grid, and the value
@@ -39,16 +40,16 @@ A state driven by the disturbance, ``dx = d``, seen by a healthy sensor
 and a faulty one.  The filter of ``[x; d]`` from ``y_0`` is that of a
 double integrator: with intensities q and r its gains are ``L_1 =
 sqrt(2) (q / r)^(1/4)`` and ``L_2 = sqrt(q / r)``, so the error of the
-fault estimate from the disturbance is ``a w^2 / |L_2 - w^2 + j L_1 w|``
-in amplitude (here q = 1 and r = 0.1^2 0.01).
+fault estimate from the disturbance is ``a w / |L_2 - w^2 + j L_1 w|``
+in amplitude (here q = 1, r = 0.1^2 0.01 and w = 2).
 
 >>> sys = [(np.zeros((1, 1)), np.zeros((1, 1)), np.ones((2, 1)))]
->>> r = design.estimation_reach(sys, [1], [1.0], omega=1.0, amplitude=1.0,
+>>> r = design.estimation_reach(sys, [1], [1.0], omega=2.0, amplitude=1.0,
 ...                             noise_std=[0.1, 0.0], noise_sample=0.01,
 ...                             intensities=[1.0])
 >>> L1, L2 = np.sqrt(2) * 1e4 ** 0.25, 1e2
 >>> bool(np.isclose(r.from_disturbance['y1'] * np.sqrt(2),
-...                 1 / abs(L2 - 1 + 1j * L1)))
+...                 2 / abs(L2 - 4 + 2j * L1)))
 True
 """
 
@@ -83,8 +84,9 @@ class EstimationReach:
     labels : list of str
         The set's sensors.
     estimable : bool
-        Whether every frozen rule's healthy sensors detect ``[x; d]`` (a
-        stationary filter exists).
+        Whether a stationary filter exists at every frozen rule for some
+        intensity of the grid: the healthy sensors detect ``[x; d]``, and
+        no mode the noise does not drive sits on the imaginary axis.
     error : dict
         Sensor name -> RMS error of the fault estimate (sensor units),
         the largest over the rules and activations (inf: not estimable).
@@ -93,7 +95,8 @@ class EstimationReach:
     relative : dict or None
         ``error / scale`` with `scale`.
     disturbance_error : float
-        RMS error of the filter's disturbance estimate, same rule.
+        RMS error of the filter's disturbance estimate, its own largest
+        over the rules and activations.
     intensity : float
         The d-dot intensity kept (of `INTENSITIES` times ``(a w)^2 / 2``).
     vertex : dict
@@ -128,7 +131,9 @@ class EstimationReach:
                     relative=fin(self.relative),
                     disturbance_error=float(self.disturbance_error)
                     if np.isfinite(self.disturbance_error) else None,
-                    intensity=float(self.intensity), vertex=self.vertex,
+                    intensity=float(self.intensity)
+                    if np.isfinite(self.intensity) else None,
+                    vertex=self.vertex,
                     options=self.options)
 
 
@@ -247,10 +252,10 @@ def estimation_reach(
         A malformed argument, or a healthy channel with neither noise nor
         floor.
     """
-    verts = [vertices(model, active=float(s)) for s in active] \
-        if len(active) else []
-    if not verts:
+    active = [number(s, 'active') for s in np.atleast_1d(active)]
+    if not active:
         raise ValueError("'active' must hold at least one activation")
+    verts = [vertices(model, active=s) for s in active]
     v0 = verts[0]
     if v0.C is None or any(c is None for c in v0.C):
         raise ValueError("'model' must give each rule's output matrix C")
@@ -280,6 +285,8 @@ def estimation_reach(
     if np.any(~np.isfinite(sd)) or np.any(sd < 0):
         raise ValueError("'noise_std' must be finite and non-negative")
     floor = _per_channel(noise_floor, labels, 'noise_floor', default=0.0)
+    if np.any(~np.isfinite(floor)) or np.any(floor < 0):
+        raise ValueError("'noise_floor' must be finite and non-negative")
     sd_design = np.maximum(sd, floor)
     bare = [labels[j] for j in H if not sd_design[j] > 0]
     if bare:
@@ -290,10 +297,17 @@ def estimation_reach(
         raise ValueError("'scale' must be positive")
     sx = np.ones(n) if state_scale is None else np.asarray(state_scale,
                                                            dtype=float)
-    if sx.shape != (n,) or not np.all(sx > 0):
-        raise ValueError(f"'state_scale' must be {n} positive numbers")
-    grid = INTENSITIES * max((a * w) ** 2 / 2, 1e-300) if intensities is \
-        None else np.atleast_1d(np.asarray(intensities, dtype=float))
+    if sx.shape != (n,) or not np.all(np.isfinite(sx)) or \
+            not np.all(sx > 0):
+        raise ValueError(f"'state_scale' must be {n} positive finite "
+                         f"numbers")
+    try:
+        grid = INTENSITIES * max((a * w) ** 2 / 2, 1e-300) if \
+            intensities is None else np.atleast_1d(np.asarray(
+                intensities, dtype=float))
+    except (TypeError, ValueError):
+        raise ValueError(f"'intensities' must be positive numbers, got "
+                         f"{intensities!r}") from None
     if grid.size == 0 or np.any(~(grid > 0)) or not np.all(
             np.isfinite(grid)):
         raise ValueError("'intensities' must be positive numbers")

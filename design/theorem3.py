@@ -183,15 +183,20 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
         The coupled form with a Kalman filter's gains as its first stage
         instead of the LMI's (departure D47): ``noise_std`` (each output's
         noise, the model's units, positive), ``noise_sample`` (its hold
-        time, s) and ``intensity`` (of d-dot, white; what
-        `estimation_reach` keeps for the set).  Per rule, the stationary
-        Kalman gain of the coupled pair ``([[A_i, U D], [0, 0]], [C_au,
-        0])`` at the mean activation; then a Lyapunov matrix common to
-        every rule and activation for those gains (an LMI in P alone,
-        with the decay and the Lipschitz block), and stage 2 as usual.
-        The noise then caps the gains, not their norm: a set whose faulty
-        sensors must be rebuilt from weakly coupled ones gets the gains
-        its measurements allow.  Implies ``form='coupled'``.
+        time, s) and ``intensity`` (of d-dot, white).  Per rule, the
+        stationary Kalman gain of the coupled pair ``([[A_i, U D], [0,
+        0]], [C_au, 0])`` at the mean activation, shifted by twice
+        `decay`; the rules' mean disturbance row is the common
+        ``Gamma_2``.  A Lyapunov matrix common to every rule and
+        activation is then found for those gains (an LMI in P alone, at
+        `decay`), eq. (70) is checked with it, and so is the block with
+        its filtered derivative (`filter_tau`).  The noise caps the
+        gains, not their norm or `gamma_bound` (ignored): a set whose
+        faulty sensors must be rebuilt from weakly coupled ones gets the
+        gains its measurements allow.  Implies ``form='coupled'``; only
+        for sets whose faulty sensors hide the disturbance from the law
+        (``C_au U D`` rank deficient: the q sensor's on the paper's
+        model), and not with a Lipschitz block, `standby` or `max_rate`.
     solver : str, optional
     **options
         Passed to `LMIProblem.solve`.
@@ -206,7 +211,8 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
         (``lambda_min(-Xi)`` per rule and vertex), ``eta2``, ``bound``
         (eq. 89), ``steps``, ``gamma_bound`` and ``gamma_norm``
         (``||Gamma_2||`` on the signals the bound is stated for: below the
-        bound, a larger one gives the same design).  Step 2 maximises tau
+        bound, a larger one gives the same design), ``first_stage``
+        (``'lmi'`` or ``'kalman'``, with its ``intensity``).  Step 2 maximises tau
         in ``Xi <= -tau I`` with
         ``S2 = tau I``, so the margin and the bound improve together.
 
@@ -249,10 +255,21 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
             filter_tau > 0):
         raise ValueError(f"'filter_tau' must be a positive number of "
                          f"seconds, got {filter_tau!r}")
+    if form not in _FORMS:
+        raise ValueError(f"'form' must be one of {', '.join(_FORMS)}, got "
+                         f"{form!r}")
     kf = _kalman_weights(kalman, form, standby, p, scl)
-    if kf is not None:
-        form = 'coupled'
     mu = base.lipschitz
+    if kf is not None:
+        if max_rate is not None:
+            raise ValueError("'max_rate' bounds the LMI first stage; with "
+                             "'kalman' the noise sets the modes")
+        if np.any(np.asarray(mu) > 0):
+            raise StructuralInfeasibilityError(
+                "Theorem 3 (augmented observer)", "Theorem 3: the Kalman "
+                "first stage takes no Lipschitz block (the model has "
+                "nonlinear terms with mu > 0); use the LMI first stage")
+        form = 'coupled'
     UD = U @ D
     Syi = scl.law_Syi
     pairs = [(f"{nm}@{s:g}", UA[i] + s * UAs, Cau)
@@ -275,6 +292,16 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
              for (lab, i), s in zip(labels, acts * r)]
     terms = [base.lipschitz_terms(i, To @ Ug, Sel @ To.T) for _, i in labels]
     CG = Syi @ Cau @ To.T
+    if kf is not None and _seen_by_law(CG, To @ UD):
+        # Where the PD law reads d directly, a Kalman filter's gains make
+        # Gamma_2 C_au U D large, and the loop the block's filtered
+        # derivative closes through it is unstable (on paper at +75 to
+        # +3600 1/s for every such set): refused before any solve.
+        raise StructuralInfeasibilityError(
+            "Theorem 3 (augmented observer)", "Theorem 3: the Kalman first "
+            "stage is for sets whose faulty sensors hide the disturbance "
+            "from the law (C_au U D rank deficient); here the law reads it "
+            "directly, and the LMI first stage is the one to use")
     # 'auto' falls back to the coupled form, which needs a fixed rho.
     fallback = form == 'auto' and rhos == [0.0]
     form = _form(form, rate_range, CG, To @ UD)
@@ -326,7 +353,8 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
         modes=[complex(m_) for m_ in modes]), projection=To,
         sigma=sigma, eta2=eta2, bound=bound, form=form,
         activations=acts, rate_range=(rho_lo, rho_hi),
-        gamma_bound=float(gamma_bound), gamma_norm=gamma_norm,
+        gamma_bound=float(gamma_bound) if kf is None else None,
+        gamma_norm=gamma_norm,
         first_stage='lmi' if kf is None else 'kalman')
     if kf is not None:
         res.info['intensity'] = kf['intensity']
@@ -395,9 +423,10 @@ def _check_block_stable(res, model, tau):
         if not chk.ok:
             raise InfeasibleDesignError(
                 res.design, 'verification', condition, label, worst,
-                detail="the Kalman gains meet eq. (70) but not with the "
-                "filtered derivative the block runs; a smaller "
-                "'kalman' intensity slows them")
+                detail=f"its rightmost mode has Re(s) = {worst:.3g} 1/s: the "
+                "Kalman gains meet eq. (70) but not with the filtered "
+                "derivative the block runs; a smaller 'kalman' intensity "
+                "slows them")
 
 
 def _check_modulus(res, model, max_modulus, tau):
@@ -678,9 +707,10 @@ def _coupled_step(title, label, cases, C_R, S, UD, Cz, nrules, alpha, mu,
     common to all rules.  Stage 1 solves that observer with free gains
     (`observer_lmi`: decay alpha, the Lipschitz block, and the L2 gain from
     d-dot to the fault-estimate error ``Cz e`` minimised with the gains'
-    norm).  Stage 2 keeps its P and finds the gains of the PD structure
-    nearest stage 1's with ``He(P (Abar_i - Lbar_i Cbar)) + 2 alpha P < 0``
-    and ``||Gamma_2|| <= bound``.  Returns stage 2's result, ``R_i``,
+    norm; with `kf`, `_kalman_stage` and `_kalman_gains` instead).  Stage
+    2 keeps its P and finds the gains of the PD structure nearest stage
+    1's with ``He(P (Abar_i - Lbar_i Cbar)) + 2 alpha P < 0`` and
+    ``||Gamma_2|| <= bound``.  Returns stage 2's result, ``R_i``,
     ``Gamma_2`` and the condition ``xi(alg, x, c, decay)``.
     """
     No, q = UD.shape
@@ -744,9 +774,7 @@ def _coupled_step(title, label, cases, C_R, S, UD, Cz, nrules, alpha, mu,
     res.checks = first.checks + res.checks
     res.info['steps'] = [first.to_dict()]
     # Stage 1's L2 bound (stage 2 moves the gains by t).
-    if kf is None:
-        res.info['attenuation'] = float(np.sqrt(max(first.variables['g'],
-                                                    0.0)))
+    res.info['attenuation'] = float(np.sqrt(max(first.variables['g'], 0.0)))
     res.info['gain_change'] = float(x['t'])
     return res, R, Gamma2, xi
 
@@ -790,12 +818,19 @@ def _kalman_gains(title, label, cases, first, free, S, UD, q, No, nrules,
     closed = [Ab - np.vstack([x[f"R{cases[c][1]}"], Gamma @ S]) @ Cbar
               for c, Ab in enumerate(Abar)]
     # A common Lyapunov matrix: the mean of each frozen closed loop's own
-    # (``(A_c + 2 alpha I)' P_c + P_c (A_c + 2 alpha I) = -I``, scaled to
-    # unit trace); eq. (70) is then checked with it at every case.
+    # (``(A_c + alpha I)' P_c + P_c (A_c + alpha I) = -I``, scaled to unit
+    # trace) starts it; eq. (70) is then checked with it at every case.
     Ps = []
-    for A_ in closed:
-        Pc = la.solve_continuous_lyapunov((A_ + 2 * alpha * np.eye(
-            A_.shape[0])).T, -np.eye(A_.shape[0]))
+    for (lab, _, _), A_ in zip(cases, closed):
+        As = A_ + alpha * np.eye(A_.shape[0])
+        worst = float(np.max(np.linalg.eigvals(As).real))
+        if not worst < 0:
+            raise InfeasibleDesignError(
+                title, 'verification', "the Kalman gains' frozen error "
+                "dynamics decay at 'decay'", lab, worst, detail="the gains "
+                "of the rules' mean activation and mean disturbance row do "
+                "not meet the decay at this rule and activation")
+        Pc = la.solve_continuous_lyapunov(As.T, -np.eye(A_.shape[0]))
         Ps.append(Pc / np.trace(Pc))
     P0 = sum(Ps) / len(Ps)
     P0 = 0.5 * (P0 + P0.T)
@@ -834,8 +869,8 @@ def _kalman_gains(title, label, cases, first, free, S, UD, q, No, nrules,
                 check.design, 'verification', chk.condition, chk.rule,
                 chk.margin, detail="the Kalman gains with the rules' mean "
                 "disturbance row do not meet it with the common P found")
-    res = DesignResult(check.design, {}, x, 'optimal',
-                       'scipy.linalg.solve_continuous_are', 0.0, checks, {})
+    res = DesignResult(check.design, {}, x, found.status, found.solver,
+                       found.solve_time, checks, {})
     Gamma2 = x['Gamma']
     R = [x[f"R{j}"] - UD @ Gamma2 @ S for j in range(nrules)]
     res.checks = found.checks + res.checks

@@ -75,9 +75,10 @@ def test_each_estimator_keeps_the_adaptation_bound_it_predicts_best(
     assert None not in scores
     assert rec['scores'][rec['choice']] <= min(scores) * 1.01
     assert scores[0] > 2 * min(scores)
-    # The Kalman first stages (D47) follow the bounds in each group; for
-    # gamma&h their filtered derivative makes every one of them unstable
-    # as the block runs, so they are refused.
+    # The Kalman first stages (D47) follow the bounds in each group; the
+    # law reads gamma&h's disturbance directly, where a Kalman filter's
+    # gains would make the block's filtered derivative unstable, so they
+    # are refused before any solve.
     assert rec['gamma_bounds'][nb:] == [None] * (len(rec['scores']) - nb)
     assert rec['scores'][nb:] == [None] * (len(rec['scores']) - nb)
     # The reduction of V&h leaves a mode at rest: no stationary error to

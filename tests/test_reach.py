@@ -23,23 +23,22 @@ def test_the_double_integrators_filter_by_hand():
     # noise of intensity r = sigma^2 T_s, the stationary filter has
     # L1 = sqrt(2) (q / r)^(1/4) and L2 = sqrt(q / r).  The position
     # error is e = (s d - (L1 s + L2) n) / (s^2 + L1 s + L2): a sinusoid
-    # d of frequency w leaves w^2 / |L2 - w^2 + j L1 w| of its amplitude,
+    # d of frequency w leaves w / |L2 - w^2 + j L1 w| of its amplitude,
     # and the noise a variance r (L1^2 + L2) / (2 L1).  The fault
     # estimate of the noise-free sensor y1 is y1 - x_hat: its error is
     # x's.
-    q, r = 1.0, 0.1 ** 2 * 0.01
-    res = _twin(intensities=[q])
+    q, r, w = 1.0, 0.1 ** 2 * 0.01, 2.0
+    res = _twin(intensities=[q], omega=w)
     L1, L2 = np.sqrt(2) * (q / r) ** 0.25, np.sqrt(q / r)
-    w = 1.0
     assert res.estimable and res.intensity == q
     assert res.from_disturbance['y1'] == pytest.approx(
-        w * w / abs(L2 - w * w + 1j * L1 * w) / np.sqrt(2), rel=1e-9)
+        w / abs(L2 - w * w + 1j * L1 * w) / np.sqrt(2), rel=1e-9)
     assert res.from_noise['y1'] == pytest.approx(
         np.sqrt(r * (L1 ** 2 + L2) / (2 * L1)), rel=1e-9)
     assert res.error['y1'] == pytest.approx(np.hypot(
         res.from_disturbance['y1'], res.from_noise['y1']))
     # The faulty sensor's own noise enters its fault estimate directly.
-    noisy = _twin(intensities=[q], noise_std=[0.1, 0.05])
+    noisy = _twin(intensities=[q], omega=w, noise_std=[0.1, 0.05])
     assert noisy.from_noise['y1'] == pytest.approx(np.hypot(
         res.from_noise['y1'], 0.05), rel=1e-9)
 
@@ -79,6 +78,9 @@ def test_a_state_the_healthy_sensors_do_not_see_is_not_estimable():
     (dict(intensities=[0.0]), "'intensities' must be positive"),
     (dict(disturbance=[1.0, 2.0]), "'disturbance' must be finite with 1"),
     (dict(scale=[1.0, -1.0]), "'scale' must be positive"),
+    (dict(noise_floor=[float('nan'), 0.0]), "'noise_floor' must be finite"),
+    (dict(state_scale=[np.inf]), "'state_scale' must be 1 positive finite"),
+    (dict(intensities=['fast']), "'intensities' must be positive"),
 ])
 def test_bad_arguments_are_named(kw, match):
     opts = dict(faulty=[1], disturbance=[1.0], omega=1.0, amplitude=1.0,

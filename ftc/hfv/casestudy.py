@@ -93,9 +93,9 @@ REACH_MARGIN = 2.0
 #: consistency thresholds read too.
 ESTIMATOR_TAU = 0.05
 
-#: The PI baseline's disks, as fractions of ``diagnosis.max_rate``: the
-#: first whose predicted disturbance error beats no estimate is kept
-#: (departure D37).
+#: The PI baseline's disks, as fractions of ``diagnosis.max_rate``: they
+#: are tried in turn until one's predicted disturbance error beats no
+#: estimate, and the best of those tried is kept (departure D37).
 PI_RADII = np.array([1.0, 0.1])
 
 #: Bounds on ``||Gamma_2||`` tried in turn for an estimator whose block
@@ -343,10 +343,11 @@ def design_case(
         # decay is tried (departure D42).
         estimator_options=[
             [dict(opts, decay=rate, gamma_bound=bound) for bound in group] +
-            [dict(opts, decay=rate, kalman=kf) for kf in kalman]
+            ([dict(opts, decay=rate, kalman=kf) for kf in kalman]
+             if g == 0 else [])
             for rate in _decay_ladder(diag['estimator_decay'],
                                       diag['estimator_decay_floor'])
-            for group in groups
+            for g, group in enumerate(groups)
             for opts in (
                 dict(active=acts, output_scale=scale, state_scale=scale,
                      standby=standby, max_modulus=diag['estimator_max_rate'],
@@ -417,12 +418,13 @@ def _estimation_score(sc, model):
 def _kalman_options(sc):
     """Theorem 3's Kalman first stages to rank beside the adaptation
     bounds (departure D47): one per ``diagnosis.kalman_intensities``, the
-    sensors' noise raised to ``noise.floor``.  None where the scenario
-    has no disturbance to weigh, a channel with neither noise nor floor,
-    or standby gains (which the Kalman stage does not design)."""
+    sensors' noise raised to ``noise.floor``.  None (an empty list) where
+    the scenario has no disturbance to weigh, a channel with neither
+    noise nor floor, the curvature terms (a Lipschitz block) or standby
+    gains, none of which the Kalman stage takes."""
     dist, diag = sc['disturbance'], sc['diagnosis']
     rate = (float(dist['amplitude']) * float(dist['omega'])) ** 2 / 2
-    if not rate > 0 or diag['standby']:
+    if not rate > 0 or diag['standby'] or sc['model']['curvature']:
         return []
     noise = np.maximum(np.abs(np.array(sc['noise']['gain'])) *
                        sc['noise']['std'], np.array(sc['noise']['floor']))
