@@ -251,6 +251,28 @@ def estimation_reach(
     ValueError
         A malformed argument, or a healthy channel with neither noise nor
         floor.
+
+    Examples
+    --------
+    Two integrators, each seen by its own sensor, the disturbance on the
+    first: with the second sensor faulty nothing healthy sees its state,
+    so the set is not estimable.
+
+    >>> two = [(np.zeros((2, 2)), np.zeros((2, 1)), np.eye(2))]
+    >>> r = design.estimation_reach(two, ['y1'], [1.0, 0.0], 1.0, 1.0,
+    ...                             [0.1, 0.1], 0.01)
+    >>> r.estimable, r.error
+    (False, {'y1': inf})
+
+    A state seen by two sensors: the fault on the second is estimated from
+    the first, to a fraction of the disturbance's unit amplitude.
+
+    >>> twin = [(np.zeros((1, 1)), np.zeros((1, 1)), np.ones((2, 1)))]
+    >>> r = design.estimation_reach(twin, [1], [1.0], 1.0, 1.0,
+    ...                             [0.1, 0.0], 0.01, scale=[1.0, 0.5])
+    >>> rel = r.relative['y1'] / r.error['y1']
+    >>> r.estimable, bool(r.error['y1'] < 0.1), round(float(rel), 6)
+    (True, True, 2.0)
     """
     active = [number(s, 'active') for s in np.atleast_1d(active)]
     if not active:

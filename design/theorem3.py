@@ -736,9 +736,10 @@ def _coupled_step(title, label, cases, C_R, S, UD, Cz, nrules, alpha, mu,
     else:
         first, free = _kalman_stage(f"{title}, stage 1", cases, Abar, Cbar,
                                     nrules, alpha, q, kf)
+        # (augmented_observer refuses a Lipschitz block before this.)
         return _kalman_gains(title, label, cases, first, free, S, UD, q,
-                             No, nrules, alpha, Abar, Cbar, maps, lip,
-                             solver, options)
+                             No, nrules, alpha, Abar, Cbar, maps, solver,
+                             options)
 
     lp = LMIProblem(f"{title}, stage 2 (common Gamma_2, P fixed)")
     lp.scalar('t')
@@ -798,18 +799,13 @@ def _coupled_condition(P, Abar, Cbar, S, cases, maps, mu):
 
 
 def _kalman_gains(title, label, cases, first, free, S, UD, q, No, nrules,
-                  alpha, Abar, Cbar, maps, lip, solver, options):
+                  alpha, Abar, Cbar, maps, solver, options):
     """Stage 2 of the Kalman first stage: the PD structure takes the
     rules' mean disturbance row as its common ``Gamma_2 S`` and each
     rule's state rows as ``R'_i``.  One Lyapunov matrix for every rule and
     activation is then found for these gains (an LMI in P alone, started
     from the mean of the frozen closed loops' own), and eq. (70) with the
     coupled function is checked at it."""
-    if lip:
-        raise StructuralInfeasibilityError(
-            title, f"{title}: the Kalman first stage takes no Lipschitz "
-            f"block (the model has nonlinear terms with mu > 0); use the "
-            f"LMI first stage")
     drow = sum(g[No:] for g in free) / nrules
     Gamma = drow @ np.linalg.inv(S)
     x = {f"R{j}": free[j][:No] for j in range(nrules)}
