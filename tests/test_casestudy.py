@@ -222,6 +222,39 @@ def test_accuracy_bounds_of_every_set_agree_with_the_analysis():
     assert truth['amplitude'] == {'V': 30.0, 'h': 100.0}
 
 
+def test_the_reach_is_searched_once_per_model_disturbance_and_noise(
+        monkeypatch):
+    # The reach does not depend on the faults: the cases of a campaign
+    # worker share each set's search, and a change of noise redoes it.
+    import copy
+
+    import design
+    from ftc.hfv import casestudy as cs
+    sc = hfv.load_scenario('paper')
+    model, info = hfv.hfv_fuzzy_model(structure='derived')
+    calls = []
+    real = design.estimation_reach
+
+    def counted(*args, **kw):
+        calls.append(args[1])
+        return real(*args, **kw)
+    monkeypatch.setattr(design, 'estimation_reach', counted)
+    monkeypatch.setattr(cs, '_REACHES', {})
+    sets = [(0, 2), (3, 4)]
+    first = hfv.accuracy_case(sc, model, info['sensors'], sets)
+    other = copy.deepcopy(sc)
+    other['faults'] = []
+    again = hfv.accuracy_case(other, model, info['sensors'], sets)
+    assert calls == sets
+    assert first['sets']['alpha&q']['reach']['q'] > 0
+    for name, row in first['sets'].items():
+        assert again['sets'][name]['reach'] == row['reach'], name
+    louder = copy.deepcopy(sc)
+    louder['noise']['std'] *= 2
+    hfv.accuracy_case(louder, model, info['sensors'], sets)
+    assert calls == sets + sets
+
+
 def test_measured_fault_rmse_is_above_its_lower_bound(paper_run):
     results, _ = paper_run
     est = results['estimation']

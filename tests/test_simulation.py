@@ -20,7 +20,9 @@ def noise():
 
 def test_fused_path_equals_interconnect(noise):
     ex = four_sensor_example(ftc=True)
-    Ts = T[T <= 20.0]
+    # Through both decisions ({x1} at 11.1 s, {x1, x3} at 16.3 s) and the
+    # estimator switch that follows the second.
+    Ts = T[T <= 17.0]
     U = noise[:, :Ts.size]
     kw = dict(rtol=1e-8, atol=1e-10)
     a = ftc.simulate(ex.loop, Ts, ex.X0, U=U, method='interconnect', **kw)

@@ -15,7 +15,8 @@ from ftc import hfv
 
 @pytest.fixture(scope='module')
 def nonlinear_run():
-    return hfv.run_case(hfv.load_scenario('nonlinear'))
+    # No fault-free twin: these tests compare FTC with nominal control.
+    return hfv.run_case(hfv.load_scenario('nonlinear'), faultfree=False)
 
 
 def test_nonlinear_plant_detects_and_isolates_with_a_short_delay(

@@ -25,6 +25,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+import hashlib
 import json
 import time
 import warnings
@@ -1022,10 +1023,10 @@ def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
             # What the best stationary filter reaches on faults of unknown
             # shape (D47): the fair reference for Theorem 3, which makes
             # no assumption on them either.
-            r = design.estimation_reach(
-                model, c, D, omega, amp_d, noise, Ts,
-                noise_floor=sc['noise']['floor'], scale=scale,
-                state_scale=SIGNAL_SCALE, active=acts, labels=sensors)
+            r = _reach(model, c, D, omega, amp_d, noise, Ts,
+                       noise_floor=sc['noise']['floor'], scale=scale,
+                       state_scale=SIGNAL_SCALE, active=acts,
+                       labels=sensors)
             table[a.name].update(reach=fin(r.error),
                                  reach_relative=fin(r.relative))
     truth = None
@@ -1055,6 +1056,37 @@ def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
         onset=min(onsets.values()) if onsets else None,
         delay=METRICS_DELAY, final_time=tf, active=acts,
         scale=SIGNAL_SCALE.tolist(), fault_scale=list(scale)))
+
+
+#: `design.estimation_reach` results by a digest of their arguments: the
+#: reach depends on the model, the disturbance and the noise, not on the
+#: faults, so the cases of a campaign worker (and the runs of one test
+#: module) that share them share one search (15 sets x 25 intensities x
+#: the frozen rules: about 4 s on `paper`).
+_REACHES: dict[str, Any] = {}
+
+
+def _reach(model, faulty, D, omega, amplitude, noise, Ts, *, active,
+           **options):
+    """`design.estimation_reach`, remembered by its arguments' digest."""
+    h = hashlib.sha1()
+    for s in active:
+        v = design.vertices(model, active=s)
+        for a, c in zip(v.A, v.C):
+            h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+            h.update(np.ascontiguousarray(c, dtype=float).tobytes())
+    h.update(json.dumps(
+        [list(faulty), D, omega, amplitude, noise, Ts, list(active),
+         sorted(options.items())],
+        default=lambda x: np.asarray(x, dtype=float).tolist()).encode())
+    key = h.hexdigest()
+    if key not in _REACHES:
+        if len(_REACHES) >= 256:
+            _REACHES.clear()
+        _REACHES[key] = design.estimation_reach(
+            model, faulty, D, omega, amplitude, noise, Ts, active=active,
+            **options)
+    return _REACHES[key]
 
 
 def run_case(sc: Scenario, solver: str = 'clarabel',
