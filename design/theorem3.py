@@ -399,34 +399,43 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
     res.info['projection'] = scl.projection(Tu, default=To)
     # x_au = diag(scaling) x_au,s: the coordinates it was solved in.
     res.info['scaling'] = np.diag(scl.T).copy()
-    if kf is not None:
-        _check_block_stable(res, model, filter_tau)
+    _check_block_stable(res, model, filter_tau, kf is not None)
     res.require_ok()
     if max_modulus is not None:
         _check_modulus(res, model, max_modulus, filter_tau)
     return res
 
 
-def _check_block_stable(res, model, tau):
-    """The block as it runs, innovation filter included, has every frozen
-    mode in the open left half-plane.  Eq. (70) assumes an exact
-    derivative: with a Kalman first stage's large gains the filter's loop
-    through the disturbance estimate can be unstable, and such gains are
-    refused."""
-    condition = (f"Re(s) < 0 for the block's frozen modes (innovation "
+#: A frozen mode whose real part is this small against the block's fastest
+#: is on the imaginary axis (rounding), not unstable: the mode no healthy
+#: sensor sees and the estimator dead-reckons (V&h's altitude mode on the
+#: winged cone's models, at about 1e-15 relative).
+MARGINAL = 1e-9
+
+
+def _check_block_stable(res, model, tau, kalman):
+    """The block as it runs, innovation filter included, has no frozen
+    mode in the open right half-plane (relative tolerance `MARGINAL`).
+    Eq. (70) assumes an exact derivative: the filter closes a loop through
+    the disturbance estimate that it does not contain, which large gains
+    (a Kalman first stage's) can make unstable; such gains are refused."""
+    condition = (f"Re(s) <= 0 for the block's frozen modes (innovation "
                  f"filter {tau:g} s)")
     for label, lam in estimator_modes(res, model, tau).items():
         worst = float(np.max(lam.real))
-        chk = Check(condition, label, worst, True, worst < 0,
-                    scale=float(np.max(np.abs(lam))))
+        size = float(np.max(np.abs(lam)))
+        chk = Check(condition, label, worst, False,
+                    worst <= MARGINAL * size, scale=size)
         res.checks.append(chk)
         if not chk.ok:
+            hint = ("a smaller 'kalman' intensity slows them" if kalman
+                    else "a smaller 'gamma_bound' slows the disturbance "
+                    "estimate's loop")
             raise InfeasibleDesignError(
                 res.design, 'verification', condition, label, worst,
                 detail=f"its rightmost mode has Re(s) = {worst:.3g} 1/s: the "
-                "Kalman gains meet eq. (70) but not with the filtered "
-                "derivative the block runs; a smaller 'kalman' intensity "
-                "slows them")
+                f"gains meet eq. (70) but not with the filtered derivative "
+                f"the block runs; {hint}")
 
 
 def _check_modulus(res, model, max_modulus, tau):

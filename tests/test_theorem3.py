@@ -246,12 +246,38 @@ def test_a_kalman_first_stage_follows_the_disturbance_the_lmi_one_lags():
     assert kal.info['intensity'] == 1e-3
     assert all(c.ok for c in kal.checks)
     conditions = {c.condition for c in kal.checks}
-    assert any(c.startswith('Re(s) < 0') for c in conditions)
+    assert any(c.startswith('Re(s) <= 0') for c in conditions)
     assert 'eq. (70), coupled Lyapunov function' in conditions
     noise = [0.1, 0, 0.3, 0, 0]
     ek = design.estimator_error(kal, model, 1.05, 0.04, noise, 0.05)
     el = design.estimator_error(lmi, model, 1.05, 0.04, noise, 0.05)
     assert np.all(ek['faults'] * 5 < el['faults'])
+
+
+def test_every_design_checks_the_block_it_runs(monkeypatch):
+    # The block low-passes the innovation for the PD law's derivative, a
+    # loop eq. (70) does not contain: every design, LMI first stage too,
+    # has its frozen modes with that filter checked, one row per rule and
+    # activation, and gains whose block would be unstable are refused,
+    # naming the rule.
+    sys, D, F = _paper_vh()
+    est = design.augmented_observer(sys, D, F=F, decay=0.02, lipschitz=0.01)
+    rows = [c for c in est.checks if c.condition.startswith('Re(s) <= 0')]
+    modes = design.estimator_modes(est, sys)
+    assert sorted(c.rule for c in rows) == sorted(modes)
+    for c in rows:
+        lam = modes[c.rule]
+        assert c.ok and c.margin == pytest.approx(lam.real.max())
+        assert c.scale == pytest.approx(np.abs(lam).max())
+    from design import theorem3
+
+    def unstable(res, model, tau=0.05):
+        return {k: np.append(v, 0.3) for k, v in modes.items()}
+    monkeypatch.setattr(theorem3, 'estimator_modes', unstable)
+    with pytest.raises(design.InfeasibleDesignError,
+                       match=r"Re\(s\) = 0\.3 1/s.*'gamma_bound'") as err:
+        design.augmented_observer(sys, D, F=F, decay=0.02, lipschitz=0.01)
+    assert err.value.rule in modes and err.value.status == 'verification'
 
 
 @pytest.mark.parametrize('kalman, extra, match', [
