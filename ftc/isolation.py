@@ -104,12 +104,12 @@ import design as _design
 from . import _kernel
 from .detection import _check_model, _measurements, _premise_source
 from .estimation import mask_set
-from .protocol import attach
+from .protocol import attach, block_info
 from .residuals import Evaluation, residual_memo
 
 __all__ = ['create_isolation_iosystem', 'STATUS', 'structure_decision',
            'bank_isolability', 'signature_decision',
-           'AdaptiveThreshold']
+           'AdaptiveThreshold', 'bank_channels']
 
 
 @dataclass(frozen=True)
@@ -1215,3 +1215,95 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
             refine=bool(refine), hold=hold, settle=settle,
             per_channel=per_channel, enable=enable,
             adaptive=adapt is not None))
+
+
+def bank_channels(resp, block):
+    """Each bank observer's evaluated residual per sensor, over its
+    threshold, read back from a response's states.
+
+    The block fires an observer when any of its channels is over its
+    threshold; which channels are over says more.  A sensor fault enters
+    the faulty sensor's own residual at once (``y`` is read directly),
+    and the other channels only through the observer's dynamics, so the
+    channels that cross first locate the fault among the sensors an
+    observer keeps.  The values are the block's own (its evaluation of
+    its filter states, `Evaluation.value`, and with the mean test the
+    larger of the two tests' ratios).
+
+    Parameters
+    ----------
+    resp : control.TimeResponseData
+        Response of a loop with `block` (its states returned), or of the
+        block alone.
+    block : control.NonlinearIOSystem
+        An `ftc.create_isolation_iosystem` block with thresholds per
+        channel and without `adaptive` thresholds (those move with the
+        run).
+
+    Returns
+    -------
+    ndarray, shape (M, p, T)
+        Observer m's channel j over its threshold at each time; NaN for
+        a sensor it ignores.
+
+    Raises
+    ------
+    ValueError
+        A block with the paper's single threshold (no channels), with
+        adaptive thresholds, a response without the block's filter states,
+        or without the filters (the ``'raw'`` evaluation).
+
+    Examples
+    --------
+    The teaching model's bank with thresholds 1, 1 and 2 on the sensors
+    each observer keeps; the first observer ignores sensors 0 and 1, and
+    its RMS filters (squares of the residuals) hold 0.25 on sensor 2 and
+    4 on sensor 4: channel 2 at half its threshold, channel 4 at it.
+
+    >>> model = fuzzyt2.examples.paper_two_rule_system()
+    >>> bank = design.isolation_bank(model, faults=2, decay=0.02,
+    ...                              lipschitz=0.01, active=0.0)
+    >>> J = {o.faulty: [1.0, 1.0, 2.0] for o in bank if o.isolable}
+    >>> iso = ftc.create_isolation_iosystem(model, bank, J)
+    >>> labels = list(iso.state_labels)
+    >>> x = np.zeros((iso.nstates, 1))
+    >>> x[labels.index('iso_filter[2]')] = 0.25
+    >>> x[labels.index('iso_filter[4]')] = 4.0
+    >>> resp = ct.TimeResponseData([0.0], np.zeros((iso.noutputs, 1)),
+    ...                            states=x, state_labels=labels,
+    ...                            issiso=False)
+    >>> r = ftc.bank_channels(resp, iso)
+    >>> iso.faulty_sets[0], r.shape, r[0, :, 0].tolist()
+    ((0, 1), (10, 5, 1), [nan, nan, 0.5, 0.0, 1.0])
+    """
+    info = block_info(block).sampled
+    if not info['per_channel']:
+        raise ValueError("'block' has the paper's single threshold per "
+                         "observer: its residuals have no channels")
+    if info['adaptive']:
+        raise ValueError("'block' has adaptive thresholds: they move with "
+                         "the run and are not read back here")
+    ev, J, kept = info['evaluation'], info['thresholds'], info['kept']
+    M, p = kept.shape
+    Q = ev.nstates(p)
+    if Q == 0:
+        raise ValueError("'block' evaluates its raw residuals: there are no "
+                         "filter states to read back")
+    nf = J.shape[1]        # the evaluation's filters, then the mean test's
+    prefix = block.output_labels[0].rsplit('_r[', 1)[0]
+    states = list(resp.state_labels or [])
+    names = [f"{prefix}_filter[{k}]" for k in range(M * nf)]
+    ours = [f"{block.name}_{n}" for n in names]
+    if all(n in states for n in ours):
+        names = ours
+    elif not all(n in states for n in names):
+        raise ValueError(f"the response has no states of block "
+                         f"{block.name!r} ({names[0]!r})")
+    X = np.asarray(resp.states).reshape(len(states), -1)
+    filt = X[[states.index(n) for n in names]].reshape(M, nf, -1)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        ratio = ev.value(filt[:, :Q], None) / J[:, :p, None]
+        if J.shape[1] > p:
+            # The mean test's columns: the signed low-pass's magnitude.
+            ratio = np.fmax(ratio, np.abs(filt[:, Q:]) / J[:, p:, None])
+    return np.where(kept[:, :, None], ratio, np.nan)

@@ -94,6 +94,27 @@ def test_each_estimator_keeps_the_adaptation_bound_it_predicts_best(
         rec['scores'][0]
 
 
+def test_each_fault_is_located_on_its_own_channel_at_once(paper_run):
+    # `isolation.located`: when each observer that keeps a sensor first
+    # had that sensor's channel over its threshold.  A fault enters its
+    # own sensor's residual directly: V's (20 s) in all six observers that
+    # keep V within 0.05 s, h's (25 s) in the two that keep h and were
+    # quiet until then (those ignoring V and gamma, V and q) within 0.05 s.
+    results, case = paper_run
+    located = results['isolation']['located']
+    assert set(located) == set(case.sensors)
+    for s, entries in located.items():
+        for e in entries:
+            assert s not in e['observer'].split('&'), (s, e)
+        assert [e['time'] for e in entries] == sorted(
+            e['time'] for e in entries)
+    v = {e['observer']: e['time'] for e in located['V']}
+    assert len(v) == 6 and all(20.0 <= t <= 20.05 for t in v.values())
+    h = {e['observer']: e['time'] for e in located['h'] if e['time'] >= 25}
+    assert set(h) == {'V&gamma', 'V&q'}
+    assert all(25.0 <= t <= 25.05 for t in h.values())
+
+
 def test_alpha_and_q_are_estimated_with_a_kalman_first_stage(paper_run):
     # With alpha and q faulty, q is rebuilt from gamma's second derivative.
     # The LMI first stage's gains follow the disturbance too slowly: its

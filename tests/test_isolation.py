@@ -703,3 +703,29 @@ def test_a_confirming_decisions_sensors_are_refined_like_a_decided_set():
     # Confirming the new firing, then decided: gamma and h stay named.
     assert at(31.0) == ((1, 2), 'confirming')
     assert at(33.0) == ((1, 2), 'decided')
+
+
+def _teaching_bank():
+    from fuzzyt2.examples import paper_two_rule_system
+    model = paper_two_rule_system()
+    return model, design.isolation_bank(model, faults=2, decay=0.02,
+                                        lipschitz=0.01, active=0.0)
+
+
+@pytest.mark.parametrize('kind, match', [
+    ('epsilon', "single threshold"),
+    ('raw', "raw residuals"),
+    ('no states', "no states of block 'isolation'"),
+])
+def test_bank_channels_names_what_it_cannot_read(kind, match):
+    import control as ct
+    model, bank = _teaching_bank()
+    J = {o.faulty: [1.0, 1.0, 1.0] for o in bank if o.isolable}
+    iso = ftc.create_isolation_iosystem(
+        model, bank, 0.5 if kind == 'epsilon' else J,
+        evaluation='raw' if kind == 'raw' else 'rms')
+    resp = ct.TimeResponseData([0.0], np.zeros((iso.noutputs, 1)),
+                               states=np.zeros((3, 1)),
+                               state_labels=['a', 'b', 'c'], issiso=False)
+    with pytest.raises(ValueError, match=match):
+        ftc.bank_channels(resp, iso)

@@ -125,6 +125,27 @@ def test_the_blocks_mean_test_runs_alike_continuous_and_sampled(ex):
     for m in range(M):
         a, b = (ftc.signal(r, f'iso_r[{m}]') for r in (cont, samp))
         assert np.max(np.abs(a - b)) <= 0.01 * max(1.0, np.max(a)), m
+    # Read back per channel (`ftc.bank_channels`), the block's own ratio
+    # is the largest of its channels'; and each fault first crosses on its
+    # own sensor's channel, in every observer that keeps it and was quiet
+    # until its onset (x1 from 10 s, x3 from 15 s), the others only later,
+    # through the dynamics.
+    ratios = ftc.bank_channels(cont, iso)
+    for m in range(M):
+        np.testing.assert_allclose(np.nanmax(ratios[m], axis=0),
+                                   ftc.signal(cont, f'iso_r[{m}]'),
+                                   rtol=1e-12, atol=1e-12)
+    first = [[T[np.argmax(row > 1)] if np.any(row > 1) else np.inf
+              for row in ratios[m]] for m in range(M)]
+    for j, onset in ((0, 10.0), (2, 15.0)):
+        keep = [m for m in range(M) if kept[m, j] and
+                min(first[m]) >= onset and first[m][j] < 18.0]
+        assert keep
+        for m in keep:
+            assert onset <= first[m][j] < onset + 0.1, (m, j)
+            late = [first[m][k] for k in range(p) if k != j and
+                    first[m][k] >= onset]
+            assert all(first[m][j] < t for t in late), (m, j)
     sensors = ['x1', 'x2', 'x3', 'x4']
     (sa, ta), (sb, tb) = (ftc.isolation_decision(r, sensors)
                           for r in (cont, samp))

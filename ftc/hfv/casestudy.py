@@ -42,8 +42,9 @@ from ..detection import create_detection_iosystem
 from ..estimation import (create_augmented_observer_iosystem,
                          create_pi_observer_iosystem)
 from ..fixedstep import calibrate_thresholds, simulate_sampled
-from ..isolation import (STATUS, AdaptiveThreshold, bank_isolability,
-                         create_isolation_iosystem, signature_decision)
+from ..isolation import (STATUS, AdaptiveThreshold, bank_channels,
+                         bank_isolability, create_isolation_iosystem,
+                         signature_decision)
 from ..metrics import (alarm_time, false_alarms, isolation_decision,
                        isolation_evidence, isolation_timeline, rmse, signal)
 from ..plant import create_deviation_iosystem, create_plant_iosystem
@@ -1058,6 +1059,34 @@ def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
         scale=SIGNAL_SCALE.tolist(), fault_scale=list(scale)))
 
 
+def _located(resp, block, sensors):
+    """Sensor -> ``[{observer, time}]``: when each observer that keeps the
+    sensor first had that sensor's own channel over its threshold
+    (`ftc.bank_channels`), in order; a fault enters its sensor's channel
+    at once and the others through the dynamics, so these times locate
+    faults among the kept sensors.  Only the first crossing is kept: an
+    observer already over on a channel tells nothing of a later fault
+    there.  None where the channels cannot be read back (the paper's
+    single threshold, adaptive thresholds, the sampled execution)."""
+    info = block_info(block).sampled
+    names = set(resp.state_labels or [])
+    if not info['per_channel'] or info['adaptive'] or \
+            info['evaluation'].kind == 'raw' or \
+            f"{block.name}_{block.output_labels[0].rsplit('_r[', 1)[0]}" \
+            f"_filter[0]" not in names:
+        return None
+    ratios = bank_channels(resp, block)
+    t = np.asarray(resp.time, dtype=float)
+    out = {s: [] for s in sensors}
+    for m, ignored in enumerate(block.faulty_sets):
+        who = design.set_name(ignored, sensors)
+        for j, s in enumerate(sensors):
+            over = np.flatnonzero(ratios[m, j] > 1.0)
+            if j not in ignored and over.size:
+                out[s].append(dict(observer=who, time=float(t[over[0]])))
+    return {s: sorted(v, key=lambda e: e['time']) for s, v in out.items()}
+
+
 #: `design.estimation_reach` results by a digest of their arguments: the
 #: reach depends on the model, the disturbance and the noise, not on the
 #: faults, so the cases of a campaign worker (and the runs of one test
@@ -1270,6 +1299,8 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
                        named_before_onset=early,
                        evidence=evidence, missed=missed,
                        signature=predicted,
+                       located=_located(resp, case.loops['ftc'].blocks[
+                           'isolation'], case.sensors),
                        isolable=len(case.bank.isolable) ==
                        len(case.bank.observers)),
         thresholds=case.thresholds,
