@@ -399,8 +399,8 @@ def augmented_observer(model: Model, D: ArrayLike, F: ArrayLike | None = None,
     res.info['projection'] = scl.projection(Tu, default=To)
     # x_au = diag(scaling) x_au,s: the coordinates it was solved in.
     res.info['scaling'] = np.diag(scl.T).copy()
-    _check_block_stable(res, model, filter_tau, kf is not None)
     res.require_ok()
+    _check_block_stable(res, model, filter_tau, kf is not None)
     if max_modulus is not None:
         _check_modulus(res, model, max_modulus, filter_tau)
     return res

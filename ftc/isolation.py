@@ -1285,14 +1285,16 @@ def bank_channels(resp, block):
                          "the run and are not read back here")
     ev, J, kept = info['evaluation'], info['thresholds'], info['kept']
     M, p = kept.shape
-    Q = ev.nstates(p)
+    Q = ev.nstates(p)       # per-channel thresholds: one filter per sensor
     if Q == 0:
         raise ValueError("'block' evaluates its raw residuals: there are no "
                          "filter states to read back")
-    nf = J.shape[1]        # the evaluation's filters, then the mean test's
+    # Per observer, the block's filters: the evaluation's, then the mean
+    # test's (its columns follow the evaluation's in J).
+    F = Q + (J.shape[1] - p)
     prefix = block.output_labels[0].rsplit('_r[', 1)[0]
     states = list(resp.state_labels or [])
-    names = [f"{prefix}_filter[{k}]" for k in range(M * nf)]
+    names = [f"{prefix}_filter[{k}]" for k in range(M * F)]
     ours = [f"{block.name}_{n}" for n in names]
     if all(n in states for n in ours):
         names = ours
@@ -1300,7 +1302,7 @@ def bank_channels(resp, block):
         raise ValueError(f"the response has no states of block "
                          f"{block.name!r} ({names[0]!r})")
     X = np.asarray(resp.states).reshape(len(states), -1)
-    filt = X[[states.index(n) for n in names]].reshape(M, nf, -1)
+    filt = X[[states.index(n) for n in names]].reshape(M, F, -1)
     with np.errstate(invalid='ignore', divide='ignore'):
         ratio = ev.value(filt[:, :Q], None) / J[:, :p, None]
         if J.shape[1] > p:

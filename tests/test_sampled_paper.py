@@ -104,6 +104,9 @@ def test_run_case_discrete(paper):
     assert results['execution']['mode'] == 'discrete'
     assert results['execution']['sample_time'] == 0.01
     assert results['isolation']['sensors'] == ['V', 'h']
+    # The sampled thresholds are floored for the sampling (D33): the
+    # block's own channels are not read back against them.
+    assert results['isolation']['located'] is None
     # No block is unstable at a rule in its own law.  {V, alpha}, whose
     # first PI baseline was, now has both its designs at a slower decay
     # (departure D38), and neither is.  The inherited-and-listed path is

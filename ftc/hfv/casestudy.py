@@ -1059,23 +1059,22 @@ def accuracy_case(sc: Scenario, model: Any, sensors: list[str],
         scale=SIGNAL_SCALE.tolist(), fault_scale=list(scale)))
 
 
-def _located(resp, block, sensors):
+def _located(resp, block, sensors, execution):
     """Sensor -> ``[{observer, time}]``: when each observer that keeps the
     sensor first had that sensor's own channel over its threshold
     (`ftc.bank_channels`), in order; a fault enters its sensor's channel
     at once and the others through the dynamics, so these times locate
     faults among the kept sensors.  Only the first crossing is kept: an
     observer already over on a channel tells nothing of a later fault
-    there.  None where the channels cannot be read back (the paper's
-    single threshold, adaptive thresholds, the sampled execution)."""
-    info = block_info(block).sampled
-    names = set(resp.state_labels or [])
-    if not info['per_channel'] or info['adaptive'] or \
-            info['evaluation'].kind == 'raw' or \
-            f"{block.name}_{block.output_labels[0].rsplit('_r[', 1)[0]}" \
-            f"_filter[0]" not in names:
+    there.  None where the channels cannot be read back: the paper's
+    single threshold, adaptive thresholds, and the sampled execution
+    (its thresholds are floored for the sampling, D33, not the block's)."""
+    if execution == 'discrete':
         return None
-    ratios = bank_channels(resp, block)
+    try:
+        ratios = bank_channels(resp, block)
+    except ValueError:
+        return None
     t = np.asarray(resp.time, dtype=float)
     out = {s: [] for s in sensors}
     for m, ignored in enumerate(block.faulty_sets):
@@ -1097,13 +1096,16 @@ _REACHES: dict[str, Any] = {}
 
 def _reach(model, faulty, D, omega, amplitude, noise, Ts, *, active,
            **options):
-    """`design.estimation_reach`, remembered by its arguments' digest."""
+    """`design.estimation_reach`, remembered by its arguments' digest (the
+    result is shared: callers read it and do not change it)."""
     h = hashlib.sha1()
     for s in active:
         v = design.vertices(model, active=s)
+        h.update(json.dumps(list(v.names)).encode())
         for a, c in zip(v.A, v.C):
-            h.update(np.ascontiguousarray(a, dtype=float).tobytes())
-            h.update(np.ascontiguousarray(c, dtype=float).tobytes())
+            for mat in (a, c):
+                mat = np.ascontiguousarray(mat, dtype=float)
+                h.update(repr(mat.shape).encode() + mat.tobytes())
     h.update(json.dumps(
         [list(faulty), D, omega, amplitude, noise, Ts, list(active),
          sorted(options.items())],
@@ -1300,7 +1302,7 @@ def run_case(sc: Scenario, solver: str = 'clarabel',
                        evidence=evidence, missed=missed,
                        signature=predicted,
                        located=_located(resp, case.loops['ftc'].blocks[
-                           'isolation'], case.sensors),
+                           'isolation'], case.sensors, execution),
                        isolable=len(case.bank.isolable) ==
                        len(case.bank.observers)),
         thresholds=case.thresholds,
