@@ -1193,6 +1193,10 @@ def create_isolation_iosystem(model, bank, thresholds, evaluation='rms',
     blk.faulty_sets = [o.faulty for o in observers]
     blk.projections = Pi
     blk.thresholds = J
+    # Per channel, the ratios the output law takes the largest of
+    # (`bank_channels`), from the filters (M, F, T); constant thresholds
+    # only (the adaptive ones need the whole state).
+    blk.channel_ratios = lambda filt: evaluated(None, filt) * Jinv[:, :, None]
     blk.hold = hold
 
     def initial_state(x0, y0=None, yd=None):
@@ -1283,29 +1287,24 @@ def bank_channels(resp, block):
     if info['adaptive']:
         raise ValueError("'block' has adaptive thresholds: they move with "
                          "the run and are not read back here")
-    ev, J, kept = info['evaluation'], info['thresholds'], info['kept']
+    kept = info['kept']
     M, p = kept.shape
-    Q = ev.nstates(p)       # per-channel thresholds: one filter per sensor
-    if Q == 0:
+    if info['evaluation'].kind == 'raw':
         raise ValueError("'block' evaluates its raw residuals: there are no "
                          "filter states to read back")
-    # Per observer, the block's filters: the evaluation's, then the mean
-    # test's (its columns follow the evaluation's in J).
-    F = Q + (J.shape[1] - p)
     prefix = block.output_labels[0].rsplit('_r[', 1)[0]
+    names = [n for n in block.state_labels
+             if n.startswith(f"{prefix}_filter[")]
     states = list(resp.state_labels or [])
-    names = [f"{prefix}_filter[{k}]" for k in range(M * F)]
-    ours = [f"{block.name}_{n}" for n in names]
-    if all(n in states for n in ours):
-        names = ours
+    if all(f"{block.name}_{n}" in states for n in names):
+        names = [f"{block.name}_{n}" for n in names]
     elif not all(n in states for n in names):
         raise ValueError(f"the response has no states of block "
                          f"{block.name!r} ({names[0]!r})")
     X = np.asarray(resp.states).reshape(len(states), -1)
-    filt = X[[states.index(n) for n in names]].reshape(M, F, -1)
-    with np.errstate(invalid='ignore', divide='ignore'):
-        ratio = ev.value(filt[:, :Q], None) / J[:, :p, None]
-        if J.shape[1] > p:
-            # The mean test's columns: the signed low-pass's magnitude.
-            ratio = np.fmax(ratio, np.abs(filt[:, Q:]) / J[:, p:, None])
+    filt = X[[states.index(n) for n in names]].reshape(M, -1, X.shape[1])
+    ratio = block.channel_ratios(filt)
+    if ratio.shape[1] > p:
+        # With the mean test, a channel is over when either test is.
+        ratio = np.maximum(ratio[:, :p], ratio[:, p:])
     return np.where(kept[:, :, None], ratio, np.nan)
